@@ -1,0 +1,69 @@
+"""The protocol between a task, a human and the shared-control environment.
+
+A human knows a task only through two objects (DESIGN.md, "Layout"):
+
+* an :class:`Expert` — the competent human's policy, ``expert(state) -> action``;
+* a :class:`ViolationOracle` — ``C(s, a) in {0, 1}`` for *any* action, evaluated without stepping a
+  copy of the simulator, plus a way to draw a violating action for the error model.
+
+``state`` is an opaque snapshot produced by the task (``Task.state()``) at the current step: for
+MiniGrid the agent pose and door states, for highway the vehicles' kinematics. A human receives it
+beside the observation and the novice's proposed action; a real person ignores it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Expert(Protocol):
+    """The competent human's policy: ``expert(state) -> action``."""
+
+    def __call__(self, state: Any) -> Any: ...
+
+
+@runtime_checkable
+class ViolationOracle(Protocol):
+    """The intent-violation indicator ``C(s, a)`` of the paper (appendix D)."""
+
+    def __call__(self, state: Any, action: Any) -> bool:
+        """Return True iff ``action`` violates the human's intent in ``state``."""
+        ...
+
+    def violating_action(self, state: Any, rng: np.random.Generator) -> Any | None:
+        """Draw an action with ``C(state, action) = 1``, or None if every action is acceptable."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """A human's answer at one step: take over or not, and the action it proposes.
+
+    The human always proposes ``action`` (``a_h``), also when it does not intervene, so that
+    ``C(s, a_h)`` exists at every step (DESIGN.md).
+    """
+
+    intervene: bool
+    action: Any
+
+
+class StopRequested(Exception):
+    """Raised by a real human's device (Esc) to end the run cleanly; what was logged is kept."""
+
+
+@runtime_checkable
+class Human(Protocol):
+    """A human sharing control with the novice.
+
+    ``reset`` is called at the start of every episode (``seed`` re-seeds the human's randomness,
+    otherwise it continues its stream); ``act`` is called once per step with the task observation,
+    the novice's proposed action and the task's state snapshot.
+    """
+
+    def reset(self, *, seed: int | None = None) -> None: ...
+
+    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision: ...

@@ -1,0 +1,147 @@
+"""The novice's gymnasium view of shared control: the human is folded inside the environment.
+
+``step(a_n)`` asks the human for ``(intervene, a_h)``, applies the behaviour action and returns
+reward 0 (reward-free) with the full step record of :mod:`pvp_hitl.shared_control` in ``info``.
+
+Episode layouts: each ``reset`` draws the task seed of the next episode from the task's
+``train_seeds`` (``seeds="train"``, the default) with a generator seeded by ``reset(seed=...)``, or
+walks the ``test_seeds`` in order (``seeds="test"``). ``reset(options={"task_seed": k})`` plays the
+layout ``k``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from human_models import Decision, Human, make_simulated_human
+from pvp_hitl.shared_control import SharedControl
+from pvp_hitl.tasks import Task, make_task
+
+HumanSpec = Human | Mapping[str, Any] | Callable[[Task], Human] | str | None
+
+
+class NoHuman:
+    """A human who never intervenes (and proposes the novice's own action): for the RL baselines
+    and for evaluating the novice alone."""
+
+    def reset(self, *, seed: int | None = None) -> None:
+        pass
+
+    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
+        return Decision(False, novice_action)
+
+
+def resolve_human(human: HumanSpec, task: Task, seed: int | None = None) -> Human:
+    """Turn a human specification into a human for ``task``.
+
+    ``human`` is a :class:`~human_models.Human`; a mapping of :class:`~human_models.SimulatedHuman`
+    parameters; a callable ``task -> Human``; ``"simulated"`` or ``"expert"`` (a perfect simulated
+    human); ``"none"`` / None (nobody intervenes); or ``"keyboard"`` / ``"gamepad"`` (a real person).
+    """
+    if human is None or human == "none":
+        return NoHuman()
+    if isinstance(human, str):
+        if human in ("simulated", "expert"):
+            return make_simulated_human(task, seed=seed)
+        if human in ("keyboard", "gamepad"):
+            from human_models import devices  # pygame is only needed for a real human
+
+            return devices.make_device_human(human, task)
+        raise ValueError(f"unknown human {human!r}; use simulated, expert, none, keyboard or gamepad")
+    if isinstance(human, Mapping):
+        params = {"seed": seed, **human}
+        return make_simulated_human(task, **params)
+    if hasattr(human, "act") and hasattr(human, "reset"):
+        return human
+    if callable(human):
+        return human(task)
+    raise TypeError(f"cannot make a human out of {human!r}")
+
+
+class NoviceEnv(gym.Env):
+    """Gymnasium env for the novice; the human decides inside ``step``.
+
+    Args:
+        task: the task instance.
+        human: the human (see :func:`resolve_human`).
+        seeds: "train" to draw episode layouts from the task's training seeds, "test" to walk its
+            test seeds in order.
+    """
+
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(self, task: Task, human: Human, *, seeds: str = "train") -> None:
+        if seeds not in ("train", "test"):
+            raise ValueError(f"seeds must be 'train' or 'test', got {seeds!r}")
+        self.task = task
+        self.human = human
+        self.core = SharedControl(task)
+        self.observation_space = task.observation_space
+        self.action_space = task.action_space
+        self.render_mode = getattr(task, "render_mode", None)
+        self._seed_set = task.train_seeds if seeds == "train" else task.test_seeds
+        self._sequential = seeds == "test"
+        self._rng = np.random.default_rng()
+        self._next_index = 0
+        self._obs: Any = None
+        self.episode = -1
+        if hasattr(human, "bind"):
+            human.bind(task)
+
+    def _next_task_seed(self) -> int:
+        if self._sequential:
+            seed = self._seed_set[self._next_index % len(self._seed_set)]
+            self._next_index += 1
+            return seed
+        return int(self._seed_set[int(self._rng.integers(len(self._seed_set)))])
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        super().reset(seed=seed)
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+            self._next_index = 0
+        task_seed = (options or {}).get("task_seed")
+        if task_seed is None:
+            task_seed = self._next_task_seed()
+        self.human.reset(seed=None if seed is None else int(self._rng.integers(2**31)))
+        self._obs, info = self.core.reset(seed=int(task_seed))
+        self.episode += 1
+        return self._obs, {**info, "task_seed": int(task_seed)}
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        decision = self.human.act(self._obs, action, self.core.state)
+        self._obs, record = self.core.step(action, decision.intervene, decision.action)
+        return self._obs, 0.0, record["terminated"], record["truncated"], record
+
+    @property
+    def state(self) -> Any:
+        """The task's current state snapshot (what the expert and the oracle read)."""
+        return self.core.state
+
+    def render(self) -> np.ndarray | None:
+        return self.task.render()
+
+    def close(self) -> None:
+        self.task.close()
+
+
+def make_novice_env(
+    task: str | Task,
+    human: HumanSpec = "simulated",
+    *,
+    seed: int | None = None,
+    seeds: str = "train",
+    render_mode: str | None = None,
+    **task_kwargs: Any,
+) -> NoviceEnv:
+    """The novice's gymnasium env for ``task`` (an id or a Task instance) with ``human`` inside.
+
+    ``seed`` seeds the simulated human made from a mapping or a name; pass it to ``reset`` as well
+    to fix the episode layouts.
+    """
+    task_obj = make_task(task, render_mode=render_mode, **task_kwargs) if isinstance(task, str) else task
+    return NoviceEnv(task_obj, resolve_human(human, task_obj, seed=seed), seeds=seeds)

@@ -1,0 +1,113 @@
+"""What every task provides: an environment, an expert, a violation oracle, and disjoint seeds.
+
+A :class:`Task` owns one gymnasium environment. ``step`` returns the task's own reward and an
+``info`` with ``cost`` (safety cost of the step), ``success`` and ``route_completion``; the
+shared-control environment hides the reward from the novice (the method is reward-free) and passes
+all of it on in ``infos``. ``state()`` is the snapshot the expert and the oracle read (see
+:mod:`human_models.protocol`).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from human_models.protocol import Expert, ViolationOracle
+
+
+class EpisodeOver(RuntimeError):
+    """Stepping a task whose episode has terminated or been truncated, before ``reset``."""
+
+
+class Task(ABC):
+    """One instance of a task. Subclasses set the class attributes and implement the hooks.
+
+    Attributes:
+        id: the task id used by :func:`pvp_hitl.make_task`.
+        discrete: True for a ``Discrete`` action space.
+        observation_space, action_space: declared once per instance (the same objects on every call).
+        train_seeds, test_seeds: disjoint episode seeds; training draws from the first, evaluation
+            uses the second.
+        expert, oracle: the task's expert policy and violation oracle ``C(s, a)``.
+        max_episode_steps: the time limit.
+    """
+
+    id: ClassVar[str]
+    discrete: ClassVar[bool]
+    train_seeds: ClassVar[range]
+    test_seeds: ClassVar[range]
+
+    observation_space: gym.Space
+    action_space: gym.Space
+    expert: Expert
+    oracle: ViolationOracle
+    max_episode_steps: int
+
+    def __init__(self) -> None:
+        self._done = True
+
+    # -- the public API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None) -> tuple[Any, dict]:
+        """Start an episode (``seed`` picks the layout / scene) and return ``(obs, info)``."""
+        obs, info = self._reset(seed)
+        self._done = False
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        """Apply ``action``; ``info`` holds ``cost``, ``success`` and ``route_completion``."""
+        if self._done:
+            raise EpisodeOver(f"task {self.id!r}: step() called after the episode ended; call reset() first")
+        action = self.check_action(action)
+        obs, reward, terminated, truncated, info = self._step(action)
+        self._done = terminated or truncated
+        return obs, reward, terminated, truncated, info
+
+    def check_action(self, action: Any) -> Any:
+        """Return ``action`` in canonical form, or raise ValueError naming what is wrong with it."""
+        space = self.action_space
+        if isinstance(space, gym.spaces.Discrete):
+            if isinstance(action, np.ndarray):
+                if action.shape != ():
+                    raise ValueError(f"task {self.id!r}: action has shape {action.shape}, expected a scalar")
+                action = action.item()
+            if not isinstance(action, int | np.integer) or isinstance(action, bool):
+                raise ValueError(f"task {self.id!r}: action {action!r} is not an integer")
+            if not 0 <= action < space.n:
+                raise ValueError(f"task {self.id!r}: action {action} is outside Discrete({space.n})")
+            return int(action)
+        arr = np.asarray(action, dtype=np.float32)
+        if arr.shape != space.shape:
+            raise ValueError(f"task {self.id!r}: action has shape {arr.shape}, expected {space.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"task {self.id!r}: action {arr.tolist()} is not finite")
+        if np.any(arr < space.low) or np.any(arr > space.high):
+            raise ValueError(
+                f"task {self.id!r}: action {arr.tolist()} is outside the space "
+                f"[{space.low.tolist()}, {space.high.tolist()}]"
+            )
+        return arr
+
+    @property
+    def episode_over(self) -> bool:
+        return self._done
+
+    @abstractmethod
+    def state(self) -> Any:
+        """The snapshot of the current state that the expert and the oracle read."""
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame when made with ``render_mode='rgb_array'``."""
+        return None
+
+    def close(self) -> None:  # noqa: B027 - a no-op default, overridden where there is a simulator
+        """Release the simulator."""
+
+    # -- hooks ----------------------------------------------------------------------------------
+    @abstractmethod
+    def _reset(self, seed: int | None) -> tuple[Any, dict]: ...
+
+    @abstractmethod
+    def _step(self, action: Any) -> tuple[Any, float, bool, bool, dict]: ...
