@@ -33,6 +33,7 @@ class Task(ABC):
             uses the second.
         expert, oracle: the task's expert policy and violation oracle ``C(s, a)``.
         max_episode_steps: the time limit.
+        render_mode: None or "rgb_array".
     """
 
     id: ClassVar[str]
@@ -46,7 +47,10 @@ class Task(ABC):
     oracle: ViolationOracle
     max_episode_steps: int
 
-    def __init__(self) -> None:
+    def __init__(self, render_mode: str | None = None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"task {self.id!r}: render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
         self._done = True
 
     # -- the public API -------------------------------------------------------------------------

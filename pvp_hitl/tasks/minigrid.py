@@ -198,7 +198,7 @@ class MiniGridTask(Task):
     oracle = ShortestPathOracle()
 
     def __init__(self, *, render_mode: str | None = None, **env_kwargs: Any) -> None:
-        super().__init__()
+        super().__init__(render_mode)
         self.env = gym.make(self.gym_id, render_mode=render_mode, **env_kwargs).unwrapped
         self.observation_space = self.env.observation_space["image"]
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
