@@ -1,0 +1,17 @@
+"""Analysis of pvp-hitl run logs: estimators of S, psi, kappa, epsilon, the PVP bound, metrics, plots.
+
+Reads run directories (``config.toml``, ``steps.csv``, ``eval.csv``, ``summary.json``) or plain
+pandas DataFrames; never imports torch or :mod:`pvp_hitl`.
+
+* :mod:`analysis.runs`       -- :func:`load_run` and log validation
+* :mod:`analysis.estimators` -- weighted estimators and their intervals
+* :mod:`analysis.bound`      -- :func:`check` -> :class:`BoundReport`
+* :mod:`analysis.metrics`    -- :func:`training_metrics` (the paper's Table-1 columns)
+* :mod:`analysis.plots`      -- PNG figures (Agg canvas)
+* :mod:`analysis.cli`        -- :func:`bound_main` (``pvp-hitl bound DIR ...``)
+"""
+
+from analysis.bound import BoundReport, WeightingReport, check
+from analysis.runs import Run, load_run
+
+__all__ = ["BoundReport", "Run", "WeightingReport", "check", "load_run"]

@@ -1,0 +1,71 @@
+"""``pvp-hitl bound DIR [DIR ...]``: the table, the JSON it writes, and its exit status."""
+
+from __future__ import annotations
+
+import io
+import json
+
+from analysis_logs import merged_config, simulate_human, write_run
+
+from analysis.cli import bound_main, write_json_atomic
+
+REQUIRED = ("S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_measured", "bound_params",
+            "holds_measured", "holds_params", "gamma")
+
+
+def _run(tmp_path, name, **human):
+    df = simulate_human(n_episodes=40, horizon=25, p_violate=0.3, seed=len(name), **human)
+    cfg = merged_config(human={k: v for k, v in human.items()}, learner={"gamma": 0.95})
+    return write_run(tmp_path / name, df, config=cfg)
+
+
+def test_bound_main_writes_json_with_the_required_keys(tmp_path):
+    a = _run(tmp_path, "run_a", epsilon=0.1, kappa=0.1)
+    b = _run(tmp_path, "run_bb", epsilon=0.0, kappa=0.0, delay=2)
+    out, err = io.StringIO(), io.StringIO()
+    assert bound_main([str(a), str(b)], stdout=out, stderr=err) == 0, err.getvalue()
+    lines = out.getvalue().strip().splitlines()
+    assert len(lines) == 3 and lines[0].split()[0] == "run"
+    assert lines[1].startswith("run_a") and lines[2].startswith("run_bb")
+    for d in (a, b):
+        data = json.loads((d / "bound.json").read_text())
+        assert "discounted" in data["note"]
+        assert data["gamma"] == 0.95 and data["confidence"] == 0.99
+        for w in ("discounted", "uniform"):
+            assert set(REQUIRED) <= set(data[w])
+            assert set(data[w]["S"]) == {"value", "low", "high"}
+            assert isinstance(data[w]["holds_measured"], bool)
+        assert sorted(p.name for p in d.iterdir()) == ["bound.json", "config.toml", "steps.csv"]
+    data = json.loads((b / "bound.json").read_text())
+    assert data["delay"] == 2 and data["discounted"]["holds_params"] is False  # delay with kappa = 0
+
+
+def test_bound_main_options_and_errors(tmp_path):
+    a = _run(tmp_path, "a", epsilon=0.0, kappa=0.0, delay=3)
+    out, err = io.StringIO(), io.StringIO()
+    assert bound_main([str(a), "--no-write", "--gamma", "0.9"], stdout=out, stderr=err) == 0
+    assert not (a / "bound.json").exists()
+    assert bound_main([str(a), "--no-write", "--strict"], stdout=out, stderr=err) == 1
+    # a missing directory is reported, the others are still checked
+    err = io.StringIO()
+    assert bound_main([str(tmp_path / "missing"), str(a)], stdout=io.StringIO(), stderr=err) == 1
+    assert "missing" in err.getvalue() and (a / "bound.json").exists()
+    err = io.StringIO()
+    assert bound_main([str(a), "--gamma", "1.0"], stdout=io.StringIO(), stderr=err) == 1
+    assert "gamma" in err.getvalue()
+    assert bound_main([], stdout=io.StringIO(), stderr=io.StringIO()) == 2
+
+
+def test_write_json_atomic_replaces_and_leaves_no_temporary(tmp_path):
+    p = tmp_path / "x.json"
+    write_json_atomic(p, {"a": 1})
+    write_json_atomic(p, {"a": 2})
+    assert json.loads(p.read_text()) == {"a": 2}
+    try:
+        write_json_atomic(p, {"a": float("nan")})
+    except ValueError:
+        pass
+    else:  # pragma: no cover
+        raise AssertionError("NaN must not be written as JSON")
+    assert json.loads(p.read_text()) == {"a": 2}
+    assert [q.name for q in tmp_path.iterdir()] == ["x.json"]

@@ -1,0 +1,177 @@
+"""Bad input gives a clear error naming what is missing or wrong; good input loads."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from analysis_logs import eval_frame, frame_from_arrays, merged_config, simulate_human, write_run
+
+from analysis.bound import check
+from analysis.runs import load_run, validate_steps
+
+
+@pytest.fixture
+def steps():
+    return simulate_human(n_episodes=5, horizon=10, p_violate=0.5, delay=1, kappa=0.2, epsilon=0.1, seed=2)
+
+
+def test_load_run_reads_everything(tmp_path, steps):
+    d = write_run(tmp_path / "r", steps, eval_df=eval_frame([200, 100], [0.5, 0.2]),
+                  summary={"total_steps": len(steps)})
+    run = load_run(d)
+    assert len(run.steps) == len(steps) and run.summary == {"total_steps": len(steps)}
+    assert list(run.eval["step"]) == [100, 200]  # sorted by step
+    assert run.config["human"]["kind"] == "simulated" and run.gamma == 0.99
+    assert run.name == "r"
+
+
+def test_optional_files_may_be_missing(tmp_path, steps):
+    run = load_run(write_run(tmp_path / "r", steps))
+    assert run.eval is None and run.summary is None
+
+
+def test_missing_directory(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_run(tmp_path / "nope")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        check(tmp_path / "nope")
+
+
+def test_missing_step_log(tmp_path):
+    d = write_run(tmp_path / "r", None)
+    with pytest.raises(FileNotFoundError, match=r"steps\.csv"):
+        load_run(d)
+    with pytest.raises(FileNotFoundError, match=r"steps\.csv"):
+        check(d)
+
+
+def test_missing_config(tmp_path, steps):
+    d = write_run(tmp_path / "r", steps)
+    (d / "config.toml").unlink()
+    with pytest.raises(FileNotFoundError, match=r"config\.toml"):
+        load_run(d)
+
+
+@pytest.mark.parametrize(
+    "column", ["intervene", "violation_human", "violation_behavior", "t", "episode", "cost"]
+)
+def test_missing_column_in_run(tmp_path, steps, column):
+    d = write_run(tmp_path / "r", steps.drop(columns=[column]))
+    with pytest.raises(ValueError, match=rf"missing column\(s\) {column}"):
+        load_run(d)
+
+
+@pytest.mark.parametrize("column", ["intervene", "violation_novice", "violation_behavior", "t"])
+def test_missing_column_in_dataframe(steps, column):
+    with pytest.raises(ValueError, match=column):
+        check(steps.drop(columns=[column]), gamma=0.9)
+
+
+def test_a_hand_made_frame_needs_only_the_bound_columns(steps):
+    cols = ["episode", "t", "intervene", "violation_novice", "violation_human", "violation_behavior"]
+    minimal = steps[cols]
+    rep = check(minimal, gamma=0.9)
+    assert rep.n_episodes == 5 and not rep.dropped_incomplete_episode
+
+
+@pytest.mark.parametrize("gamma", [0.0, 1.0, -0.1, 1.5, float("nan"), "x"])
+def test_gamma_outside_open_unit_interval(steps, gamma):
+    with pytest.raises(ValueError, match="gamma"):
+        check(steps, gamma=gamma)
+
+
+def test_gamma_is_required_for_a_dataframe(steps):
+    with pytest.raises(ValueError, match="gamma is required"):
+        check(steps)
+
+
+def test_bad_gamma_in_config(tmp_path, steps):
+    d = write_run(tmp_path / "r", steps, config=merged_config(learner={"gamma": 1.0}))
+    with pytest.raises(ValueError, match=r"learner\.gamma"):
+        load_run(d)
+    with pytest.raises(ValueError, match="gamma"):
+        check(write_run(tmp_path / "ok", steps), gamma=1.0)
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("epsilon", 1.5), ("kappa", -0.1), ("delay", -1), ("kind", "wheel")]
+)
+def test_bad_human_parameter_in_config(tmp_path, steps, key, value):
+    d = write_run(tmp_path / "r", steps, config=merged_config(human={key: value}))
+    with pytest.raises(ValueError, match=rf"human\.{key}"):
+        load_run(d)
+
+
+@pytest.mark.parametrize(("name", "value"), [("epsilon", 1.2), ("kappa", -0.5)])
+def test_bad_parameter_argument(steps, name, value):
+    with pytest.raises(ValueError, match=name):
+        check(steps, gamma=0.9, **{name: value})
+
+
+def test_bad_confidence(steps):
+    with pytest.raises(ValueError, match="confidence"):
+        check(steps, gamma=0.9, confidence=1.0)
+
+
+def test_invariant_is_checked(steps):
+    bad = steps.copy()
+    row = int(np.flatnonzero(bad["intervene"].to_numpy() == 0)[0])
+    bad.loc[row, "violation_behavior"] = 1 - bad.loc[row, "violation_novice"]
+    with pytest.raises(ValueError, match="violation_behavior"):
+        validate_steps(bad)
+
+
+def test_non_binary_indicator(steps):
+    bad = steps.copy()
+    bad.loc[0, "violation_novice"] = 2
+    with pytest.raises(ValueError, match="violation_novice must hold only 0/1"):
+        validate_steps(bad)
+
+
+def test_missing_values(steps):
+    bad = steps.astype({"intervene": float}).copy()
+    bad.loc[3, "intervene"] = np.nan
+    with pytest.raises(ValueError, match="intervene has missing values"):
+        validate_steps(bad)
+
+
+def test_in_episode_index_must_count_from_zero(steps):
+    bad = steps.copy()
+    bad.loc[bad["episode"] == 1, "t"] += 1
+    with pytest.raises(ValueError, match="column t"):
+        validate_steps(bad)
+
+
+def test_episodes_must_be_contiguous():
+    df = frame_from_arrays([3, 3, 3], np.zeros(9), np.zeros(9), np.zeros(9))
+    df["episode"] = [0, 0, 0, 1, 1, 1, 0, 0, 0]
+    with pytest.raises(ValueError, match="contiguous"):
+        validate_steps(df)
+
+
+def test_done_flag_inside_an_episode(steps):
+    bad = steps.copy()
+    bad.loc[0, "terminated"] = 1
+    with pytest.raises(ValueError, match="terminated is set at row 0"):
+        validate_steps(bad)
+
+
+def test_rows_are_sorted_by_step(steps):
+    shuffled = steps.sample(frac=1.0, random_state=0)
+    a = check(steps, gamma=0.9, epsilon=0.1, kappa=0.2).to_dict()
+    b = check(shuffled, gamma=0.9, epsilon=0.1, kappa=0.2).to_dict()
+    assert a == b
+
+
+def test_empty_log(tmp_path, steps):
+    with pytest.raises(ValueError, match="empty"):
+        validate_steps(steps.iloc[:0])
+    d = write_run(tmp_path / "r", steps)
+    (d / "steps.csv").write_text("")
+    with pytest.raises(ValueError, match="empty"):
+        load_run(d)
+
+
+def test_not_a_run_or_frame():
+    with pytest.raises(TypeError, match="run directory"):
+        check(42, gamma=0.9)
