@@ -39,8 +39,9 @@ def resolve_human(human: HumanSpec, task: Task, seed: int | None = None) -> Huma
     """Turn a human specification into a human for ``task``.
 
     ``human`` is a :class:`~human_models.Human`; a mapping of :class:`~human_models.SimulatedHuman`
-    parameters; a callable ``task -> Human``; ``"simulated"`` or ``"expert"`` (a perfect simulated
-    human); ``"none"`` / None (nobody intervenes); or ``"keyboard"`` / ``"gamepad"`` (a real person).
+    parameters (or ``{"kind": "keyboard", **device options}``); a callable ``task -> Human``;
+    ``"simulated"`` or ``"expert"`` (a perfect simulated human); ``"none"`` / None (nobody
+    intervenes); or ``"keyboard"`` / ``"gamepad"`` (a real person).
     """
     if human is None or human == "none":
         return NoHuman()
@@ -53,8 +54,15 @@ def resolve_human(human: HumanSpec, task: Task, seed: int | None = None) -> Huma
             return devices.make_device_human(human, task)
         raise ValueError(f"unknown human {human!r}; use simulated, expert, none, keyboard or gamepad")
     if isinstance(human, Mapping):
-        params = {"seed": seed, **human}
-        return make_simulated_human(task, **params)
+        params = dict(human)
+        kind = params.pop("kind", "simulated")
+        if kind in ("keyboard", "gamepad"):
+            from human_models import devices
+
+            return devices.make_device_human(kind, task, **params)
+        if kind != "simulated":
+            raise ValueError(f"unknown human kind {kind!r}; use simulated, keyboard or gamepad")
+        return make_simulated_human(task, **{"seed": seed, **params})
     if hasattr(human, "act") and hasattr(human, "reset"):
         return human
     if callable(human):
@@ -82,7 +90,7 @@ class NoviceEnv(gym.Env):
         self.core = SharedControl(task)
         self.observation_space = task.observation_space
         self.action_space = task.action_space
-        self.render_mode = getattr(task, "render_mode", None)
+        self.render_mode = task.render_mode
         self._seed_set = task.train_seeds if seeds == "train" else task.test_seeds
         self._sequential = seeds == "test"
         self._rng = np.random.default_rng()
@@ -113,6 +121,8 @@ class NoviceEnv(gym.Env):
         return self._obs, {**info, "task_seed": int(task_seed)}
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        if self.task.episode_over:  # before asking a (possibly real) human to act
+            self.task.step(action)  # raises EpisodeOver
         decision = self.human.act(self._obs, action, self.core.state)
         self._obs, record = self.core.step(action, decision.intervene, decision.action)
         return self._obs, 0.0, record["terminated"], record["truncated"], record
@@ -126,6 +136,8 @@ class NoviceEnv(gym.Env):
         return self.task.render()
 
     def close(self) -> None:
+        if hasattr(self.human, "close"):  # a device window goes first: the simulator may quit pygame
+            self.human.close()
         self.task.close()
 
 

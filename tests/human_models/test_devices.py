@@ -1,0 +1,380 @@
+"""The real-human devices, driven headless: SDL's dummy video driver and posted pygame events."""
+
+import os
+
+os.environ["SDL_VIDEODRIVER"] = "dummy"
+os.environ["SDL_AUDIODRIVER"] = "dummy"
+
+import importlib.util  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+pygame = pytest.importorskip("pygame")
+
+import pvp_hitl  # noqa: E402
+from human_models import Decision, Human, StopRequested  # noqa: E402
+from human_models.devices import GamepadHuman, KeyboardHuman, make_device_human  # noqa: E402
+
+TIMEOUT = 5.0  # a blocking bug fails the test instead of hanging the suite
+
+
+class FakeDiscreteTask:
+    id = "fake-discrete"
+    discrete = True
+
+    def __init__(self) -> None:
+        self.action_space = gym.spaces.Discrete(7)
+
+    def render(self) -> np.ndarray:
+        return np.zeros((64, 64, 3), dtype=np.uint8)
+
+
+class FakeContinuousTask:
+    """The Task interface the devices use, with highway's Box(-1, 1, (2,)) = [steering, acceleration]."""
+
+    id = "fake-continuous"
+    discrete = False
+
+    def __init__(self, *, frame: bool = True) -> None:
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.frame = frame
+
+    def render(self) -> np.ndarray | None:
+        return np.full((50, 200, 3), 120, dtype=np.uint8) if self.frame else None
+
+
+class FakeJoystick:
+    def __init__(self) -> None:
+        self.axes = [0.0] * 6
+        self.buttons = [0] * 10
+        self.hat = (0, 0)
+
+    def get_numaxes(self) -> int:
+        return len(self.axes)
+
+    def get_axis(self, i: int) -> float:
+        return self.axes[i]
+
+    def get_numbuttons(self) -> int:
+        return len(self.buttons)
+
+    def get_button(self, i: int) -> int:
+        return self.buttons[i]
+
+    def get_numhats(self) -> int:
+        return 1
+
+    def get_hat(self, i: int) -> tuple[int, int]:
+        return self.hat
+
+
+def press(*keys: int) -> None:
+    for key in keys:
+        pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key))
+
+
+def release(*keys: int) -> None:
+    for key in keys:
+        pygame.event.post(pygame.event.Event(pygame.KEYUP, key=key))
+
+
+@pytest.fixture
+def devices():
+    """Build devices bound to a task, with an empty event queue; closes them afterwards."""
+    made = []
+
+    def make(cls=KeyboardHuman, task=None, **kwargs):
+        human = cls(**kwargs)
+        made.append(human)
+        if task is not None:
+            human.bind(task)
+            pygame.event.clear()  # the window's own events (focus, exposure)
+        return human
+
+    yield make
+    for human in made:
+        human.close()
+
+
+def in_thread(fn: Callable[[], object]) -> tuple[threading.Thread, dict]:
+    out: dict = {}
+
+    def target() -> None:
+        try:
+            out["value"] = fn()
+        except BaseException as err:  # noqa: BLE001 - reported to the test
+            out["error"] = err
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    return thread, out
+
+
+# -- construction -----------------------------------------------------------------------------------
+def test_devices_follow_the_protocol_and_open_no_window_before_bind():
+    pygame.display.quit()
+    human = KeyboardHuman()
+    assert isinstance(human, Human)
+    assert not pygame.display.get_init()  # lazy: nothing opened yet
+    with pytest.raises(RuntimeError, match="bind"):
+        human.act(None, 0, None)
+    human.close()
+
+
+def test_make_device_human_binds_and_rejects_unknown_kinds(devices):
+    human = make_device_human("keyboard", FakeDiscreteTask(), fps=None)
+    try:
+        assert isinstance(human, KeyboardHuman) and human.task is not None
+        assert pygame.display.get_surface() is not None
+    finally:
+        human.close()
+    with pytest.raises(ValueError, match="keyboard"):
+        make_device_human("wheel", FakeDiscreteTask())
+
+
+def test_unsupported_action_space_is_refused(devices):
+    task = FakeContinuousTask()
+    task.action_space = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
+    with pytest.raises(ValueError, match="unsupported action space"):
+        devices(task=task)
+
+
+def test_gamepad_without_joystick_raises_at_construction(monkeypatch):
+    monkeypatch.setattr(pygame.joystick, "get_count", lambda: 0)
+    with pytest.raises(RuntimeError, match="no gamepad/joystick found"):
+        GamepadHuman()
+    with pytest.raises(RuntimeError, match="no gamepad/joystick found"):
+        make_device_human("gamepad", FakeContinuousTask())
+    with pytest.raises(RuntimeError, match="no gamepad/joystick found"):
+        pvp_hitl.make_novice_env("minigrid-empty", human="gamepad")
+
+
+# -- discrete (MiniGrid) ----------------------------------------------------------------------------
+@pytest.mark.parametrize("key", [pygame.K_RETURN, pygame.K_KP_ENTER, pygame.K_a])
+def test_approve_key_does_not_intervene(devices, key):
+    human = devices(task=FakeDiscreteTask())
+    press(key)
+    assert human.act(None, 3, None) == Decision(False, 3)
+
+
+@pytest.mark.parametrize(
+    ("key", "action"),
+    [(pygame.K_LEFT, 0), (pygame.K_RIGHT, 1), (pygame.K_UP, 2), (pygame.K_p, 3), (pygame.K_d, 4),
+     (pygame.K_t, 5), (pygame.K_SPACE, 5)],
+)
+def test_action_keys_take_over(devices, key, action):
+    human = devices(task=FakeDiscreteTask())
+    press(key)
+    assert human.act(None, 6, None) == Decision(True, action)
+
+
+def test_queued_keys_answer_one_step_each_and_other_input_is_ignored(devices):
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_x, pygame.K_UP)
+    release(pygame.K_UP)
+    press(pygame.K_t, pygame.K_RETURN)
+    assert [human.act(None, 1, None) for _ in range(3)] == [Decision(True, 2), Decision(True, 5),
+                                                             Decision(False, 1)]
+    assert human.steps == 3 and human.takeover_rate == pytest.approx(2 / 3)
+
+
+def test_discrete_act_blocks_until_a_key_and_never_auto_intervenes(devices):
+    human = devices(task=FakeDiscreteTask())
+    thread, out = in_thread(lambda: human.act(None, 4, None))
+    time.sleep(0.3)
+    assert thread.is_alive(), "act returned without any key press"
+    press(pygame.K_RETURN)
+    thread.join(TIMEOUT)
+    assert not thread.is_alive(), "act did not return after the approve key"
+    assert out == {"value": Decision(False, 4)}
+
+
+@pytest.mark.parametrize("task_cls", [FakeDiscreteTask, FakeContinuousTask])
+def test_escape_and_closing_the_window_raise_stop_requested(devices, task_cls):
+    human = devices(task=task_cls(), fps=None)
+    press(pygame.K_ESCAPE)
+    with pytest.raises(StopRequested):
+        human.act(None, np.zeros(2) if task_cls is FakeContinuousTask else 0, None)
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    with pytest.raises(StopRequested):
+        human.act(None, np.zeros(2) if task_cls is FakeContinuousTask else 0, None)
+
+
+def test_discrete_pause_ignores_action_keys_until_resumed(devices):
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_F1, pygame.K_UP, pygame.K_F1, pygame.K_RETURN)  # Up arrives while paused
+    assert human.act(None, 0, None) == Decision(False, 0)
+
+
+def test_escape_works_while_paused(devices):
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_PAUSE, pygame.K_ESCAPE)
+    with pytest.raises(StopRequested):
+        human.act(None, 0, None)
+
+
+# -- continuous (highway-like) ----------------------------------------------------------------------
+def test_steering_with_takeover_key_intervenes_with_the_right_sign(devices):
+    human = devices(task=FakeContinuousTask(), fps=None)
+    novice = np.array([0.3, -0.2], dtype=np.float32)
+    press(pygame.K_RIGHT, pygame.K_LSHIFT)
+    d = human.act(None, novice, None)
+    assert d.intervene and d.action.shape == (2,) and d.action.dtype == np.float32
+    assert d.action[0] > 0 and d.action[1] == 0
+    release(pygame.K_RIGHT)
+    press(pygame.K_a)  # A = steer left too
+    for _ in range(6):
+        d = human.act(None, novice, None)
+    assert d.intervene and d.action[0] == pytest.approx(-1.0)
+
+
+def test_values_ramp_while_held_and_without_takeover_the_keyboard_action_is_still_proposed(devices):
+    human = devices(task=FakeContinuousTask(), fps=None, increment=0.25)
+    press(pygame.K_d, pygame.K_w)  # right + accelerate
+    steer = [human.act(None, np.zeros(2), None) for _ in range(5)]
+    assert [d.intervene for d in steer] == [False] * 5
+    assert [float(d.action[0]) for d in steer] == [0.25, 0.5, 0.75, 1.0, 1.0]
+    assert [float(d.action[1]) for d in steer] == [0.25, 0.5, 0.75, 1.0, 1.0]
+    release(pygame.K_d, pygame.K_w)
+    press(pygame.K_DOWN, pygame.K_SPACE)
+    d = human.act(None, np.zeros(2), None)
+    assert d.intervene and d.action.tolist() == [0.75, 0.75]  # both ramp down by one increment
+    release(pygame.K_SPACE)
+    assert not human.act(None, np.zeros(2), None).intervene
+    human.reset()
+    assert human.act(None, np.zeros(2), None).action.tolist() == [0.0, -0.25]  # Down still held
+    assert human.takeover_rate == pytest.approx(1 / 8)
+
+
+def test_continuous_act_does_not_block(devices):
+    human = devices(task=FakeContinuousTask(), fps=None)
+    start = time.perf_counter()
+    decision = human.act(None, np.zeros(2), None)
+    assert time.perf_counter() - start < 1.0
+    assert decision.intervene is False and decision.action.tolist() == [0.0, 0.0]
+
+
+def test_fps_paces_continuous_steps(devices):
+    human = devices(task=FakeContinuousTask(), fps=40.0)
+    start = time.perf_counter()
+    for _ in range(5):
+        human.act(None, np.zeros(2), None)
+    assert time.perf_counter() - start >= 4 / 40 * 0.8
+
+
+def test_pause_blocks_until_pressed_again(devices):
+    human = devices(task=FakeContinuousTask(), fps=None)
+    press(pygame.K_p)
+    thread, out = in_thread(lambda: human.act(None, np.zeros(2), None))
+    time.sleep(0.3)
+    assert thread.is_alive(), "act returned while paused"
+    press(pygame.K_p)
+    thread.join(TIMEOUT)
+    assert not thread.is_alive(), "act stayed paused after the second press"
+    assert out["value"].intervene is False
+
+
+def test_key_releases_during_pause_are_tracked(devices):
+    human = devices(task=FakeContinuousTask(), fps=None)
+    press(pygame.K_RIGHT, pygame.K_SPACE, pygame.K_F1)
+    release(pygame.K_RIGHT, pygame.K_SPACE)
+    press(pygame.K_F1)
+    d = human.act(None, np.zeros(2), None)
+    assert not d.intervene and d.action.tolist() == [0.0, 0.0]
+
+
+def test_placeholder_without_rgb_frame(devices):
+    human = devices(task=FakeContinuousTask(frame=False), fps=None)
+    human.act(None, np.zeros(2), None)
+    assert not human.frame_available
+    assert any("render_mode='rgb_array'" in line for line in human._hud_lines())
+
+
+def test_steering_index_puts_steering_second(devices):
+    human = devices(task=FakeContinuousTask(), fps=None, steering_index=1)
+    press(pygame.K_LEFT)
+    assert human.act(None, np.zeros(2), None).action.tolist() == [0.0, -0.25]
+
+
+# -- gamepad (a stand-in joystick object) -----------------------------------------------------------
+def test_gamepad_continuous_sticks_and_takeover_button(devices):
+    js = FakeJoystick()
+    human = devices(GamepadHuman, task=FakeContinuousTask(), fps=None, joystick=js)
+    js.axes[0], js.axes[1] = 0.55, -1.0  # right, stick pushed up
+    d = human.act(None, np.zeros(2), None)
+    assert not d.intervene and d.action == pytest.approx([0.5, 1.0])
+    js.axes[0], js.buttons[5] = 0.05, 1  # inside the dead zone; RB held
+    d = human.act(None, np.zeros(2), None)
+    assert d.intervene and d.action == pytest.approx([0.0, 1.0])
+
+
+def test_gamepad_discrete_buttons_and_dpad(devices):
+    js = FakeJoystick()
+    human = devices(GamepadHuman, task=FakeDiscreteTask(), joystick=js)
+    js.hat = (0, 1)
+    assert human.act(None, 0, None) == Decision(True, 2)
+    js.hat, js.buttons[0] = (0, 0), 1
+    assert human.act(None, 6, None) == Decision(False, 6)
+    thread, out = in_thread(lambda: human.act(None, 6, None))  # A still held: not a new press
+    time.sleep(0.2)
+    assert thread.is_alive()
+    js.buttons[0], js.buttons[2] = 0, 1
+    thread.join(TIMEOUT)
+    assert out == {"value": Decision(True, 5)}
+
+
+# -- end to end -------------------------------------------------------------------------------------
+def test_minigrid_end_to_end_through_the_novice_env(devices):
+    human = devices()
+    env = pvp_hitl.make_novice_env("minigrid-empty", human=human, seed=0, render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        pygame.event.clear()
+        press(pygame.K_UP, pygame.K_RETURN, pygame.K_t)
+        records = [env.step(a)[4] for a in (0, 1, 0)]
+        assert [r["intervene"] for r in records] == [True, False, True]
+        assert [r["action_behavior"] for r in records] == [2, 1, 5]
+        assert [r["action_human"] for r in records] == [2, 1, 5]
+        assert [r["takeover_start"] for r in records] == [True, False, True]
+        assert human.frame_available and human.takeover_rate == pytest.approx(2 / 3)
+        press(pygame.K_ESCAPE)
+        with pytest.raises(StopRequested):
+            env.step(0)
+        assert env.core.t == 3  # the stopped step was never applied
+    finally:
+        env.close()
+
+
+def test_keyboard_by_name_in_make_novice_env(devices):
+    env = pvp_hitl.make_novice_env("minigrid-empty", human="keyboard", render_mode="rgb_array")
+    try:
+        assert isinstance(env.human, KeyboardHuman)
+        env.reset(seed=1)
+        pygame.event.clear()
+        press(pygame.K_a)
+        assert env.step(2)[4]["intervene"] is False
+    finally:
+        env.human.close()
+        env.close()
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pvp_hitl.tasks.highway") is None, reason="no highway task yet")
+def test_highway_end_to_end_through_the_novice_env(devices):
+    human = devices(fps=None)
+    env = pvp_hitl.make_novice_env("highway", human=human, seed=0, render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        pygame.event.clear()
+        press(pygame.K_RIGHT, pygame.K_LSHIFT)
+        record = env.step(np.zeros(2, dtype=np.float32))[4]
+        assert record["intervene"] and record["action_behavior"][0] > 0
+        release(pygame.K_LSHIFT)
+        record = env.step(np.zeros(2, dtype=np.float32))[4]
+        assert not record["intervene"] and record["action_human"][0] > 0
+    finally:
+        env.close()
