@@ -9,9 +9,10 @@ from pvp_hitl import make_novice_env, make_task
 from pvp_hitl.shared_control import RECORD_KEYS
 
 MINIGRID = ["minigrid-empty", "minigrid-tworoom", "minigrid-fourroom"]
+ALL_TASKS = [*MINIGRID, "highway"]
 
 
-@pytest.mark.parametrize("task_id", MINIGRID)
+@pytest.mark.parametrize("task_id", ALL_TASKS)
 def test_passes_the_gymnasium_env_checker(task_id):
     check_env(make_novice_env(task_id, {"epsilon": 0.1, "kappa": 0.1}, seed=0), skip_render_check=True)
 

@@ -10,9 +10,10 @@ from pvp_hitl import make_shared_env
 from pvp_hitl.tasks import EpisodeOver
 
 MINIGRID = ["minigrid-empty", "minigrid-tworoom", "minigrid-fourroom"]
+ALL_TASKS = [*MINIGRID, "highway"]
 
 
-@pytest.mark.parametrize("task_id", MINIGRID)
+@pytest.mark.parametrize("task_id", ALL_TASKS)
 def test_passes_the_pettingzoo_api_test(task_id):
     env = make_shared_env(task_id)
     with warnings.catch_warnings():

@@ -1,0 +1,176 @@
+"""Run configuration: dataclasses with the paper's defaults (appendix F), TOML in and out.
+
+A run's ``config.toml`` is the fully resolved :class:`RunConfig`: top-level ``task, algo, steps,
+seed`` and the tables ``[human]``, ``[learner]``, ``[eval]``, ``[run]``. Learner fields left as
+None are resolved per task kind: the continuous (TD3) column or the discrete (DQN, MiniGrid)
+column of appendix F.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+
+@dataclass
+class HumanConfig:
+    """The human in the loop (see :class:`human_models.SimulatedHuman`).
+
+    Attributes:
+        kind: "simulated", "keyboard" or "gamepad" (RL baselines ignore the human).
+        epsilon, kappa, delay, release_after, profile: the simulated human's parameters.
+    """
+
+    kind: str = "simulated"
+    epsilon: float = 0.0
+    kappa: float = 0.0
+    delay: int = 0
+    release_after: int = 1
+    profile: str = ""
+
+
+@dataclass
+class LearnerConfig:
+    """Hyper-parameters (appendix F). None = the default for the task kind, shown as TD3 / DQN.
+
+    Attributes:
+        gamma: discount γ = 0.99.
+        tau: target-network polyak rate τ = 0.005.
+        lr: learning rate 1e-4.
+        batch_size: 100 / 256.
+        learning_starts: steps before learning: PVP 100 / 50; TD3 baseline 10,000; DQN baseline 50.
+        gradient_steps: gradient steps per environment step: 1 / 32.
+        buffer_size: replay capacity (per buffer).
+        q_value_bound: B of the proxy-value loss = 1.
+        pv_coefficient: weight of the proxy-value (or CQL) term = 1.
+        stop_td_at_takeover_start: mask the TD loss on takeover-start steps: True / False.
+        policy_delay, target_policy_noise, target_noise_clip: TD3's 2, 0.2, 0.5.
+        exploration_noise: Gaussian action noise of the TD3 baseline = 0.1.
+        exploration_fraction, exploration_initial_eps, exploration_final_eps: ε-greedy schedule of
+            the DQN baseline, 0.3 / 0 / 0.05 as in the paper's DQN (MiniGrid) table.
+        hidden: MLP hidden sizes (256, 256).
+    """
+
+    gamma: float = 0.99
+    tau: float = 0.005
+    lr: float = 1e-4
+    batch_size: int | None = None
+    learning_starts: int | None = None
+    gradient_steps: int | None = None
+    buffer_size: int = 1_000_000
+    q_value_bound: float = 1.0
+    pv_coefficient: float = 1.0
+    stop_td_at_takeover_start: bool | None = None
+    policy_delay: int = 2
+    target_policy_noise: float = 0.2
+    target_noise_clip: float = 0.5
+    exploration_noise: float = 0.1
+    exploration_fraction: float = 0.3
+    exploration_initial_eps: float = 0.0
+    exploration_final_eps: float = 0.05
+    hidden: list[int] = field(default_factory=lambda: [256, 256])
+
+
+@dataclass
+class EvalConfig:
+    """Evaluation of the novice alone (no human) on the task's test seeds.
+
+    Attributes:
+        every: evaluate every this many training steps (0 = only at the end).
+        episodes: test episodes per evaluation (the first ones of the task's test seeds).
+    """
+
+    every: int = 2000
+    episodes: int = 20
+
+
+@dataclass
+class RunOptions:
+    """Attributes:
+        checkpoint_every: write a checkpoint at the first episode end after this many steps.
+        tensorboard: also write TensorBoard scalars (needs the ``tensorboard`` extra).
+        progress: show a progress bar.
+    """
+
+    checkpoint_every: int = 5000
+    tensorboard: bool = False
+    progress: bool = True
+
+
+@dataclass
+class RunConfig:
+    """One training run. ``algo`` is one of :data:`pvp_hitl.algos.ALGOS`."""
+
+    task: str = "minigrid-tworoom"
+    algo: str = "pvp"
+    steps: int = 10_000
+    seed: int = 0
+    human: HumanConfig = field(default_factory=HumanConfig)
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    run: RunOptions = field(default_factory=RunOptions)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _drop_none(dataclasses.asdict(self))
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(tomli_w.dumps(self.to_dict()))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+        return _build(cls, data, "")
+
+    @classmethod
+    def load(cls, path: str | Path) -> RunConfig:
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except (OSError, tomllib.TOMLDecodeError) as err:
+            raise ValueError(f"cannot read config {path}: {err}") from err
+        return cls.from_dict(data)
+
+
+def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+
+
+def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(data) - set(known)
+    if unknown:
+        names = ", ".join(prefix + k for k in sorted(unknown))
+        raise ValueError(f"unknown config key(s): {names}; known: {', '.join(prefix + k for k in known)}")
+    kwargs = {}
+    for name, value in data.items():
+        sub = _NESTED.get(known[name].name) if cls is RunConfig else None
+        kwargs[name] = _build(sub, value, f"{prefix}{name}.") if sub else value
+    obj = cls(**kwargs)
+    defaults = cls()
+    for name in kwargs:  # type check against the default (ints are accepted for floats)
+        default, value = getattr(defaults, name), getattr(obj, name)
+        if default is None or dataclasses.is_dataclass(default):
+            continue
+        ok = isinstance(value, type(default)) or (isinstance(default, float) and isinstance(value, int))
+        if isinstance(value, bool) and not isinstance(default, bool):
+            ok = False
+        if not ok:
+            raise ValueError(
+                f"config key {prefix}{name} must be {type(default).__name__}, got {value!r} ({type(value).__name__})"
+            )
+    return obj
+
+
+_NESTED = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "run": RunOptions}
+
+
+def set_key(data: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set ``a.b = value`` in a nested dict (used by sweeps and CLI overrides)."""
+    *parents, leaf = dotted.split(".")
+    for p in parents:
+        data = data.setdefault(p, {})
+    data[leaf] = value

@@ -1,0 +1,131 @@
+"""DQN (Mnih et al., 2015) with PVP as a small extension (paper Eq. 4, appendix F, MiniGrid).
+
+Loss for one batch::
+
+    J_TD = mean[ m · (Q(s, a) − y)² ],   y = r + γ (1 − done) max_a' Q̂(s', a')
+    J_PV = mean[ I · ((Q(s, a_h) − B)² + (Q(s, a_n) + B)²) ]          (PVP, Eq. 3)
+    J_CQL = mean[ I · (Q(s, a_n) − Q(s, a_h)) ]                       ("PVP w/ CQL", §4.2)
+
+with r = 0 unless the variant uses the task reward and ``m = 1 − takeover_start`` if
+``stop_td_at_takeover_start`` (off by default for DQN). The novice is ``argmax_a Q(s, a)``
+(no ε-greedy for PVP); the DQN baseline explores ε-greedily with a linear schedule. The target
+network moves by polyak averaging once per environment step (τ = 0.005, interval 1).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import torch
+
+from pvp_hitl.algos import Variant
+from pvp_hitl.buffers import Batch
+from pvp_hitl.config import LearnerConfig
+from pvp_hitl.networks import MiniGridCNN, polyak
+
+
+class DQNLearner:
+    """The one DQN learner; ``variant`` switches PVP's terms on and off.
+
+    Args:
+        obs_shape: the (7, 7, 3) MiniGrid map shape.
+        n_actions: number of discrete actions.
+        cfg: resolved hyper-parameters.
+        variant: the algorithm's flags (see :mod:`pvp_hitl.algos`).
+        seed: seeds the initial weights and the exploration.
+        total_steps: the run's length (for the ε-greedy schedule).
+    """
+
+    def __init__(
+        self, obs_shape: tuple[int, ...], n_actions: int, cfg: LearnerConfig, variant: Variant, seed: int,
+        total_steps: int,
+    ) -> None:
+        torch.manual_seed(seed)
+        self.cfg, self.variant = cfg, variant
+        self.q = MiniGridCNN(n_actions, tuple(obs_shape))
+        self.q_target = copy.deepcopy(self.q).requires_grad_(False)
+        self.opt = torch.optim.Adam(self.q.parameters(), lr=cfg.lr, foreach=True)
+        self.generator = torch.Generator().manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        self.n_actions = n_actions
+        self.total_steps = total_steps
+        self.n_updates = 0
+        self.nonfinite = torch.zeros((), dtype=torch.bool)
+
+    # -- acting -----------------------------------------------------------------------------------
+    def epsilon(self, step: int) -> float:
+        """The ε-greedy probability at ``step`` (linear over ``exploration_fraction`` of the run)."""
+        cfg = self.cfg
+        frac = min(step / max(cfg.exploration_fraction * self.total_steps, 1), 1.0)
+        return cfg.exploration_initial_eps + frac * (cfg.exploration_final_eps - cfg.exploration_initial_eps)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, *, explore: bool, step: int) -> int:
+        if explore and self.rng.random() < self.epsilon(step):
+            return int(self.rng.integers(self.n_actions))
+        return int(self.q(torch.from_numpy(np.ascontiguousarray(obs))[None]).argmax(dim=1)[0])
+
+    # -- learning ---------------------------------------------------------------------------------
+    def loss(self, b: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """J = J_TD + pv_coefficient · (J_PV or J_CQL)."""
+        cfg, v = self.cfg, self.variant
+        q_all = self.q(b.obs)  # (B, n_actions)
+        terms = {}
+        loss = torch.zeros(())
+        if v.td:
+            with torch.no_grad():
+                next_q = self.q_target(b.next_obs).max(dim=1).values
+                reward = b.reward if v.reward else torch.zeros_like(b.reward)
+                target = reward + cfg.gamma * (1 - b.done) * next_q
+            q_behavior = q_all.gather(1, b.action[:, None]).squeeze(1)
+            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else torch.ones_like(b.takeover_start)
+            terms["td"] = (mask * (q_behavior - target)).pow(2).mean()
+            loss = loss + terms["td"]
+        if v.proxy is not None:
+            q_human = q_all.gather(1, b.action_human[:, None]).squeeze(1)
+            q_novice = q_all.gather(1, b.action_novice[:, None]).squeeze(1)
+            if v.proxy == "pv":
+                bound = cfg.q_value_bound
+                per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
+            else:
+                per_step = q_novice - q_human
+            terms[v.proxy] = (b.intervene * per_step).mean()
+            loss = loss + cfg.pv_coefficient * terms[v.proxy]
+        return loss, terms
+
+    def update(self, b: Batch) -> dict[str, torch.Tensor]:
+        loss, terms = self.loss(b)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.n_updates += 1
+        self.nonfinite |= ~torch.isfinite(loss)
+        terms["loss"] = loss.detach()
+        return terms
+
+    def end_of_step(self) -> None:
+        """Called once per environment step after its gradient steps: move the target network."""
+        polyak(self.q, self.q_target, self.cfg.tau)
+
+    @torch.no_grad()
+    def q_values(self, b: Batch) -> tuple[float, float]:
+        """Mean proxy Q of the behaviour and of the novice actions on a batch."""
+        q_all = self.q(b.obs)
+        return (float(q_all.gather(1, b.action[:, None]).mean()),
+                float(q_all.gather(1, b.action_novice[:, None]).mean()))
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"q": self.q.state_dict(), "q_target": self.q_target.state_dict(), "opt": self.opt.state_dict(),
+                "generator": self.generator.get_state(), "n_updates": self.n_updates}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.q.load_state_dict(state["q"])
+        self.q_target.load_state_dict(state["q_target"])
+        self.opt.load_state_dict(state["opt"])
+        self.generator.set_state(state["generator"])
+        self.n_updates = int(state["n_updates"])
+
+    def weights(self) -> dict[str, torch.Tensor]:
+        return {f"q.{k}": v for k, v in self.q.state_dict().items()}

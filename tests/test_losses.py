@@ -1,0 +1,131 @@
+"""The learners' losses against hand-computed values on a tiny batch (paper Eq. 3-4, §4.2)."""
+
+import numpy as np
+import pytest
+import torch
+
+from pvp_hitl.algos import resolve_learner_config, variant
+from pvp_hitl.buffers import Batch
+from pvp_hitl.config import LearnerConfig
+from pvp_hitl.dqn import DQNLearner
+from pvp_hitl.td3 import TD3Learner
+
+GAMMA = 0.9
+
+
+def _td3(algo, **overrides):
+    v = variant(algo, discrete=False)
+    cfg = resolve_learner_config(LearnerConfig(hidden=[], gamma=GAMMA, target_policy_noise=0.0, **overrides), v)
+    learner = TD3Learner(obs_dim=2, act_dim=1, cfg=cfg, variant=v, seed=0)
+    # linear critics Q_i(s, a) = w_i · [s, a] + b_i, and a linear-tanh actor
+    with torch.no_grad():
+        layer = learner.critic.layers[0]
+        layer.weight.copy_(torch.tensor([[[1.0], [0.0], [2.0]], [[0.0], [1.0], [-1.0]]]))
+        layer.bias.copy_(torch.tensor([[[0.5]], [[0.0]]]))
+        learner.critic_target.load_state_dict(learner.critic.state_dict())
+        learner.actor_target.net[0].weight.zero_()
+        learner.actor_target.net[0].bias.fill_(0.0)  # μ̂(s') = tanh(0) = 0
+    return learner
+
+
+def _continuous_batch():
+    return Batch(
+        obs=torch.tensor([[1.0, 0.0], [0.0, 1.0]]),
+        next_obs=torch.tensor([[0.0, 0.0], [1.0, 1.0]]),
+        action_novice=torch.tensor([[0.5], [-0.5]]),
+        action_human=torch.tensor([[-0.5], [0.25]]),
+        action=torch.tensor([[-0.5], [-0.5]]),  # step 0 taken over (a = a_h), step 1 not (a = a_n)
+        reward=torch.tensor([3.0, 5.0]),
+        done=torch.tensor([0.0, 1.0]),
+        intervene=torch.tensor([1.0, 0.0]),
+        takeover_start=torch.tensor([1.0, 0.0]),
+    )
+
+
+def _q(s, a):
+    """The two linear critics by hand: Q1 = s0 + 2a + 0.5, Q2 = s1 - a."""
+    return np.array([s[0] + 2 * a + 0.5, s[1] - a])
+
+
+def test_td3_pv_and_masked_td_losses_match_hand_computation():
+    learner = _td3("pvp")
+    b = _continuous_batch()
+    _, terms = learner.critic_loss(b)
+    s, s2 = b.obs.numpy(), b.next_obs.numpy()
+    a, ah, an = b.action.numpy()[:, 0], b.action_human.numpy()[:, 0], b.action_novice.numpy()[:, 0]
+    # reward-free target with μ̂(s') = 0: y = γ (1 - done) min_i Q̂_i(s', 0)
+    y = [GAMMA * (1 - d) * _q(s2[i], 0.0).min() for i, d in enumerate([0.0, 1.0])]
+    mask = [0.0, 1.0]  # TD masked at the takeover start
+    td = sum(0.5 * np.mean([(mask[i] * (_q(s[i], a[i])[k] - y[i])) ** 2 for i in range(2)]) for k in range(2))
+    pv = sum(np.mean([[1.0, 0.0][i] * ((_q(s[i], ah[i])[k] - 1) ** 2 + (_q(s[i], an[i])[k] + 1) ** 2)
+                      for i in range(2)]) for k in range(2))
+    assert terms["td"].item() == pytest.approx(td, rel=1e-6)
+    assert terms["pv"].item() == pytest.approx(pv, rel=1e-6)
+
+
+def test_td3_unmasked_td_with_reward_matches_hand_computation():
+    learner = _td3("pvp-reward", stop_td_at_takeover_start=False)
+    b = _continuous_batch()
+    _, terms = learner.critic_loss(b)
+    s, s2, a = b.obs.numpy(), b.next_obs.numpy(), b.action.numpy()[:, 0]
+    y = [3.0 + GAMMA * _q(s2[0], 0.0).min(), 5.0]
+    td = sum(0.5 * np.mean([(_q(s[i], a[i])[k] - y[i]) ** 2 for i in range(2)]) for k in range(2))
+    assert terms["td"].item() == pytest.approx(td, rel=1e-6)
+
+
+def test_td3_cql_objective_matches_hand_computation():
+    learner = _td3("pvp-cql")
+    b = _continuous_batch()
+    _, terms = learner.critic_loss(b)
+    s, ah, an = b.obs.numpy(), b.action_human.numpy()[:, 0], b.action_novice.numpy()[:, 0]
+    cql = sum(np.mean([[1.0, 0.0][i] * (_q(s[i], an[i])[k] - _q(s[i], ah[i])[k]) for i in range(2)])
+              for k in range(2))
+    assert terms["cql"].item() == pytest.approx(cql, rel=1e-6)
+    assert "pv" not in terms
+
+
+def test_pvp_without_td_has_no_td_term():
+    _, terms = _td3("pvp-no-td").critic_loss(_continuous_batch())
+    assert set(terms) == {"pv"}
+
+
+def _dqn(algo, **overrides):
+    v = variant(algo, discrete=True)
+    cfg = resolve_learner_config(LearnerConfig(gamma=GAMMA, **overrides), v)
+    learner = DQNLearner((7, 7, 3), 3, cfg, v, seed=0, total_steps=100)
+    with torch.no_grad():  # Q(s, ·) = the head's bias, whatever the state
+        learner.q.head.weight.zero_()
+        learner.q.head.bias.copy_(torch.tensor([0.5, -1.0, 2.0]))
+        learner.q_target.load_state_dict(learner.q.state_dict())
+        learner.q_target.head.bias.copy_(torch.tensor([1.0, 0.0, 3.0]))
+    return learner
+
+
+def _discrete_batch():
+    zeros = torch.zeros((2, 7, 7, 3), dtype=torch.uint8)
+    return Batch(obs=zeros, next_obs=zeros, action_novice=torch.tensor([2, 1]), action_human=torch.tensor([0, 1]),
+                 action=torch.tensor([0, 1]), reward=torch.tensor([1.0, 2.0]), done=torch.tensor([0.0, 1.0]),
+                 intervene=torch.tensor([1.0, 0.0]), takeover_start=torch.tensor([1.0, 0.0]))
+
+
+def test_dqn_pv_and_td_losses_match_hand_computation():
+    q = np.array([0.5, -1.0, 2.0])
+    terms = _dqn("pvp").loss(_discrete_batch())[1]
+    y = np.array([GAMMA * 3.0, 0.0])  # reward-free, max of the target Q, no bootstrap after done
+    assert terms["td"].item() == pytest.approx(np.mean((q[[0, 1]] - y) ** 2))
+    assert terms["pv"].item() == pytest.approx(np.mean([(q[0] - 1) ** 2 + (q[2] + 1) ** 2, 0.0]))
+
+
+def test_dqn_td_stop_mask_and_cql_match_hand_computation():
+    q = np.array([0.5, -1.0, 2.0])
+    terms = _dqn("pvp-cql", stop_td_at_takeover_start=True).loss(_discrete_batch())[1]
+    assert terms["td"].item() == pytest.approx(np.mean([0.0, (q[1] - 0.0) ** 2]))
+    assert terms["cql"].item() == pytest.approx(np.mean([q[2] - q[0], 0.0]))
+
+
+def test_dqn_baseline_uses_the_task_reward_and_no_proxy_term():
+    q = np.array([0.5, -1.0, 2.0])
+    terms = _dqn("dqn").loss(_discrete_batch())[1]
+    y = np.array([1.0 + GAMMA * 3.0, 2.0])
+    assert set(terms) == {"td"}
+    assert terms["td"].item() == pytest.approx(np.mean((q[[0, 1]] - y) ** 2))

@@ -1,0 +1,210 @@
+"""The training loop: reward-freeness, determinism, resume after SIGKILL, run files, bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from pvp_hitl.checkpoint import load_checkpoint
+from pvp_hitl.config import RunConfig
+from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+from pvp_hitl.train import TIMING_KEYS, NonFiniteLoss, main, resume, train
+
+
+def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:
+    data = {
+        "task": task, "algo": algo, "steps": steps, "seed": 0,
+        "human": {"epsilon": 0.0, "kappa": 0.0},
+        "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 2, "buffer_size": 5000},
+        "eval": {"every": 150, "episodes": 3},
+        "run": {"checkpoint_every": 100, "progress": False},
+    }
+    for key, value in overrides.items():
+        data[key] = {**data.get(key, {}), **value} if isinstance(value, dict) else value
+    return RunConfig.from_dict(data)
+
+
+class NoisyRewardEmpty(EmptyRandom6x6):
+    """minigrid-empty whose task reward is replaced by noise."""
+
+    def _step(self, action):
+        obs, _, terminated, truncated, info = super()._step(action)
+        return obs, float(np.random.default_rng().normal()), terminated, truncated, info
+
+
+def _weights(run_dir):
+    return torch.load(run_dir / "weights.pt", weights_only=True)
+
+
+def _same_weights(a, b):
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize("algo, reward_free", [("pvp", True), ("dqn", False)])
+def test_replacing_the_task_reward_by_noise_changes_only_reward_using_learners(tmp_path, algo, reward_free):
+    train(small(algo), tmp_path / "plain")
+    train(small(algo), tmp_path / "noisy", task=NoisyRewardEmpty())
+    assert _same_weights(_weights(tmp_path / "plain"), _weights(tmp_path / "noisy")) == reward_free
+
+
+def test_same_seed_gives_identical_summary_and_weights(tmp_path):
+    a = train(small(), tmp_path / "a")
+    b = train(small(), tmp_path / "b")
+    drop = lambda s: {k: v for k, v in s.items() if k not in TIMING_KEYS}  # noqa: E731
+    assert drop(a) == drop(b)
+    assert _same_weights(_weights(tmp_path / "a"), _weights(tmp_path / "b"))
+    c = train(small(seed=1), tmp_path / "c")
+    assert not _same_weights(_weights(tmp_path / "a"), _weights(tmp_path / "c"))
+    assert drop(c) != drop(a)
+
+
+def test_run_directory_holds_config_steps_eval_and_summary(tmp_path):
+    summary = train(small(steps=320), tmp_path / "run")
+    run = tmp_path / "run"
+    cfg = RunConfig.load(run / "config.toml")
+    assert cfg.learner.gamma == 0.99 and cfg.learner.stop_td_at_takeover_start is False  # resolved
+    steps = pd.read_csv(run / "steps.csv")
+    assert list(steps.step) == list(range(320))
+    for col in ("episode", "t", "intervene", "takeover_start", "violation_novice", "violation_human",
+                "violation_behavior", "reward", "cost", "terminated", "truncated", "action_novice"):
+        assert col in steps.columns
+    evals = pd.read_csv(run / "eval.csv")
+    assert list(evals.step) == [150, 300, 320]
+    for key in ("total_steps", "human_steps", "intervention_rate", "total_safety_cost", "final_eval",
+                "best_eval", "steps_per_second"):
+        assert key in summary
+    assert summary["human_steps"] == steps.intervene.sum()
+    assert json.loads((run / "summary.json").read_text()) == summary
+
+
+def _cli(run_dir, steps, extra=()):
+    return [sys.executable, "-m", "pvp_hitl.cli", "train", "--task", "minigrid-empty", "--algo", "pvp",
+            "--steps", str(steps), "--seed", "3", "--out", str(run_dir), "--eval-every", "400",
+            "--eval-episodes", "2", "--no-progress", *extra]
+
+
+def test_a_run_killed_with_sigkill_resumes_to_the_uninterrupted_result(tmp_path):
+    cfg_file = tmp_path / "cfg.toml"
+    cfg_file.write_text('[learner]\nbatch_size = 32\ngradient_steps = 2\nlearning_starts = 20\n'
+                        '[run]\ncheckpoint_every = 150\n')
+    steps = 1200
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    subprocess.run(_cli(full, steps, ["--config", str(cfg_file)]), check=True, capture_output=True)
+    proc = subprocess.Popen(_cli(killed, steps, ["--config", str(cfg_file)]), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # wait for a checkpoint and a few more logged steps, then kill
+        if (killed / "checkpoint.pt").exists() and (killed / "steps.csv").stat().st_size > 30_000:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "summary.json").exists(), "the run finished before it could be killed"
+    ckpt_step = json.loads(load_checkpoint(killed / "checkpoint.pt")["counters"])["step"]
+    assert 0 < ckpt_step < steps
+    subprocess.run([sys.executable, "-m", "pvp_hitl.cli", "train", "--resume", str(killed)], check=True,
+                   capture_output=True)
+    log = pd.read_csv(killed / "steps.csv")
+    assert list(log.step) == list(range(steps))  # every step exactly once
+    pd.testing.assert_frame_equal(log, pd.read_csv(full / "steps.csv"))
+    assert _same_weights(_weights(full), _weights(killed))
+    pd.testing.assert_frame_equal(pd.read_csv(killed / "eval.csv"), pd.read_csv(full / "eval.csv"))
+
+
+class NaNRewardLater(EmptyRandom6x6):
+    """minigrid-empty whose task reward turns NaN after 300 steps (poisons the DQN baseline's loss)."""
+
+    steps = 0
+
+    def _step(self, action):
+        obs, reward, terminated, truncated, info = super()._step(action)
+        NaNRewardLater.steps += 1
+        return obs, float("nan") if NaNRewardLater.steps > 300 else reward, terminated, truncated, info
+
+
+def test_nan_in_a_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path):
+    cfg = small("dqn", steps=600, run={"checkpoint_every": 50})
+    with pytest.raises(NonFiniteLoss, match="last good checkpoint"):
+        train(cfg, tmp_path / "run", task=NaNRewardLater())
+    state = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    assert 0 < json.loads(state["counters"])["step"] <= 300
+    assert all(torch.isfinite(v).all() for v in state["learner"]["q"].values())
+    assert not (tmp_path / "run" / "summary.json").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [(["--task", "minigrid-empty", "--algo", "sac", "--out", "X"], "unknown algo 'sac'; known algos: pvp"),
+     (["--task", "minigrid-empty", "--algo", "td3", "--out", "X"], "needs a continuous action space"),
+     (["--task", "minigrid-empty", "--steps", "0", "--out", "X"], "--steps must be positive"),
+     (["--task", "minigrid-mars", "--out", "X"], "unknown task 'minigrid-mars'")],
+)
+def test_bad_arguments_give_clear_errors(tmp_path, capsys, argv, message):
+    argv = [a.replace("X", str(tmp_path / "run")) for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exit_:
+        code = exit_.code
+    captured = capsys.readouterr()
+    assert code != 0
+    assert message in captured.out + captured.err
+
+
+def test_resuming_from_an_unreadable_or_mismatched_checkpoint_is_an_error(tmp_path):
+    run = tmp_path / "run"
+    train(small(steps=250), run)
+    (run / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="cannot read checkpoint"):
+        resume(run)
+    other = tmp_path / "other"
+    train(small(steps=250, seed=5), other)
+    os.replace(other / "checkpoint.pt", run / "checkpoint.pt")
+    with pytest.raises(ValueError, match="different configuration"):
+        resume(run)
+
+
+def test_a_checkpoint_cannot_carry_code(tmp_path):
+    import pickle
+
+    class Evil:
+        def __reduce__(self):
+            return (os.system, ("echo pwned",))
+
+    path = tmp_path / "checkpoint.pt"
+    path.write_bytes(pickle.dumps(Evil()))
+    with pytest.raises(ValueError, match="cannot read checkpoint"):
+        load_checkpoint(path)
+
+
+def test_starting_a_run_over_an_existing_one_is_refused(tmp_path):
+    train(small(steps=100), tmp_path / "run")
+    with pytest.raises(ValueError, match="already holds a run"):
+        train(small(steps=100), tmp_path / "run")
+
+
+def _noisy_highway():
+    """highway whose task reward is replaced by noise."""
+    from pvp_hitl.tasks.highway import Highway
+
+    class _Noisy(Highway):
+        def _step(self, action):
+            obs, _, terminated, truncated, info = super()._step(action)
+            return obs, float(np.random.default_rng().normal()), terminated, truncated, info
+
+    return _Noisy()
+
+
+@pytest.mark.parametrize("algo, reward_free", [("pvp", True), ("td3", False)])
+def test_td3_learners_on_highway_are_reward_free_only_for_pvp(tmp_path, algo, reward_free):
+    cfg = small(algo, task="highway", steps=160, learner={"batch_size": 16, "learning_starts": 20, "gradient_steps": 1,
+                                                          "hidden": [32, 32]}, eval={"every": 0, "episodes": 1})
+    train(cfg, tmp_path / "plain")
+    train(cfg, tmp_path / "noisy", task=_noisy_highway())
+    assert _same_weights(_weights(tmp_path / "plain"), _weights(tmp_path / "noisy")) == reward_free
