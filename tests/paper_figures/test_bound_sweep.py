@@ -1,0 +1,17 @@
+"""The bound-sweep figure is produced by running the code, and shows what the analysis predicts."""
+
+import pandas as pd
+
+from paper_figures import bound_sweep
+
+
+def test_bound_sweep_writes_figures_and_shows_delay_breaking_the_nominal_bound(tmp_path, monkeypatch):
+    monkeypatch.setattr(bound_sweep, "GRID", {"delay": [0, 2]})
+    paths = bound_sweep.make(tmp_path, quick=True)
+    assert (tmp_path / "bound_delay.png").stat().st_size > 10_000
+    table = pd.read_csv(tmp_path / "bound_sweep.csv")
+    assert set(paths) == {tmp_path / "bound_delay.png", tmp_path / "bound_sweep.csv"}
+    delayed = table[table.delay == 2]
+    assert not delayed.discounted_holds_params.any()  # κ = 0 nominally, but the delay lets violations through
+    assert delayed.discounted_holds_eff.all()
+    assert table[table.delay == 0].discounted_holds_params.all()
