@@ -208,3 +208,9 @@ def test_td3_learners_on_highway_are_reward_free_only_for_pvp(tmp_path, algo, re
     train(cfg, tmp_path / "plain")
     train(cfg, tmp_path / "noisy", task=_noisy_highway())
     assert _same_weights(_weights(tmp_path / "plain"), _weights(tmp_path / "noisy")) == reward_free
+
+
+def test_tensorboard_scalars_are_written_when_asked(tmp_path):
+    train(small(steps=200, run={"tensorboard": True}), tmp_path / "run")
+    events = list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
