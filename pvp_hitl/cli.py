@@ -69,6 +69,8 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "rollout": (_rollout, "roll out a fixed novice with a simulated human"),
     "train": (_lazy("pvp_hitl.train", "main"), "train a learner with a human in the loop"),
     "bound": (_lazy("analysis.cli", "bound_main"), "check the intent-violation bound on run directories"),
+    "sweep": (_lazy("pvp_hitl.sweep", "main"), "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
+    "report": (_lazy("pvp_hitl.report", "main"), "aggregate a sweep over seeds: report.csv, report.md, plots"),
 }
 
 

@@ -1,0 +1,194 @@
+"""``pvp-hitl report DIR``: one row per configuration of a sweep, mean ± std over seeds.
+
+The runs are those of the last spec run into DIR (``meta`` table of the index), the done ones are
+aggregated; a configuration is the values of every axis but ``seed`` (``task`` and ``algo`` are added
+when they are not axes). Per run:
+
+* the Table-1 metrics of :func:`analysis.metrics.training_metrics` (same definitions as the paper's
+  table): human/total data usage, intervention rate, total safety cost, test return/cost/success/route
+  completion (NaN without an evaluation);
+* the bound check of :func:`analysis.bound.check`, discounted block (the weighting the theorem is
+  about): ``S``, ``bound_params`` = (κ + εψ)/(1−γ) with the human's own ε, κ, and ``holds_params``.
+
+Columns: the configuration keys, ``n_runs`` (done), ``n_failed``, ``seeds``, ``{m}_mean`` and ``{m}_std``
+(ddof = 1, NaN for one seed) of each metric, ``holds_params_rate`` (fraction of runs with a verdict for
+which the bound held) and ``holds_params_n`` (runs with a verdict). Written to ``DIR/report.csv`` and
+``DIR/report.md``; ``--plot`` adds ``DIR/plots/``: the bound against each swept human parameter (per
+algo when algo is swept), learning curves and intervention rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pvp_hitl.sweep_backends import Index
+
+BOUND_COLUMNS = ("S", "bound_params")
+HUMAN_PARAMS = ("human.epsilon", "human.kappa", "human.delay")
+
+
+def _key(value: Any) -> Any:
+    return json.dumps(value) if isinstance(value, list | dict) else value
+
+
+def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
+    """Per run of the sweep in ``out``: status, axis values, metrics and bound; and the grouping keys."""
+    from analysis.bound import check
+    from analysis.metrics import TABLE_COLUMNS, training_metrics
+
+    out = Path(out)
+    index = Index(out / "index.sqlite", readonly=True)
+    try:
+        axes = index.meta("axes", [])
+        ids = index.meta("run_ids")
+        rows = index.rows(ids)
+    finally:
+        index.close()
+    if not rows:
+        raise ValueError(f"the sweep index in {out} holds no runs")
+    group = [k for k in ("task", "algo") if k not in axes] + [k for k in axes if k != "seed"]
+    records = []
+    for run_id, row in rows.items():
+        config, values = json.loads(row["config"]), json.loads(row["axes"])
+        rec: dict[str, Any] = {"id": run_id, "status": row["status"], "seed": config.get("seed"),
+                               "dir": str(out / "runs" / run_id)}
+        for k in group:
+            rec[k] = _key(values[k] if k in values else config.get(k))
+        if row["status"] == "done":
+            metrics = training_metrics(rec["dir"])
+            rec.update({c: metrics[c] for c in TABLE_COLUMNS})
+            rec["mismatches"] = len(metrics["mismatches"])
+            try:
+                disc = check(rec["dir"]).discounted
+            except ValueError as err:  # e.g. a log without one complete episode: no bound, the rest stands
+                rec["bound_error"] = str(err)
+            else:
+                rec["S"], rec["bound_params"] = disc.S.value, disc.bound_params.value
+                rec["holds_params"] = disc.holds_params
+        records.append(rec)
+    return pd.DataFrame(records), group
+
+
+def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
+    """One row per configuration: counts, seeds, mean and std over seeds."""
+    from analysis.metrics import TABLE_COLUMNS
+
+    metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
+    for m in (*metrics, "holds_params"):
+        if m not in df.columns:
+            df[m] = np.nan
+    keys = group or ["_all"]
+    df = df.assign(_all="all") if not group else df
+    out = []
+    for values, sub in df.groupby(keys, sort=True, dropna=False):
+        values = values if isinstance(values, tuple) else (values,)
+        done = sub[sub["status"] == "done"]
+        row: dict[str, Any] = dict(zip(keys, values, strict=True)) if group else {}
+        row.update(n_runs=len(done), n_failed=int((sub["status"] == "failed").sum()),
+                   seeds=" ".join(str(s) for s in sorted(done["seed"].tolist())))
+        for m in metrics:
+            col = pd.to_numeric(done[m], errors="coerce")
+            row[f"{m}_mean"] = col.mean() if len(col) else math.nan
+            row[f"{m}_std"] = col.std(ddof=1) if len(col) > 1 else math.nan
+        verdicts = [v for v in done["holds_params"] if isinstance(v, bool | np.bool_)]
+        row["holds_params_rate"] = float(np.mean(verdicts)) if verdicts else math.nan
+        row["holds_params_n"] = len(verdicts)
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def _cell(mean: float, std: float) -> str:
+    if not math.isfinite(mean):
+        return "–"
+    digits = ".3g" if abs(mean) < 1000 else ".0f"
+    return f"{mean:{digits}}" + (f" ± {std:{digits}}" if math.isfinite(std) else "")
+
+
+def to_markdown(table: pd.DataFrame, group: list[str]) -> str:
+    from analysis.metrics import TABLE_COLUMNS
+
+    metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
+    header = [*group, "runs", "failed", *metrics, "holds_params"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for _, r in table.iterrows():
+        holds = "–" if not r["holds_params_n"] else f"{r['holds_params_rate'] * r['holds_params_n']:.0f}/" \
+                                                      f"{r['holds_params_n']}"
+        cells = [str(r[k]) for k in group] + [str(r["n_runs"]), str(r["n_failed"])]
+        cells += [_cell(r[f"{m}_mean"], r[f"{m}_std"]) for m in metrics] + [holds]
+        lines.append("| " + " | ".join(cells) + " |")
+    note = ("Mean ± std (ddof = 1) over seeds of the done runs. Metrics: analysis.metrics.training_metrics; "
+            "S, bound_params = (κ + εψ)/(1−γ) and holds_params (runs where it held / runs with a verdict): "
+            "analysis.bound.check, discounted weighting.")
+    return "\n".join(["# Sweep report", "", *lines, "", note, ""])
+
+
+def plots(df: pd.DataFrame, group: list[str], out: Path) -> list[Path]:
+    """The analysis package's standard figures for the done runs, in ``out/plots``.
+
+    A figure that cannot be drawn (e.g. no evaluation to draw learning curves from) is skipped with a
+    warning on stderr; the others are still drawn.
+    """
+    from analysis.plots import plot_bound_sweep, plot_intervention_rate, plot_learning_curves
+
+    done = df[(df["status"] == "done") & df["S"].notna()] if "S" in df.columns else df.iloc[:0]
+    if done.empty:
+        return []
+    dirs = done["dir"].tolist()
+    by = "algo" if "algo" in group and done["algo"].nunique() > 1 else None
+    leaf = next((a.split(".")[1] for a in group if a.startswith("human.")), None)
+    curve_group = by or ("algo" if leaf is None else leaf)
+    jobs = []
+    for axis in (a for a in HUMAN_PARAMS if a in group):
+        x = axis.split(".")[1]
+        for algo in ([None] if by is None else sorted(done["algo"].unique())):
+            sel = dirs if algo is None else done.loc[done["algo"] == algo, "dir"].tolist()
+            name = f"bound_{x}.png" if algo is None else f"bound_{x}_{algo}.png"
+            jobs.append((plot_bound_sweep, (sel, x, out / "plots" / name), {}))
+    jobs.append((plot_learning_curves, (dirs, out / "plots" / "learning_curves.png"), {"group_by": curve_group}))
+    jobs.append((plot_intervention_rate, (dirs, out / "plots" / "intervention_rate.png"),
+                 {"group_by": curve_group, "window": 50}))
+    written = []
+    for func, args, kwargs in jobs:
+        try:
+            written.append(func(*args, **kwargs))
+        except ValueError as err:
+            print(f"pvp-hitl report: skipped {Path(args[-1]).name}: {err}", file=sys.stderr)
+    return written
+
+
+def report(out: str | Path, *, plot: bool = False) -> pd.DataFrame:
+    """Aggregate the sweep in ``out``; writes ``report.csv`` and ``report.md`` (and plots); returns the table."""
+    out = Path(out)
+    df, group = run_rows(out)
+    table = aggregate(df, group)
+    table.to_csv(out / "report.csv", index=False)
+    (out / "report.md").write_text(to_markdown(table, group))
+    if plot:
+        plots(df, group, out)
+    return table
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="pvp-hitl report", description="Aggregate a sweep over seeds.")
+    p.add_argument("dir", help="the sweep directory (with index.sqlite)")
+    p.add_argument("--plot", action="store_true", help="also draw the standard figures into DIR/plots/")
+    args = p.parse_args(argv)
+    try:
+        table = report(args.dir, plot=args.plot)
+    except ValueError as err:
+        print(f"pvp-hitl report: error: {err}", file=sys.stderr)
+        return 2
+    print((Path(args.dir) / "report.md").read_text())
+    print(f"{len(table)} configurations; wrote {Path(args.dir) / 'report.csv'}")
+    return 0
+
+
+__all__ = ["aggregate", "main", "plots", "report", "run_rows", "to_markdown"]

@@ -1,0 +1,324 @@
+"""Where the runs of a sweep execute (a local process pool or Ray, :func:`execute` for one run) and where
+their results go (:class:`Index`, ``DIR/index.sqlite``; its schema is described in :mod:`pvp_hitl.sweep`).
+
+Both backends call :func:`execute` with a task dict (``id``, ``config``, ``dir``, ``lock``, ``fresh``)
+and get back a result dict (``status`` done/failed, ``summary``, ``error``, times, ``worker``, ``mode``);
+:func:`execute` never raises for a failing run, so one failure does not stop the others. A backend
+turns a dead worker (killed, out of memory) into a result with ``crashed = True``.
+
+* ``local``: :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` context
+  (``spawn`` where there is none), the training modules preloaded in the fork server (:data:`PRELOAD`); each worker
+  process calls ``torch.set_num_threads(1)``. At most ``workers`` runs are submitted at a time, so a
+  submitted run is a running one.
+* ``ray``: ``ray.remote(num_cpus=1)`` tasks; ``address`` joins a cluster with ``ray.init(address=...)``
+  after a socket connect check (3 s) so an unreachable address fails at once instead of hanging;
+  no address starts a local instance with ``workers`` (default: all) CPUs.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import fcntl
+import json
+import multiprocessing as mp
+import os
+import shutil
+import socket
+import sqlite3
+import time
+import traceback
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+CONNECT_TIMEOUT = 3.0
+DEFAULT_RAY_PORT = 6379
+RAY_CLIENT_PORT = 10001
+STATUSES = ("pending", "running", "done", "failed")
+# imported once in the fork server, so a new worker does not pay for them (torch._dynamo: first optimizer step)
+PRELOAD = ["pvp_hitl.train", "pvp_hitl.tasks.minigrid", "pvp_hitl.tasks.highway", "torch._dynamo",
+           "pvp_hitl.sweep_backends"]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep: its id, canonical config dict and the values of the axes."""
+
+    id: str
+    config: dict[str, Any]
+    axes: dict[str, Any]
+
+
+# -- index ---------------------------------------------------------------------------------------
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    id TEXT PRIMARY KEY, config TEXT NOT NULL, axes TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('pending', 'running', 'done', 'failed')),
+    attempts INTEGER NOT NULL DEFAULT 0, started_at TEXT, ended_at TEXT, duration REAL,
+    worker TEXT, mode TEXT, error TEXT, summary TEXT);
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+"""
+
+
+def _iso(t: float | None) -> str | None:
+    return None if t is None else datetime.fromtimestamp(t, UTC).isoformat(timespec="milliseconds")
+
+
+class Index:
+    """The results index ``DIR/index.sqlite``; one writer (the driver), any number of readers."""
+
+    def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
+        path = Path(path)
+        if readonly:
+            if not path.exists():
+                raise ValueError(f"no sweep index at {path}")
+            self.db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=30)
+        else:
+            self.db = sqlite3.connect(path, isolation_level=None, timeout=30)
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=NORMAL")
+            self.db.executescript(_SCHEMA)
+        self.db.row_factory = sqlite3.Row
+
+    def close(self) -> None:
+        self.db.close()
+
+    def add(self, runs: list[Run], spec: dict[str, Any]) -> None:
+        with self.db:
+            self.db.execute("BEGIN")
+            self.db.executemany("INSERT OR IGNORE INTO runs (id, config, axes, status) VALUES (?, ?, ?, 'pending')",
+                                [(r.id, json.dumps(r.config, sort_keys=True), json.dumps(r.axes)) for r in runs])
+            for key, value in (("spec", spec), ("axes", list(spec["axes"])), ("run_ids", [r.id for r in runs])):
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, json.dumps(value)))
+
+    def start(self, run: str) -> None:
+        self.db.execute("UPDATE runs SET status = 'running', attempts = attempts + 1, started_at = ?, ended_at = NULL, "
+                        "duration = NULL, error = NULL WHERE id = ?", (_iso(time.time()), run))
+
+    def update(self, run: str, **fields: Any) -> None:
+        cols = ", ".join(f"{k} = ?" for k in fields)
+        self.db.execute(f"UPDATE runs SET {cols} WHERE id = ?", (*fields.values(), run))
+
+    def meta(self, key: str, default: Any = None) -> Any:
+        row = self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return default if row is None else json.loads(row[0])
+
+    def rows(self, ids: list[str] | None = None) -> dict[str, dict[str, Any]]:
+        rows = {r["id"]: dict(r) for r in self.db.execute("SELECT * FROM runs")}
+        return rows if ids is None else {i: rows[i] for i in ids if i in rows}
+
+    def frame(self, ids: list[str] | None = None) -> pd.DataFrame:
+        """The index as a DataFrame: one row per run, axis values as columns, summary parsed."""
+        records = []
+        for row in self.rows(ids).values():
+            axes = json.loads(row["axes"])
+            row["summary"] = json.loads(row["summary"]) if row["summary"] else None
+            row["config"] = json.loads(row["config"])
+            records.append({**row, **{k: v for k, v in axes.items() if k not in row}})
+        return pd.DataFrame(records)
+
+
+# -- execution ----------------------------------------------------------------------------------
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> list[str]:
+    """Keys of ``wanted`` whose value differs in ``saved`` (config.toml is the resolved config)."""
+    diff = []
+    for key, value in wanted.items():
+        if isinstance(value, dict):
+            diff += _same_config(saved.get(key, {}), value, f"{prefix}{key}.")
+        elif saved.get(key) != value:
+            diff.append(f"{prefix}{key}: {saved.get(key)!r} != {value!r}")
+    return diff
+
+
+def execute(task: dict[str, Any]) -> dict[str, Any]:
+    """Train, resume or pick up one run of a sweep; returns its result (never raises for the run)."""
+    start = time.time()
+    result: dict[str, Any] = {"id": task["id"], "started_at": start, "worker": f"{socket.gethostname()}:{os.getpid()}",
+                              "summary": None, "error": None, "mode": None}
+    try:
+        import torch
+
+        from pvp_hitl.config import RunConfig
+        from pvp_hitl.train import resume, train
+
+        torch.set_num_threads(1)
+        out = Path(task["dir"])
+        Path(task["lock"]).parent.mkdir(parents=True, exist_ok=True)
+        with open(task["lock"], "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # waits for a worker orphaned by a killed driver
+            if (out / "summary.json").exists() and not task["fresh"]:
+                result["summary"], result["mode"] = json.loads((out / "summary.json").read_text()), "existing"
+            else:
+                if task["fresh"] and out.exists():
+                    shutil.rmtree(out)
+                if (out / "config.toml").exists():
+                    diff = _same_config(RunConfig.load(out / "config.toml").to_dict(), task["config"])
+                    if diff:
+                        raise ValueError(f"{out} holds a run of another configuration ({'; '.join(diff)})")
+                    evals = out / "eval.csv"
+                    if evals.exists() and evals.stat().st_size == 0:  # killed before its header was flushed;
+                        evals.unlink()  # train's resume would fail on it, and it holds nothing
+                    result["summary"], result["mode"] = resume(out), "resumed"
+                else:
+                    if out.exists():  # no config.toml: nothing of a run was written yet
+                        shutil.rmtree(out)
+                    result["summary"], result["mode"] = train(RunConfig.from_dict(task["config"]), out), "trained"
+        result["status"] = "done"
+    except Exception:
+        result["status"], result["error"] = "failed", traceback.format_exc()
+    result["ended_at"] = time.time()
+    result["duration"] = result["ended_at"] - start
+    return result
+
+
+def _crashed(task_id: str, err: BaseException) -> dict[str, Any]:
+    now = time.time()
+    tb = "".join(traceback.format_exception(err))
+    return {"id": task_id, "status": "failed", "crashed": True, "ended_at": now, "summary": None,
+            "error": f"the worker running {task_id} died or could not run it:\n{tb}"}
+
+
+class LocalBackend:
+    """A process pool of ``workers`` processes (default ``os.cpu_count()``)."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or os.cpu_count() or 1
+        methods = mp.get_all_start_methods()
+        self.ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        if self.ctx.get_start_method() == "forkserver":
+            self.ctx.set_forkserver_preload(PRELOAD)
+        self.pool: cf.ProcessPoolExecutor | None = None
+
+    def submit(self, task: dict[str, Any]) -> cf.Future:
+        if self.pool is None or getattr(self.pool, "_broken", False):
+            if self.pool is not None:
+                self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=self.ctx, initializer=_init_worker)
+        return self.pool.submit(execute, task)
+
+    def wait(self, handles: list[cf.Future], timeout: float) -> list[cf.Future]:
+        done, _ = cf.wait(handles, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        return list(done)
+
+    def result(self, handle: cf.Future, task_id: str) -> dict[str, Any]:
+        try:
+            return handle.result()
+        except Exception as err:  # BrokenProcessPool: a worker died
+            return _crashed(task_id, err)
+
+    def shutdown(self, abort: bool = False) -> None:
+        """Stop the pool; ``abort`` (the driver was interrupted) also terminates the running runs."""
+        if self.pool is not None:
+            processes = list((getattr(self.pool, "_processes", None) or {}).values()) if abort else []
+            self.pool.shutdown(wait=not abort, cancel_futures=True)
+            for proc in processes:
+                proc.terminate()
+            self.pool = None
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """``(host, port)`` to check, or None for the addresses Ray resolves itself (``auto``, ``local``)."""
+    if address in ("auto", "local"):
+        return None
+    client = address.startswith("ray://")
+    rest = address.removeprefix("ray://").split("/", 1)[0]
+    host, sep, port = rest.rpartition(":")
+    if not sep or "]" in port:  # no port given
+        host, port = rest, str(RAY_CLIENT_PORT if client else DEFAULT_RAY_PORT)
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"bad Ray address {address!r}: expected host:port, ray://host:port or auto")
+    return host, int(port)
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Raise a clear error unless a TCP connection to the Ray address opens within ``timeout`` s."""
+    target = _host_port(address)
+    if target is None:
+        return
+    try:
+        with socket.create_connection(target, timeout=timeout):
+            pass
+    except OSError as err:
+        raise RuntimeError(f"cannot reach the Ray cluster at {address} ({target[0]}:{target[1]}) within "
+                           f"{timeout:g} s: {err}. Is `ray start --head` running there?") from None
+
+
+class RayBackend:
+    """Ray tasks with one CPU each, on a local instance or the cluster at ``address``."""
+
+    name = "ray"
+
+    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+        if address is not None:
+            check_reachable(address)
+        try:
+            import ray
+        except ImportError:
+            raise RuntimeError("the ray backend needs Ray: pip install 'pvp-hitl[ray]'") from None
+        self.ray = ray
+        self.started = not ray.is_initialized()
+        if self.started:
+            kwargs: dict[str, Any] = {"log_to_driver": False, "include_dashboard": False}
+            if address is None:
+                kwargs["num_cpus"] = workers or os.cpu_count() or 1
+            else:
+                kwargs["address"] = address
+            ray.init(**kwargs)
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.workers = workers or max(cpus, 1)
+        self.remote = ray.remote(num_cpus=1, max_retries=1)(execute)
+        self.outstanding: set[Any] = set()
+
+    def submit(self, task: dict[str, Any]) -> Any:
+        ref = self.remote.remote(task)
+        self.outstanding.add(ref)
+        return ref
+
+    def wait(self, handles: list[Any], timeout: float) -> list[Any]:
+        ready, rest = self.ray.wait(handles, num_returns=1, timeout=timeout)
+        if ready and rest:
+            more, _ = self.ray.wait(rest, num_returns=len(rest), timeout=0)
+            ready += more
+        return ready
+
+    def result(self, handle: Any, task_id: str) -> dict[str, Any]:
+        self.outstanding.discard(handle)
+        try:
+            return self.ray.get(handle)
+        except Exception as err:  # a worker or node died (Ray already retried once)
+            res = _crashed(task_id, err)
+            res["crashed"] = False
+            return res
+
+    def shutdown(self, abort: bool = False) -> None:
+        if abort:
+            for ref in self.outstanding:
+                self.ray.cancel(ref, force=True)
+        if self.started and self.ray.is_initialized():
+            self.ray.shutdown()
+
+
+def make_backend(name: str, workers: int | None = None, address: str | None = None) -> LocalBackend | RayBackend:
+    if name == "local":
+        return LocalBackend(workers)
+    if name == "ray":
+        return RayBackend(workers, address)
+    raise ValueError(f"unknown sweep backend {name!r}; known: local, ray")
+
+
+__all__ = ["STATUSES", "Index", "LocalBackend", "RayBackend", "Run", "check_reachable", "execute", "make_backend"]

@@ -1,0 +1,257 @@
+"""Sweeps: grid expansion and ids, local pool and Ray backends, SIGKILL + resume, failures, report, bad input."""
+
+import json
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from pvp_hitl import report as report_mod
+from pvp_hitl import sweep
+from pvp_hitl.sweep_backends import _host_port
+from pvp_hitl.train import TIMING_KEYS
+
+TINY = {
+    "task": "minigrid-empty", "steps": 150,
+    "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 1},
+    "eval": {"every": 0, "episodes": 2},
+    "run": {"progress": False, "checkpoint_every": 100},
+}
+GRID = {"human.epsilon": [0.0, 0.1], "algo": ["pvp", "dqn"], "seed": [0, 1]}
+
+
+def spec(axes, exclude=(), **base):
+    return {"base": {**TINY, **base}, "axes": axes, "exclude": list(exclude)}
+
+
+def toml_spec(path, axes, **base):
+    b = {**TINY, **base}
+    lines = ["[base]"] + [f"{k} = {json.dumps(v)}" for k, v in b.items() if not isinstance(v, dict)]
+    for table in ("learner", "eval", "run"):
+        lines += [f"[base.{table}]"] + [f"{k} = {json.dumps(v)}" for k, v in b[table].items()]
+    lines += ["[axes]"] + [f'"{k}" = {json.dumps(v)}' for k, v in axes.items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def rows(out):
+    db = sqlite3.connect(f"file:{out / 'index.sqlite'}?mode=ro", uri=True)
+    db.row_factory = sqlite3.Row
+    try:
+        return {r["id"]: dict(r) for r in db.execute("SELECT * FROM runs")}
+    finally:
+        db.close()
+
+
+def steps_logged(run_dir):
+    return list(pd.read_csv(run_dir / "steps.csv").step)
+
+
+def drop_timing(summary):
+    return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    out = tmp_path_factory.mktemp("grid")
+    df = sweep.run(spec(GRID), out, workers=2, progress=False)
+    return out, df
+
+
+# -- spec and ids ---------------------------------------------------------------------------------
+
+
+def test_expand_gives_the_grid_with_readable_stable_ids_and_exclude_rules():
+    runs = sweep.expand(spec(GRID, exclude=[{"algo": "dqn", "human.epsilon": 0.1}]))
+    assert len(runs) == 6 and len({r.id for r in runs}) == 6
+    assert not any(r.config["algo"] == "dqn" and r.config["human"]["epsilon"] == 0.1 for r in runs)
+    first = runs[0]
+    assert first.id.startswith("pvp-minigrid-empty-eps0-s0-") and len(first.id.rsplit("-", 1)[1]) == 8
+    assert sweep.expand(spec(GRID))[0].id == first.id  # stable
+    # 0 and 0.0 are the same run; any other change of the config is another id
+    assert sweep.expand(spec({"human.epsilon": [0]}))[0].id == sweep.expand(spec({"human.epsilon": [0.0]}))[0].id
+    assert sweep.expand(spec({"seed": [0]}, steps=151))[0].id != sweep.expand(spec({"seed": [0]}))[0].id
+    # an exclude value list matches any of its elements; a whole-grid exclusion is an error
+    assert len(sweep.expand(spec(GRID, exclude=[{"algo": ["dqn", "pvp"], "seed": 1}]))) == 4
+    with pytest.raises(sweep.SpecError, match="no runs"):
+        sweep.expand(spec({"seed": [0]}, exclude=[{"algo": "pvp"}]))
+
+
+def test_address_parsing():
+    assert _host_port("127.0.0.1:6380") == ("127.0.0.1", 6380)
+    assert _host_port("ray://head.example:10002") == ("head.example", 10002)
+    assert _host_port("ray://head") == ("head", 10001)
+    assert _host_port("[::1]:6379") == ("::1", 6379)
+    assert _host_port("auto") is None
+    with pytest.raises(ValueError, match="bad Ray address"):
+        _host_port("head:port")
+
+
+def _closed_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("bad, kwargs, match", [
+    (spec({"seed": [0]}, human={"epsilom": 0.1}), {}, r"\[base\].*human\.epsilom"),
+    (spec({"human.epsilom": [0.1]}), {}, r"unknown config key 'human\.epsilom'"),
+    (spec({"human.epsilon": []}), {}, r"human\.epsilon is empty"),
+    (spec({"steps": ["ten"]}), {}, r"steps = 'ten'.*must be int"),
+    (spec({"steps": 10}), {}, r"give a list"),
+    ({"base": TINY, "axis": {"seed": [0]}}, {}, r"unknown sweep spec key.*axis"),
+    (spec({"seed": [0]}, exclude=[{"algoo": "dqn"}]), {}, r"\[\[exclude\]\].*algoo"),
+    (spec({"seed": [0]}), {"backend": "ray", "address": f"127.0.0.1:{_closed_port()}"}, r"cannot reach the Ray"),
+    (spec({"seed": [0]}), {"backend": "slurm"}, r"unknown sweep backend"),
+    (spec({"seed": [0]}), {"workers": 0}, r"workers must be a positive"),
+])
+def test_bad_input_fails_before_any_run(tmp_path, bad, kwargs, match):
+    start = time.time()
+    with pytest.raises((ValueError, RuntimeError), match=match):
+        sweep.run(bad, tmp_path / "out", progress=False, **kwargs)
+    assert time.time() - start < 10
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_reports_a_bad_spec_with_exit_code_2(tmp_path, capsys):
+    path = tmp_path / "spec.toml"
+    toml_spec(path, {"human.epsilom": [0.1]})
+    assert sweep.main([str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "human.epsilom" in capsys.readouterr().err
+
+
+# -- local pool -----------------------------------------------------------------------------------
+
+
+def test_a_2x2x2_sweep_completes_with_8_distinct_done_runs(grid):
+    out, df = grid
+    assert len(df) == 8 and df["id"].nunique() == 8 and set(df["status"]) == {"done"}
+    index = rows(out)
+    assert len(index) == 8 and all(r["status"] == "done" and r["attempts"] == 1 for r in index.values())
+    for run_id, r in index.items():
+        run_dir = out / "runs" / run_id
+        assert json.loads(r["summary"]) == json.loads((run_dir / "summary.json").read_text())
+        assert steps_logged(run_dir) == list(range(150))
+        assert r["duration"] > 0 and r["started_at"] < r["ended_at"] and r["error"] is None
+    assert {(c["algo"], c["human"]["epsilon"], c["seed"]) for c in df["config"]} == {
+        (a, e, s) for a in GRID["algo"] for e in GRID["human.epsilon"] for s in GRID["seed"]}
+
+
+def test_rerunning_a_finished_sweep_skips_every_run(grid):
+    out, _ = grid
+    mtimes = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/summary.json")}
+    df = sweep.run(spec(GRID), out, workers=2, progress=False)
+    assert set(df["status"]) == {"done"} and set(df["attempts"]) == {1}
+    assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
+
+
+def test_report_aggregates_over_seeds(grid):
+    out, _ = grid
+    table = report_mod.report(out, plot=True)
+    assert len(table) == 4 and set(table["n_runs"]) == {2} and set(table["seeds"]) == {"0 1"}
+    assert {"human.epsilon", "algo", "task"} <= set(table.columns) and "seed" not in table.columns
+    for col in ("intervention_rate_mean", "intervention_rate_std", "test_success_rate_mean", "S_mean",
+                "bound_params_mean", "holds_params_rate"):
+        assert col in table.columns
+    pvp = table[(table["algo"] == "pvp") & (table["human.epsilon"] == 0.1)].iloc[0]
+    from analysis.metrics import training_metrics
+
+    rates = [training_metrics(out / "runs" / r.id)["intervention_rate"] for r in sweep.expand(spec(GRID))
+             if r.config["algo"] == "pvp" and r.config["human"]["epsilon"] == 0.1]
+    assert pvp["intervention_rate_mean"] == pytest.approx(sum(rates) / 2)
+    assert pd.read_csv(out / "report.csv").shape[0] == 4
+    assert "± " in (out / "report.md").read_text()
+    assert {p.name for p in (out / "plots").glob("*.png")} >= {"bound_epsilon_pvp.png", "learning_curves.png"}
+
+
+def test_a_failing_run_is_recorded_with_its_traceback_and_retried_only_when_asked(tmp_path):
+    out = tmp_path / "out"
+    df = sweep.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
+    status = dict(zip(df["human.epsilon"], df["status"], strict=True))
+    assert status == {0.0: "done", 2.0: "failed"}
+    bad = df[df["status"] == "failed"].iloc[0]
+    assert "Traceback" in bad["error"] and "epsilon" in bad["error"] and bad["attempts"] == 1
+    df = sweep.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
+    assert sorted(df["attempts"]) == [1, 1]  # nothing re-run
+    df = sweep.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False, retry_failed=True)
+    by_eps = {r["human.epsilon"]: r for _, r in df.iterrows()}
+    assert by_eps[2.0]["attempts"] == 2 and by_eps[2.0]["status"] == "failed" and "epsilon" in by_eps[2.0]["error"]
+    assert by_eps[0.0]["attempts"] == 1
+
+
+def test_an_unrecorded_finish_is_marked_done_and_a_partial_run_is_resumed(tmp_path):
+    out = tmp_path / "out"
+    s = spec({"seed": [0, 1]}, steps=200)
+    sweep.run(s, out, workers=2, progress=False)
+    (first, second), db = sorted(rows(out)), sqlite3.connect(out / "index.sqlite")
+    # first: finished but the driver died before recording it; second: killed after a checkpoint
+    db.execute("UPDATE runs SET status = 'running', summary = NULL")
+    db.commit()
+    db.close()
+    (out / "runs" / second / "summary.json").unlink()
+    assert (out / "runs" / second / "checkpoint.pt").exists()
+    df = sweep.run(s, out, workers=2, progress=False).set_index("id")
+    assert set(df["status"]) == {"done"}
+    assert df.loc[first, "attempts"] == 1 and json.loads(rows(out)[first]["summary"])["total_steps"] == 200
+    assert df.loc[second, "attempts"] == 2 and df.loc[second, "mode"] == "resumed"
+    assert steps_logged(out / "runs" / second) == list(range(200))
+
+
+def test_sigkill_of_the_driver_then_rerun_completes_every_run_exactly_once(tmp_path):
+    path = toml_spec(tmp_path / "spec.toml", GRID, steps=200)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pvp_hitl.cli", "sweep", str(path), "--out", str(out), "--workers", "2",
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline, done_at_kill = time.time() + 150, {}
+    try:
+        while time.time() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            try:
+                index = rows(out)
+            except sqlite3.Error:
+                continue
+            done = {i for i, r in index.items() if r["status"] == "done"}
+            running = [i for i, r in index.items() if r["status"] == "running"]
+            partial = any((out / "runs" / i / "checkpoint.pt").exists() for i in running)
+            if 1 <= len(done) < 8 and (partial or len(done) >= 4):
+                done_at_kill = {i: (out / "runs" / i / "summary.json").stat().st_mtime_ns for i in done}
+                break
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert 1 <= len(done_at_kill) < 8, "the sweep was not caught mid-way"
+    assert any(r["status"] != "done" for r in rows(out).values())
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    index = rows(out)
+    assert len(index) == 8 and all(r["status"] == "done" for r in index.values())
+    for run_id in index:
+        assert steps_logged(out / "runs" / run_id) == list(range(200))  # each step once
+    for run_id, mtime in done_at_kill.items():  # not re-run
+        assert index[run_id]["attempts"] == 1
+        assert (out / "runs" / run_id / "summary.json").stat().st_mtime_ns == mtime
+
+
+# -- Ray ------------------------------------------------------------------------------------------
+
+
+def test_ray_backend_gives_the_same_results_as_the_local_pool(grid, tmp_path):
+    ray = pytest.importorskip("ray")
+    out_local, local = grid
+    part = {"human.epsilon": [0.1], "algo": ["pvp", "dqn"], "seed": [1]}
+    try:
+        df = sweep.run(spec(part), tmp_path / "ray", backend="ray", workers=2, progress=False)
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+    assert len(df) == 2 and set(df["status"]) == {"done"}
+    expected = local.set_index("id")["summary"]
+    for _, r in df.iterrows():
+        assert drop_timing(r["summary"]) == drop_timing(expected[r["id"]])
+        assert steps_logged(tmp_path / "ray" / "runs" / r["id"]) == list(range(150))
