@@ -6,6 +6,7 @@ Known ids (see each module for its configuration and seeds):
 * ``minigrid-tworoom``   MiniGrid-MultiRoom-N2-S4
 * ``minigrid-fourroom``  MiniGrid-MultiRoom-N4-S5-v1 (the fixed four-room version)
 * ``highway``            highway-env, continuous steering + acceleration
+* ``metadrive``          MetaDrive safety benchmark (SafeMetaDriveEnv); needs the ``[metadrive]`` extra
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "minigrid-tworoom": ("pvp_hitl.tasks.minigrid", "TwoRoom"),
     "minigrid-fourroom": ("pvp_hitl.tasks.minigrid", "FourRoom"),
     "highway": ("pvp_hitl.tasks.highway", "Highway"),
+    "metadrive": ("pvp_hitl.tasks.metadrive", "MetaDrive"),
 }
 
 

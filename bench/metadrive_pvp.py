@@ -1,0 +1,85 @@
+"""Benchmark: PVP with a perfect simulated human on MetaDrive for the paper's 40K steps, beside Table 1.
+
+Trains with :func:`pvp_hitl.train.train` (PVP-TD3, appendix F's hyper-parameters, a perfect simulated
+human: epsilon = kappa = delay = 0, release after 1 acceptable step) into ``bench/results/metadrive-pvp``
+(resumed with :func:`pvp_hitl.train.resume` when that directory already holds an unfinished run), then
+prints the test success rate (the novice alone on the 50 test scenes), the human data usage (human steps
+and rate), the total safety cost during training, and the paper's PVP row (MetaDrive-Keyboard, a real
+human): 0.857 success, 14.6K (0.37) human steps, 76.8 total cost. Also reports the bound check
+(:func:`analysis.bound.check`).
+
+Runs offline (``PVP_HITL_METADRIVE_OFFLINE=1`` is set unless already set). Slow: on the 2-core dev machine
+about an hour; run it under ``nice`` in the background.
+
+    python bench/metadrive_pvp.py [--steps 40000] [--out bench/results/metadrive-pvp] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = {"success_rate": 0.857, "human_steps": 14_600, "intervention_rate": 0.37, "total_safety_cost": 76.8}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=40_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=str(ROOT / "bench" / "results" / "metadrive-pvp"))
+    parser.add_argument("--eval-every", type=int, default=20_000, help="evaluate every N steps (0: only at the end)")
+    parser.add_argument("--eval-episodes", type=int, default=50)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
+    sys.path.insert(0, str(ROOT))
+    from pvp_hitl.config import RunConfig
+    from pvp_hitl.train import resume, train
+
+    out = Path(args.out)
+    if (out / "summary.json").exists():
+        summary = json.loads((out / "summary.json").read_text())
+    elif (out / "config.toml").exists():
+        print(f"resuming the run in {out}", flush=True)
+        summary = resume(out)
+    else:
+        cfg = RunConfig.from_dict({
+            "task": "metadrive", "algo": "pvp", "steps": args.steps, "seed": args.seed,
+            "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0, "release_after": 1},
+            "eval": {"every": args.eval_every, "episodes": args.eval_episodes},
+            "run": {"progress": False, "checkpoint_every": 2000},
+        })
+        summary = train(cfg, out)
+    final = summary["final_eval"] or {}
+    rows = [
+        ("test success rate", f"{final.get('success_rate', float('nan')):.3f}", f"{PAPER['success_rate']:.3f}"),
+        ("human data usage", f"{summary['human_steps'] / 1000:.1f}K ({summary['intervention_rate']:.2f})",
+         f"{PAPER['human_steps'] / 1000:.1f}K ({PAPER['intervention_rate']:.2f})"),
+        ("total data usage", f"{summary['total_steps'] / 1000:.0f}K", "40K"),
+        ("total safety cost", f"{summary['total_safety_cost']:.1f}", f"{PAPER['total_safety_cost']:.1f}"),
+        ("test episodic cost", f"{final.get('episodic_cost', float('nan')):.2f}", "0.898"),
+        ("test episodic return", f"{final.get('episodic_return', float('nan')):.1f}", "353.6"),
+        ("test route completion", f"{final.get('route_completion', float('nan')):.3f}", "-"),
+    ]
+    print(f"PVP on metadrive, perfect simulated human, {summary['total_steps']} steps, seed {summary['seed']} "
+          f"({summary['wall_time'] / 60:.0f} min, {summary['steps_per_second']:.1f} steps/s)")
+    print(f"  {'':24s}{'this run':>16s}{'paper (Table 1)':>18s}")
+    for name, ours, paper in rows:
+        print(f"  {name:24s}{ours:>16s}{paper:>18s}")
+    try:
+        from analysis.bound import check
+
+        r = check(out).discounted
+        print(f"bound (discounted): S = {r.S.value:.3f} <= (kappa_hat + eps_hat * psi) / (1 - gamma) = "
+              f"{r.bound_measured.value:.3f}: {r.holds_measured}  (psi = {r.psi.value:.3f}, "
+              f"kappa_hat = {r.kappa_hat.value:.4f}, eps_hat = {r.epsilon_hat.value:.4f})")
+    except Exception as err:  # noqa: BLE001 - the numbers above stand on their own
+        print(f"bound check failed: {err!r}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
