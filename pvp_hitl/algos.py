@@ -10,9 +10,18 @@ the one TD3 learner and the one DQN learner (paper §4, §5.4 and Table 3), neve
 ``pvp-cql``     the CQL objective of §4.2, ``I·(Q(s,a_n) − Q(s,a_h))``, instead of PV
 ``td3``         TD3 with the task reward, no human, Gaussian exploration (continuous)
 ``dqn``         DQN with the task reward, no human, ε-greedy exploration (discrete)
+``pvp-sp``      PVP on a SAC-style stochastic novice ("PVP w/ SP", §5.4; continuous)
+``haco``        HACO (Li et al., 2022): SAC + CQL-style proxy term + intervention-cost critic,
+                one buffer, uniform sampling, stochastic novice (continuous)
+``haco-no-sp``  HACO with a deterministic novice ("HACO w/o SP", §5.4; continuous)
+``bc``          behaviour cloning on expert demonstrations, trained offline (Table 1)
+``hg-dagger``   human-gated DAgger: behaviour cloning on the human-controlled steps only
+``iwr``         intervention weighted regression: cloning of all steps, human steps up-weighted
 ==============  =====================================================================
 
-The PVP variants run on TD3 for continuous tasks and on DQN for discrete ones.
+The PVP variants run on TD3 for continuous tasks and on DQN for discrete ones; the SAC-based ones
+(:mod:`pvp_hitl.sac`) need a continuous task; the imitation baselines (:mod:`pvp_hitl.imitation`)
+run on both, with the MiniGrid CNN (categorical head) or the MLP (tanh regression).
 """
 
 from __future__ import annotations
@@ -27,14 +36,21 @@ class Variant:
     """Flags that turn the base learner into one algorithm.
 
     Attributes:
-        base: "td3", "dqn" or None (chosen by the task's action space).
+        base: "td3", "dqn", "sac", "imitation" or None (TD3 or DQN, chosen by the task's action space).
         proxy: "pv" (PVP's proxy-value loss), "cql" (§4.2) or None.
         td: use the TD loss.
         reward: put the task reward into the TD target.
         balanced: two buffers with N/2 + N/2 sampling.
         novice_data: keep the novice (non-takeover) transitions.
         human: a human shares control.
-        explore: exploration noise / ε-greedy (the RL baselines); PVP's novice is deterministic.
+        explore: exploration noise / ε-greedy (the RL baselines), sampling a ~ π(·|s) (the SAC
+            novices); PVP's novice is deterministic.
+        stochastic: SAC's stochastic policy with the entropy terms and a learned temperature;
+            False = a deterministic actor (tanh of the mean) without entropy ("w/o SP").
+        cost_critic: HACO's intervention-cost critic Q^C; the actor maximises Q − Q^C.
+        weighted: IWR's weights, human steps up-weighted by the novice/human count ratio.
+        offline: collect demonstrations first, train once on them afterwards (BC).
+        discrete: the task's action space, set by :func:`variant` (picks the imitation defaults).
     """
 
     base: str | None = None
@@ -45,9 +61,16 @@ class Variant:
     novice_data: bool = True
     human: bool = True
     explore: bool = False
+    stochastic: bool = False
+    cost_critic: bool = False
+    weighted: bool = False
+    offline: bool = False
+    discrete: bool | None = None
 
 
 _PVP = Variant()
+_HACO = Variant(base="sac", proxy="cql", balanced=False, explore=True, stochastic=True, cost_critic=True)
+_IMITATION = Variant(base="imitation", proxy=None, td=False, balanced=False)
 ALGOS: dict[str, Variant] = {
     "pvp": _PVP,
     "pvp-no-td": replace(_PVP, td=False),
@@ -57,6 +80,12 @@ ALGOS: dict[str, Variant] = {
     "pvp-cql": replace(_PVP, proxy="cql"),
     "td3": Variant(base="td3", proxy=None, reward=True, balanced=False, human=False, explore=True),
     "dqn": Variant(base="dqn", proxy=None, reward=True, balanced=False, human=False, explore=True),
+    "pvp-sp": replace(_PVP, base="sac", explore=True, stochastic=True),
+    "haco": _HACO,
+    "haco-no-sp": replace(_HACO, explore=False, stochastic=False),
+    "bc": replace(_IMITATION, offline=True),
+    "hg-dagger": replace(_IMITATION, novice_data=False),
+    "iwr": replace(_IMITATION, weighted=True),
 }
 
 
@@ -70,16 +99,30 @@ def variant(algo: str, discrete: bool) -> Variant:
         raise ValueError(f"algo {algo!r} is DQN-based and needs a discrete action space; use td3 or pvp")
     if base == "td3" and discrete:
         raise ValueError(f"algo {algo!r} is TD3-based and needs a continuous action space; use dqn or pvp")
-    return replace(v, base=base)
+    if base == "sac" and discrete:
+        raise ValueError(f"algo {algo!r} is SAC-based and needs a continuous action space (a continuous task "
+                         f"such as highway); on a discrete task use pvp, bc, hg-dagger or iwr")
+    return replace(v, base=base, discrete=discrete)
 
 
 def resolve_learner_config(cfg: LearnerConfig, v: Variant) -> LearnerConfig:
-    """Fill the per-kind defaults of appendix F (the None fields of ``cfg``)."""
-    td3 = v.base == "td3"
-    defaults = {
-        "batch_size": 100 if td3 else 256,
-        "learning_starts": (10_000 if v.explore else 100) if td3 else 50,
-        "gradient_steps": 1 if td3 else 32,
-        "stop_td_at_takeover_start": td3 and v.human,
-    }
+    """Fill the per-kind defaults of appendix F (the None fields of ``cfg``).
+
+    SAC-based algos take HACO's column (lr 3e-4 for actor, critics and temperature, batch 128,
+    learning starts 100); the paper gives no table for the imitation baselines, which take the
+    column of the value learner of their action space (TD3 / DQN) with lr 1e-3.
+    """
+    if v.base == "sac":
+        defaults = {"lr": 3e-4, "batch_size": 128, "learning_starts": 100, "gradient_steps": 1,
+                    "stop_td_at_takeover_start": v.human and v.proxy == "pv",
+                    "haco_cost": "unit" if v.cost_critic else None}
+    else:
+        td3 = v.base == "td3" or (v.base == "imitation" and v.discrete is False)
+        defaults = {
+            "lr": 1e-3 if v.base == "imitation" else 1e-4,
+            "batch_size": 100 if td3 else 256,
+            "learning_starts": (10_000 if v.explore else 100) if td3 else 50,
+            "gradient_steps": 1 if td3 else 32,
+            "stop_td_at_takeover_start": v.base == "td3" and v.human,
+        }
     return replace(cfg, **{k: val for k, val in defaults.items() if getattr(cfg, k) is None})

@@ -41,7 +41,8 @@ class LearnerConfig:
     Attributes:
         gamma: discount γ = 0.99.
         tau: target-network polyak rate τ = 0.005.
-        lr: learning rate 1e-4.
+        lr: learning rate 1e-4; 3e-4 for actor, critics and temperature of the SAC-based algos (HACO's
+            table); 1e-3 for the imitation baselines (no table in the paper).
         batch_size: 100 / 256.
         learning_starts: steps before learning: PVP 100 / 50; TD3 baseline 10,000; DQN baseline 50.
         gradient_steps: gradient steps per environment step: 1 / 32.
@@ -54,11 +55,18 @@ class LearnerConfig:
         exploration_fraction, exploration_initial_eps, exploration_final_eps: ε-greedy schedule of
             the DQN baseline, 0.3 / 0 / 0.05 as in the paper's DQN (MiniGrid) table.
         hidden: MLP hidden sizes (256, 256).
+        bc_demo_steps: ``bc`` only: the number of expert demonstration steps (the paper uses 30K);
+            None = the run's ``steps``, which is then set to it.
+        bc_epochs: ``bc`` only: passes over the demonstrations of the offline training (None = 20);
+            ``bc`` resolves ``gradient_steps`` to ⌈bc_epochs · N / batch_size⌉, all taken after the
+            last demonstration, and ``learning_starts`` to N.
+        haco_cost: HACO's intervention cost: "unit" (1 at every takeover step) or "cosine"
+            (1 − cos(a_h, a_n) at every takeover step).
     """
 
     gamma: float = 0.99
     tau: float = 0.005
-    lr: float = 1e-4
+    lr: float | None = None
     batch_size: int | None = None
     learning_starts: int | None = None
     gradient_steps: int | None = None
@@ -74,6 +82,9 @@ class LearnerConfig:
     exploration_initial_eps: float = 0.0
     exploration_final_eps: float = 0.05
     hidden: list[int] = field(default_factory=lambda: [256, 256])
+    bc_demo_steps: int | None = None
+    bc_epochs: int | None = None
+    haco_cost: str | None = None
 
 
 @dataclass

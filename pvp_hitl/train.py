@@ -35,7 +35,9 @@ from pvp_hitl.checkpoint import load_checkpoint, save_checkpoint, write_json
 from pvp_hitl.config import RunConfig
 from pvp_hitl.dqn import DQNLearner
 from pvp_hitl.evaluation import EVAL_KEYS, evaluate
+from pvp_hitl.imitation import ImitationLearner, make_demonstrator, offline_config
 from pvp_hitl.novice_env import NoHuman, NoviceEnv, resolve_human
+from pvp_hitl.sac import SACLearner
 from pvp_hitl.steplog import StepLogWriter, truncate_log
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.td3 import TD3Learner
@@ -62,8 +64,12 @@ def build_learner(cfg: RunConfig, task: Task):
     lcfg = resolve_learner_config(cfg.learner, v)
     if v.base == "dqn":
         return DQNLearner(task.observation_space.shape, task.action_space.n, lcfg, v, cfg.seed, cfg.steps)
-    obs_dim = int(np.prod(task.observation_space.shape))
-    return TD3Learner(obs_dim, int(np.prod(task.action_space.shape)), lcfg, v, cfg.seed)
+    if v.base == "imitation":
+        return ImitationLearner(task.observation_space.shape, task.action_space, lcfg, v, cfg.seed)
+    obs_dim, act_dim = int(np.prod(task.observation_space.shape)), int(np.prod(task.action_space.shape))
+    if v.base == "sac":
+        return SACLearner(obs_dim, act_dim, lcfg, v, cfg.seed)
+    return TD3Learner(obs_dim, act_dim, lcfg, v, cfg.seed)
 
 
 class Trainer:
@@ -77,6 +83,8 @@ class Trainer:
         self.out = Path(out)
         self.task = task or make_task(cfg.task)
         self.variant = variant(cfg.algo, self.task.discrete)
+        if self.variant.offline:  # bc: N demonstration steps, then offline training (pvp_hitl/imitation.py)
+            offline_config(cfg, self.variant)
         cfg.learner = resolve_learner_config(cfg.learner, self.variant)
         self.cfg = cfg
         if not self.variant.human:
@@ -89,6 +97,8 @@ class Trainer:
                 human = resolve_human(params, self.task, seed=cfg.seed)
             else:
                 human = resolve_human(h.kind, self.task)
+        if self.variant.offline:  # bc: the human takes over at every step
+            human = make_demonstrator(human, cfg.seed)
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task) if task is None else type(task)()
@@ -98,6 +108,8 @@ class Trainer:
             buffer_factory(capacity, self.task.observation_space, self.task.action_space),
             balanced=self.variant.balanced, use_novice=self.variant.novice_data,
         )
+        if hasattr(self.learner, "bind"):  # IWR weighs by the buffer's novice/human counts
+            self.learner.bind(self.sampler)
         self.action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
         self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0}
         self.evals: list[dict[str, float]] = []
@@ -168,8 +180,11 @@ class Trainer:
         eval_writer = csv.writer(eval_file)
         if eval_file.tell() == 0:
             eval_writer.writerow(EVAL_COLUMNS)
+            eval_file.flush()
         lcfg, learner, sampler = cfg.learner, self.learner, self.sampler
         explore = self.variant.explore
+        end_of_step = getattr(learner, "end_of_step", None)  # DQN's per-step target update
+        batch_size, gradient_steps, generator = lcfg.batch_size, lcfg.gradient_steps, learner.generator
         start_time, start_step = time.perf_counter(), c["step"]
         last_ckpt = c["step"]
         stopped = False
@@ -193,14 +208,14 @@ class Trainer:
                 obs = next_obs
                 if c["step"] >= lcfg.learning_starts:
                     updated = False
-                    for _ in range(lcfg.gradient_steps):
-                        batch = sampler.sample(lcfg.batch_size, learner.generator)
+                    for _ in range(gradient_steps):
+                        batch = sampler.sample(batch_size, generator)
                         if batch is None:
                             break
                         learner.update(batch)
                         updated = True
-                    if updated and hasattr(learner, "end_of_step"):
-                        learner.end_of_step()
+                    if updated and end_of_step is not None:
+                        end_of_step()
                 bar.update(1)
                 if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
                     row = self._evaluate(eval_writer)
@@ -246,7 +261,7 @@ class Trainer:
         if not path.exists():
             return
         with open(path, newline="") as f:
-            rows = list(csv.reader(f))
+            rows = list(csv.reader(f)) or [list(EVAL_COLUMNS)]  # a run killed before its header was flushed
         keep = [rows[0]] + [r for r in rows[1:] if int(float(r[0])) <= step and int(float(r[0])) < self.cfg.steps]
         tmp = path.with_suffix(".csv.tmp")
         with open(tmp, "w", newline="") as f:

@@ -1,0 +1,231 @@
+"""SAC (Haarnoja et al., 2018) with the human-in-the-loop terms of HACO and of "PVP w/ SP" as flags
+(paper §5.1 baselines, §5.4 "Stochastic policy", appendix F's HACO table).
+
+For one batch, with ``a', log π(a'|s')`` drawn from the current actor at ``s'`` (``a' = tanh μ(s')``
+and no entropy term for a deterministic novice), each twin critic ``Q_i`` minimises::
+
+    y     = r + γ (1 − done) (min_j Q̂_j(s', a') − α log π(a'|s'))      r = 0: reward-free
+    J_TD  = 0.5 · mean[ m · (Q_i(s, a) − y)² ]
+    J_PV  = mean[ I · ((Q_i(s, a_h) − B)² + (Q_i(s, a_n) + B)²) ]        pvp-sp (PVP's Eq. 3)
+    J_CQL = mean[ I · (Q_i(s, a_n) − Q_i(s, a_h)) ]                      HACO's proxy term
+           = −mean[ I · (Q_i(s, a_h) − Q_i(s, a_n)) ], weighted by ``pv_coefficient`` (HACO's "CQL
+             loss temperature" 1.0)
+
+with ``m = 1 − takeover_start`` when ``stop_td_at_takeover_start`` (pvp-sp, as PVP-TD3) and 1
+otherwise (HACO). HACO's intervention-cost critic ``Q^C`` learns the discounted intervention cost::
+
+    c     = I                        ("unit", the default: 1 at every takeover step), or
+    c     = I · (1 − cos(a_h, a_n))  ("cosine")
+    y_C   = c + γ (1 − done) Q̂^C(s', a')          (no entropy term)
+    J_C   = 0.5 · mean[ (Q^C(s, a) − y_C)² ]
+
+The actor, with ``a = tanh(μ(s) + σ(s) ξ)`` reparameterised (``a = tanh μ(s)`` if deterministic),
+minimises ``J_π = mean[ α log π(a|s) − min_i Q_i(s, a) + Q^C(s, a) ]`` (Q^C only for HACO) and the
+temperature ``J_α = −mean[ log α · (log π(a|s) + H̄) ]`` with ``H̄ = −dim(A)``, α starting at 1. One
+gradient step updates critics, actor and temperature, then polyak-averages the target critics.
+The novice samples ``a ~ π(·|s)`` while training (``explore``) and acts with ``tanh μ(s)`` when
+evaluated; "w/o SP" (``stochastic=False``) is deterministic throughout.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from pvp_hitl.algos import Variant
+from pvp_hitl.buffers import Batch
+from pvp_hitl.config import LearnerConfig
+from pvp_hitl.networks import TwinCritic, mlp, polyak
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+HACO_COSTS = ("unit", "cosine")
+
+
+class GaussianActor(nn.Module):
+    """Tanh-squashed Gaussian policy: an MLP trunk (256×2, ReLU) with a mean and a log-std head."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256)) -> None:
+        super().__init__()
+        sizes = [obs_dim, *hidden]
+        self.trunk = nn.Sequential(mlp(sizes), nn.ReLU()) if hidden else nn.Identity()
+        self.mean = nn.Linear(sizes[-1], act_dim)
+        self.log_std = nn.Linear(sizes[-1], act_dim)
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        h = self.trunk(obs)
+        return self.mean(h), self.log_std(h).clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def sample(self, obs: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``a = tanh(μ + σ ξ)`` for the standard normal ``noise`` ξ, and ``log π(a|s)`` (B,)."""
+        mean, log_std = self(obs)
+        u = mean + log_std.exp() * noise
+        log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        log_prob = log_prob - (2 * (math.log(2) - u - F.softplus(-2 * u))).sum(-1)  # log(1 − tanh(u)²)
+        return torch.tanh(u), log_prob
+
+
+def intervention_cost(b: Batch, kind: str) -> torch.Tensor:
+    """HACO's intervention cost of each step: ``I`` ("unit") or ``I · (1 − cos(a_h, a_n))``."""
+    if kind == "unit":
+        return b.intervene
+    return b.intervene * (1 - F.cosine_similarity(b.action_human, b.action_novice, dim=1, eps=1e-8))
+
+
+class SACLearner:
+    """The one SAC learner; ``variant`` switches HACO's and PVP's terms on and off.
+
+    Args:
+        obs_dim, act_dim: flattened observation size and action size (actions in [-1, 1]).
+        cfg: resolved hyper-parameters.
+        variant: the algorithm's flags (see :mod:`pvp_hitl.algos`).
+        seed: seeds the initial weights, the policy noise in the losses and the acting noise.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, cfg: LearnerConfig, variant: Variant, seed: int) -> None:
+        if variant.cost_critic and cfg.haco_cost not in HACO_COSTS:
+            raise ValueError(f"learner.haco_cost must be one of {', '.join(HACO_COSTS)}, got {cfg.haco_cost!r}")
+        torch.manual_seed(seed)
+        self.cfg, self.variant = cfg, variant
+        hidden = tuple(cfg.hidden)
+        self.actor = GaussianActor(obs_dim, act_dim, hidden)
+        self.critic = TwinCritic(obs_dim, act_dim, 2, hidden)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        critic_params = list(self.critic.parameters())
+        self.cost_critic: TwinCritic | None = None
+        if variant.cost_critic:
+            self.cost_critic = TwinCritic(obs_dim, act_dim, 1, hidden)
+            self.cost_critic_target = copy.deepcopy(self.cost_critic).requires_grad_(False)
+            critic_params += list(self.cost_critic.parameters())
+        self.log_alpha = torch.zeros(1, requires_grad=True)
+        self.target_entropy = -float(act_dim)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, foreach=True)
+        self.critic_opt = torch.optim.Adam(critic_params, lr=cfg.lr, foreach=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.lr, foreach=True)
+        self.generator = torch.Generator().manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        self.act_dim = act_dim
+        self.n_updates = 0
+        self.nonfinite = torch.zeros((), dtype=torch.bool)
+
+    # -- acting -----------------------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, *, explore: bool, step: int) -> np.ndarray:
+        """``a ~ π(·|s)`` while training a stochastic novice, else ``tanh μ(s)``."""
+        mean, log_std = self.actor(torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1))
+        u = mean[0].numpy()
+        if explore and self.variant.stochastic:
+            u = u + np.exp(log_std[0].numpy()) * self.rng.standard_normal(self.act_dim)
+        return np.tanh(u).astype(np.float32)
+
+    def _policy(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """An action of the current policy with its log-probability (0 for a deterministic one)."""
+        if not self.variant.stochastic:
+            return torch.tanh(self.actor(obs)[0]), torch.zeros(obs.shape[0])
+        return self.actor.sample(obs, torch.randn((obs.shape[0], self.act_dim), generator=self.generator))
+
+    @property
+    def alpha(self) -> torch.Tensor:
+        return self.log_alpha.detach().exp()[0] if self.variant.stochastic else torch.zeros(())
+
+    # -- learning ---------------------------------------------------------------------------------
+    def critic_loss(self, b: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """J = J_TD + pv_coefficient · (J_PV or J_CQL) over the twin critics, + J_C for HACO."""
+        cfg, v = self.cfg, self.variant
+        obs, next_obs = b.obs.flatten(1).float(), b.next_obs.flatten(1).float()
+        with torch.no_grad():
+            next_action, next_log_prob = self._policy(next_obs)
+            next_q = self.critic_target(next_obs, next_action).min(dim=0).values - self.alpha * next_log_prob
+            reward = b.reward if v.reward else torch.zeros_like(b.reward)
+            target = reward + cfg.gamma * (1 - b.done) * next_q
+        terms: dict[str, torch.Tensor] = {}
+        loss = torch.zeros(())
+        if v.td:
+            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else torch.ones_like(b.takeover_start)
+            terms["td"] = 0.5 * (mask * (self.critic(obs, b.action) - target)).pow(2).mean(dim=1).sum()
+            loss = loss + terms["td"]
+        if v.proxy is not None:
+            q_human, q_novice = self.critic(obs, b.action_human), self.critic(obs, b.action_novice)
+            if v.proxy == "pv":
+                bound = cfg.q_value_bound
+                per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
+            else:
+                per_step = q_novice - q_human
+            terms[v.proxy] = (b.intervene * per_step).mean(dim=1).sum()
+            loss = loss + cfg.pv_coefficient * terms[v.proxy]
+        if self.cost_critic is not None:
+            with torch.no_grad():
+                cost = intervention_cost(b, cfg.haco_cost)
+                cost_target = cost + cfg.gamma * (1 - b.done) * self.cost_critic_target(next_obs, next_action)[0]
+            terms["cost"] = 0.5 * (self.cost_critic(obs, b.action)[0] - cost_target).pow(2).mean()
+            loss = loss + terms["cost"]
+        return loss, terms
+
+    def actor_loss(self, b: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+        """J_π = mean[α log π − min_i Q_i + Q^C] on fresh policy actions; returns (J_π, log π)."""
+        obs = b.obs.flatten(1).float()
+        action, log_prob = self._policy(obs)
+        per_step = self.alpha * log_prob - self.critic(obs, action).min(dim=0).values
+        if self.cost_critic is not None:
+            per_step = per_step + self.cost_critic(obs, action)[0]
+        return per_step.mean(), log_prob.detach()
+
+    def update(self, b: Batch) -> dict[str, torch.Tensor]:
+        """One gradient step of the critics, the actor and (stochastic novice) the temperature."""
+        loss, terms = self.critic_loss(b)
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.critic_opt.step()
+        actor_loss, log_prob = self.actor_loss(b)
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+        if self.variant.stochastic:
+            alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy)).mean()
+            self.alpha_opt.zero_grad(set_to_none=True)
+            alpha_loss.backward()
+            self.alpha_opt.step()
+            terms["alpha"] = self.alpha
+        polyak(self.critic, self.critic_target, self.cfg.tau)
+        if self.cost_critic is not None:
+            polyak(self.cost_critic, self.cost_critic_target, self.cfg.tau)
+        self.n_updates += 1
+        self.nonfinite |= ~(torch.isfinite(loss) & torch.isfinite(actor_loss))
+        terms["critic"], terms["actor"] = loss.detach(), actor_loss.detach()
+        return terms
+
+    @torch.no_grad()
+    def q_values(self, b: Batch) -> tuple[float, float]:
+        """Mean proxy Q_1 of the behaviour and of the novice actions on a batch."""
+        obs = b.obs.flatten(1).float()
+        return float(self.critic.q1(obs, b.action).mean()), float(self.critic.q1(obs, b.action_novice).mean())
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def _modules(self) -> tuple[str, ...]:
+        extra = ("cost_critic", "cost_critic_target") if self.cost_critic is not None else ()
+        return ("actor", "critic", "critic_target", *extra, "actor_opt", "critic_opt", "alpha_opt")
+
+    def state_dict(self) -> dict:
+        return {**{name: getattr(self, name).state_dict() for name in self._modules()},
+                "log_alpha": self.log_alpha.detach().clone(), "generator": self.generator.get_state(),
+                "n_updates": self.n_updates}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in self._modules():
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+        self.generator.set_state(state["generator"])
+        self.n_updates = int(state["n_updates"])
+
+    def weights(self) -> dict[str, torch.Tensor]:
+        """The online networks' parameters and the temperature."""
+        nets = {"actor": self.actor, "critic": self.critic}
+        if self.cost_critic is not None:
+            nets["cost_critic"] = self.cost_critic
+        out = {f"{n}.{k}": v for n, net in nets.items() for k, v in net.state_dict().items()}
+        return {**out, "log_alpha": self.log_alpha.detach()}
