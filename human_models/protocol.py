@@ -62,6 +62,9 @@ class Human(Protocol):
     ``reset`` is called at the start of every episode (``seed`` re-seeds the human's randomness,
     otherwise it continues its stream); ``act`` is called once per step with the task observation,
     the novice's proposed action and the task's state snapshot.
+
+    Two optional methods are called when present: ``bind(task)`` once, when the human joins an
+    environment (a real human opens its window there), and ``close()`` when the environment closes.
     """
 
     def reset(self, *, seed: int | None = None) -> None: ...
