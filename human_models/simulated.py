@@ -98,6 +98,7 @@ class SimulatedHuman:
         }
 
     def _clear(self) -> None:
+        self.novice_violation: bool | None = None  # C(s, a_n) of the last step, as the oracle said
         self._t = 0
         self._in_control = False
         self._streak = 0
@@ -121,7 +122,7 @@ class SimulatedHuman:
         """One step of the human model (see the module docstring for the exact rules)."""
         t = self._t
         self._t += 1
-        violation = self.oracle(state, novice_action)
+        violation = self.novice_violation = self.oracle(state, novice_action)
         noticed = violation and self._pending is None and self._rng.random() >= self.kappa
         if self._in_control:
             if violation:

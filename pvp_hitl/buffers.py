@@ -5,6 +5,18 @@ A transition stores ``s, s', a_n, a_h, a`` (the behaviour action), ``done`` (ter
 a time-limit truncation is not a terminal state), ``intervene``, ``takeover_start`` and the task
 ``reward`` (read only by the variants that use it). The novice buffer B_n holds the steps without
 takeover; the human buffer B_h the steps with takeover, including its first step.
+
+Layout (for speed and memory; what goes in comes out bit for bit):
+
+* the action and scalar fields of a dtype share one ``(capacity, width)`` tensor, so a batch is one
+  gather per dtype; ``data[field]`` is a view of its columns;
+* observations are stored once: consecutive transitions of an episode share ``s'_t = s_{t+1}``, so
+  ``s`` and ``s'`` of a transition are two references into one observation store, and only an
+  ``s'`` that the next stored transition does not start from (episode ends, the other buffer took
+  the next step) takes a slot of its own. A highway transition costs ~190 bytes instead of ~320;
+* the storage is allocated with ``torch.empty``: untouched memory is never committed by the OS, so
+  a buffer costs memory for what it holds, not for its capacity (the two buffers of the balanced
+  pair hold the run's steps between them).
 """
 
 from __future__ import annotations
@@ -14,6 +26,10 @@ from typing import Any
 
 import numpy as np
 import torch
+
+_OBS_FIELDS = ("obs", "next_obs")
+_ACTION_FIELDS = ("action_novice", "action_human", "action")
+_SCALAR_FIELDS = ("reward", "done", "intervene", "takeover_start")
 
 
 @dataclass
@@ -45,6 +61,9 @@ class ReplayBuffer:
         capacity: maximum number of transitions (the oldest are overwritten).
         obs_shape, obs_dtype: shape and dtype of one observation (uint8 MiniGrid maps stay uint8).
         action_shape, action_dtype: ``()`` and int64 for discrete actions, ``(k,)`` float32 otherwise.
+
+    ``data`` maps each action and scalar field to its ``(capacity, ...)`` tensor (a view; the first
+    ``size`` rows are filled); observations live in the shared store described in the module doc.
     """
 
     def __init__(
@@ -60,57 +79,128 @@ class ReplayBuffer:
         self.capacity = capacity
         self.size = 0
         self.pos = 0
-        self.data: dict[str, torch.Tensor] = {
-            "obs": torch.zeros((capacity, *obs_shape), dtype=obs_dtype),
-            "next_obs": torch.zeros((capacity, *obs_shape), dtype=obs_dtype),
-            "action_novice": torch.zeros((capacity, *action_shape), dtype=action_dtype),
-            "action_human": torch.zeros((capacity, *action_shape), dtype=action_dtype),
-            "action": torch.zeros((capacity, *action_shape), dtype=action_dtype),
-            "reward": torch.zeros(capacity, dtype=torch.float32),
-            "done": torch.zeros(capacity, dtype=torch.float32),
-            "intervene": torch.zeros(capacity, dtype=torch.float32),
-            "takeover_start": torch.zeros(capacity, dtype=torch.float32),
-        }
+        self.obs_shape, self.obs_dtype = tuple(obs_shape), obs_dtype
+        # Columns of the packed field tensors, one tensor per dtype: (dtype, field) -> column slice.
+        k = int(np.prod(action_shape))
+        layout: dict[torch.dtype, list[tuple[str, int, tuple[int, ...]]]] = {}
+        for name in _ACTION_FIELDS:
+            layout.setdefault(action_dtype, []).append((name, k, tuple(action_shape)))
+        for name in _SCALAR_FIELDS:
+            layout.setdefault(torch.float32, []).append((name, 1, ()))
+        self._groups: list[torch.Tensor] = []
+        self._columns: dict[str, tuple[int, int, int, tuple[int, ...]]] = {}  # field -> group, start, width, shape
+        for dtype, cols in layout.items():
+            start = 0
+            for name, width, shape in cols:
+                self._columns[name] = (len(self._groups), start, width, shape)
+                start += width
+            self._groups.append(torch.empty((capacity, start), dtype=dtype))
+        self.data: dict[str, torch.Tensor] = {name: self._column(self._groups, name) for name in self._columns}
+        # Observation store: a ring of capacity + 1 slots (s of every live transition, and s' of the
+        # newest), then capacity overflow slots for the s' that no later transition starts from.
+        self._store = torch.empty((2 * capacity + 1, *obs_shape), dtype=obs_dtype)
+        self._refs = torch.empty((capacity, 2), dtype=torch.int64)  # store rows of (s, s') per transition
+        self._head = 0  # ring slot of the newest transition's s' (where the next transition's s goes)
+        self._overflow = 0  # next overflow slot, cycling
         # numpy views of the same memory: writing one transition is then a few memcpy's
         self._np = {k: v.numpy() for k, v in self.data.items()}
+        self._store_np, self._refs_np = self._store.numpy(), self._refs.numpy()
+
+    def _column(self, groups: list[torch.Tensor], name: str) -> torch.Tensor:
+        """The view of field ``name`` in the packed tensors ``groups`` (rows: transitions)."""
+        g, start, width, shape = self._columns[name]
+        col = groups[g][:, start:start + width]
+        return col.squeeze(1) if shape == () else col
 
     def add(self, **transition: Any) -> None:
         """Store one transition (keyword per field of :class:`Batch`)."""
-        i = self.pos
+        i, ring = self.pos, self.capacity + 1
         for key, array in self._np.items():
             array[i] = transition[key]
+        head = self._head
+        obs = np.asarray(transition["obs"], dtype=self._store_np.dtype)
+        if self.size == 0 or obs.tobytes() != self._store_np[head].tobytes():  # bitwise: -0.0 is not 0.0
+            if self.size:  # the previous transition's s' is not this s: move it to an overflow slot
+                slot = ring + self._overflow
+                self._store_np[slot] = self._store_np[head]
+                self._refs_np[(i - 1) % self.capacity, 1] = slot
+                self._overflow = (self._overflow + 1) % self.capacity
+            self._store_np[head] = obs
+        self._head = (head + 1) % ring
+        self._store_np[self._head] = transition["next_obs"]
+        self._refs_np[i] = head, self._head
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
+    def _batch(self, observations: torch.Tensor, groups: list[torch.Tensor]) -> Batch:
+        """A Batch from the gathered (s; s') rows and packed field rows (views, no copies)."""
+        n = len(observations) // 2
+        cols = {name: self._column(groups, name) for name in self._columns}
+        return Batch(obs=observations[:n], next_obs=observations[n:], **cols)
+
+    def _gather(self, idx: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """The (s; s') rows and the packed field rows of the transitions at ``idx``."""
+        refs = self._refs.index_select(0, idx).t().reshape(-1)  # all s, then all s'
+        return self._store.index_select(0, refs), [g.index_select(0, idx) for g in self._groups]
+
+    def _indices(self, n: int, generator: torch.Generator) -> torch.Tensor:
+        return torch.randint(0, self.size, (n,), generator=generator)
+
     def sample(self, n: int, generator: torch.Generator) -> Batch:
         """``n`` transitions drawn uniformly with replacement."""
-        idx = torch.randint(0, self.size, (n,), generator=generator)
-        return Batch(**{k: v[idx] for k, v in self.data.items()})
+        return self._batch(*self._gather(self._indices(n, generator)))
 
     def recent(self, n: int) -> Batch:
         """The last ``min(n, size)`` transitions (for diagnostics such as the proxy Q values)."""
         n = min(n, self.size)
         idx = (torch.arange(self.pos - n, self.pos) % self.capacity).long()
-        return Batch(**{k: v[idx] for k, v in self.data.items()})
+        return self._batch(*self._gather(idx))
 
     def state_dict(self) -> dict[str, Any]:
-        """The filled part, for a checkpoint."""
-        return {"size": self.size, "pos": self.pos, **{k: v[: self.size].clone() for k, v in self.data.items()}}
+        """The filled part, for a checkpoint: every field (``obs`` and ``next_obs`` included) by slot."""
+        filled = torch.arange(self.size)
+        observations, groups = self._gather(filled)
+        batch = self._batch(observations, groups)
+        return {"size": self.size, "pos": self.pos,
+                **{f.name: getattr(batch, f.name).clone(memory_format=torch.contiguous_format) for f in fields(Batch)}}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        size = int(state["size"])
+        size, pos = int(state["size"]), int(state["pos"])
         if size > self.capacity:
             raise ValueError(f"checkpoint buffer holds {size} transitions, more than the capacity {self.capacity}")
-        for key, tensor in self.data.items():
-            if state[key].shape[1:] != tensor.shape[1:]:
+        for key in (*_OBS_FIELDS, *self.data):
+            expected = self.obs_shape if key in _OBS_FIELDS else tuple(self.data[key].shape[1:])
+            if tuple(state[key].shape[1:]) != expected:
                 raise ValueError(f"checkpoint buffer field {key!r} has shape {tuple(state[key].shape[1:])}, "
-                                 f"expected {tuple(tensor.shape[1:])}")
+                                 f"expected {expected}")
+        for key, tensor in self.data.items():
             tensor[:size] = state[key]
-        self.size, self.pos = size, int(state["pos"])
+        # Rebuild the observation store as if the transitions had been added oldest first.
+        order = (torch.arange(size) + pos) % self.capacity if size == self.capacity else torch.arange(size)
+        obs, nxt = state["obs"][order].to(self.obs_dtype), state["next_obs"][order].to(self.obs_dtype)
+        ring = self.capacity + 1
+        chained = torch.zeros(size, dtype=torch.bool)
+        if size > 1:
+            same = nxt[:-1].reshape(size - 1, -1).view(torch.uint8) == obs[1:].reshape(size - 1, -1).view(torch.uint8)
+            chained[:-1] = same.all(dim=1)  # bitwise, as in add()
+        if size:
+            chained[-1] = True  # the newest transition's s' sits in the ring, after its s
+        broken = (~chained).nonzero().squeeze(1)
+        self._store[:size] = obs
+        if size:
+            self._store[size] = nxt[-1]
+        self._store[ring:ring + len(broken)] = nxt[broken]
+        next_ref = torch.arange(1, size + 1)
+        next_ref[broken] = ring + torch.arange(len(broken))
+        self._refs[order] = torch.stack([torch.arange(size), next_ref], dim=1)
+        self._head = size % ring
+        self._overflow = len(broken) % self.capacity
+        self.size, self.pos = size, pos
 
     @property
     def nbytes(self) -> int:
-        return sum(v.numel() * v.element_size() for v in self.data.values())
+        """Bytes allocated (the memory actually committed grows with what the buffer holds)."""
+        return sum(t.numel() * t.element_size() for t in (*self._groups, self._store, self._refs))
 
 
 class BalancedSampler:
@@ -139,8 +229,13 @@ class BalancedSampler:
         if not self.balanced:
             return self.human.sample(n, generator) if self.human.size >= half else None
         h_ok, n_ok = self.human.size >= half, self.novice.size >= half
-        if h_ok and n_ok:
-            return Batch.cat(self.novice.sample(n - half, generator), self.human.sample(half, generator))
+        if h_ok and n_ok:  # novice rows first, then human rows; one gather per buffer and field group
+            idx_n = self.novice._indices(n - half, generator)
+            idx_h = self.human._indices(half, generator)
+            (obs_n, groups_n), (obs_h, groups_h) = self.novice._gather(idx_n), self.human._gather(idx_h)
+            m, k = len(idx_n), len(idx_h)  # (s; s') halves: [s_n, s_h, s'_n, s'_h]
+            observations = torch.cat([obs_n[:m], obs_h[:k], obs_n[m:], obs_h[k:]])
+            return self.human._batch(observations, [torch.cat(p) for p in zip(groups_n, groups_h, strict=True)])
         if h_ok:
             return self.human.sample(n, generator)
         if n_ok:

@@ -22,7 +22,7 @@ import torch
 from pvp_hitl.algos import Variant
 from pvp_hitl.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import MiniGridCNN, polyak
+from pvp_hitl.networks import MiniGridCNN, adam, polyak
 
 
 class DQNLearner:
@@ -45,7 +45,7 @@ class DQNLearner:
         self.cfg, self.variant = cfg, variant
         self.q = MiniGridCNN(n_actions, tuple(obs_shape))
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
-        self.opt = torch.optim.Adam(self.q.parameters(), lr=cfg.lr, foreach=True)
+        self.opt = adam(self.q.parameters(), cfg.lr)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.n_actions = n_actions
@@ -60,7 +60,7 @@ class DQNLearner:
         frac = min(step / max(cfg.exploration_fraction * self.total_steps, 1), 1.0)
         return cfg.exploration_initial_eps + frac * (cfg.exploration_final_eps - cfg.exploration_initial_eps)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, *, explore: bool, step: int) -> int:
         if explore and self.rng.random() < self.epsilon(step):
             return int(self.rng.integers(self.n_actions))
@@ -75,12 +75,15 @@ class DQNLearner:
         loss = torch.zeros(())
         if v.td:
             with torch.no_grad():
-                next_q = self.q_target(b.next_obs).max(dim=1).values
-                reward = b.reward if v.reward else torch.zeros_like(b.reward)
-                target = reward + cfg.gamma * (1 - b.done) * next_q
+                next_q = self.q_target(b.next_obs).amax(dim=1)
+                target = cfg.gamma * (1 - b.done) * next_q
+                if v.reward:
+                    target = b.reward + target
             q_behavior = q_all.gather(1, b.action[:, None]).squeeze(1)
-            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else torch.ones_like(b.takeover_start)
-            terms["td"] = (mask * (q_behavior - target)).pow(2).mean()
+            error = q_behavior - target
+            if cfg.stop_td_at_takeover_start:
+                error = (1 - b.takeover_start) * error
+            terms["td"] = error.pow(2).mean()
             loss = loss + terms["td"]
         if v.proxy is not None:
             q_human = q_all.gather(1, b.action_human[:, None]).squeeze(1)

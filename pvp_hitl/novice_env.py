@@ -99,6 +99,8 @@ class NoviceEnv(gym.Env):
         self.episode = -1
         if hasattr(human, "bind"):
             human.bind(task)
+        # a simulated human evaluates C(s, a_n) with the task's own oracle: its verdict is the label
+        self._human_labels = getattr(human, "oracle", None) is task.oracle and hasattr(human, "novice_violation")
 
     def _next_task_seed(self) -> int:
         if self._sequential:
@@ -123,8 +125,12 @@ class NoviceEnv(gym.Env):
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
         if self.task.episode_over:  # before asking a (possibly real) human to act
             self.task.step(action)  # raises EpisodeOver
+        action = self.task.check_action(action)  # the human and the record see the same canonical a_n
+        if self._human_labels:
+            self.human.novice_violation = None  # act() sets it for this step (a subclass might not)
         decision = self.human.act(self._obs, action, self.core.state)
-        self._obs, record = self.core.step(action, decision.intervene, decision.action)
+        known = self.human.novice_violation if self._human_labels else None
+        self._obs, record = self.core.step(action, decision.intervene, decision.action, violation_novice=known)
         return self._obs, 0.0, record["terminated"], record["truncated"], record
 
     @property

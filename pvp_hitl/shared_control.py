@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from pvp_hitl.tasks.base import Task
 
 RECORD_KEYS = (
@@ -56,8 +58,15 @@ class SharedControl:
         self._was_intervening = False
         return obs, info
 
-    def step(self, novice_action: Any, intervene: Any, human_action: Any) -> tuple[Any, dict]:
-        """Apply one shared-control step; returns the new observation and the step record."""
+    def step(
+        self, novice_action: Any, intervene: Any, human_action: Any, *, violation_novice: bool | None = None
+    ) -> tuple[Any, dict]:
+        """Apply one shared-control step; returns the new observation and the step record.
+
+        ``violation_novice`` is C(s, a_n) if the caller has already evaluated it with this task's
+        oracle for the same state and canonical ``novice_action`` (the simulated human has); the
+        oracle is then not asked twice. C(s, a_h) is not re-evaluated when a_h = a_n either.
+        """
         task, state = self.task, self.state
         if task.episode_over:
             task.step(novice_action)  # raises EpisodeOver with the task's message
@@ -66,10 +75,10 @@ class SharedControl:
         if intervene not in (0, 1):  # also accepts bools and numpy integers
             raise ValueError(f"intervene must be 0 or 1, got {intervene!r}")
         intervene = bool(intervene)
-        c_n = self.oracle(state, a_n)
-        c_h = self.oracle(state, a_h)
+        c_n = self.oracle(state, a_n) if violation_novice is None else violation_novice
+        c_h = c_n if _same_action(a_h, a_n) else self.oracle(state, a_h)
         action = a_h if intervene else a_n
-        obs, reward, terminated, truncated, info = task.step(action)
+        obs, reward, terminated, truncated, info = task._apply(action)  # both actions are validated above
         record = {
             "t": self.t,
             "intervene": intervene,
@@ -92,3 +101,10 @@ class SharedControl:
         if not (terminated or truncated):
             self.state = task.state()
         return obs, record
+
+
+def _same_action(a: Any, b: Any) -> bool:
+    """Equal canonical actions (ints, or float32 arrays compared by value)."""
+    if isinstance(a, np.ndarray):
+        return a is b or bool(np.array_equal(a, b))
+    return a == b

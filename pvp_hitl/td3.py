@@ -22,7 +22,7 @@ import torch
 from pvp_hitl.algos import Variant
 from pvp_hitl.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import Actor, TwinCritic, polyak
+from pvp_hitl.networks import Actor, TwinCritic, adam, polyak
 
 
 class TD3Learner:
@@ -42,16 +42,17 @@ class TD3Learner:
         self.critic = TwinCritic(obs_dim, act_dim, 2, tuple(cfg.hidden))
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr, foreach=True)
+        self.actor_opt = adam(self.actor.parameters(), cfg.lr)
+        self.critic_opt = adam(self.critic.parameters(), cfg.lr)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.act_dim = act_dim
+        self._actor_params = list(self.actor.parameters())
         self.n_updates = 0
         self.nonfinite = torch.zeros((), dtype=torch.bool)
 
     # -- acting -----------------------------------------------------------------------------------
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, *, explore: bool, step: int) -> np.ndarray:
         """The deterministic novice μ(s); the TD3 baseline adds Gaussian noise and acts uniformly at
         random before ``learning_starts``."""
@@ -70,26 +71,46 @@ class TD3Learner:
         with torch.no_grad():
             noise = torch.randn(b.action.shape, generator=self.generator) * cfg.target_policy_noise
             next_action = (self.actor_target(next_obs) + noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip))
-            next_q = self.critic_target(next_obs, next_action.clamp(-1, 1)).min(dim=0).values
-            reward = b.reward if v.reward else torch.zeros_like(b.reward)
-            target = reward + cfg.gamma * (1 - b.done) * next_q
-        q_behavior = self.critic(obs, b.action)  # (2, B)
+            next_q = self.critic_target(next_obs, next_action.clamp(-1, 1)).amin(dim=0)
+            target = cfg.gamma * (1 - b.done) * next_q
+            if v.reward:
+                target = b.reward + target
+        if v.proxy is None:
+            (q_behavior,) = self._q((obs, b.action))
+        else:  # the proxy term needs Q(s, a_h), Q(s, a_n) only where I = 1 (it is 0 elsewhere)
+            human = b.intervene.nonzero().squeeze(1)
+            obs_h, a_h, a_n = obs[human], b.action_human[human], b.action_novice[human]
+            if not v.td:
+                q_human, q_novice = self._q((obs_h, a_h), (obs_h, a_n))
+            elif torch.equal(b.action[human], a_h):  # a = a_h there, so Q(s, a_h) is part of Q(s, a)
+                q_behavior, q_novice = self._q((obs, b.action), (obs_h, a_n))
+                q_human = q_behavior[:, human]
+            else:
+                q_behavior, q_human, q_novice = self._q((obs, b.action), (obs_h, a_h), (obs_h, a_n))
         terms = {}
         loss = torch.zeros(())
         if v.td:
-            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else torch.ones_like(b.takeover_start)
-            terms["td"] = 0.5 * (mask * (q_behavior - target)).pow(2).mean(dim=1).sum()
+            error = q_behavior - target  # (2, B)
+            if cfg.stop_td_at_takeover_start:
+                error = (1 - b.takeover_start) * error
+            terms["td"] = 0.5 * error.pow(2).mean(dim=1).sum()
             loss = loss + terms["td"]
         if v.proxy is not None:
-            q_human, q_novice = self.critic(obs, b.action_human), self.critic(obs, b.action_novice)
             if v.proxy == "pv":
                 bound = cfg.q_value_bound
                 per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
             else:
                 per_step = q_novice - q_human
-            terms[v.proxy] = (b.intervene * per_step).mean(dim=1).sum()
+            terms[v.proxy] = (b.intervene[human] * per_step).sum(dim=1).div(len(b)).sum()  # mean over the batch
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         return loss, terms
+
+    def _q(self, *pairs: tuple[torch.Tensor, torch.Tensor]) -> tuple[torch.Tensor, ...]:
+        """The twin critics on several (observations, actions) sets in one batched call; (2, n_i) each."""
+        if len(pairs) == 1:
+            return (self.critic(*pairs[0]),)
+        q = self.critic(torch.cat([o for o, _ in pairs]), torch.cat([a for _, a in pairs]))
+        return q.split([len(o) for o, _ in pairs], dim=1)
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics (and, every ``policy_delay``, of the actor)."""
@@ -103,7 +124,7 @@ class TD3Learner:
             obs = b.obs.flatten(1).float()
             actor_loss = -self.critic.q1(obs, self.actor(obs)).mean()
             self.actor_opt.zero_grad(set_to_none=True)
-            actor_loss.backward()
+            actor_loss.backward(inputs=self._actor_params)  # no gradients for the critics' weights
             self.actor_opt.step()
             terms["actor"] = actor_loss.detach()
             polyak(self.critic, self.critic_target, self.cfg.tau)

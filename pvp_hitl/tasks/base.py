@@ -64,7 +64,11 @@ class Task(ABC):
         """Apply ``action``; ``info`` holds ``cost``, ``success`` and ``route_completion``."""
         if self._done:
             raise EpisodeOver(f"task {self.id!r}: step() called after the episode ended; call reset() first")
-        action = self.check_action(action)
+        return self._apply(self.check_action(action))
+
+    def _apply(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        """``step`` for an action already returned by :meth:`check_action` in an episode that is not
+        over (the shared-control step validates both actors' actions itself, and calls this)."""
         obs, reward, terminated, truncated, info = self._step(action)
         self._done = terminated or truncated
         return obs, reward, terminated, truncated, info
@@ -83,6 +87,8 @@ class Task(ABC):
                 raise ValueError(f"task {self.id!r}: action {action} is outside Discrete({space.n})")
             return int(action)
         arr = np.asarray(action, dtype=np.float32)
+        if arr.shape == space.shape and self._within_bounds(arr, space):
+            return arr  # the common case, checked without a numpy call per condition
         if arr.shape != space.shape:
             raise ValueError(f"task {self.id!r}: action has shape {arr.shape}, expected {space.shape}")
         if not np.all(np.isfinite(arr)):
@@ -93,6 +99,15 @@ class Task(ABC):
                 f"[{space.low.tolist()}, {space.high.tolist()}]"
             )
         return arr
+
+    def _within_bounds(self, arr: np.ndarray, space: gym.spaces.Box) -> bool:
+        """True if every element of ``arr`` lies in the space's finite bounds (NaN does not)."""
+        cached = getattr(self, "_bounds", None)
+        if cached is None or cached[0] is not space:
+            finite = bool(np.isfinite(space.low).all() and np.isfinite(space.high).all())
+            cached = self._bounds = (space, space.low.ravel().tolist(), space.high.ravel().tolist(), finite)
+        _, low, high, finite = cached
+        return finite and all(lo <= x <= hi for x, lo, hi in zip(arr.ravel().tolist(), low, high, strict=True))
 
     @property
     def episode_over(self) -> bool:
