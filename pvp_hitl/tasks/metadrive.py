@@ -10,7 +10,8 @@ episode, leaving the road or the route does (``out_of_route_done``); a time limi
 steps at 10 Hz. Training scenes: the 50 maps of seeds 100-149 (start seed 100); test scenes: the 50
 maps of seeds 1000-1049 (one MetaDrive env holds both: ``start_seed = 100, num_scenarios = 1000``).
 ``reset(seed=k)`` with ``k`` outside both sets plays the training scene ``100 + k % 50`` (:meth:`MetaDrive.scene`).
-Keywords: ``offline`` and ``process`` (below), ``std_floor`` (the oracle's, see
+Keywords: ``offline`` and ``process`` (below), ``std_floor`` (the oracle's floor on the expert's std,
+default ``DEFAULT_STD_FLOOR``, the authors' simulated-human steering std; see
 :class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveOracle`); any other keyword overrides the MetaDrive
 config (nested dicts merged key by key), e.g. ``traffic_density=0.1`` or ``crash_object_done=True``.
 
@@ -57,6 +58,7 @@ import numpy as np
 
 from pvp_hitl.tasks.base import Task
 from pvp_hitl.tasks.metadrive_expert import (
+    DEFAULT_STD_FLOOR,
     STEER,
     THROTTLE,
     MetaDriveExpert,
@@ -289,7 +291,7 @@ class MetaDrive(Task):
     test_seeds = range(1000, 1050)
 
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
-                 std_floor: Any = 0.0, **config_overrides: Any) -> None:
+                 std_floor: Any = DEFAULT_STD_FLOOR, **config_overrides: Any) -> None:
         global _local_owner
         self._finalizer = weakref.finalize(self, lambda: None)
         super().__init__(render_mode)

@@ -24,8 +24,14 @@ Oracle (:class:`MetaDriveOracle`), ``C(s, a) = 1`` iff
    highest-density ellipse, ``d > sqrt(2 ln 20) = 2.448``. (Their code compares the raw density
    ``exp(log_prob(a))`` with 0.05; that threshold depends on the units of the action: with this expert's
    typical std, ~0.011 in steering and ~0.23 in throttle, it corresponds to ``d > 3.8``.) The steering std
-   is small, so in steering the tolerance is a few hundredths: the rule is the competent driver's
-   intent, not a safety margin. ``std_floor`` (default 0) optionally widens it; or
+   is small, so without a floor the steering tolerance is a few hundredths -- far stricter than the
+   authors' simulated human, whose own PPO expert (``metadrive_pvp_20m_steps.zip`` in
+   metadriverse/pvp) has a state-independent std of :data:`AUTHORS_STD` = (0.137, 0.458). The task
+   therefore floors the steering std at the authors' 0.137 by default (:data:`DEFAULT_STD_FLOOR`,
+   keyword ``std_floor``; 0 restores the raw expert): the steering tolerance is then about +-0.33 and
+   danger is left to part 2. Throttle keeps the shipped expert's own std (typically ~0.23, within 2x
+   of the authors'): with their 0.458 the ellipse would span the whole throttle range, and a novice
+   that never drives off (throttle 0 against the expert's ~+1) would never be corrected; or
 2. **MetaDrive's imminent crash / out-of-road**: holding ``a`` for :data:`LOOKAHEAD_S` s (a kinematic
    bicycle model fitted to MetaDrive's vehicle, :data:`YAW_GAIN`, :data:`ACCEL_GAIN`, :data:`BRAKE_GAIN`)
    puts the ego's side (centre +- half width) outside the lateral range of its route (the sampled road geometry behind
@@ -49,6 +55,8 @@ from typing import Any
 import numpy as np
 
 STEER, THROTTLE = 0, 1
+AUTHORS_STD = (0.1365, 0.4583)  # exp(log_std) of the authors' simulated-human PPO expert (steer, throttle)
+DEFAULT_STD_FLOOR = (AUTHORS_STD[0], 0.0)  # the task's floor on the expert's std: the authors' steering std
 CONFIDENCE = 0.95  # takeover when the expert's tail mass of the action is below 1 - CONFIDENCE
 ERROR_SPAN = 4.0  # violating_action: Mahalanobis radius drawn in [r95, ERROR_SPAN * r95]
 LOOKAHEAD_S, LOOKAHEAD_DT = 1.0, 0.1  # look-ahead of the safety part [s]

@@ -124,7 +124,7 @@ def test_the_likelihood_rule_is_the_95_percent_ellipse(task):
     task.reset(seed=task.test_seeds[2])
     drive(task, 30)
     state = task.state()
-    oracle = task.oracle
+    oracle = type(task.oracle)(task.expert)  # the raw expert std, no floor
     mean, std = task.expert.distribution(state)
     m = np.clip(mean, -1.0, 1.0)
     r95 = math.sqrt(2.0 * math.log(20.0))
@@ -140,15 +140,33 @@ def test_the_likelihood_rule_is_the_95_percent_ellipse(task):
             type(oracle)(task.expert, **bad)
 
 
+def test_the_task_floors_the_expert_steering_std_at_the_authors_simulated_human(task):
+    from pvp_hitl.tasks.metadrive_expert import AUTHORS_STD
+
+    task.reset(seed=task.test_seeds[2])
+    drive(task, 30)
+    state = task.state()
+    mean, std = task.expert.distribution(state)
+    assert std[0] < AUTHORS_STD[0]  # the shipped expert is far more certain in steering than the floor
+    m = np.clip(mean, -1.0, 1.0)
+    r95 = math.sqrt(2.0 * math.log(20.0))
+    for k in (0.9, 1.1):
+        a = m + np.array([k * r95 * AUTHORS_STD[0], 0.0])
+        if abs(a[0]) <= 1.0:
+            assert task.oracle.unlikely(state, a) == (k > 1.0)
+    assert task.oracle.unlikely(state, m + np.array([0.0, 1.1 * r95 * std[1]]))  # throttle: the expert's own std
+
+
 def test_violating_actions_are_flagged(task):
     task.reset(seed=task.test_seeds[3])
     rng = np.random.default_rng(0)
-    wide = type(task.oracle)(task.expert, error_span=math.inf)
+    wide = type(task.oracle)(task.expert, std_floor=task.oracle.std_floor, error_span=math.inf)
+    raw = type(task.oracle)(task.expert)
     for _ in range(15):
         state = task.state()
-        for oracle in (task.oracle, wide):
+        for oracle in (task.oracle, wide, raw):
             a = oracle.violating_action(state, rng)
-            assert a is not None and task.action_space.contains(a) and task.oracle(state, a)
+            assert a is not None and task.action_space.contains(a) and oracle(state, a)
         task.step(task.expert(state))
 
 
