@@ -22,7 +22,8 @@ import torch
 from pvp_hitl.algos import Variant
 from pvp_hitl.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import MiniGridCNN, adam, polyak
+from pvp_hitl.networks import MiniGridCNN
+from pvp_hitl.optim import FlatAdam, flat_target, polyak
 
 
 class DQNLearner:
@@ -45,7 +46,8 @@ class DQNLearner:
         self.cfg, self.variant = cfg, variant
         self.q = MiniGridCNN(n_actions, tuple(obs_shape))
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
-        self.opt = adam(self.q.parameters(), cfg.lr)
+        self.opt = FlatAdam(self.q.parameters(), cfg.lr)
+        self._q_target_flat = flat_target(self.opt, self.q_target)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.n_actions = n_actions
@@ -99,7 +101,7 @@ class DQNLearner:
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         loss, terms = self.loss(b)
-        self.opt.zero_grad(set_to_none=True)
+        self.opt.zero_grad()
         loss.backward()
         self.opt.step()
         self.n_updates += 1
@@ -109,7 +111,7 @@ class DQNLearner:
 
     def end_of_step(self) -> None:
         """Called once per environment step after its gradient steps: move the target network."""
-        polyak(self.q, self.q_target, self.cfg.tau)
+        polyak(self.opt.params, self._q_target_flat, self.cfg.tau)
 
     @torch.no_grad()
     def q_values(self, b: Batch) -> tuple[float, float]:

@@ -41,6 +41,7 @@ from pvp_hitl.algos import Variant, resolve_learner_config
 from pvp_hitl.buffers import BalancedSampler, Batch
 from pvp_hitl.config import LearnerConfig, RunConfig
 from pvp_hitl.networks import Actor, MiniGridCNN
+from pvp_hitl.optim import FlatAdam
 
 BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
 
@@ -73,7 +74,7 @@ class ImitationLearner:
             self.policy: torch.nn.Module = MiniGridCNN(int(action_space.n), tuple(obs_shape))
         else:
             self.policy = Actor(int(np.prod(obs_shape)), int(np.prod(action_space.shape)), tuple(cfg.hidden))
-        self.opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.lr, foreach=True)
+        self.opt = FlatAdam(self.policy.parameters(), cfg.lr)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.n_updates = 0
@@ -120,7 +121,7 @@ class ImitationLearner:
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         loss, terms = self.loss(b)
-        self.opt.zero_grad(set_to_none=True)
+        self.opt.zero_grad()
         loss.backward()
         self.opt.step()
         self.n_updates += 1

@@ -175,20 +175,3 @@ class _MaxPool2x2(torch.autograd.Function):
         g_top = grad - g_bottom
         g1, g3 = g_top * right_top, g_bottom * right_bottom
         return torch.stack([g_top - g1, g1, g_bottom - g3, g3], dim=1)
-
-
-def adam(params, lr: float) -> torch.optim.Adam:
-    """Adam, fused into one kernel per step where this torch has the CPU implementation (>= 2.4),
-    else the foreach implementation."""
-    params = list(params)
-    try:
-        return torch.optim.Adam(params, lr=lr, fused=True)
-    except (RuntimeError, ValueError):
-        return torch.optim.Adam(params, lr=lr, foreach=True)
-
-
-def polyak(source: nn.Module, target: nn.Module, tau: float) -> None:
-    """In-place ``θ̂ ← (1 − τ) θ̂ + τ θ`` over all parameters (one fused foreach call)."""
-    with torch.no_grad():
-        tgt = list(target.parameters())
-        torch._foreach_lerp_(tgt, list(source.parameters()), tau)

@@ -40,7 +40,8 @@ from torch import nn
 from pvp_hitl.algos import Variant
 from pvp_hitl.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import TwinCritic, mlp, polyak
+from pvp_hitl.networks import TwinCritic, mlp
+from pvp_hitl.optim import FlatAdam, flat_target, polyak
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HACO_COSTS = ("unit", "cosine")
@@ -103,9 +104,12 @@ class SACLearner:
             critic_params += list(self.cost_critic.parameters())
         self.log_alpha = torch.zeros(1, requires_grad=True)
         self.target_entropy = -float(act_dim)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(critic_params, lr=cfg.lr, foreach=True)
-        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.lr, foreach=True)
+        self.actor_opt = FlatAdam(self.actor.parameters(), cfg.lr)
+        self.critic_opt = FlatAdam(critic_params, cfg.lr)  # the critics and, for HACO, the cost critic
+        self.alpha_opt = FlatAdam([self.log_alpha], cfg.lr)
+        targets = [self.critic_target] + ([self.cost_critic_target] if self.cost_critic is not None else [])
+        self._target_flat = flat_target(self.critic_opt, nn.ModuleList(targets))
+        self._actor_params = list(self.actor.parameters())
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.act_dim = act_dim
@@ -177,22 +181,20 @@ class SACLearner:
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and (stochastic novice) the temperature."""
         loss, terms = self.critic_loss(b)
-        self.critic_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad()
         loss.backward()
         self.critic_opt.step()
         actor_loss, log_prob = self.actor_loss(b)
-        self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
+        self.actor_opt.zero_grad()
+        actor_loss.backward(inputs=self._actor_params)  # no gradients for the critics' weights
         self.actor_opt.step()
         if self.variant.stochastic:
             alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy)).mean()
-            self.alpha_opt.zero_grad(set_to_none=True)
+            self.alpha_opt.zero_grad()
             alpha_loss.backward()
             self.alpha_opt.step()
             terms["alpha"] = self.alpha
-        polyak(self.critic, self.critic_target, self.cfg.tau)
-        if self.cost_critic is not None:
-            polyak(self.cost_critic, self.cost_critic_target, self.cfg.tau)
+        polyak(self.critic_opt.params, self._target_flat, self.cfg.tau)
         self.n_updates += 1
         self.nonfinite |= ~(torch.isfinite(loss) & torch.isfinite(actor_loss))
         terms["critic"], terms["actor"] = loss.detach(), actor_loss.detach()

@@ -22,7 +22,8 @@ import torch
 from pvp_hitl.algos import Variant
 from pvp_hitl.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import Actor, TwinCritic, adam, polyak
+from pvp_hitl.networks import Actor, TwinCritic
+from pvp_hitl.optim import FlatAdam, flat_target, polyak
 
 
 class TD3Learner:
@@ -42,8 +43,10 @@ class TD3Learner:
         self.critic = TwinCritic(obs_dim, act_dim, 2, tuple(cfg.hidden))
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = adam(self.actor.parameters(), cfg.lr)
-        self.critic_opt = adam(self.critic.parameters(), cfg.lr)
+        self.actor_opt = FlatAdam(self.actor.parameters(), cfg.lr)
+        self.critic_opt = FlatAdam(self.critic.parameters(), cfg.lr)
+        self._actor_target_flat = flat_target(self.actor_opt, self.actor_target)
+        self._critic_target_flat = flat_target(self.critic_opt, self.critic_target)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.act_dim = act_dim
@@ -115,7 +118,7 @@ class TD3Learner:
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics (and, every ``policy_delay``, of the actor)."""
         loss, terms = self.critic_loss(b)
-        self.critic_opt.zero_grad(set_to_none=True)
+        self.critic_opt.zero_grad()
         loss.backward()
         self.critic_opt.step()
         self.n_updates += 1
@@ -123,12 +126,12 @@ class TD3Learner:
         if self.n_updates % self.cfg.policy_delay == 0:
             obs = b.obs.flatten(1).float()
             actor_loss = -self.critic.q1(obs, self.actor(obs)).mean()
-            self.actor_opt.zero_grad(set_to_none=True)
+            self.actor_opt.zero_grad()
             actor_loss.backward(inputs=self._actor_params)  # no gradients for the critics' weights
             self.actor_opt.step()
             terms["actor"] = actor_loss.detach()
-            polyak(self.critic, self.critic_target, self.cfg.tau)
-            polyak(self.actor, self.actor_target, self.cfg.tau)
+            polyak(self.critic_opt.params, self._critic_target_flat, self.cfg.tau)
+            polyak(self.actor_opt.params, self._actor_target_flat, self.cfg.tau)
         terms["critic"] = loss.detach()
         return terms
 
