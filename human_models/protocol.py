@@ -63,8 +63,11 @@ class Human(Protocol):
     otherwise it continues its stream); ``act`` is called once per step with the task observation,
     the novice's proposed action and the task's state snapshot.
 
-    Two optional methods are called when present: ``bind(task)`` once, when the human joins an
-    environment (a real human opens its window there), and ``close()`` when the environment closes.
+    Optional methods, called when present: ``bind(task)`` once, when the human joins an
+    environment (a real human opens its window there); ``close()`` when the environment closes;
+    ``get_rng_state()`` / ``set_rng_state(state)`` (a JSON-able generator state) when a training
+    checkpoint is written / restored between episodes, so that a resumed run draws what an
+    uninterrupted one would.
     """
 
     def reset(self, *, seed: int | None = None) -> None: ...

@@ -114,6 +114,13 @@ class SimulatedHuman:
             self._rng = np.random.default_rng([seed, 0 if self._seed is None else self._seed])
         self._clear()
 
+    def get_rng_state(self) -> dict:
+        """The generator's state (with :meth:`set_rng_state`, what a checkpoint between episodes needs)."""
+        return self._rng.bit_generator.state
+
+    def set_rng_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state
+
     @property
     def in_control(self) -> bool:
         return self._in_control

@@ -102,6 +102,15 @@ class NoviceEnv(gym.Env):
         # a simulated human evaluates C(s, a_n) with the task's own oracle: its verdict is the label
         self._human_labels = getattr(human, "oracle", None) is task.oracle and hasattr(human, "novice_violation")
 
+    def get_state(self) -> dict[str, Any]:
+        """What a resumed run needs between episodes: the seed generator, the test-seed cursor, the episode."""
+        return {"rng": self._rng.bit_generator.state, "next_index": self._next_index, "episode": self.episode}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`get_state` (between episodes)."""
+        self._rng.bit_generator.state = state["rng"]
+        self._next_index, self.episode = int(state["next_index"]), int(state["episode"])
+
     def _next_task_seed(self) -> int:
         if self._sequential:
             seed = self._seed_set[self._next_index % len(self._seed_set)]

@@ -117,12 +117,13 @@ class Trainer:
 
     # -- checkpoints ------------------------------------------------------------------------------
     def _state(self) -> dict[str, Any]:
-        rngs = {"env": _rng_state(self.env._rng), "learner": _rng_state(self.learner.rng)}
-        if hasattr(self.human, "_rng"):
-            rngs["human"] = _rng_state(self.human._rng)
+        env = self.env.get_state()
+        rngs = {"env": json.dumps(env["rng"]), "learner": _rng_state(self.learner.rng)}
+        if hasattr(self.human, "get_rng_state"):  # a device-driven human has no random state
+            rngs["human"] = json.dumps(self.human.get_rng_state())
         return {"config": json.dumps(self.cfg.to_dict()), "counters": json.dumps(self.counters),
-                "evals": json.dumps(self.evals), "rngs": rngs, "env_next_index": self.env._next_index,
-                "env_episode": self.env.episode, "learner": self.learner.state_dict(),
+                "evals": json.dumps(self.evals), "rngs": rngs, "env_next_index": env["next_index"],
+                "env_episode": env["episode"], "learner": self.learner.state_dict(),
                 "buffers": self.sampler.state_dict()}
 
     def _restore(self, state: dict[str, Any]) -> None:
@@ -135,12 +136,11 @@ class Trainer:
             raise ValueError(f"checkpoint in {self.out} does not match the learner: {err}") from err
         self.counters.update(json.loads(state["counters"]))
         self.evals[:] = json.loads(state["evals"])
-        _set_rng_state(self.env._rng, state["rngs"]["env"])
+        self.env.set_state({"rng": json.loads(state["rngs"]["env"]), "next_index": state["env_next_index"],
+                            "episode": state["env_episode"]})
         _set_rng_state(self.learner.rng, state["rngs"]["learner"])
         if "human" in state["rngs"]:
-            _set_rng_state(self.human._rng, state["rngs"]["human"])
-        self.env._next_index = int(state["env_next_index"])
-        self.env.episode = int(state["env_episode"])
+            self.human.set_rng_state(json.loads(state["rngs"]["human"]))
 
     # -- evaluation -------------------------------------------------------------------------------
     def _evaluate(self, writer: Any) -> dict[str, float]:

@@ -56,6 +56,9 @@ LOOKAHEAD_DT = 0.1  # its integration step [s]
 _TOL = np.array([STEER_TOL, ACCEL_TOL])  # indexed by STEER, ACCEL
 _REAR_LATERAL = 2.5  # others behind the ego and laterally closer than this [m] are ignored
 _RELEVANT_RANGE = 70.0  # others farther than this [m] cannot be reached within the horizon
+_STEPS = round(LOOKAHEAD_S / LOOKAHEAD_DT)  # look-ahead steps
+_T = (LOOKAHEAD_DT * np.arange(1, _STEPS + 1))[:, None, None]  # the look-ahead instants, (K, 1, 1) [s]
+_BOX_SLACK = 1e-3  # [m] added to the bounding boxes of the collision pre-test, >> rounding errors
 
 # Expert gains: IDM (Treiber et al.) for speed, a cascade lateral-position -> heading controller.
 IDM_ACC, IDM_BRAKE, IDM_GAP, IDM_HEADWAY, IDM_DELTA = 3.0, 4.0, 5.0, 1.5, 4.0
@@ -155,10 +158,21 @@ class HighwayState:
 
 
 class HighwayExpert:
-    """IDM car-following in the ego lane + cascade lane keeping; stateless, reads a :class:`HighwayState`."""
+    """IDM car-following in the ego lane + cascade lane keeping, read off a :class:`HighwayState`.
+
+    A pure function of the state; the action of the last state seen is kept (keyed by the identity of
+    the state object, which is never modified) because a step asks for it up to three times.
+    """
+
+    def __init__(self) -> None:
+        self._last: tuple[HighwayState, np.ndarray] | None = None
 
     def __call__(self, state: HighwayState) -> np.ndarray:
-        return np.array([self.steering(state), self.acceleration(state)], dtype=np.float32)
+        last = self._last
+        if last is None or last[0] is not state:
+            action = np.array([self.steering(state), self.acceleration(state)], dtype=np.float32)
+            last = self._last = (state, action)
+        return last[1].copy()  # callers may modify their action
 
     @staticmethod
     def steering(s: HighwayState) -> float:
@@ -178,30 +192,35 @@ class HighwayExpert:
         v = s.ego_speed
         free = 1.0 - (max(v, 0.0) / s.speed_limit) ** IDM_DELTA
         acc = IDM_ACC * free
-        if len(s.others_pos):
-            dx = s.others_pos[:, 0] - s.ego_pos[0]
-            dy_lane = np.abs(s.others_pos[:, 1] - s.lane_center)
-            dy_ego = np.abs(s.others_pos[:, 1] - s.ego_pos[1])
-            half = 0.5 * (s.ego_size[1] + s.others_size[:, 1])
-            in_lane = (dy_lane < half + 1.0) | (dy_ego < half + 0.5)
-            ahead = np.flatnonzero((dx > 0.0) & in_lane)
-            if len(ahead):
-                i = ahead[np.argmin(dx[ahead])]
-                gap = max(float(dx[i]) - 0.5 * (s.ego_size[0] + s.others_size[i, 0]), 0.1)
-                dv = v - float(s.others_vel[i, 0])
-                wanted = IDM_GAP + max(v * IDM_HEADWAY + v * dv / (2.0 * math.sqrt(IDM_ACC * IDM_BRAKE)), 0.0)
-                acc = IDM_ACC * (free - (wanted / gap) ** 2)
+        lead, lead_dx = -1, 0.0  # the nearest other ahead that overlaps the lane (the first of equals)
+        ex, ey, lc, width = float(s.ego_pos[0]), float(s.ego_pos[1]), s.lane_center, s.ego_size[1]
+        for i, ((x, y), w) in enumerate(zip(s.others_pos.tolist(), s.others_size[:, 1].tolist(), strict=True)):
+            dx = x - ex
+            if dx > 0.0 and (lead < 0 or dx < lead_dx):
+                half = 0.5 * (width + w)
+                if abs(y - lc) < half + 1.0 or abs(y - ey) < half + 0.5:
+                    lead, lead_dx = i, dx
+        if lead >= 0:
+            gap = max(lead_dx - 0.5 * (s.ego_size[0] + float(s.others_size[lead, 0])), 0.1)
+            dv = v - float(s.others_vel[lead, 0])
+            wanted = IDM_GAP + max(v * IDM_HEADWAY + v * dv / (2.0 * math.sqrt(IDM_ACC * IDM_BRAKE)), 0.0)
+            acc = IDM_ACC * (free - (wanted / gap) ** 2)
         return min(max(acc / s.accel_max, -1.0), 1.0)
 
 
 class HighwayOracle:
-    """``C(s, a)``: look-ahead predicts a collision or leaving the road, or ``a`` strays from the expert."""
+    """``C(s, a)``: look-ahead predicts a collision or leaving the road, or ``a`` strays from the expert.
+
+    The others' part of the collision test does not depend on the action; it is kept for the last
+    state seen (by identity), so the two calls of a step, C(s, a_n) and C(s, a_h), share it.
+    """
 
     def __init__(self, expert: HighwayExpert, error_span: float = ERROR_SPAN) -> None:
         if not error_span > 1.0:
             raise ValueError(f"highway oracle: error_span must be > 1, got {error_span!r}")
         self.expert = expert
         self.error_span = float(error_span)
+        self._last: tuple[HighwayState, np.ndarray, np.ndarray] | None = None
 
     def __call__(self, state: HighwayState, action: Any) -> bool:
         a = np.asarray(action, dtype=np.float64)
@@ -223,46 +242,37 @@ class HighwayOracle:
         x, y = float(s.ego_pos[0]), float(s.ego_pos[1])
         psi, v, h = s.ego_heading, s.ego_speed, LOOKAHEAD_DT
         y_min, y_max = s.road_limits
-        steps = round(LOOKAHEAD_S / h)
-        traj = np.empty((steps, 3))
-        for k in range(steps):
-            x += v * math.cos(psi + beta) * h
-            y += v * math.sin(psi + beta) * h
-            psi += v * math.sin(beta) / half_len * h
-            v = min(max(v + acc * h, 0.0), s.max_speed)
+        cos, sin, sin_beta, v_max = math.cos, math.sin, math.sin(beta), s.max_speed
+        traj, tilt = [], 0.0
+        for _ in range(_STEPS):
+            x += v * cos(psi + beta) * h
+            y += v * sin(psi + beta) * h
+            psi += v * sin_beta / half_len * h
+            v += acc * h  # then clipped to [0, v_max], as min(max(v, 0), v_max) would
+            if v < 0.0:
+                v = 0.0
+            elif v > v_max:
+                v = v_max
             if not y_min <= y <= y_max:
                 return True
-            traj[k] = x, y, psi
-        return self._collides(s, traj)
+            traj.append((x, y, psi))
+            if abs(psi) > tilt:
+                tilt = abs(psi)
+        return len(s.others_pos) > 0 and self._boxes_meet(s, traj, tilt) and _separated_axes_overlap(s, np.array(traj))
 
-    @staticmethod
-    def _collides(s: HighwayState, traj: np.ndarray) -> bool:
-        """Separating-axis test of the ego's predicted rectangles against the others' (constant velocity)."""
-        if not len(s.others_pos):
-            return False
-        rel = s.others_pos - s.ego_pos
-        behind = (rel[:, 0] < 0.0) & (np.abs(rel[:, 1]) < _REAR_LATERAL)
-        keep = np.flatnonzero(~behind & (np.abs(rel[:, 0]) < _RELEVANT_RANGE))
-        if not len(keep):
-            return False
-        t = LOOKAHEAD_DT * np.arange(1, len(traj) + 1)
-        pos = s.others_pos[keep] + t[:, None, None] * s.others_vel[keep]  # (K, M, 2)
-        d = pos - traj[:, None, :2]
-        psi = traj[:, 2:3]
-        hd = s.others_heading[keep][None, :]
-        c, sn = np.abs(np.cos(hd - psi)), np.abs(np.sin(hd - psi))
+    def _boxes_meet(self, s: HighwayState, traj: list[tuple[float, float, float]], tilt: float) -> bool:
+        """Necessary condition for a collision: the axis-aligned bounding boxes of the ego along ``traj``
+        and of some other at the same instant overlap (grown by ``_BOX_SLACK``, far above rounding errors;
+        ``tilt`` >= max |ego heading|). Cheap, and false on nearly every step."""
+        if self._last is None or self._last[0] is not s:
+            half = 0.5 * s.others_size  # an other's box: ao|cos h| + bo|sin h| <= ao + bo min(|h|, 1), ...
+            reach = half + np.minimum(np.abs(s.others_heading), 1.0)[:, None] * half[:, ::-1] + _BOX_SLACK
+            self._last = (s, s.others_pos + _T * s.others_vel, reach)
+        _, pos, reach = self._last
         ae, be = 0.5 * s.ego_size[0], 0.5 * s.ego_size[1]
-        ao, bo = 0.5 * s.others_size[keep, 0], 0.5 * s.others_size[keep, 1]
-        ce, se = np.cos(psi), np.sin(psi)
-        co, so = np.cos(hd), np.sin(hd)
-        dx, dy = d[..., 0], d[..., 1]
-        overlap = (
-            (np.abs(dx * ce + dy * se) <= ae + ao * c + bo * sn)
-            & (np.abs(-dx * se + dy * ce) <= be + ao * sn + bo * c)
-            & (np.abs(dx * co + dy * so) <= ao + ae * c + be * sn)
-            & (np.abs(-dx * so + dy * co) <= bo + ae * sn + be * c)
-        )
-        return bool(overlap.any())
+        tilt = min(tilt, 1.0)
+        near = np.abs(pos - np.array(traj)[:, None, :2]) <= reach + np.array([ae + be * tilt, be + ae * tilt])
+        return bool((near[..., 0] & near[..., 1]).any())
 
     def violating_action(self, state: HighwayState, rng: np.random.Generator) -> np.ndarray | None:
         """An action outside the expert's tolerance box (so ``C = 1``), uniform over the ring between that
@@ -279,6 +289,36 @@ class HighwayOracle:
         a = e.copy()  # unreachable in practice (>= 75 % of draws land in the ring): the farthest acceleration
         a[ACCEL] = -1.0 if e[ACCEL] > 0.0 else 1.0
         return a.astype(np.float32) if self(state, a) else None
+
+
+def _separated_axes_overlap(s: HighwayState, traj: np.ndarray) -> bool:
+    """Separating-axis test of the ego's predicted rectangles against the others' (constant velocity),
+    ignoring those directly behind the ego in its lane or beyond ``_RELEVANT_RANGE``: the exact test."""
+    if not len(s.others_pos):
+        return False
+    rel = s.others_pos - s.ego_pos
+    behind = (rel[:, 0] < 0.0) & (np.abs(rel[:, 1]) < _REAR_LATERAL)
+    keep = np.flatnonzero(~behind & (np.abs(rel[:, 0]) < _RELEVANT_RANGE))
+    if not len(keep):
+        return False
+    t = LOOKAHEAD_DT * np.arange(1, len(traj) + 1)
+    pos = s.others_pos[keep] + t[:, None, None] * s.others_vel[keep]  # (K, M, 2)
+    d = pos - traj[:, None, :2]
+    psi = traj[:, 2:3]
+    hd = s.others_heading[keep][None, :]
+    c, sn = np.abs(np.cos(hd - psi)), np.abs(np.sin(hd - psi))
+    ae, be = 0.5 * s.ego_size[0], 0.5 * s.ego_size[1]
+    ao, bo = 0.5 * s.others_size[keep, 0], 0.5 * s.others_size[keep, 1]
+    ce, se = np.cos(psi), np.sin(psi)
+    co, so = np.cos(hd), np.sin(hd)
+    dx, dy = d[..., 0], d[..., 1]
+    overlap = (
+        (np.abs(dx * ce + dy * se) <= ae + ao * c + bo * sn)
+        & (np.abs(-dx * se + dy * ce) <= be + ao * sn + bo * c)
+        & (np.abs(dx * co + dy * so) <= ao + ae * c + be * sn)
+        & (np.abs(-dx * so + dy * co) <= bo + ae * sn + be * c)
+    )
+    return bool(overlap.any())
 
 
 def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
@@ -367,7 +407,8 @@ class Highway(Task):
     def state(self) -> HighwayState:
         ego = self.env.vehicle
         others = [v for v in self.env.road.vehicles if v is not ego]
-        raw = np.array([(*v.position, v.speed, v.heading, v.LENGTH, v.WIDTH) for v in others]).reshape(-1, 6)
+        raw = np.array([(*v.position.tolist(), float(v.speed), float(v.heading), v.LENGTH, v.WIDTH)
+                        for v in others]).reshape(-1, 6)
         vel = raw[:, 2:3] * np.stack([np.cos(raw[:, 3]), np.sin(raw[:, 3])], axis=1)
         lane = ego.lane_index[2] if ego.lane_index else 0
         return HighwayState(
