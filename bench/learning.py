@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT))
 SUITES = {
     "minigrid": {"task": "minigrid-tworoom", "algos": ["pvp", "dqn"], "steps": 10_000, "eval_every": 1000,
                  "eval_episodes": 50},
-    "highway": {"task": "highway", "algos": ["pvp", "td3"], "steps": 30_000, "eval_every": 3000,
+    "highway": {"task": "highway", "algos": ["pvp", "td3"], "steps": 30_000, "eval_every": 5000,
                 "eval_episodes": 20},
 }
 SEEDS = (0, 1, 2)
@@ -65,6 +65,7 @@ def main(suite: str, workers: int = 2) -> None:
         report[algo] = {"median": med, "runs": runs}
         print(f"{algo:8s} {med['best_success']:12.3f} {med['final_success']:13.3f} {med['human_rate']:10.3f} "
               f"{med['cost']:10.1f}")
+    report["spec"] = {**spec, "seeds": list(SEEDS)}
     (OUT / f"{suite}.json").write_text(json.dumps(report, indent=2))
 
 

@@ -8,7 +8,8 @@ when they are not axes). Per run:
   table): human/total data usage, intervention rate, total safety cost, test return/cost/success/route
   completion (NaN without an evaluation);
 * the bound check of :func:`analysis.bound.check`, discounted block (the weighting the theorem is
-  about): ``S``, ``bound_params`` = (κ + εψ)/(1−γ) with the human's own ε, κ, and ``holds_params``.
+  about): ``S``, ``bound_params`` = (κ + εψ)/(1−γ) with the human's own ε, κ, and ``holds_params``;
+  empty for the RL baselines (``td3``, ``dqn``: no human, so no bound to check).
 
 Columns: the configuration keys, ``n_runs`` (done), ``n_failed``, ``seeds``, ``{m}_mean`` and ``{m}_std``
 (ddof = 1, NaN for one seed) of each metric, ``holds_params_rate`` (fraction of runs with a verdict for
@@ -29,6 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pvp_hitl.algos import ALGOS
 from pvp_hitl.sweep_backends import Index
 
 BOUND_COLUMNS = ("S", "bound_params")
@@ -66,6 +68,11 @@ def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
             metrics = training_metrics(rec["dir"])
             rec.update({c: metrics[c] for c in TABLE_COLUMNS})
             rec["mismatches"] = len(metrics["mismatches"])
+            algo = ALGOS.get(str(config.get("algo")))
+            if algo is not None and not algo.human:  # S would be the novice's own violations, the bound 0
+                rec["bound_error"] = f"no human in the loop ({config.get('algo')}): the bound does not apply"
+                records.append(rec)
+                continue
             try:
                 disc = check(rec["dir"]).discounted
             except ValueError as err:  # e.g. a log without one complete episode: no bound, the rest stands
@@ -138,18 +145,19 @@ def plots(df: pd.DataFrame, group: list[str], out: Path) -> list[Path]:
     """
     from analysis.plots import plot_bound_sweep, plot_intervention_rate, plot_learning_curves
 
-    done = df[(df["status"] == "done") & df["S"].notna()] if "S" in df.columns else df.iloc[:0]
+    done = df[df["status"] == "done"]
     if done.empty:
         return []
     dirs = done["dir"].tolist()
+    bounded = done[done["S"].notna()] if "S" in done.columns else done.iloc[:0]  # runs with a human
     by = "algo" if "algo" in group and done["algo"].nunique() > 1 else None
     leaf = next((a.split(".")[1] for a in group if a.startswith("human.")), None)
     curve_group = by or ("algo" if leaf is None else leaf)
     jobs = []
-    for axis in (a for a in HUMAN_PARAMS if a in group):
+    for axis in (a for a in HUMAN_PARAMS if a in group and not bounded.empty):
         x = axis.split(".")[1]
-        for algo in ([None] if by is None else sorted(done["algo"].unique())):
-            sel = dirs if algo is None else done.loc[done["algo"] == algo, "dir"].tolist()
+        for algo in ([None] if by is None else sorted(bounded["algo"].unique())):
+            sel = bounded["dir"].tolist() if algo is None else bounded.loc[bounded["algo"] == algo, "dir"].tolist()
             name = f"bound_{x}.png" if algo is None else f"bound_{x}_{algo}.png"
             jobs.append((plot_bound_sweep, (sel, x, out / "plots" / name), {}))
     jobs.append((plot_learning_curves, (dirs, out / "plots" / "learning_curves.png"), {"group_by": curve_group}))
