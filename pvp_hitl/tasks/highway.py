@@ -8,8 +8,8 @@ per action), ``duration = 30`` s, i.e. ``max_episode_steps = 300``. Leaving the 
 m/s). Keyword overrides are merged into this config (nested dicts key by key). The one change to the
 simulator is speed: highway-env builds the Kinematics observation with pandas (~70 % of a step);
 :class:`_NumpyKinematics` computes the identical array with numpy. Measured on the 2-core dev machine
-(``bench/highway_expert.py``): ~450 ``task.step`` calls/s with the expert driving (~420/s including
-``state()``, expert and oracle); ``state()`` ~35 us, expert ~20-30 us, oracle ~110 us per call.
+(``bench/highway_expert.py``): ~450 ``task.step`` calls/s with the expert driving; ``state()`` ~25-45 us,
+expert ~10-25 us (once per state: it is cached), oracle ~25-70 us per call (loaded machine, 2026-12).
 
 Action: ``[steering, acceleration]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`ACCEL`: the order of
 the paper / MetaDrive, the reverse of highway-env's), mapped linearly to steering in [-pi/4, pi/4]
@@ -36,8 +36,6 @@ speed leaves the road in a few steps).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -46,23 +44,18 @@ from highway_env.envs.common.observation import KinematicObservation
 from highway_env.envs.highway_env import HighwayEnvFast
 
 from pvp_hitl.tasks.base import Task
-
-STEER, ACCEL = 0, 1
-STEER_TOL = 0.15  # |a_steer - expert_steer| above this is a violation (normalised units)
-ACCEL_TOL = 0.5  # |a_accel - expert_accel| above this is a violation (normalised units)
-ERROR_SPAN = 2.0  # violating_action draws from the ring between the tolerance box and ERROR_SPAN x it
-LOOKAHEAD_S = 1.0  # look-ahead horizon of the oracle [s]
-LOOKAHEAD_DT = 0.1  # its integration step [s]
-_TOL = np.array([STEER_TOL, ACCEL_TOL])  # indexed by STEER, ACCEL
-_REAR_LATERAL = 2.5  # others behind the ego and laterally closer than this [m] are ignored
-_RELEVANT_RANGE = 70.0  # others farther than this [m] cannot be reached within the horizon
-_STEPS = round(LOOKAHEAD_S / LOOKAHEAD_DT)  # look-ahead steps
-_T = (LOOKAHEAD_DT * np.arange(1, _STEPS + 1))[:, None, None]  # the look-ahead instants, (K, 1, 1) [s]
-_BOX_SLACK = 1e-3  # [m] added to the bounding boxes of the collision pre-test, >> rounding errors
-
-# Expert gains: IDM (Treiber et al.) for speed, a cascade lateral-position -> heading controller.
-IDM_ACC, IDM_BRAKE, IDM_GAP, IDM_HEADWAY, IDM_DELTA = 3.0, 4.0, 5.0, 1.5, 4.0
-LAT_TAU, HEAD_TAU, MAX_LAT_SPEED, MAX_YAW_RATE = 1.5, 0.4, 2.0, 1.0
+from pvp_hitl.tasks.highway_expert import (
+    ACCEL,
+    ACCEL_TOL,
+    ERROR_SPAN,
+    LOOKAHEAD_DT,
+    LOOKAHEAD_S,
+    STEER,
+    STEER_TOL,
+    HighwayExpert,
+    HighwayOracle,
+    HighwayState,
+)
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "observation": {
@@ -126,199 +119,6 @@ class _FastHighwayEnv(HighwayEnvFast):
         if cfg["type"] == "Kinematics":
             self.observation_type = _NumpyKinematics(self, **cfg)
             self.observation_space = self.observation_type.space()
-
-
-@dataclass(frozen=True, slots=True)
-class HighwayState:
-    """What the expert and the oracle read: ego and other vehicles' kinematics, road geometry, limits.
-
-    The road is straight along +x; lateral positions are ``y``. Angles in rad, speeds in m/s.
-    """
-
-    ego_pos: np.ndarray  # (2,) centre [m]
-    ego_heading: float
-    ego_speed: float
-    ego_size: tuple[float, float]  # (length, width) [m]
-    lane_index: int
-    lane_centers: np.ndarray  # (lanes,) y of each lane centre
-    road_limits: tuple[float, float]  # (y_min, y_max) of the road edges
-    speed_limit: float
-    others_pos: np.ndarray  # (n, 2)
-    others_vel: np.ndarray  # (n, 2)
-    others_heading: np.ndarray  # (n,)
-    others_size: np.ndarray  # (n, 2) length, width
-    steer_max: float  # steering at action +1 [rad]
-    accel_max: float  # acceleration at action +1 [m/s^2]
-    max_speed: float
-    crashed: bool
-
-    @property
-    def lane_center(self) -> float:
-        return float(self.lane_centers[self.lane_index])
-
-
-class HighwayExpert:
-    """IDM car-following in the ego lane + cascade lane keeping, read off a :class:`HighwayState`.
-
-    A pure function of the state; the action of the last state seen is kept (keyed by the identity of
-    the state object, which is never modified) because a step asks for it up to three times.
-    """
-
-    def __init__(self) -> None:
-        self._last: tuple[HighwayState, np.ndarray] | None = None
-
-    def __call__(self, state: HighwayState) -> np.ndarray:
-        last = self._last
-        if last is None or last[0] is not state:
-            action = np.array([self.steering(state), self.acceleration(state)], dtype=np.float32)
-            last = self._last = (state, action)
-        return last[1].copy()  # callers may modify their action
-
-    @staticmethod
-    def steering(s: HighwayState) -> float:
-        """Normalised steering that brings the ego to the centre of its nearest lane."""
-        v = max(s.ego_speed, 5.0)
-        error = float(s.ego_pos[1]) - s.lane_center
-        lat_speed = min(max(-error / LAT_TAU, -MAX_LAT_SPEED), MAX_LAT_SPEED)
-        course = math.asin(lat_speed / v)
-        yaw_rate = min(max((course - s.ego_heading) / HEAD_TAU, -MAX_YAW_RATE), MAX_YAW_RATE)
-        beta = math.asin(min(max(yaw_rate * s.ego_size[0] / (2.0 * v), -0.9), 0.9))
-        delta = math.atan(2.0 * math.tan(beta))
-        return min(max(delta / s.steer_max, -1.0), 1.0)
-
-    @staticmethod
-    def acceleration(s: HighwayState) -> float:
-        """Normalised IDM acceleration behind the nearest vehicle ahead that overlaps the ego's lane."""
-        v = s.ego_speed
-        free = 1.0 - (max(v, 0.0) / s.speed_limit) ** IDM_DELTA
-        acc = IDM_ACC * free
-        lead, lead_dx = -1, 0.0  # the nearest other ahead that overlaps the lane (the first of equals)
-        ex, ey, lc, width = float(s.ego_pos[0]), float(s.ego_pos[1]), s.lane_center, s.ego_size[1]
-        for i, ((x, y), w) in enumerate(zip(s.others_pos.tolist(), s.others_size[:, 1].tolist(), strict=True)):
-            dx = x - ex
-            if dx > 0.0 and (lead < 0 or dx < lead_dx):
-                half = 0.5 * (width + w)
-                if abs(y - lc) < half + 1.0 or abs(y - ey) < half + 0.5:
-                    lead, lead_dx = i, dx
-        if lead >= 0:
-            gap = max(lead_dx - 0.5 * (s.ego_size[0] + float(s.others_size[lead, 0])), 0.1)
-            dv = v - float(s.others_vel[lead, 0])
-            wanted = IDM_GAP + max(v * IDM_HEADWAY + v * dv / (2.0 * math.sqrt(IDM_ACC * IDM_BRAKE)), 0.0)
-            acc = IDM_ACC * (free - (wanted / gap) ** 2)
-        return min(max(acc / s.accel_max, -1.0), 1.0)
-
-
-class HighwayOracle:
-    """``C(s, a)``: look-ahead predicts a collision or leaving the road, or ``a`` strays from the expert.
-
-    The others' part of the collision test does not depend on the action; it is kept for the last
-    state seen (by identity), so the two calls of a step, C(s, a_n) and C(s, a_h), share it.
-    """
-
-    def __init__(self, expert: HighwayExpert, error_span: float = ERROR_SPAN) -> None:
-        if not error_span > 1.0:
-            raise ValueError(f"highway oracle: error_span must be > 1, got {error_span!r}")
-        self.expert = expert
-        self.error_span = float(error_span)
-        self._last: tuple[HighwayState, np.ndarray, np.ndarray] | None = None
-
-    def __call__(self, state: HighwayState, action: Any) -> bool:
-        a = np.asarray(action, dtype=np.float64)
-        return self.deviates(state, a) or self.unsafe(state, a)
-
-    def deviates(self, state: HighwayState, action: Any) -> bool:
-        """True iff ``action`` is outside the tolerance box around the expert's action."""
-        e = self.expert(state)
-        return abs(float(action[STEER]) - float(e[STEER])) > STEER_TOL or (
-            abs(float(action[ACCEL]) - float(e[ACCEL])) > ACCEL_TOL
-        )
-
-    def unsafe(self, s: HighwayState, action: Any) -> bool:
-        """True iff holding ``action`` for ``LOOKAHEAD_S`` predicts a collision or leaving the road."""
-        steer = min(max(float(action[STEER]), -1.0), 1.0) * s.steer_max
-        acc = min(max(float(action[ACCEL]), -1.0), 1.0) * s.accel_max
-        beta = math.atan(0.5 * math.tan(steer))
-        half_len = 0.5 * s.ego_size[0]
-        x, y = float(s.ego_pos[0]), float(s.ego_pos[1])
-        psi, v, h = s.ego_heading, s.ego_speed, LOOKAHEAD_DT
-        y_min, y_max = s.road_limits
-        cos, sin, sin_beta, v_max = math.cos, math.sin, math.sin(beta), s.max_speed
-        traj, tilt = [], 0.0
-        for _ in range(_STEPS):
-            x += v * cos(psi + beta) * h
-            y += v * sin(psi + beta) * h
-            psi += v * sin_beta / half_len * h
-            v += acc * h  # then clipped to [0, v_max], as min(max(v, 0), v_max) would
-            if v < 0.0:
-                v = 0.0
-            elif v > v_max:
-                v = v_max
-            if not y_min <= y <= y_max:
-                return True
-            traj.append((x, y, psi))
-            if abs(psi) > tilt:
-                tilt = abs(psi)
-        return len(s.others_pos) > 0 and self._boxes_meet(s, traj, tilt) and _separated_axes_overlap(s, np.array(traj))
-
-    def _boxes_meet(self, s: HighwayState, traj: list[tuple[float, float, float]], tilt: float) -> bool:
-        """Necessary condition for a collision: the axis-aligned bounding boxes of the ego along ``traj``
-        and of some other at the same instant overlap (grown by ``_BOX_SLACK``, far above rounding errors;
-        ``tilt`` >= max |ego heading|). Cheap, and false on nearly every step."""
-        if self._last is None or self._last[0] is not s:
-            half = 0.5 * s.others_size  # an other's box: ao|cos h| + bo|sin h| <= ao + bo min(|h|, 1), ...
-            reach = half + np.minimum(np.abs(s.others_heading), 1.0)[:, None] * half[:, ::-1] + _BOX_SLACK
-            self._last = (s, s.others_pos + _T * s.others_vel, reach)
-        _, pos, reach = self._last
-        ae, be = 0.5 * s.ego_size[0], 0.5 * s.ego_size[1]
-        tilt = min(tilt, 1.0)
-        near = np.abs(pos - np.array(traj)[:, None, :2]) <= reach + np.array([ae + be * tilt, be + ae * tilt])
-        return bool((near[..., 0] & near[..., 1]).any())
-
-    def violating_action(self, state: HighwayState, rng: np.random.Generator) -> np.ndarray | None:
-        """An action outside the expert's tolerance box (so ``C = 1``), uniform over the ring between that
-        box and the box ``error_span`` times larger, clipped to the action space (``math.inf``: the whole
-        space). A sloppy input rather than full lock, which at 25 m/s throws the car off the road."""
-        e = self.expert(state).astype(np.float64)
-        tol = _TOL
-        span = np.minimum(self.error_span * tol, 2.0)  # the ring is never empty: span > tol
-        low, high = np.maximum(e - span, -1.0), np.minimum(e + span, 1.0)
-        for _ in range(64):
-            a = rng.uniform(low, high)
-            if np.any(np.abs(a - e) > tol + 1e-5):  # the margin survives the cast to float32
-                return a.astype(np.float32)
-        a = e.copy()  # unreachable in practice (>= 75 % of draws land in the ring): the farthest acceleration
-        a[ACCEL] = -1.0 if e[ACCEL] > 0.0 else 1.0
-        return a.astype(np.float32) if self(state, a) else None
-
-
-def _separated_axes_overlap(s: HighwayState, traj: np.ndarray) -> bool:
-    """Separating-axis test of the ego's predicted rectangles against the others' (constant velocity),
-    ignoring those directly behind the ego in its lane or beyond ``_RELEVANT_RANGE``: the exact test."""
-    if not len(s.others_pos):
-        return False
-    rel = s.others_pos - s.ego_pos
-    behind = (rel[:, 0] < 0.0) & (np.abs(rel[:, 1]) < _REAR_LATERAL)
-    keep = np.flatnonzero(~behind & (np.abs(rel[:, 0]) < _RELEVANT_RANGE))
-    if not len(keep):
-        return False
-    t = LOOKAHEAD_DT * np.arange(1, len(traj) + 1)
-    pos = s.others_pos[keep] + t[:, None, None] * s.others_vel[keep]  # (K, M, 2)
-    d = pos - traj[:, None, :2]
-    psi = traj[:, 2:3]
-    hd = s.others_heading[keep][None, :]
-    c, sn = np.abs(np.cos(hd - psi)), np.abs(np.sin(hd - psi))
-    ae, be = 0.5 * s.ego_size[0], 0.5 * s.ego_size[1]
-    ao, bo = 0.5 * s.others_size[keep, 0], 0.5 * s.others_size[keep, 1]
-    ce, se = np.cos(psi), np.sin(psi)
-    co, so = np.cos(hd), np.sin(hd)
-    dx, dy = d[..., 0], d[..., 1]
-    overlap = (
-        (np.abs(dx * ce + dy * se) <= ae + ao * c + bo * sn)
-        & (np.abs(-dx * se + dy * ce) <= be + ao * sn + bo * c)
-        & (np.abs(dx * co + dy * so) <= ao + ae * c + be * sn)
-        & (np.abs(-dx * so + dy * co) <= bo + ae * sn + be * c)
-    )
-    return bool(overlap.any())
 
 
 def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
@@ -426,3 +226,7 @@ class Highway(Task):
     @staticmethod
     def _flat(obs: np.ndarray) -> np.ndarray:
         return np.asarray(obs, dtype=np.float32).reshape(-1)
+
+
+__all__ = ["ACCEL", "ACCEL_TOL", "DEFAULT_CONFIG", "ERROR_SPAN", "LOOKAHEAD_DT", "LOOKAHEAD_S", "STEER", "STEER_TOL",
+           "Highway", "HighwayExpert", "HighwayOracle", "HighwayState"]
