@@ -26,6 +26,20 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = {"success_rate": 0.857, "human_steps": 14_600, "intervention_rate": 0.37, "total_safety_cost": 76.8}
 
 
+def crash_events(out: Path) -> int:
+    """Training crashes counted as events: steps with cost whose previous step (same episode) had none.
+
+    MetaDrive charges cost 1 on every step in contact, so a car pinned against an obstacle for 100
+    steps costs 100; the paper reports total safety cost as "the number of crashes during training".
+    """
+    import pandas as pd
+
+    steps = pd.read_csv(out / "steps.csv", usecols=["episode", "cost"])
+    hit = steps["cost"] > 0
+    onset = hit & ~(hit.shift(1, fill_value=False) & (steps["episode"] == steps["episode"].shift(1)))
+    return int(onset.sum())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=40_000)
@@ -60,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
          f"{PAPER['human_steps'] / 1000:.1f}K ({PAPER['intervention_rate']:.2f})"),
         ("total data usage", f"{summary['total_steps'] / 1000:.0f}K", "40K"),
         ("total safety cost", f"{summary['total_safety_cost']:.1f}", f"{PAPER['total_safety_cost']:.1f}"),
+        ("  crash events", f"{crash_events(out)}", "(the paper's 'number of crashes')"),
         ("test episodic cost", f"{final.get('episodic_cost', float('nan')):.2f}", "0.898"),
         ("test episodic return", f"{final.get('episodic_return', float('nan')):.1f}", "353.6"),
         ("test route completion", f"{final.get('route_completion', float('nan')):.3f}", "-"),
