@@ -171,7 +171,8 @@ def main() -> None:
                    for k in ("wall_s", "simulator_s", "env_step_s", "learn_s")}
             print(f"{name:10s} {kind:9s} {med['wall_s']:7.2f} {med['simulator_s']:10.2f} {med['env_step_s']:7.2f} "
                   f"{med['learn_s']:7.2f}")
-    path = write_json("end_to_end", {"args": vars(args), "results": results}, info)
+    name = "end_to_end" if set(args.tasks) == set(SETUPS) else "end_to_end-" + "-".join(args.tasks)
+    path = write_json(name, {"args": vars(args), "results": results}, info)
     print(f"\nwrote {path}")
 
 
