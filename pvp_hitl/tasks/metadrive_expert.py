@@ -40,6 +40,10 @@ Oracle (:class:`MetaDriveOracle`), ``C(s, a) = 1`` iff
    does not**. An accident the expert's own action cannot avoid (e.g. when the PPO expert is stuck
    against a parked car) is not a violation of its intent; so ``C(s, expert(s)) = 0`` always.
 
+Measured (``bench/metadrive_expert.py``, the expert driving the 50 test scenes, 32,109 steps):
+``C(s, expert(s)) = 0`` on 100 % of its steps; a uniformly random action is flagged on 86.6 % of them
+(unlikely 85.0 %, unsafe 21.6 %), on 98.2 % without the std floor.
+
 ``violating_action`` draws the Mahalanobis radius uniformly between the 95 % radius and ``error_span``
 times it, in a uniform direction, clipped to the action space (retried until ``C = 1``); with
 ``error_span = math.inf`` it draws uniformly over the whole action space.
