@@ -15,6 +15,11 @@ from collections.abc import Iterable
 import torch
 from torch import nn
 
+# Added to v before its square root: this CPU's vectorised sqrt is ~20x slower on zeros and subnormals
+# (v is exactly 0 for every weight of a dead ReLU unit), and sqrt(v + 1e-30) differs from sqrt(v) by at
+# most 1e-15, far below eps.
+_TINY = 1e-30
+
 
 def flatten_(params: Iterable[torch.Tensor], *, grads: bool = True) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Re-home ``params`` (in order) as views of one flat tensor; with ``grads`` also their gradients.
@@ -74,7 +79,7 @@ class FlatAdam:
         self.t += 1
         self.m.lerp_(g, 1.0 - b1)
         self.v.mul_(b2).addcmul_(g, g, value=1.0 - b2)
-        torch.sqrt(self.v, out=self._denom).div_(math.sqrt(1.0 - b2 ** self.t)).add_(self.eps)
+        torch.add(self.v, _TINY, out=self._denom).sqrt_().div_(math.sqrt(1.0 - b2 ** self.t)).add_(self.eps)
         self.params.addcdiv_(self.m, self._denom, value=-self.lr / (1.0 - b1 ** self.t))
 
     def state_dict(self) -> dict:
