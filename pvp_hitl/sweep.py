@@ -24,6 +24,8 @@ Run ids: ``{algo}-{task}-{axis values}-s{seed}-{hash8}``, e.g. ``pvp-minigrid-em
 run). Learner fields left unset stay unset in the hash, so ``batch_size = 256`` given explicitly is a
 different id from the DQN default. The run's directory is ``DIR/runs/<id>``, the layout of
 ``pvp-hitl train``; the same id in a later, larger sweep into the same DIR is reused, not re-run.
+A default of ``RunConfig`` that changes between versions changes the ids of the runs that rely on it,
+so an old spec then runs them again (a different configuration is a different run).
 
 Index: ``DIR/index.sqlite`` (WAL; only the driver process writes). Table ``runs``: ``id`` (primary key),
 ``config`` (canonical JSON), ``axes`` (JSON of this run's axis values), ``status``
