@@ -43,7 +43,6 @@ def _key(value: Any) -> Any:
 
 def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
     """Per run of the sweep in ``out``: status, axis values, metrics and bound; and the grouping keys."""
-    from analysis.bound import check
     from analysis.metrics import TABLE_COLUMNS, training_metrics
 
     out = Path(out)
@@ -68,20 +67,23 @@ def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
             metrics = training_metrics(rec["dir"])
             rec.update({c: metrics[c] for c in TABLE_COLUMNS})
             rec["mismatches"] = len(metrics["mismatches"])
-            algo = ALGOS.get(str(config.get("algo")))
-            if algo is not None and not algo.human:  # S would be the novice's own violations, the bound 0
-                rec["bound_error"] = f"no human in the loop ({config.get('algo')}): the bound does not apply"
-                records.append(rec)
-                continue
-            try:
-                disc = check(rec["dir"]).discounted
-            except ValueError as err:  # e.g. a log without one complete episode: no bound, the rest stands
-                rec["bound_error"] = str(err)
-            else:
-                rec["S"], rec["bound_params"] = disc.S.value, disc.bound_params.value
-                rec["holds_params"] = disc.holds_params
+            rec.update(_bound(rec["dir"], str(config.get("algo"))))
         records.append(rec)
     return pd.DataFrame(records), group
+
+
+def _bound(run_dir: str, algo: str) -> dict[str, Any]:
+    """The discounted bound columns of one done run, or ``bound_error`` saying why there are none."""
+    from analysis.bound import check
+
+    variant = ALGOS.get(algo)
+    if variant is not None and not variant.human:  # S would be the novice's own violations, the bound 0
+        return {"bound_error": f"no human in the loop ({algo}): the bound does not apply"}
+    try:
+        disc = check(run_dir).discounted
+    except ValueError as err:  # e.g. a log without one complete episode: no bound, the rest stands
+        return {"bound_error": str(err)}
+    return {"S": disc.S.value, "bound_params": disc.bound_params.value, "holds_params": disc.holds_params}
 
 
 def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:

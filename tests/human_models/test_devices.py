@@ -5,7 +5,6 @@ import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
 
-import importlib.util  # noqa: E402
 import threading  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
@@ -363,7 +362,6 @@ def test_keyboard_by_name_in_make_novice_env(devices):
         env.close()
 
 
-@pytest.mark.skipif(importlib.util.find_spec("pvp_hitl.tasks.highway") is None, reason="no highway task yet")
 def test_highway_end_to_end_through_the_novice_env(devices):
     human = devices(fps=None)
     env = pvp_hitl.make_novice_env("highway", human=human, seed=0, render_mode="rgb_array")
