@@ -81,7 +81,7 @@ def child(case: str, n: int) -> dict:
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
     else:
-        from pvp_hitl import buffers as mod
+        from pvp_hitl.learners import buffers as mod
     if case == "sb3":
         from stable_baselines3.common.buffers import ReplayBuffer as SB3Buffer
     stream = synthetic_transitions(n, discrete=False, human_rate=0.3 if case.endswith("pair") else 0.0)

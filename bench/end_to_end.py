@@ -35,7 +35,7 @@ from _common import machine, setup_torch, write_json  # noqa: E402
 from update_throughput import sb3_dqn_kwargs, sb3_td3_kwargs  # noqa: E402
 
 from pvp_hitl.config import RunConfig  # noqa: E402
-from pvp_hitl.train import Trainer  # noqa: E402
+from pvp_hitl.run.trainer import Trainer  # noqa: E402
 
 SETUPS = {
     "highway": {"task": "highway", "learning_starts": 100, "gradient_steps": 1, "batch_size": 100},

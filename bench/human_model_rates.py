@@ -17,7 +17,7 @@ from pathlib import Path
 from scipy.stats import binomtest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from pvp_hitl.rollout import rollout_log  # noqa: E402
+from pvp_hitl.envs.rollout import rollout_log  # noqa: E402
 
 
 def _rate(successes: int, trials: int) -> dict:

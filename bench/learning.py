@@ -32,7 +32,7 @@ OUT = ROOT / "bench" / "results" / "learning"
 
 def _run(args: tuple[str, str, int, int, int, int]) -> dict:
     from pvp_hitl.config import RunConfig
-    from pvp_hitl.train import resume, train
+    from pvp_hitl.run.trainer import resume, train
 
     task, algo, seed, steps, every, episodes = args
     out = OUT / f"{task}-{algo}-s{seed}"

@@ -1,8 +1,8 @@
 """Benchmark: PVP with a perfect simulated human on MetaDrive for the paper's 40K steps, beside Table 1.
 
-Trains with :func:`pvp_hitl.train.train` (PVP-TD3, appendix F's hyper-parameters, a perfect simulated
+Trains with :func:`pvp_hitl.run.trainer.train` (PVP-TD3, appendix F's hyper-parameters, a perfect simulated
 human: epsilon = kappa = delay = 0, release after 1 acceptable step) into ``bench/results/metadrive-pvp``
-(resumed with :func:`pvp_hitl.train.resume` when that directory already holds an unfinished run), then
+(resumed with :func:`pvp_hitl.run.trainer.resume` when that directory already holds an unfinished run), then
 prints the test success rate (the novice alone on the 50 test scenes), the human data usage (human steps
 and rate), the total safety cost during training, and the paper's PVP row (MetaDrive-Keyboard, a real
 human): 0.857 success, 14.6K (0.37) human steps, 76.8 total cost. Also reports the bound check
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
     sys.path.insert(0, str(ROOT))
     from pvp_hitl.config import RunConfig
-    from pvp_hitl.train import resume, train
+    from pvp_hitl.run.trainer import resume, train
 
     out = Path(args.out)
     if (out / "summary.json").exists():

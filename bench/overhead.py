@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from _common import machine, setup_torch, write_json  # noqa: E402
 
-from pvp_hitl.novice_env import NoviceEnv, resolve_human  # noqa: E402
+from pvp_hitl.envs.novice_env import NoviceEnv, resolve_human  # noqa: E402
 from pvp_hitl.tasks import make_task  # noqa: E402
 
 

@@ -36,7 +36,7 @@ COLUMNS = ("human data (rate)", "total data", "train cost", "test return", "test
 
 def _run(job: dict[str, Any]) -> str:
     from pvp_hitl.config import RunConfig
-    from pvp_hitl.train import resume, train
+    from pvp_hitl.run.trainer import resume, train
 
     out = Path(job["out"])
     if not (out / "summary.json").exists():
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     from analysis.metrics import metrics_table, training_metrics
-    from pvp_hitl.algos import variant
+    from pvp_hitl.learners.variants import variant
     from pvp_hitl.tasks import task_class
 
     discrete = task_class(args.task).discrete

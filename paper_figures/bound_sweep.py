@@ -15,7 +15,7 @@ import pandas as pd
 
 from analysis.bound import check, reports_frame
 from analysis.plots import plot_bound_sweep
-from pvp_hitl.rollout import rollout_log
+from pvp_hitl.envs.rollout import rollout_log
 
 TASK = "minigrid-tworoom"
 GAMMA = 0.99

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from analysis.plots import plot_intervention_rate, plot_learning_curves
 from pvp_hitl.config import RunConfig
-from pvp_hitl.train import train
+from pvp_hitl.run.trainer import train
 
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "results" / "learning"
 

@@ -7,8 +7,8 @@ Entry points:
 * :func:`make_novice_env` — the novice's gymnasium view with the human folded inside.
 """
 
-from pvp_hitl.novice_env import NoHuman, NoviceEnv, make_novice_env
-from pvp_hitl.shared_env import SharedControlEnv, make_shared_env
+from pvp_hitl.envs.novice_env import NoHuman, NoviceEnv, make_novice_env
+from pvp_hitl.envs.shared_env import SharedControlEnv, make_shared_env
 from pvp_hitl.tasks import make_task, task_ids
 
 __all__ = [

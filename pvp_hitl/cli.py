@@ -14,8 +14,8 @@ def _rollout(argv: list[str]) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from pvp_hitl.novice_env import make_novice_env
-    from pvp_hitl.rollout import _novice
+    from pvp_hitl.envs.novice_env import make_novice_env
+    from pvp_hitl.envs.rollout import _novice
 
     p = argparse.ArgumentParser(prog="pvp-hitl rollout", description=_rollout.__doc__)
     p.add_argument("--task", default="minigrid-empty")
@@ -67,10 +67,10 @@ def _lazy(module: str, func: str) -> Callable[[list[str]], int]:
 
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "rollout": (_rollout, "roll out a fixed novice with a simulated human"),
-    "train": (_lazy("pvp_hitl.train", "main"), "train a learner with a human in the loop"),
+    "train": (_lazy("pvp_hitl.run.trainer", "main"), "train a learner with a human in the loop"),
     "bound": (_lazy("analysis.cli", "bound_main"), "check the intent-violation bound on run directories"),
-    "sweep": (_lazy("pvp_hitl.sweep", "main"), "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
-    "report": (_lazy("pvp_hitl.report", "main"), "aggregate a sweep over seeds: report.csv, report.md, plots"),
+    "sweep": (_lazy("pvp_hitl.sweeps.spec", "main"), "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
+    "report": (_lazy("pvp_hitl.sweeps.report", "main"), "aggregate a sweep over seeds: report.csv, report.md, plots"),
 }
 
 

@@ -115,7 +115,7 @@ class RunOptions:
 
 @dataclass
 class RunConfig:
-    """One training run. ``algo`` is one of :data:`pvp_hitl.algos.ALGOS`."""
+    """One training run. ``algo`` is one of :data:`pvp_hitl.learners.variants.ALGOS`."""
 
     task: str = "minigrid-tworoom"
     algo: str = "pvp"

@@ -29,7 +29,7 @@ geometry the oracle's look-ahead reads.
 
 One simulator per process: MetaDrive allows one engine in a process. The first task instance alive in a
 process runs its simulator in-process; any further one (e.g. the evaluation task of
-:class:`pvp_hitl.train.Trainer`) runs its own in a child process and talks to it through a pipe
+:class:`pvp_hitl.run.trainer.Trainer`) runs its own in a child process and talks to it through a pipe
 (``process="auto"``; force either with ``process="local"`` / ``"subprocess"``). Both behave identically.
 
 Offline machines: MetaDrive downloads its rendering assets from the internet when the first engine starts

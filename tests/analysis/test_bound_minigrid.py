@@ -1,6 +1,6 @@
 """The bound on logs of the real simulated human (human_models.SimulatedHuman) in MiniGrid.
 
-Uses ``pvp_hitl.rollout.rollout_log``, which rolls out a fixed novice with the simulated human and
+Uses ``pvp_hitl.envs.rollout.rollout_log``, which rolls out a fixed novice with the simulated human and
 returns a steps.csv-shaped DataFrame. With delay 0 the human satisfies the paper's assumptions
 (each violating proposal is missed with probability kappa, each action in control violates with
 probability at most epsilon), so ``S <= (kappa + epsilon psi)/(1-gamma)`` must hold at the 99% level.
@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from analysis.bound import check
 from analysis.runs import STEP_COLUMNS, validate_steps
-from pvp_hitl.rollout import rollout_log
+from pvp_hitl.envs.rollout import rollout_log
 
 TASK = "minigrid-empty"
 STEPS = 3000

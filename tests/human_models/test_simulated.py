@@ -8,7 +8,7 @@ from scipy.stats import binomtest
 
 from human_models import SimulatedHuman, make_simulated_human
 from pvp_hitl import make_task
-from pvp_hitl.rollout import rollout_log
+from pvp_hitl.envs.rollout import rollout_log
 
 
 def _inside_99(successes: int, trials: int, p: float) -> bool:

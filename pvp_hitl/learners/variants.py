@@ -20,7 +20,7 @@ the one TD3 learner and the one DQN learner (paper §4, §5.4 and Table 3), neve
 ==============  =====================================================================
 
 The PVP variants run on TD3 for continuous tasks and on DQN for discrete ones; the SAC-based ones
-(:mod:`pvp_hitl.sac`) need a continuous task; the imitation baselines (:mod:`pvp_hitl.imitation`)
+(:mod:`pvp_hitl.learners.sac`) need a continuous task; the imitation baselines (:mod:`pvp_hitl.learners.imitation`)
 run on both, with the MiniGrid CNN (categorical head) or the MLP (tanh regression).
 """
 

@@ -37,11 +37,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pvp_hitl.algos import Variant
-from pvp_hitl.buffers import Batch
+from pvp_hitl.learners.variants import Variant
+from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import TwinCritic, mlp
-from pvp_hitl.optim import FlatAdam, flat_target, polyak
+from pvp_hitl.learners.networks import TwinCritic, mlp
+from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HACO_COSTS = ("unit", "cosine")
@@ -83,7 +83,7 @@ class SACLearner:
     Args:
         obs_dim, act_dim: flattened observation size and action size (actions in [-1, 1]).
         cfg: resolved hyper-parameters.
-        variant: the algorithm's flags (see :mod:`pvp_hitl.algos`).
+        variant: the algorithm's flags (see :mod:`pvp_hitl.learners.variants`).
         seed: seeds the initial weights, the policy noise in the losses and the acting noise.
     """
 

@@ -12,10 +12,10 @@ import time
 import pandas as pd
 import pytest
 
-from pvp_hitl import report as report_mod
-from pvp_hitl import sweep
-from pvp_hitl.sweep_backends import _host_port
-from pvp_hitl.train import TIMING_KEYS
+from pvp_hitl.sweeps import report as report_mod
+from pvp_hitl.sweeps import spec as sweep
+from pvp_hitl.sweeps.backends import _host_port
+from pvp_hitl.run.trainer import TIMING_KEYS
 
 TINY = {
     "task": "minigrid-empty", "steps": 150,

@@ -36,7 +36,7 @@ its axis keys and run ids (what ``pvp-hitl report`` aggregates).
 
 Resuming: a run is done only when ``summary.json`` exists (train writes it atomically, last). On a new
 invocation done runs are skipped; a run whose summary exists is marked done whatever the index says;
-a pending/running one is resumed from its checkpoint (``pvp_hitl.train.resume``), or restarted when it
+a pending/running one is resumed from its checkpoint (``pvp_hitl.run.trainer.resume``), or restarted when it
 has none; a failed one is re-run from scratch only with ``retry_failed``. One driver per DIR at a time
 (a lock file); a worker holds a per-run lock, so a worker orphaned by a killed driver finishes before
 the same run is touched again. With Ray on a cluster, DIR must be on a file system every node sees.
@@ -61,7 +61,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from pvp_hitl.config import _NESTED, RunConfig, set_key
-from pvp_hitl.sweep_backends import STATUSES, Index, Run, _iso, make_backend
+from pvp_hitl.sweeps.backends import STATUSES, Index, Run, _iso, make_backend
 
 SPEC_KEYS = ("base", "axes", "exclude")
 _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay", "human.release_after": "rel",

@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 import torch
 
-from pvp_hitl.checkpoint import load_checkpoint
+from pvp_hitl.run.checkpoint import load_checkpoint
 from pvp_hitl.config import RunConfig
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
-from pvp_hitl.train import TIMING_KEYS, NonFiniteLoss, main, resume, train
+from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, main, resume, train
 
 
 def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:

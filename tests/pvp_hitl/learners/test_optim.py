@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from pvp_hitl.optim import FlatAdam, flat_target, flatten_, polyak
+from pvp_hitl.learners.optim import FlatAdam, flat_target, flatten_, polyak
 
 
 def net(seed=0):

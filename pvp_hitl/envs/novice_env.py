@@ -1,7 +1,7 @@
 """The novice's gymnasium view of shared control: the human is folded inside the environment.
 
 ``step(a_n)`` asks the human for ``(intervene, a_h)``, applies the behaviour action and returns
-reward 0 (reward-free) with the full step record of :mod:`pvp_hitl.shared_control` in ``info``.
+reward 0 (reward-free) with the full step record of :mod:`pvp_hitl.envs.shared_control` in ``info``.
 
 Episode layouts: each ``reset`` draws the task seed of the next episode from the task's
 ``train_seeds`` (``seeds="train"``, the default) with a generator seeded by ``reset(seed=...)``, or
@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from human_models import Decision, Human, make_simulated_human
-from pvp_hitl.shared_control import SharedControl
+from pvp_hitl.envs.shared_control import SharedControl
 from pvp_hitl.tasks import Task, make_task
 
 HumanSpec = Human | Mapping[str, Any] | Callable[[Task], Human] | str | None

@@ -1,7 +1,7 @@
 """Roll out a fixed (non-learning) novice with a simulated human and return its step log.
 
 For studying the human model and the bound without training: ``rollout_log`` returns a
-``steps.csv``-shaped DataFrame (see :mod:`pvp_hitl.steplog`).
+``steps.csv``-shaped DataFrame (see :mod:`runlog.steplog`).
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from pvp_hitl.novice_env import make_novice_env
-from pvp_hitl.steplog import columns, record_to_row
+from pvp_hitl.envs.novice_env import make_novice_env
+from runlog.steplog import columns, record_to_row
 
 NovicePolicy = Callable[[Any, np.random.Generator], Any]
 

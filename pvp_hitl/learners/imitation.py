@@ -37,11 +37,11 @@ import torch
 import torch.nn.functional as F
 
 from human_models import Decision, SimulatedHuman, make_profile
-from pvp_hitl.algos import Variant, resolve_learner_config
-from pvp_hitl.buffers import BalancedSampler, Batch
+from pvp_hitl.learners.variants import Variant, resolve_learner_config
+from pvp_hitl.learners.buffers import BalancedSampler, Batch
 from pvp_hitl.config import LearnerConfig, RunConfig
-from pvp_hitl.networks import Actor, MiniGridCNN
-from pvp_hitl.optim import FlatAdam
+from pvp_hitl.learners.networks import Actor, MiniGridCNN
+from pvp_hitl.learners.optim import FlatAdam
 
 BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
 
@@ -60,7 +60,7 @@ class ImitationLearner:
         obs_shape: the observation shape ((7, 7, 3) MiniGrid map, or a state vector).
         action_space: ``Discrete(n)`` or ``Box(-1, 1, (k,))``.
         cfg: resolved hyper-parameters (``lr``, ``hidden``).
-        variant: the algorithm's flags (see :mod:`pvp_hitl.algos`).
+        variant: the algorithm's flags (see :mod:`pvp_hitl.learners.variants`).
         seed: seeds the initial weights and the batch sampling.
     """
 

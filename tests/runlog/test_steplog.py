@@ -1,8 +1,8 @@
 """The per-step log: its columns are the step record's, and they are what the analysis package reads."""
 
 from analysis.runs import BOUND_COLUMNS, STEP_COLUMNS
-from pvp_hitl.shared_control import RECORD_KEYS
-from pvp_hitl.steplog import BASE_COLUMNS, columns
+from pvp_hitl.envs.shared_control import RECORD_KEYS
+from runlog.steplog import BASE_COLUMNS, columns
 
 
 def test_the_log_holds_every_record_key_but_the_bookkeeping_ones():

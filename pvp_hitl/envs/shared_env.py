@@ -5,7 +5,7 @@ observes ``{"observation": obs, "novice_action": a_n}`` and answers
 ``{"intervene": 0|1, "action": a_h}``; the environment applies ``a_h if intervene else a_n``.
 
 Both agents' rewards are 0 (the method is reward-free). After the human's move, ``infos`` of both
-agents hold the step record of :mod:`pvp_hitl.shared_control` (task reward, cost, success, the
+agents hold the step record of :mod:`pvp_hitl.envs.shared_control` (task reward, cost, success, the
 three actions and the three violation labels). Spaces are declared once and returned as the same
 objects on every call.
 """
@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from pettingzoo import AECEnv
 
-from pvp_hitl.shared_control import SharedControl
+from pvp_hitl.envs.shared_control import SharedControl
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.tasks.base import EpisodeOver
 
@@ -26,7 +26,7 @@ NOVICE, HUMAN = "novice_0", "human_0"
 
 
 class SharedControlEnv(AECEnv):
-    """PettingZoo AEC view of :class:`~pvp_hitl.shared_control.SharedControl`.
+    """PettingZoo AEC view of :class:`~pvp_hitl.envs.shared_control.SharedControl`.
 
     Args:
         task: the task instance the two agents share.

@@ -47,7 +47,7 @@ def columns(action_dim: int | None) -> list[str]:
 
 
 def record_to_row(record: dict, *, step: int, episode: int, action_dim: int | None) -> list[Any]:
-    """Flatten one step record of :class:`~pvp_hitl.shared_control.SharedControl` into a row."""
+    """Flatten one step record of :class:`~pvp_hitl.envs.shared_control.SharedControl` into a row."""
     row: list[Any] = [step, episode, record["t"]]
     for key in BASE_COLUMNS[3:]:
         value = record[key]

@@ -1,5 +1,5 @@
 """Where the runs of a sweep execute (a local process pool or Ray, :func:`execute` for one run) and where
-their results go (:class:`Index`, ``DIR/index.sqlite``; its schema is described in :mod:`pvp_hitl.sweep`).
+their results go (:class:`Index`, ``DIR/index.sqlite``; its schema is described in :mod:`pvp_hitl.sweeps.spec`).
 
 Both backends call :func:`execute` with a task dict (``id``, ``config``, ``dir``, ``lock``, ``fresh``)
 and get back a result dict (``status`` done/failed, ``summary``, ``error``, times, ``worker``, ``mode``);
@@ -39,8 +39,8 @@ DEFAULT_RAY_PORT = 6379
 RAY_CLIENT_PORT = 10001
 STATUSES = ("pending", "running", "done", "failed")
 # imported once in the fork server, so a new worker does not pay for them (torch._dynamo: first optimizer step)
-PRELOAD = ["pvp_hitl.train", "pvp_hitl.tasks.minigrid", "pvp_hitl.tasks.highway", "torch._dynamo",
-           "pvp_hitl.sweep_backends"]
+PRELOAD = ["pvp_hitl.run.trainer", "pvp_hitl.tasks.minigrid", "pvp_hitl.tasks.highway", "torch._dynamo",
+           "pvp_hitl.sweeps.backends"]
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,7 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
         import torch
 
         from pvp_hitl.config import RunConfig
-        from pvp_hitl.train import resume, train
+        from pvp_hitl.run.trainer import resume, train
 
         torch.set_num_threads(1)
         out = Path(task["dir"])

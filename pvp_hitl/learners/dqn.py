@@ -19,11 +19,11 @@ import copy
 import numpy as np
 import torch
 
-from pvp_hitl.algos import Variant
-from pvp_hitl.buffers import Batch
+from pvp_hitl.learners.variants import Variant
+from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import MiniGridCNN
-from pvp_hitl.optim import FlatAdam, flat_target, polyak
+from pvp_hitl.learners.networks import MiniGridCNN
+from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 
 
 class DQNLearner:
@@ -33,7 +33,7 @@ class DQNLearner:
         obs_shape: the (7, 7, 3) MiniGrid map shape.
         n_actions: number of discrete actions.
         cfg: resolved hyper-parameters.
-        variant: the algorithm's flags (see :mod:`pvp_hitl.algos`).
+        variant: the algorithm's flags (see :mod:`pvp_hitl.learners.variants`).
         seed: seeds the initial weights and the exploration.
         total_steps: the run's length (for the ε-greedy schedule).
     """

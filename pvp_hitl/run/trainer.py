@@ -29,18 +29,18 @@ import torch
 from tqdm import tqdm
 
 from human_models import StopRequested
-from pvp_hitl.algos import resolve_learner_config, variant
-from pvp_hitl.buffers import BalancedSampler, buffer_factory
-from pvp_hitl.checkpoint import load_checkpoint, save_checkpoint, write_json
+from pvp_hitl.learners.variants import resolve_learner_config, variant
+from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
+from pvp_hitl.run.checkpoint import load_checkpoint, save_checkpoint, write_json
 from pvp_hitl.config import RunConfig
-from pvp_hitl.dqn import DQNLearner
-from pvp_hitl.evaluation import EVAL_KEYS, evaluate
-from pvp_hitl.imitation import ImitationLearner, make_demonstrator, offline_config
-from pvp_hitl.novice_env import NoHuman, NoviceEnv, resolve_human
-from pvp_hitl.sac import SACLearner
-from pvp_hitl.steplog import StepLogWriter, truncate_log
+from pvp_hitl.learners.dqn import DQNLearner
+from pvp_hitl.run.evaluation import EVAL_KEYS, evaluate
+from pvp_hitl.learners.imitation import ImitationLearner, make_demonstrator, offline_config
+from pvp_hitl.envs.novice_env import NoHuman, NoviceEnv, resolve_human
+from pvp_hitl.learners.sac import SACLearner
+from runlog.steplog import StepLogWriter, truncate_log
 from pvp_hitl.tasks import Task, make_task
-from pvp_hitl.td3 import TD3Learner
+from pvp_hitl.learners.td3 import TD3Learner
 
 EVAL_COLUMNS = ("step", *EVAL_KEYS, "q_behavior", "q_novice")
 TIMING_KEYS = ("steps_per_second", "wall_time")

@@ -208,7 +208,7 @@ def test_a_short_pvp_run_writes_its_summary(md, tmp_path):
     from analysis.bound import check
     from pvp_hitl.config import RunConfig
     from pvp_hitl.tasks.metadrive import MetaDrive
-    from pvp_hitl.train import train
+    from pvp_hitl.run.trainer import train
 
     class ShortMetaDrive(MetaDrive):  # the trainer makes its evaluation task as type(task)()
         def __init__(self, **kwargs):

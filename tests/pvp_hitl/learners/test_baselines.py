@@ -11,12 +11,12 @@ import pandas as pd
 import pytest
 import torch
 
-from pvp_hitl.algos import resolve_learner_config, variant
-from pvp_hitl.buffers import BalancedSampler, Batch, buffer_factory
+from pvp_hitl.learners.variants import resolve_learner_config, variant
+from pvp_hitl.learners.buffers import BalancedSampler, Batch, buffer_factory
 from pvp_hitl.config import LearnerConfig, RunConfig
-from pvp_hitl.imitation import ImitationLearner, iwr_weights
-from pvp_hitl.sac import SACLearner, intervention_cost
-from pvp_hitl.train import Trainer, main, train
+from pvp_hitl.learners.imitation import ImitationLearner, iwr_weights
+from pvp_hitl.learners.sac import SACLearner, intervention_cost
+from pvp_hitl.run.trainer import Trainer, main, train
 
 GAMMA = 0.9
 HIGHWAY_ALGOS = ("bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp")
@@ -305,7 +305,7 @@ def test_bc_collects_the_demonstrations_then_trains_offline(tmp_path):
 
 
 def test_bc_run_config_resolves_idempotently_so_a_resume_matches():
-    from pvp_hitl.imitation import offline_config
+    from pvp_hitl.learners.imitation import offline_config
 
     v = variant("bc", discrete=True)
     cfg = RunConfig.from_dict({"task": "minigrid-empty", "algo": "bc", "steps": 30_000})

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.novice_env import NoHuman, NoviceEnv
+from pvp_hitl.envs.novice_env import NoHuman, NoviceEnv
 from pvp_hitl.tasks import Task
 
 EVAL_KEYS = ("success_rate", "episodic_return", "episodic_cost", "route_completion")

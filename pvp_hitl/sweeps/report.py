@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pvp_hitl.algos import ALGOS
-from pvp_hitl.sweep_backends import Index
+from pvp_hitl.learners.variants import ALGOS
+from pvp_hitl.sweeps.backends import Index
 
 BOUND_COLUMNS = ("S", "bound_params")
 HUMAN_PARAMS = ("human.epsilon", "human.kappa", "human.delay")

@@ -19,11 +19,11 @@ import copy
 import numpy as np
 import torch
 
-from pvp_hitl.algos import Variant
-from pvp_hitl.buffers import Batch
+from pvp_hitl.learners.variants import Variant
+from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
-from pvp_hitl.networks import Actor, TwinCritic
-from pvp_hitl.optim import FlatAdam, flat_target, polyak
+from pvp_hitl.learners.networks import Actor, TwinCritic
+from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 
 
 class TD3Learner:
@@ -32,7 +32,7 @@ class TD3Learner:
     Args:
         obs_dim, act_dim: flattened observation size and action size (actions in [-1, 1]).
         cfg: resolved hyper-parameters.
-        variant: the algorithm's flags (see :mod:`pvp_hitl.algos`).
+        variant: the algorithm's flags (see :mod:`pvp_hitl.learners.variants`).
         seed: seeds the initial weights, the target noise and the exploration noise.
     """
 

@@ -1,0 +1,88 @@
+"""Behaviour-unchanged check: short runs of every learner, fingerprinted, to compare two commits.
+
+    python bench/equivalence.py OUT.json [--workdir DIR]
+    python bench/equivalence.py --compare BEFORE.json AFTER.json
+
+Each case is ``pvp-hitl train`` through the public CLI (so the script runs unchanged on any
+commit: run it with ``PYTHONPATH`` set to that commit's checkout), 300 steps, seed 0, learning from step 100, one evaluation episode at the end. The
+fingerprint of a run is the SHA-256 of every tensor of ``weights.pt`` (by name, raw bytes) and of
+``summary.json`` without its timings. ``--compare`` prints the cases whose fingerprints differ and
+exits 1 if any do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import torch
+
+CASES = [("minigrid-empty", a) for a in ("pvp", "dqn", "pvp-no-bb", "hg-dagger", "iwr", "bc")] + [
+    ("highway", a) for a in ("pvp", "td3", "pvp-no-bb", "haco", "hg-dagger", "iwr", "bc")
+]
+TIMINGS = ("steps_per_second", "wall_time", "timings")
+CONFIG = "[learner]\nlearning_starts = 100\n\n[eval]\nevery = 0\nepisodes = 1\n\n[run]\nprogress = false\n"
+
+
+def fingerprint(run: Path) -> dict[str, str]:
+    weights = torch.load(run / "weights.pt", map_location="cpu", weights_only=True)
+    h = hashlib.sha256()
+    for name in sorted(weights):
+        h.update(name.encode())
+        h.update(weights[name].detach().contiguous().numpy().tobytes())
+    summary = {k: v for k, v in json.loads((run / "summary.json").read_text()).items() if k not in TIMINGS}
+    return {"weights": h.hexdigest(), "summary": hashlib.sha256(json.dumps(summary, sort_keys=True).encode()).hexdigest(),
+            "summary_json": json.dumps(summary, sort_keys=True)}
+
+
+def run_all(out: Path, workdir: Path) -> None:
+    workdir.mkdir(parents=True, exist_ok=True)
+    cfg = workdir / "equivalence.toml"
+    cfg.write_text(CONFIG)
+    result = {}
+    for task, algo in CASES:
+        run = workdir / f"{task}-{algo}"
+        cmd = [sys.executable, "-m", "pvp_hitl.cli", "train", "--task", task, "--algo", algo, "--steps", "300", "--seed", "0",
+               "--config", str(cfg), "--out", str(run)]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SystemExit(f"{task} {algo} failed:\n{proc.stdout}\n{proc.stderr}")
+        result[f"{task}/{algo}"] = fingerprint(run)
+        print(f"{task:16s} {algo:10s} {result[f'{task}/{algo}']['weights'][:16]}", flush=True)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    out.write_text(json.dumps({"commit": commit, "cases": result}, indent=2))
+
+
+def compare(before: Path, after: Path) -> int:
+    a, b = json.loads(before.read_text()), json.loads(after.read_text())
+    bad = 0
+    for case, fp in a["cases"].items():
+        other = b["cases"].get(case)
+        same = other is not None and other["weights"] == fp["weights"] and other["summary"] == fp["summary"]
+        bad += not same
+        print(f"{case:28s} {'identical' if same else 'DIFFERENT'}")
+    print(f"{a['commit'][:10]} -> {b['commit'][:10]}: {len(a['cases']) - bad} of {len(a['cases'])} identical")
+    return 1 if bad else 0
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("out", nargs="?", type=Path)
+    p.add_argument("--workdir", type=Path)
+    p.add_argument("--compare", nargs=2, type=Path, metavar=("BEFORE", "AFTER"))
+    args = p.parse_args()
+    if args.compare:
+        return compare(*args.compare)
+    if args.out is None:
+        p.error("OUT.json is required (or --compare BEFORE AFTER)")
+    run_all(args.out, args.workdir or Path(tempfile.mkdtemp(prefix="equivalence-")))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Run logs without torch."""
