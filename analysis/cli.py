@@ -7,37 +7,21 @@ prints one table row per run and writes ``DIR/bound.json`` atomically.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any, TextIO
 
 from analysis.bound import BoundReport, check
+from runlog.atomic import write_json
 
 BOUND_JSON = "bound.json"
 
 
 def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> Path:
-    """Write ``obj`` as strict JSON to ``path``: a temporary file in the same directory, then os.replace."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(obj, fh, indent=2, allow_nan=False)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    """Write ``obj`` as strict JSON (no NaN) to ``path`` atomically (:mod:`runlog.atomic`)."""
+    return write_json(path, obj, sort_keys=False, allow_nan=False)
 
 
 def _fmt(x: float | None, width: int = 8) -> str:

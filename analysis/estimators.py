@@ -1,6 +1,6 @@
 """Estimators of S, W, psi, kappa, epsilon and the effective miss rate from a per-step log.
 
-Notation (DESIGN.md, "The bound, made precise"): for step t of an episode (t counts from 0 inside the
+Notation (docs/design.md, "The bound"): for step t of an episode (t counts from 0 inside the
 episode) ``I`` = intervene, ``Cn`` = C(s, a_n), ``Ch`` = C(s, a_h), ``C`` = C(s, a) = (1-I) Cn + I Ch,
 and a weight ``w_t`` that is
 

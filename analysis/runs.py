@@ -26,24 +26,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-#: Indicator columns the bound needs (all 0/1).
-BOUND_COLUMNS: tuple[str, ...] = ("intervene", "violation_novice", "violation_human", "violation_behavior")
+from runlog.schema import BASE_COLUMNS, BOUND_COLUMNS
+
 #: Columns every ``steps.csv`` of a run directory must have (the action columns are not checked).
-STEP_COLUMNS: tuple[str, ...] = (
-    "step",
-    "episode",
-    "t",
-    "intervene",
-    "takeover_start",
-    "violation_novice",
-    "violation_human",
-    "violation_behavior",
-    "terminated",
-    "truncated",
-    "success",
-    "reward",
-    "cost",
-)
+STEP_COLUMNS: tuple[str, ...] = BASE_COLUMNS
 _INDICATORS: tuple[str, ...] = (*BOUND_COLUMNS, "takeover_start", "terminated", "truncated", "success")
 EVAL_COLUMNS: tuple[str, ...] = (
     "step",

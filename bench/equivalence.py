@@ -4,7 +4,8 @@
     python bench/equivalence.py --compare BEFORE.json AFTER.json
 
 Each case is ``pvp-hitl train`` through the public CLI (so the script runs unchanged on any
-commit: run it with ``PYTHONPATH`` set to that commit's checkout), 300 steps, seed 0, learning from step 100, one evaluation episode at the end. The
+commit: run it with ``PYTHONPATH`` set to that commit's checkout), 300 steps, seed 0, learning from
+step 100, one evaluation episode at the end. The
 fingerprint of a run is the SHA-256 of every tensor of ``weights.pt`` (by name, raw bytes) and of
 ``summary.json`` without its timings. ``--compare`` prints the cases whose fingerprints differ and
 exits 1 if any do.
@@ -36,8 +37,8 @@ def fingerprint(run: Path) -> dict[str, str]:
         h.update(name.encode())
         h.update(weights[name].detach().contiguous().numpy().tobytes())
     summary = {k: v for k, v in json.loads((run / "summary.json").read_text()).items() if k not in TIMINGS}
-    return {"weights": h.hexdigest(), "summary": hashlib.sha256(json.dumps(summary, sort_keys=True).encode()).hexdigest(),
-            "summary_json": json.dumps(summary, sort_keys=True)}
+    text = json.dumps(summary, sort_keys=True)
+    return {"weights": h.hexdigest(), "summary": hashlib.sha256(text.encode()).hexdigest(), "summary_json": text}
 
 
 def run_all(out: Path, workdir: Path) -> None:
@@ -47,8 +48,8 @@ def run_all(out: Path, workdir: Path) -> None:
     result = {}
     for task, algo in CASES:
         run = workdir / f"{task}-{algo}"
-        cmd = [sys.executable, "-m", "pvp_hitl.cli", "train", "--task", task, "--algo", algo, "--steps", "300", "--seed", "0",
-               "--config", str(cfg), "--out", str(run)]
+        cmd = [sys.executable, "-m", "pvp_hitl.cli", "train", "--task", task, "--algo", algo, "--steps", "300",
+               "--seed", "0", "--config", str(cfg), "--out", str(run)]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise SystemExit(f"{task} {algo} failed:\n{proc.stdout}\n{proc.stderr}")

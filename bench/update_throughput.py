@@ -28,12 +28,12 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from _common import interleave, machine, print_table, setup_torch, summarize, synthetic_transitions, write_json  # noqa: E402
 
-from pvp_hitl.learners.variants import resolve_learner_config, variant  # noqa: E402
-from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory  # noqa: E402
 from pvp_hitl.config import LearnerConfig  # noqa: E402
+from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory  # noqa: E402
 from pvp_hitl.learners.dqn import DQNLearner  # noqa: E402
 from pvp_hitl.learners.networks import MiniGridCNN  # noqa: E402
 from pvp_hitl.learners.td3 import TD3Learner  # noqa: E402
+from pvp_hitl.learners.variants import resolve_learner_config, variant  # noqa: E402
 
 FILL = 50_000
 HIGHWAY_OBS = gym.spaces.Box(-1.0, 1.0, (35,), np.float32)

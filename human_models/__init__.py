@@ -1,18 +1,28 @@
-"""The humans of a human-in-the-loop experiment: the protocol, the parametric simulated human,
-device profiles, and real keyboard / gamepad humans (``human_models.devices``, needs pygame)."""
+"""The humans of a human-in-the-loop experiment: the protocol, the parametric simulated human and its
+parameters, device profiles, demonstrators, and real keyboard / gamepad humans (``human_models.devices``,
+needs pygame)."""
 
+from human_models.demonstrator import AlwaysIntervene, SimulatedDemonstrator, make_demonstrator
+from human_models.params import PARAM_NAMES, PROFILE_NAMES, HumanParams
 from human_models.profiles import PROFILES, make_profile
-from human_models.protocol import Decision, Expert, Human, StopRequested, ViolationOracle
+from human_models.protocol import Decision, Expert, Human, HumanBase, StopRequested, ViolationOracle
 from human_models.simulated import SimulatedHuman, make_simulated_human
 
 __all__ = [
+    "PARAM_NAMES",
     "PROFILES",
+    "PROFILE_NAMES",
+    "AlwaysIntervene",
     "Decision",
     "Expert",
     "Human",
+    "HumanBase",
+    "HumanParams",
+    "SimulatedDemonstrator",
     "SimulatedHuman",
     "StopRequested",
     "ViolationOracle",
+    "make_demonstrator",
     "make_profile",
     "make_simulated_human",
 ]

@@ -1,6 +1,6 @@
 """The protocol between a task, a human and the shared-control environment.
 
-A human knows a task only through two objects (DESIGN.md, "Layout"):
+A human knows a task only through two objects (docs/design.md, "Architecture"):
 
 * an :class:`Expert` — the competent human's policy, ``expert(state) -> action``;
 * a :class:`ViolationOracle` — ``C(s, a) in {0, 1}`` for *any* action, evaluated without stepping a
@@ -44,11 +44,14 @@ class Decision:
     """A human's answer at one step: take over or not, and the action it proposes.
 
     The human always proposes ``action`` (``a_h``), also when it does not intervene, so that
-    ``C(s, a_h)`` exists at every step (DESIGN.md).
+    ``C(s, a_h)`` exists at every step (docs/design.md, "The data flow of one step").
+    ``violation_novice`` is ``C(s, a_n)`` when the human evaluated it with its :attr:`Human.oracle`
+    (a simulated human does), else None; the environment then asks the task's oracle itself.
     """
 
     intervene: bool
     action: Any
+    violation_novice: bool | None = None
 
 
 class StopRequested(Exception):
@@ -60,16 +63,45 @@ class Human(Protocol):
     """A human sharing control with the novice.
 
     ``reset`` is called at the start of every episode (``seed`` re-seeds the human's randomness,
-    otherwise it continues its stream); ``act`` is called once per step with the task observation,
-    the novice's proposed action and the task's state snapshot.
-
-    Optional methods, called when present: ``bind(task)`` once, when the human joins an
-    environment (a real human opens its window there); ``close()`` when the environment closes;
-    ``get_rng_state()`` / ``set_rng_state(state)`` (a JSON-able generator state) when a training
-    checkpoint is written / restored between episodes, so that a resumed run draws what an
-    uninterrupted one would.
+    otherwise it continues its stream); ``act`` once per step with the task observation, the
+    novice's proposed action and the task's state snapshot. ``bind(task)`` is called once, when the
+    human joins an environment (a real human opens its window there); ``close()`` when the
+    environment closes. ``get_rng_state()`` returns a JSON-able generator state (None for a human
+    without one, such as a person at a device) and ``set_rng_state`` restores it: a training
+    checkpoint between episodes stores it, so that a resumed run draws what an uninterrupted one
+    would. ``oracle`` is the oracle the human's ``Decision.violation_novice`` comes from (None if
+    it gives none). :class:`HumanBase` supplies the defaults.
     """
+
+    oracle: ViolationOracle | None
 
     def reset(self, *, seed: int | None = None) -> None: ...
 
     def act(self, observation: Any, novice_action: Any, state: Any) -> Decision: ...
+
+    def bind(self, task: Any) -> None: ...
+
+    def close(self) -> None: ...
+
+    def get_rng_state(self) -> dict | None: ...
+
+    def set_rng_state(self, state: dict) -> None: ...
+
+
+class HumanBase:
+    """Defaults of :class:`Human`'s lifecycle methods: nothing to bind or close, no random state."""
+
+    oracle: ViolationOracle | None = None
+
+    def bind(self, task: Any) -> None:  # noqa: B027 - a default, overridden by device humans
+        """Join an environment for ``task`` (nothing to do by default)."""
+
+    def close(self) -> None:  # noqa: B027
+        """Release what the human holds (nothing by default)."""
+
+    def get_rng_state(self) -> dict | None:
+        """None: no random state to checkpoint."""
+        return None
+
+    def set_rng_state(self, state: dict) -> None:
+        raise ValueError(f"{type(self).__name__} has no random state to restore")

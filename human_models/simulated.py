@@ -1,4 +1,4 @@
-"""The parametric simulated human of DESIGN.md ("The simulated human").
+"""The parametric simulated human (docs/design.md, "The human model").
 
 At step t the human sees the novice's proposal ``a_n`` and the state ``s``. Every violating
 proposal (``C(s, a_n) = 1``) is *noticed* with probability 1 − κ and missed with probability κ, one
@@ -24,31 +24,16 @@ decisions.
 
 from __future__ import annotations
 
-import math
-from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
 
+from human_models.params import PARAM_NAMES, HumanParams, check_count, check_probability
 from human_models.profiles import Profile, make_profile
-from human_models.protocol import Decision, Expert, ViolationOracle
+from human_models.protocol import Decision, Expert, HumanBase, ViolationOracle
 
 
-def _check_probability(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real) or math.isnan(value) or not 0 <= value <= 1:
-        raise ValueError(f"{name} must be a probability in [0, 1], got {value!r}")
-    return float(value)
-
-
-def _check_count(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, Integral):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-class SimulatedHuman:
+class SimulatedHuman(HumanBase):
     """A parametric human: reaction delay, action error rate ε, intervention miss rate κ.
 
     Args:
@@ -76,10 +61,10 @@ class SimulatedHuman:
     ) -> None:
         self.expert = expert
         self.oracle = oracle
-        self.delay = _check_count("delay", delay, 0)
-        self.epsilon = _check_probability("epsilon", epsilon)
-        self.kappa = _check_probability("kappa", kappa)
-        self.release_after = _check_count("release_after", release_after, 1)
+        self.delay = check_count("delay", delay, 0)
+        self.epsilon = check_probability("epsilon", epsilon)
+        self.kappa = check_probability("kappa", kappa)
+        self.release_after = check_count("release_after", release_after, 1)
         self.profile_name = profile or None
         self._profile: Profile | None = make_profile(profile)
         self._seed = seed
@@ -87,18 +72,11 @@ class SimulatedHuman:
         self._clear()
 
     @property
-    def params(self) -> dict[str, Any]:
-        """The parameters, as written to a run's config."""
-        return {
-            "delay": self.delay,
-            "epsilon": self.epsilon,
-            "kappa": self.kappa,
-            "release_after": self.release_after,
-            "profile": self.profile_name or "",
-        }
+    def params(self) -> HumanParams:
+        """The parameters, as written to a run's ``[human]`` table."""
+        return HumanParams(self.delay, self.epsilon, self.kappa, self.release_after, self.profile_name or "")
 
     def _clear(self) -> None:
-        self.novice_violation: bool | None = None  # C(s, a_n) of the last step, as the oracle said
         self._t = 0
         self._in_control = False
         self._streak = 0
@@ -129,7 +107,7 @@ class SimulatedHuman:
         """One step of the human model (see the module docstring for the exact rules)."""
         t = self._t
         self._t += 1
-        violation = self.novice_violation = self.oracle(state, novice_action)
+        violation = self.oracle(state, novice_action)
         noticed = violation and self._pending is None and self._rng.random() >= self.kappa
         if self._in_control:
             if violation:
@@ -144,7 +122,7 @@ class SimulatedHuman:
             self._pending = None
             self._in_control = True
             self._streak = 0
-        return Decision(self._in_control, self._human_action(state))
+        return Decision(self._in_control, self._human_action(state), violation)
 
     def _human_action(self, state: Any) -> Any:
         if self._in_control and self.epsilon > 0 and self._rng.random() < self.epsilon:
@@ -166,7 +144,7 @@ def make_simulated_human(task: Any, **params: Any) -> SimulatedHuman:
             f"make_simulated_human takes a task object, not the id {task!r}: "
             f"use make_simulated_human(pvp_hitl.make_task({task!r}), ...)"
         )
-    unknown = set(params) - {"delay", "epsilon", "kappa", "release_after", "profile", "seed"}
+    unknown = set(params) - {*PARAM_NAMES, "seed"}
     if unknown:
         raise TypeError(f"unknown simulated-human parameter(s): {', '.join(sorted(unknown))}")
     if params.get("profile") and getattr(task, "discrete", False):

@@ -1,25 +1,31 @@
-"""The ``pvp-hitl`` command line: ``rollout``, ``train``, ``bound``, ``sweep``, ``report``."""
+"""The ``pvp-hitl`` command line: ``rollout``, ``train``, ``bound``, ``sweep``, ``report``.
+
+Every subcommand's arguments are declared here; the work is done by the library functions they call
+(``bound`` is :mod:`analysis.cli`, whose package does not import pvp_hitl).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
-import time
 from collections.abc import Callable
+from pathlib import Path
+
+from human_models.params import PROFILE_NAMES
+
+_HUMAN_FLAGS = [("epsilon", "human.epsilon"), ("kappa", "human.kappa"), ("delay", "human.delay"),
+                ("release_after", "human.release_after"), ("profile", "human.profile")]
 
 
+# -- rollout ----------------------------------------------------------------------------------------
 def _rollout(argv: list[str]) -> int:
     """Roll out a fixed novice (random, biased or the expert) with a simulated human."""
-    import numpy as np
-    from tqdm import tqdm
-
-    from pvp_hitl.envs.novice_env import make_novice_env
-    from pvp_hitl.envs.rollout import _novice
+    from pvp_hitl.envs.rollout import NOVICES, rollout_totals
 
     p = argparse.ArgumentParser(prog="pvp-hitl rollout", description=_rollout.__doc__)
     p.add_argument("--task", default="minigrid-empty")
-    p.add_argument("--novice", default="random", choices=["random", "biased", "expert"])
+    p.add_argument("--novice", default="random", choices=NOVICES)
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--epsilon", type=float, default=0.0)
@@ -29,48 +35,140 @@ def _rollout(argv: list[str]) -> int:
     if args.steps <= 0:
         p.error(f"--steps must be positive, got {args.steps}")
     human = {"epsilon": args.epsilon, "kappa": args.kappa, "delay": args.delay}
-    env = make_novice_env(args.task, human, seed=args.seed)
-    policy = _novice(args.novice, env.action_space, env)
-    rng = np.random.default_rng(args.seed + 1)
-    obs, _ = env.reset(seed=args.seed)
-    totals = {"steps": 0, "episodes": 0, "successes": 0, "human_steps": 0, "violations": 0, "cost": 0.0}
-    start = time.perf_counter()
-    with tqdm(total=args.steps, unit="step", dynamic_ncols=True) as bar:
-        for _ in range(args.steps):
-            obs, _, terminated, truncated, info = env.step(policy(obs, rng))
-            totals["steps"] += 1
-            totals["human_steps"] += info["intervene"]
-            totals["violations"] += info["violation_behavior"]
-            totals["cost"] += info["cost"]
-            if terminated or truncated:
-                totals["episodes"] += 1
-                totals["successes"] += info["success"]
-                obs, _ = env.reset()
-            bar.update(1)
-            if totals["steps"] % 200 == 0:
-                bar.set_postfix(takeover=f"{totals['human_steps'] / totals['steps']:.2f}")
-    totals["intervention_rate"] = totals["human_steps"] / totals["steps"]
-    totals["success_rate"] = totals["successes"] / max(totals["episodes"], 1)
-    totals["steps_per_second"] = totals["steps"] / (time.perf_counter() - start)
+    totals = rollout_totals(args.task, human=human, novice=args.novice, steps=args.steps, seed=args.seed,
+                            progress=True)
     print(json.dumps(totals, indent=2))
     return 0
 
 
-def _lazy(module: str, func: str) -> Callable[[list[str]], int]:
-    def run(argv: list[str]) -> int:
-        import importlib
+# -- train ------------------------------------------------------------------------------------------
+def _train_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pvp-hitl train", description="Train a learner with a human in the loop.")
+    p.add_argument("--task")
+    p.add_argument("--algo")
+    p.add_argument("--steps", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--out", help="run directory")
+    p.add_argument("--config", help="a TOML file with a RunConfig; flags override it")
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--human", choices=["simulated", "keyboard", "gamepad"])
+    p.add_argument("--epsilon", type=float)
+    p.add_argument("--kappa", type=float)
+    p.add_argument("--delay", type=int)
+    p.add_argument("--release-after", type=int)
+    p.add_argument("--profile", choices=list(PROFILE_NAMES))
+    p.add_argument("--eval-every", type=int)
+    p.add_argument("--eval-episodes", type=int)
+    p.add_argument("--tensorboard", action="store_true", default=None)
+    p.add_argument("--no-progress", action="store_true")
+    return p
 
-        return getattr(importlib.import_module(module), func)(argv)
 
-    return run
+def config_from_args(args: argparse.Namespace):
+    """The RunConfig of ``--config`` (or the defaults) with the flags given on the command line."""
+    from pvp_hitl.config import RunConfig, set_key
+
+    data = RunConfig.load(args.config).to_dict() if args.config else RunConfig().to_dict()
+    flags = [("task", "task"), ("algo", "algo"), ("steps", "steps"), ("seed", "seed"), ("human", "human.kind"),
+             *_HUMAN_FLAGS, ("eval_every", "eval.every"), ("eval_episodes", "eval.episodes"),
+             ("tensorboard", "run.tensorboard")]
+    for key, dotted in flags:
+        value = getattr(args, key)
+        if value is not None:
+            set_key(data, dotted, value)
+    if args.no_progress:
+        set_key(data, "run.progress", False)
+    return RunConfig.from_dict(data)
+
+
+def _train(argv: list[str]) -> int:
+    from pvp_hitl.learners.variants import variant
+    from pvp_hitl.run.trainer import NonFiniteLoss, resume, train
+    from pvp_hitl.tasks import make_task
+
+    p = _train_parser()
+    args = p.parse_args(argv)
+    try:
+        if args.resume:
+            summary = resume(args.resume)
+        else:
+            if not args.out:
+                p.error("--out DIR is required (or --resume DIR)")
+            cfg = config_from_args(args)
+            if cfg.steps <= 0:
+                p.error(f"--steps must be positive, got {cfg.steps}")
+            variant(cfg.algo, make_task(cfg.task).discrete)  # fail on a bad algo/task before any work
+            summary = train(cfg, args.out)
+    except (ValueError, NonFiniteLoss) as err:
+        print(f"pvp-hitl train: error: {err}")
+        return 1
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+# -- sweep and report -------------------------------------------------------------------------------
+def _sweep(argv: list[str]) -> int:
+    from pvp_hitl.sweeps.driver import run
+    from pvp_hitl.sweeps.index import STATUSES
+    from pvp_hitl.sweeps.spec import expand
+
+    p = argparse.ArgumentParser(prog="pvp-hitl sweep", description="Run a grid of runs from a TOML spec.")
+    p.add_argument("spec", help="the sweep spec (TOML)")
+    p.add_argument("--out", required=True, help="the sweep directory")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--workers", type=int, help="parallel runs (default: the CPUs)")
+    p.add_argument("--address", help="a Ray cluster to join (host:port, ray://host:port, auto)")
+    p.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
+    args = p.parse_args(argv)
+    try:
+        if args.dry_run:
+            for r in expand(args.spec):
+                print(r.id)
+            return 0
+        df = run(args.spec, args.out, backend=args.backend, workers=args.workers, address=args.address,
+                 retry_failed=args.retry_failed, progress=not args.no_progress)
+    except (ValueError, RuntimeError) as err:
+        print(f"pvp-hitl sweep: error: {err}", file=sys.stderr)
+        return 2
+    counts = df["status"].value_counts().to_dict()
+    print(f"{len(df)} runs: " + ", ".join(f"{counts.get(s, 0)} {s}" for s in STATUSES) + f"; index {args.out}")
+    for _, row in df[df["status"] == "failed"].iterrows():
+        last = (row["error"] or "").strip().splitlines()
+        print(f"  failed {row['id']}: {last[-1] if last else '?'}", file=sys.stderr)
+    return 0 if counts.get("failed", 0) == 0 else 1
+
+
+def _report(argv: list[str]) -> int:
+    from pvp_hitl.sweeps.report import report
+
+    p = argparse.ArgumentParser(prog="pvp-hitl report", description="Aggregate a sweep over seeds.")
+    p.add_argument("dir", help="the sweep directory (with index.sqlite)")
+    p.add_argument("--plot", action="store_true", help="also draw the standard figures into DIR/plots/")
+    args = p.parse_args(argv)
+    try:
+        table = report(args.dir, plot=args.plot)
+    except ValueError as err:
+        print(f"pvp-hitl report: error: {err}", file=sys.stderr)
+        return 2
+    print((Path(args.dir) / "report.md").read_text())
+    print(f"{len(table)} configurations; wrote {Path(args.dir) / 'report.csv'}")
+    return 0
+
+
+def _bound(argv: list[str]) -> int:
+    from analysis.cli import bound_main
+
+    return bound_main(argv)
 
 
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "rollout": (_rollout, "roll out a fixed novice with a simulated human"),
-    "train": (_lazy("pvp_hitl.run.trainer", "main"), "train a learner with a human in the loop"),
-    "bound": (_lazy("analysis.cli", "bound_main"), "check the intent-violation bound on run directories"),
-    "sweep": (_lazy("pvp_hitl.sweeps.spec", "main"), "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
-    "report": (_lazy("pvp_hitl.sweeps.report", "main"), "aggregate a sweep over seeds: report.csv, report.md, plots"),
+    "train": (_train, "train a learner with a human in the loop"),
+    "bound": (_bound, "check the intent-violation bound on run directories"),
+    "sweep": (_sweep, "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
+    "report": (_report, "aggregate a sweep over seeds: report.csv, report.md, plots"),
 }
 
 

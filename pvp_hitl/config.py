@@ -16,22 +16,24 @@ from typing import Any
 
 import tomli_w
 
+from human_models.params import PARAM_NAMES, HumanParams
+
 
 @dataclass
-class HumanConfig:
-    """The human in the loop (see :class:`human_models.SimulatedHuman`).
+class HumanConfig(HumanParams):
+    """The human in the loop: its kind and, for a simulated one, its :class:`~human_models.HumanParams`.
 
     Attributes:
-        kind: "simulated", "keyboard" or "gamepad" (RL baselines ignore the human).
-        epsilon, kappa, delay, release_after, profile: the simulated human's parameters.
+        kind: "simulated", "keyboard" or "gamepad" (the RL baselines ignore the human).
+        delay, epsilon, kappa, release_after, profile: the simulated human's parameters
+            (:class:`~human_models.HumanParams`).
     """
 
     kind: str = "simulated"
-    epsilon: float = 0.0
-    kappa: float = 0.0
-    delay: int = 0
-    release_after: int = 1
-    profile: str = ""
+
+    def params(self) -> HumanParams:
+        """The simulated human's parameters alone."""
+        return HumanParams(**{name: getattr(self, name) for name in PARAM_NAMES})
 
 
 @dataclass

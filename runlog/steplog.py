@@ -1,10 +1,6 @@
 """The per-step log of a run (``steps.csv``): one row per environment step, flushed as it goes.
 
-Columns: ``step, episode, t, intervene, takeover_start, violation_novice, violation_human,
-violation_behavior, reward, cost, terminated, truncated, success`` then the actions —
-``action_novice, action_human, action_behavior`` for a discrete task, or
-``action_novice_0, action_novice_1, …`` (one column per dimension) for a continuous one.
-Indicators are written as 0/1.
+The columns are declared in :mod:`runlog.schema`; indicators are written as 0/1.
 """
 
 from __future__ import annotations
@@ -16,43 +12,19 @@ from typing import Any
 
 import numpy as np
 
-BASE_COLUMNS = (
-    "step",
-    "episode",
-    "t",
-    "intervene",
-    "takeover_start",
-    "violation_novice",
-    "violation_human",
-    "violation_behavior",
-    "reward",
-    "cost",
-    "terminated",
-    "truncated",
-    "success",
-)
-_FLAGS = BASE_COLUMNS[3:8] + BASE_COLUMNS[10:]
-_ACTIONS = ("action_novice", "action_human", "action_behavior")
+from runlog.atomic import replace_atomically
+from runlog.schema import ACTIONS, BASE_COLUMNS, INDICATORS, SCALAR_COLUMNS, action_columns, columns
 
-
-def action_columns(action_dim: int | None) -> list[str]:
-    """Action column names: one per actor for discrete tasks (``action_dim=None``), else one per dim."""
-    if action_dim is None:
-        return list(_ACTIONS)
-    return [f"{name}_{i}" for name in _ACTIONS for i in range(action_dim)]
-
-
-def columns(action_dim: int | None) -> list[str]:
-    return [*BASE_COLUMNS, *action_columns(action_dim)]
+_FLAGS = frozenset(INDICATORS)
 
 
 def record_to_row(record: dict, *, step: int, episode: int, action_dim: int | None) -> list[Any]:
     """Flatten one step record of :class:`~pvp_hitl.envs.shared_control.SharedControl` into a row."""
     row: list[Any] = [step, episode, record["t"]]
-    for key in BASE_COLUMNS[3:]:
+    for key in SCALAR_COLUMNS[1:]:
         value = record[key]
         row.append(int(value) if key in _FLAGS else float(value))
-    for key in _ACTIONS:
+    for key in ACTIONS:
         value = record[key]
         if action_dim is None:
             row.append(int(value))
@@ -98,12 +70,15 @@ def truncate_log(path: str | Path, keep_steps: int) -> None:
     """Keep the header and the first ``keep_steps`` rows of a step log (used when resuming from a
     checkpoint taken after ``keep_steps`` steps); the file is replaced atomically."""
     path = Path(path)
-    tmp = path.with_suffix(".csv.tmp")
-    with open(path, newline="") as src, open(tmp, "w", newline="") as dst:
-        for i, line in enumerate(src):
-            if i > keep_steps:
-                break
-            dst.write(line)
-        dst.flush()
-        os.fsync(dst.fileno())
-    os.replace(tmp, path)
+
+    def write(dst: Any) -> None:
+        with open(path, "rb") as src:
+            for i, line in enumerate(src):
+                if i > keep_steps:
+                    break
+                dst.write(line)
+
+    replace_atomically(path, write)
+
+
+__all__ = ["BASE_COLUMNS", "StepLogWriter", "action_columns", "columns", "record_to_row", "truncate_log"]

@@ -13,7 +13,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from human_models.protocol import Decision, StopRequested
+from human_models.protocol import Decision, HumanBase, StopRequested
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_JOYSTICK_ALLOW_BACKGROUND_EVENTS", "1")
@@ -32,7 +32,7 @@ _POLL_HZ = 60
 _FRAME_W, _FRAME_H, _LINE_H, _HUD_LINES = 720, 420, 22, 4
 
 
-class DeviceHuman:
+class DeviceHuman(HumanBase):
     """The window, HUD, pause and stop shared by the devices; subclasses read their input."""
 
     kind = "device"

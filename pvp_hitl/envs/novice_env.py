@@ -11,63 +11,15 @@ layout ``k``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from human_models import Decision, Human, make_simulated_human
+from human_models import Human
+from pvp_hitl.envs.humans import HumanSpec, NoHuman, as_human, resolve_human
 from pvp_hitl.envs.shared_control import SharedControl
 from pvp_hitl.tasks import Task, make_task
-
-HumanSpec = Human | Mapping[str, Any] | Callable[[Task], Human] | str | None
-
-
-class NoHuman:
-    """A human who never intervenes (and proposes the novice's own action): for the RL baselines
-    and for evaluating the novice alone."""
-
-    def reset(self, *, seed: int | None = None) -> None:
-        pass
-
-    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
-        return Decision(False, novice_action)
-
-
-def resolve_human(human: HumanSpec, task: Task, seed: int | None = None) -> Human:
-    """Turn a human specification into a human for ``task``.
-
-    ``human`` is a :class:`~human_models.Human`; a mapping of :class:`~human_models.SimulatedHuman`
-    parameters (or ``{"kind": "keyboard", **device options}``); a callable ``task -> Human``;
-    ``"simulated"`` or ``"expert"`` (a perfect simulated human); ``"none"`` / None (nobody
-    intervenes); or ``"keyboard"`` / ``"gamepad"`` (a real person).
-    """
-    if human is None or human == "none":
-        return NoHuman()
-    if isinstance(human, str):
-        if human in ("simulated", "expert"):
-            return make_simulated_human(task, seed=seed)
-        if human in ("keyboard", "gamepad"):
-            from human_models import devices  # pygame is only needed for a real human
-
-            return devices.make_device_human(human, task)
-        raise ValueError(f"unknown human {human!r}; use simulated, expert, none, keyboard or gamepad")
-    if isinstance(human, Mapping):
-        params = dict(human)
-        kind = params.pop("kind", "simulated")
-        if kind in ("keyboard", "gamepad"):
-            from human_models import devices
-
-            return devices.make_device_human(kind, task, **params)
-        if kind != "simulated":
-            raise ValueError(f"unknown human kind {kind!r}; use simulated, keyboard or gamepad")
-        return make_simulated_human(task, **{"seed": seed, **params})
-    if hasattr(human, "act") and hasattr(human, "reset"):
-        return human
-    if callable(human):
-        return human(task)
-    raise TypeError(f"cannot make a human out of {human!r}")
 
 
 class NoviceEnv(gym.Env):
@@ -86,7 +38,7 @@ class NoviceEnv(gym.Env):
         if seeds not in ("train", "test"):
             raise ValueError(f"seeds must be 'train' or 'test', got {seeds!r}")
         self.task = task
-        self.human = human
+        self.human = human = as_human(human)
         self.core = SharedControl(task)
         self.observation_space = task.observation_space
         self.action_space = task.action_space
@@ -97,10 +49,9 @@ class NoviceEnv(gym.Env):
         self._next_index = 0
         self._obs: Any = None
         self.episode = -1
-        if hasattr(human, "bind"):
-            human.bind(task)
-        # a simulated human evaluates C(s, a_n) with the task's own oracle: its verdict is the label
-        self._human_labels = getattr(human, "oracle", None) is task.oracle and hasattr(human, "novice_violation")
+        human.bind(task)
+        # a human that evaluates C(s, a_n) with the task's own oracle gives the label itself
+        self._human_labels = human.oracle is task.oracle
 
     def get_state(self) -> dict[str, Any]:
         """What a resumed run needs between episodes: the seed generator, the test-seed cursor, the episode."""
@@ -135,10 +86,8 @@ class NoviceEnv(gym.Env):
         if self.task.episode_over:  # before asking a (possibly real) human to act
             self.task.step(action)  # raises EpisodeOver
         action = self.task.check_action(action)  # the human and the record see the same canonical a_n
-        if self._human_labels:
-            self.human.novice_violation = None  # act() sets it for this step (a subclass might not)
         decision = self.human.act(self._obs, action, self.core.state)
-        known = self.human.novice_violation if self._human_labels else None
+        known = decision.violation_novice if self._human_labels else None
         self._obs, record = self.core.step(action, decision.intervene, decision.action, violation_novice=known)
         return self._obs, 0.0, record["terminated"], record["truncated"], record
 
@@ -151,8 +100,7 @@ class NoviceEnv(gym.Env):
         return self.task.render()
 
     def close(self) -> None:
-        if hasattr(self.human, "close"):  # a device window goes first: the simulator may quit pygame
-            self.human.close()
+        self.human.close()  # a device window goes first: the simulator may quit pygame
         self.task.close()
 
 
@@ -172,3 +120,6 @@ def make_novice_env(
     """
     task_obj = make_task(task, render_mode=render_mode, **task_kwargs) if isinstance(task, str) else task
     return NoviceEnv(task_obj, resolve_human(human, task_obj, seed=seed), seeds=seeds)
+
+
+__all__ = ["NoHuman", "NoviceEnv", "make_novice_env", "resolve_human"]

@@ -6,20 +6,24 @@ For studying the human model and the bound without training: ``rollout_log`` ret
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
 from pvp_hitl.envs.novice_env import make_novice_env
 from runlog.steplog import columns, record_to_row
 
 NovicePolicy = Callable[[Any, np.random.Generator], Any]
+NOVICES = ("random", "biased", "expert")
 
 
-def _novice(novice: str | NovicePolicy, space: gym.Space, env: Any) -> NovicePolicy:
+def novice_policy(novice: str | NovicePolicy, space: gym.Space, env: Any) -> NovicePolicy:
+    """A fixed novice: one of :data:`NOVICES` or a callable ``(obs, rng) -> action`` (returned as is)."""
     if callable(novice):
         return novice
     if novice == "random":
@@ -63,7 +67,7 @@ def rollout_log(
     env = make_novice_env(task_id, human, seed=seed)
     space = env.action_space
     action_dim = None if isinstance(space, gym.spaces.Discrete) else int(np.prod(space.shape))
-    policy = _novice(novice, space, env)
+    policy = novice_policy(novice, space, env)
     rng = np.random.default_rng(seed + 1)
     rows = []
     obs, _ = env.reset(seed=seed)
@@ -76,3 +80,36 @@ def rollout_log(
             obs, _ = env.reset()
     env.close()
     return pd.DataFrame(rows, columns=columns(action_dim))
+
+
+def rollout_totals(task_id: str, *, human: Mapping[str, Any] | Any, novice: str | NovicePolicy = "random",
+                   steps: int, seed: int, progress: bool = False) -> dict[str, float]:
+    """Run ``steps`` steps of a fixed novice and return totals: steps, episodes, successes, human
+    steps, behaviour violations, cost, the intervention and success rates, and steps per second."""
+    if steps <= 0:
+        raise ValueError(f"steps must be positive, got {steps}")
+    env = make_novice_env(task_id, human, seed=seed)
+    policy = novice_policy(novice, env.action_space, env)
+    rng = np.random.default_rng(seed + 1)
+    obs, _ = env.reset(seed=seed)
+    totals = {"steps": 0, "episodes": 0, "successes": 0, "human_steps": 0, "violations": 0, "cost": 0.0}
+    start = time.perf_counter()
+    with tqdm(total=steps, unit="step", dynamic_ncols=True, disable=not progress) as bar:
+        for _ in range(steps):
+            obs, _, terminated, truncated, info = env.step(policy(obs, rng))
+            totals["steps"] += 1
+            totals["human_steps"] += info["intervene"]
+            totals["violations"] += info["violation_behavior"]
+            totals["cost"] += info["cost"]
+            if terminated or truncated:
+                totals["episodes"] += 1
+                totals["successes"] += info["success"]
+                obs, _ = env.reset()
+            bar.update(1)
+            if totals["steps"] % 200 == 0:
+                bar.set_postfix(takeover=f"{totals['human_steps'] / totals['steps']:.2f}")
+    env.close()
+    totals["intervention_rate"] = totals["human_steps"] / totals["steps"]
+    totals["success_rate"] = totals["successes"] / max(totals["episodes"], 1)
+    totals["steps_per_second"] = totals["steps"] / (time.perf_counter() - start)
+    return totals

@@ -1,9 +1,9 @@
-"""The shared-control step (DESIGN.md, "The shared-control environment"), shared by the AEC
+"""The shared-control step (docs/design.md, "The data flow of one step"), shared by the AEC
 environment and the novice's gymnasium view.
 
 One call of :meth:`SharedControl.step` takes the novice's proposal ``a_n`` and the human's answer
 ``(intervene, a_h)``, applies the behaviour action ``a = a_h if intervene else a_n`` and returns the
-per-step record of DESIGN.md:
+per-step record (:data:`runlog.schema.RECORD_KEYS`):
 
     t, intervene, takeover_start, violation_novice = C(s,a_n), violation_human = C(s,a_h),
     violation_behavior = C(s,a), reward, cost, success, route_completion, terminated, truncated,
@@ -17,24 +17,7 @@ from typing import Any
 import numpy as np
 
 from pvp_hitl.tasks.base import Task
-
-RECORD_KEYS = (
-    "t",
-    "intervene",
-    "takeover_start",
-    "violation_novice",
-    "violation_human",
-    "violation_behavior",
-    "reward",
-    "cost",
-    "success",
-    "route_completion",
-    "terminated",
-    "truncated",
-    "action_novice",
-    "action_human",
-    "action_behavior",
-)
+from runlog.schema import RECORD_KEYS
 
 
 class SharedControl:
@@ -108,3 +91,6 @@ def _same_action(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray):
         return a is b or bool(np.array_equal(a, b))
     return a == b
+
+
+__all__ = ["RECORD_KEYS", "SharedControl"]

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 
@@ -168,6 +169,9 @@ class ReplayBuffer:
         size, pos = int(state["size"]), int(state["pos"])
         if size > self.capacity:
             raise ValueError(f"checkpoint buffer holds {size} transitions, more than the capacity {self.capacity}")
+        if not ((pos == size < self.capacity) or (size == self.capacity and 0 <= pos < size)):
+            raise ValueError(f"checkpoint buffer (size {size}, position {pos}) comes from a buffer of another "
+                             f"capacity than {self.capacity}")
         for key in (*_OBS_FIELDS, *self.data):
             expected = self.obs_shape if key in _OBS_FIELDS else tuple(self.data[key].shape[1:])
             if tuple(state[key].shape[1:]) != expected:
@@ -226,9 +230,10 @@ class BalancedSampler:
 
     def sample(self, n: int, generator: torch.Generator) -> Batch | None:
         half = n // 2
+        need = max(half, 1)  # a batch of one still needs a transition
         if not self.balanced:
-            return self.human.sample(n, generator) if self.human.size >= half else None
-        h_ok, n_ok = self.human.size >= half, self.novice.size >= half
+            return self.human.sample(n, generator) if self.human.size >= need else None
+        h_ok, n_ok = self.human.size >= need, self.novice.size >= need
         if h_ok and n_ok:  # novice rows first, then human rows; one gather per buffer and field group
             idx_n = self.novice._indices(n - half, generator)
             idx_h = self.human._indices(half, generator)
@@ -261,7 +266,7 @@ class BalancedSampler:
 def buffer_factory(capacity: int, obs_space: Any, action_space: Any):
     """A zero-argument factory of :class:`ReplayBuffer` matching the spaces."""
     obs_dtype = torch.uint8 if obs_space.dtype == np.uint8 else torch.float32
-    if hasattr(action_space, "n"):
+    if isinstance(action_space, gym.spaces.Discrete):
         act_shape, act_dtype = (), torch.int64
     else:
         act_shape, act_dtype = tuple(action_space.shape), torch.float32

@@ -1,10 +1,8 @@
 """DQN (Mnih et al., 2015) with PVP as a small extension (paper Eq. 4, appendix F, MiniGrid).
 
-Loss for one batch::
+Loss for one batch (the terms are :mod:`pvp_hitl.learners.losses`)::
 
-    J_TD = mean[ m · (Q(s, a) − y)² ],   y = r + γ (1 − done) max_a' Q̂(s', a')
-    J_PV = mean[ I · ((Q(s, a_h) − B)² + (Q(s, a_n) + B)²) ]          (PVP, Eq. 3)
-    J_CQL = mean[ I · (Q(s, a_n) − Q(s, a_h)) ]                       ("PVP w/ CQL", §4.2)
+    J = J_TD + pv_coefficient · J_PV (or J_CQL),   y = r + γ (1 − done) max_a' Q̂(s', a')
 
 with r = 0 unless the variant uses the task reward and ``m = 1 − takeover_start`` if
 ``stop_td_at_takeover_start`` (off by default for DQN). The novice is ``argmax_a Q(s, a)``
@@ -19,14 +17,16 @@ import copy
 import numpy as np
 import torch
 
-from pvp_hitl.learners.variants import Variant
-from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
+from pvp_hitl.learners.base import LearnerBase
+from pvp_hitl.learners.buffers import Batch
+from pvp_hitl.learners.losses import proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import MiniGridCNN
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
+from pvp_hitl.learners.variants import Variant
 
 
-class DQNLearner:
+class DQNLearner(LearnerBase):
     """The one DQN learner; ``variant`` switches PVP's terms on and off.
 
     Args:
@@ -77,35 +77,24 @@ class DQNLearner:
         loss = torch.zeros(())
         if v.td:
             with torch.no_grad():
-                next_q = self.q_target(b.next_obs).amax(dim=1)
-                target = cfg.gamma * (1 - b.done) * next_q
-                if v.reward:
-                    target = b.reward + target
+                target = td_target(self.q_target(b.next_obs).amax(dim=1), b.done, cfg.gamma,
+                                   b.reward if v.reward else None)
             q_behavior = q_all.gather(1, b.action[:, None]).squeeze(1)
-            error = q_behavior - target
-            if cfg.stop_td_at_takeover_start:
-                error = (1 - b.takeover_start) * error
-            terms["td"] = error.pow(2).mean()
+            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
+            terms["td"] = td_loss(q_behavior, target, mask)
             loss = loss + terms["td"]
         if v.proxy is not None:
             q_human = q_all.gather(1, b.action_human[:, None]).squeeze(1)
             q_novice = q_all.gather(1, b.action_novice[:, None]).squeeze(1)
-            if v.proxy == "pv":
-                bound = cfg.q_value_bound
-                per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
-            else:
-                per_step = q_novice - q_human
-            terms[v.proxy] = (b.intervene * per_step).mean()
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         return loss, terms
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         loss, terms = self.loss(b)
-        self.opt.zero_grad()
-        loss.backward()
-        self.opt.step()
+        self._gradient_step(self.opt, loss)
         self.n_updates += 1
-        self.nonfinite |= ~torch.isfinite(loss)
+        self._flag_nonfinite(loss)
         terms["loss"] = loss.detach()
         return terms
 

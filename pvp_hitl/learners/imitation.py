@@ -18,32 +18,32 @@ is ``argmax_a f(s, a)`` or ``μ(s)``: deterministic, as PVP's. There is no value
 ``q_values`` is NaN.
 
 ``bc`` runs the ordinary training loop: the human takes over at every step
-(:func:`make_demonstrator`), so ``steps.csv`` holds the N demonstration steps with ``intervene = 1``
+(:func:`human_models.make_demonstrator`), so ``steps.csv`` holds the N demonstration steps with ``intervene = 1``
 and the counters of ``summary.json`` count them as human data (rate 1.0, as Table 1's "30K (1.0)");
 ``learning_starts = N`` and ``gradient_steps`` = the offline budget (``bc_epochs`` passes) make the
 loop take every gradient step at once, after the last demonstration, on the fixed data set
-(:func:`offline_config`). Then the standard evaluation runs. The demonstrations of a simulated human
-are its own actions in control: the (profiled) expert's, violating with probability ε.
+(:func:`pvp_hitl.learners.variants.resolve_run_config`). Then the standard evaluation runs. The
+demonstrations of a simulated human are its own actions in control: the (profiled) expert's,
+violating with probability ε.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from human_models import Decision, SimulatedHuman, make_profile
-from pvp_hitl.learners.variants import Variant, resolve_learner_config
+from pvp_hitl.config import LearnerConfig
+from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import BalancedSampler, Batch
-from pvp_hitl.config import LearnerConfig, RunConfig
+from pvp_hitl.learners.losses import weighted_mean
 from pvp_hitl.learners.networks import Actor, MiniGridCNN
 from pvp_hitl.learners.optim import FlatAdam
-
-BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
+from pvp_hitl.learners.variants import Variant
 
 
 def iwr_weights(intervene: torch.Tensor, n_novice: float, n_human: float) -> torch.Tensor:
@@ -53,7 +53,7 @@ def iwr_weights(intervene: torch.Tensor, n_novice: float, n_human: float) -> tor
     return torch.where(intervene > 0, torch.full_like(intervene, ratio), torch.ones_like(intervene))
 
 
-class ImitationLearner:
+class ImitationLearner(LearnerBase):
     """The one imitation learner; ``variant`` picks BC, HG-DAgger or IWR.
 
     Args:
@@ -69,7 +69,7 @@ class ImitationLearner:
     ) -> None:
         torch.manual_seed(seed)
         self.cfg, self.variant = cfg, variant
-        self.discrete = hasattr(action_space, "n")
+        self.discrete = isinstance(action_space, gym.spaces.Discrete)
         if self.discrete:
             self.policy: torch.nn.Module = MiniGridCNN(int(action_space.n), tuple(obs_shape))
         else:
@@ -115,17 +115,14 @@ class ImitationLearner:
             per_step = F.cross_entropy(out, b.action, reduction="none")
         else:
             per_step = (out - b.action).pow(2).mean(dim=1)
-        w = iwr_weights(b.intervene, *self.counts(b)) if self.variant.weighted else torch.ones_like(per_step)
-        loss = (w * per_step).sum() / w.sum()
+        loss = weighted_mean(per_step, iwr_weights(b.intervene, *self.counts(b)) if self.variant.weighted else None)
         return loss, {"bc": loss.detach()}
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         loss, terms = self.loss(b)
-        self.opt.zero_grad()
-        loss.backward()
-        self.opt.step()
+        self._gradient_step(self.opt, loss)
         self.n_updates += 1
-        self.nonfinite |= ~torch.isfinite(loss)
+        self._flag_nonfinite(loss)
         return terms
 
     def q_values(self, b: Batch) -> tuple[float, float]:
@@ -145,75 +142,3 @@ class ImitationLearner:
 
     def weights(self) -> dict[str, torch.Tensor]:
         return {f"policy.{k}": v for k, v in self.policy.state_dict().items()}
-
-
-# -- bc: demonstrations, then offline training ------------------------------------------------------
-def offline_config(cfg: RunConfig, v: Variant) -> None:
-    """Turn ``cfg`` (in place) into bc's run: N = ``learner.bc_demo_steps`` (default: ``steps``)
-    demonstration steps (``steps`` = N); updates only after the last one (``learning_starts`` = N);
-    an offline budget of ``gradient_steps`` = ⌈bc_epochs · N / batch_size⌉ updates (``bc_epochs``
-    default :data:`BC_EPOCHS`); only the final evaluation (``eval.every = 0``: the policy does not
-    change while the demonstrations are collected). Idempotent: a resumed run resolves the same."""
-    lc = cfg.learner
-    n = cfg.steps if lc.bc_demo_steps is None else lc.bc_demo_steps
-    epochs = BC_EPOCHS if lc.bc_epochs is None else lc.bc_epochs
-    for name, value in (("bc_demo_steps", n), ("bc_epochs", epochs)):
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            raise ValueError(f"learner.{name} must be a positive integer, got {value!r}")
-    batch = resolve_learner_config(lc, v).batch_size
-    cfg.steps = n
-    cfg.learner = replace(lc, bc_demo_steps=n, bc_epochs=epochs, learning_starts=n,
-                          gradient_steps=math.ceil(epochs * n / batch))
-    cfg.eval.every = 0
-
-
-class SimulatedDemonstrator:
-    """A simulated human driving alone (bc's demonstrations): in control at every step, each action
-    a violating one with probability ε (when one exists), otherwise the expert's action through the
-    device profile — the simulated human's own action model while it is in control."""
-
-    def __init__(self, human: SimulatedHuman, seed: int | None) -> None:
-        self.expert, self.oracle, self.epsilon = human.expert, human.oracle, human.epsilon
-        self._profile = make_profile(human.profile_name)
-        self._seed = seed
-        self._rng = np.random.default_rng(seed)
-
-    def reset(self, *, seed: int | None = None) -> None:
-        if seed is not None:
-            self._rng = np.random.default_rng([seed, 0 if self._seed is None else self._seed])
-        if self._profile is not None:
-            self._profile.reset()
-
-    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
-        if self.epsilon > 0 and self._rng.random() < self.epsilon:
-            bad = self.oracle.violating_action(state, self._rng)
-            if bad is not None:
-                return Decision(True, bad)
-        action = self.expert(state)
-        return Decision(True, action if self._profile is None else self._profile(action, self._rng))
-
-
-class AlwaysIntervene:
-    """Any other human (a real device) demonstrating: its action is applied at every step."""
-
-    def __init__(self, human: Any) -> None:
-        self.human = human
-
-    def bind(self, task: Any) -> None:
-        if hasattr(self.human, "bind"):
-            self.human.bind(task)
-
-    def reset(self, *, seed: int | None = None) -> None:
-        self.human.reset(seed=seed)
-
-    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
-        return Decision(True, self.human.act(observation, novice_action, state).action)
-
-    def close(self) -> None:
-        if hasattr(self.human, "close"):
-            self.human.close()
-
-
-def make_demonstrator(human: Any, seed: int | None = None) -> Any:
-    """bc's human: the configured human, taking over at every step."""
-    return SimulatedDemonstrator(human, seed) if isinstance(human, SimulatedHuman) else AlwaysIntervene(human)

@@ -5,19 +5,16 @@ For one batch, with ``a', log π(a'|s')`` drawn from the current actor at ``s'``
 and no entropy term for a deterministic novice), each twin critic ``Q_i`` minimises::
 
     y     = r + γ (1 − done) (min_j Q̂_j(s', a') − α log π(a'|s'))      r = 0: reward-free
-    J_TD  = 0.5 · mean[ m · (Q_i(s, a) − y)² ]
-    J_PV  = mean[ I · ((Q_i(s, a_h) − B)² + (Q_i(s, a_n) + B)²) ]        pvp-sp (PVP's Eq. 3)
-    J_CQL = mean[ I · (Q_i(s, a_n) − Q_i(s, a_h)) ]                      HACO's proxy term
-           = −mean[ I · (Q_i(s, a_h) − Q_i(s, a_n)) ], weighted by ``pv_coefficient`` (HACO's "CQL
-             loss temperature" 1.0)
+    J_TD  with the factor ½                                              (losses.td_loss)
+    J_PV  for pvp-sp (PVP's proxy-value loss)                            (losses.proxy_value_loss)
+    J_CQL for HACO's proxy term, weighted by ``pv_coefficient`` (HACO's "CQL loss temperature" 1.0)
 
 with ``m = 1 − takeover_start`` when ``stop_td_at_takeover_start`` (pvp-sp, as PVP-TD3) and 1
 otherwise (HACO). HACO's intervention-cost critic ``Q^C`` learns the discounted intervention cost::
 
-    c     = I                        ("unit", the default: 1 at every takeover step), or
-    c     = I · (1 − cos(a_h, a_n))  ("cosine")
+    c     = I or I · (1 − cos(a_h, a_n))   (losses.intervention_cost: "unit", the default, or "cosine")
     y_C   = c + γ (1 − done) Q̂^C(s', a')          (no entropy term)
-    J_C   = 0.5 · mean[ (Q^C(s, a) − y_C)² ]
+    J_C   = ½ · mean[ (Q^C(s, a) − y_C)² ]
 
 The actor, with ``a = tanh(μ(s) + σ(s) ξ)`` reparameterised (``a = tanh μ(s)`` if deterministic),
 minimises ``J_π = mean[ α log π(a|s) − min_i Q_i(s, a) + Q^C(s, a) ]`` (Q^C only for HACO) and the
@@ -37,11 +34,13 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pvp_hitl.learners.variants import Variant
-from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
+from pvp_hitl.learners.base import LearnerBase
+from pvp_hitl.learners.buffers import Batch
+from pvp_hitl.learners.losses import intervention_cost, proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import TwinCritic, mlp
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
+from pvp_hitl.learners.variants import Variant
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HACO_COSTS = ("unit", "cosine")
@@ -70,14 +69,7 @@ class GaussianActor(nn.Module):
         return torch.tanh(u), log_prob
 
 
-def intervention_cost(b: Batch, kind: str) -> torch.Tensor:
-    """HACO's intervention cost of each step: ``I`` ("unit") or ``I · (1 − cos(a_h, a_n))``."""
-    if kind == "unit":
-        return b.intervene
-    return b.intervene * (1 - F.cosine_similarity(b.action_human, b.action_novice, dim=1, eps=1e-8))
-
-
-class SACLearner:
+class SACLearner(LearnerBase):
     """The one SAC learner; ``variant`` switches HACO's and PVP's terms on and off.
 
     Args:
@@ -144,28 +136,22 @@ class SACLearner:
         with torch.no_grad():
             next_action, next_log_prob = self._policy(next_obs)
             next_q = self.critic_target(next_obs, next_action).min(dim=0).values - self.alpha * next_log_prob
-            reward = b.reward if v.reward else torch.zeros_like(b.reward)
-            target = reward + cfg.gamma * (1 - b.done) * next_q
+            target = td_target(next_q, b.done, cfg.gamma, b.reward if v.reward else None)
         terms: dict[str, torch.Tensor] = {}
         loss = torch.zeros(())
         if v.td:
-            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else torch.ones_like(b.takeover_start)
-            terms["td"] = 0.5 * (mask * (self.critic(obs, b.action) - target)).pow(2).mean(dim=1).sum()
+            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
+            terms["td"] = td_loss(self.critic(obs, b.action), target, mask, scale=0.5)
             loss = loss + terms["td"]
         if v.proxy is not None:
             q_human, q_novice = self.critic(obs, b.action_human), self.critic(obs, b.action_novice)
-            if v.proxy == "pv":
-                bound = cfg.q_value_bound
-                per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
-            else:
-                per_step = q_novice - q_human
-            terms[v.proxy] = (b.intervene * per_step).mean(dim=1).sum()
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         if self.cost_critic is not None:
             with torch.no_grad():
-                cost = intervention_cost(b, cfg.haco_cost)
-                cost_target = cost + cfg.gamma * (1 - b.done) * self.cost_critic_target(next_obs, next_action)[0]
-            terms["cost"] = 0.5 * (self.cost_critic(obs, b.action)[0] - cost_target).pow(2).mean()
+                cost = intervention_cost(b.intervene, b.action_human, b.action_novice, cfg.haco_cost)
+                cost_target = td_target(self.cost_critic_target(next_obs, next_action)[0], b.done, cfg.gamma, cost)
+            terms["cost"] = td_loss(self.cost_critic(obs, b.action)[0], cost_target, scale=0.5)
             loss = loss + terms["cost"]
         return loss, terms
 
@@ -181,22 +167,16 @@ class SACLearner:
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and (stochastic novice) the temperature."""
         loss, terms = self.critic_loss(b)
-        self.critic_opt.zero_grad()
-        loss.backward()
-        self.critic_opt.step()
+        self._gradient_step(self.critic_opt, loss)
         actor_loss, log_prob = self.actor_loss(b)
-        self.actor_opt.zero_grad()
-        actor_loss.backward(inputs=self._actor_params)  # no gradients for the critics' weights
-        self.actor_opt.step()
+        self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
         if self.variant.stochastic:
             alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy)).mean()
-            self.alpha_opt.zero_grad()
-            alpha_loss.backward()
-            self.alpha_opt.step()
+            self._gradient_step(self.alpha_opt, alpha_loss)
             terms["alpha"] = self.alpha
         polyak(self.critic_opt.params, self._target_flat, self.cfg.tau)
         self.n_updates += 1
-        self.nonfinite |= ~(torch.isfinite(loss) & torch.isfinite(actor_loss))
+        self._flag_nonfinite(loss, actor_loss)
         terms["critic"], terms["actor"] = loss.detach(), actor_loss.detach()
         return terms
 

@@ -1,10 +1,9 @@
 """TD3 (Fujimoto et al., 2018) with PVP as a small extension (paper Eq. 4, appendix F).
 
-Critic loss for one batch, for each of the twin critics Q_i::
+Critic loss for one batch, summed over the twin critics Q_i (the terms are
+:mod:`pvp_hitl.learners.losses`; J_TD with the factor ½ of the original TD3)::
 
-    J_TD = 0.5 · mean[ m · (Q_i(s, a) − y)² ],  y = r + γ (1 − done) min_j Q̂_j(s', μ̂(s') + ξ)
-    J_PV = mean[ I · ((Q_i(s, a_h) − B)² + (Q_i(s, a_n) + B)²) ]          (PVP, Eq. 3)
-    J_CQL = mean[ I · (Q_i(s, a_n) − Q_i(s, a_h)) ]                       ("PVP w/ CQL", §4.2)
+    J = J_TD + pv_coefficient · J_PV (or J_CQL),   y = r + γ (1 − done) min_j Q̂_j(s', μ̂(s') + ξ)
 
 with r = 0 unless the variant uses the task reward, ``m = 1 − takeover_start`` when the TD loss is
 masked at takeover starts (``stop_td_at_takeover_start``) and 1 otherwise, and ξ TD3's clipped
@@ -19,14 +18,16 @@ import copy
 import numpy as np
 import torch
 
-from pvp_hitl.learners.variants import Variant
-from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
+from pvp_hitl.learners.base import LearnerBase
+from pvp_hitl.learners.buffers import Batch
+from pvp_hitl.learners.losses import proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import Actor, TwinCritic
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
+from pvp_hitl.learners.variants import Variant
 
 
-class TD3Learner:
+class TD3Learner(LearnerBase):
     """The one TD3 learner; ``variant`` switches PVP's terms on and off.
 
     Args:
@@ -75,9 +76,7 @@ class TD3Learner:
             noise = torch.randn(b.action.shape, generator=self.generator) * cfg.target_policy_noise
             next_action = (self.actor_target(next_obs) + noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip))
             next_q = self.critic_target(next_obs, next_action.clamp(-1, 1)).amin(dim=0)
-            target = cfg.gamma * (1 - b.done) * next_q
-            if v.reward:
-                target = b.reward + target
+            target = td_target(next_q, b.done, cfg.gamma, b.reward if v.reward else None)
         if v.proxy is None:
             (q_behavior,) = self._q((obs, b.action))
         else:  # the proxy term needs Q(s, a_h), Q(s, a_n) only where I = 1 (it is 0 elsewhere)
@@ -93,18 +92,11 @@ class TD3Learner:
         terms = {}
         loss = torch.zeros(())
         if v.td:
-            error = q_behavior - target  # (2, B)
-            if cfg.stop_td_at_takeover_start:
-                error = (1 - b.takeover_start) * error
-            terms["td"] = 0.5 * error.pow(2).mean(dim=1).sum()
+            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
+            terms["td"] = td_loss(q_behavior, target, mask, scale=0.5)
             loss = loss + terms["td"]
-        if v.proxy is not None:
-            if v.proxy == "pv":
-                bound = cfg.q_value_bound
-                per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
-            else:
-                per_step = q_novice - q_human
-            terms[v.proxy] = (b.intervene[human] * per_step).sum(dim=1).div(len(b)).sum()  # mean over the batch
+        if v.proxy is not None:  # on the intervened rows only, averaged over the whole batch
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene[human], cfg.q_value_bound, len(b))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         return loss, terms
 
@@ -118,17 +110,13 @@ class TD3Learner:
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics (and, every ``policy_delay``, of the actor)."""
         loss, terms = self.critic_loss(b)
-        self.critic_opt.zero_grad()
-        loss.backward()
-        self.critic_opt.step()
+        self._gradient_step(self.critic_opt, loss)
         self.n_updates += 1
-        self.nonfinite |= ~torch.isfinite(loss)
+        self._flag_nonfinite(loss)
         if self.n_updates % self.cfg.policy_delay == 0:
             obs = b.obs.flatten(1).float()
             actor_loss = -self.critic.q1(obs, self.actor(obs)).mean()
-            self.actor_opt.zero_grad()
-            actor_loss.backward(inputs=self._actor_params)  # no gradients for the critics' weights
-            self.actor_opt.step()
+            self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
             terms["actor"] = actor_loss.detach()
             polyak(self.critic_opt.params, self._critic_target_flat, self.cfg.tau)
             polyak(self.actor_opt.params, self._actor_target_flat, self.cfg.tau)

@@ -26,9 +26,12 @@ run on both, with the MiniGrid CNN (categorical head) or the MLP (tanh regressio
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
-from pvp_hitl.config import LearnerConfig
+from pvp_hitl.config import LearnerConfig, RunConfig
+
+BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
 
 
 @dataclass(frozen=True)
@@ -126,3 +129,27 @@ def resolve_learner_config(cfg: LearnerConfig, v: Variant) -> LearnerConfig:
             "stop_td_at_takeover_start": v.base == "td3" and v.human,
         }
     return replace(cfg, **{k: val for k, val in defaults.items() if getattr(cfg, k) is None})
+
+
+def resolve_run_config(cfg: RunConfig, v: Variant) -> RunConfig:
+    """The run ``cfg`` as the trainer runs it, as a new config (``cfg`` is not changed).
+
+    The learner's None fields take the defaults of :func:`resolve_learner_config`. ``bc`` becomes its
+    offline run: N = ``learner.bc_demo_steps`` (default: ``steps``) demonstration steps (``steps`` =
+    N); updates only after the last one (``learning_starts`` = N); an offline budget of
+    ``gradient_steps`` = ⌈bc_epochs · N / batch_size⌉ updates (``bc_epochs`` default
+    :data:`BC_EPOCHS`); only the final evaluation (``eval.every = 0``: the policy does not change while
+    the demonstrations are collected). Idempotent: a resumed run resolves to the same config.
+    """
+    learner = resolve_learner_config(cfg.learner, v)
+    if not v.offline:
+        return replace(cfg, learner=learner)
+    lc = cfg.learner
+    n = cfg.steps if lc.bc_demo_steps is None else lc.bc_demo_steps
+    epochs = BC_EPOCHS if lc.bc_epochs is None else lc.bc_epochs
+    for name, value in (("bc_demo_steps", n), ("bc_epochs", epochs)):
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise ValueError(f"learner.{name} must be a positive integer, got {value!r}")
+    offline = replace(lc, bc_demo_steps=n, bc_epochs=epochs, learning_starts=n,
+                      gradient_steps=math.ceil(epochs * n / learner.batch_size))
+    return replace(cfg, steps=n, learner=resolve_learner_config(offline, v), eval=replace(cfg.eval, every=0))

@@ -1,16 +1,23 @@
-"""Evaluation of the novice alone (no human) on a task's test seeds (DESIGN.md, "Runs")."""
+"""Evaluation of the novice alone (no human) on a task's test seeds, and its log ``eval.csv``
+(docs/design.md, "Runs")."""
 
 from __future__ import annotations
 
+import csv
+import io
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pvp_hitl.envs.novice_env import NoHuman, NoviceEnv
+from pvp_hitl.envs.humans import NoHuman
+from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.tasks import Task
+from runlog.atomic import write_text
 
 EVAL_KEYS = ("success_rate", "episodic_return", "episodic_cost", "route_completion")
+EVAL_COLUMNS = ("step", *EVAL_KEYS, "q_behavior", "q_novice")
 
 
 def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int) -> dict[str, float]:
@@ -39,3 +46,41 @@ def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int) -> dict[st
         "episodic_cost": float(np.mean(costs)),
         "route_completion": float(np.mean(completions)),
     }
+
+
+class EvalLog:
+    """``eval.csv``: one row of :data:`EVAL_COLUMNS` per evaluation, flushed at once.
+
+    Args:
+        path: the CSV file; created with its header if missing or empty, appended to otherwise.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._file = open(self.path, "a", newline="")  # noqa: SIM115 - closed in close()
+        self._writer = csv.writer(self._file)
+        if self._file.tell() == 0:
+            self._writer.writerow(EVAL_COLUMNS)
+            self._file.flush()
+
+    def write(self, row: dict[str, float]) -> None:
+        self._writer.writerow([row[k] for k in EVAL_COLUMNS])
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def truncate_eval_log(path: str | Path, step: int, total_steps: int) -> None:
+    """Keep the header and the rows of evaluations at or before ``step`` (and before the final one at
+    ``total_steps``): what a checkpoint taken after ``step`` steps had seen. Replaced atomically."""
+    path = Path(path)
+    if not path.exists():
+        return
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f)) or [list(EVAL_COLUMNS)]  # a run killed before its header was flushed
+    keep = [rows[0]] + [r for r in rows[1:] if int(float(r[0])) <= step and int(float(r[0])) < total_steps]
+
+    text = io.StringIO()
+    csv.writer(text).writerows(keep)
+    write_text(path, text.getvalue())

@@ -20,7 +20,6 @@ algo when algo is swept), learning curves and intervention rate.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -30,11 +29,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from human_models.params import PARAM_NAMES
 from pvp_hitl.learners.variants import ALGOS
-from pvp_hitl.sweeps.backends import Index
+from pvp_hitl.sweeps.index import Index
 
 BOUND_COLUMNS = ("S", "bound_params")
-HUMAN_PARAMS = ("human.epsilon", "human.kappa", "human.delay")
+HUMAN_PARAMS = tuple(f"human.{name}" for name in PARAM_NAMES if name != "profile")  # the numeric ones
 
 
 def _key(value: Any) -> Any:
@@ -186,19 +186,4 @@ def report(out: str | Path, *, plot: bool = False) -> pd.DataFrame:
     return table
 
 
-def main(argv: list[str]) -> int:
-    p = argparse.ArgumentParser(prog="pvp-hitl report", description="Aggregate a sweep over seeds.")
-    p.add_argument("dir", help="the sweep directory (with index.sqlite)")
-    p.add_argument("--plot", action="store_true", help="also draw the standard figures into DIR/plots/")
-    args = p.parse_args(argv)
-    try:
-        table = report(args.dir, plot=args.plot)
-    except ValueError as err:
-        print(f"pvp-hitl report: error: {err}", file=sys.stderr)
-        return 2
-    print((Path(args.dir) / "report.md").read_text())
-    print(f"{len(table)} configurations; wrote {Path(args.dir) / 'report.csv'}")
-    return 0
-
-
-__all__ = ["aggregate", "main", "plots", "report", "run_rows", "to_markdown"]
+__all__ = ["aggregate", "plots", "report", "run_rows", "to_markdown"]

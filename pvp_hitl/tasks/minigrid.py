@@ -1,4 +1,4 @@
-"""MiniGrid tasks with an exact shortest-path expert and violation oracle (DESIGN.md, "Tasks").
+"""MiniGrid tasks with an exact shortest-path expert and violation oracle (docs/design.md, "Architecture", Tasks).
 
 The novice sees the 7×7×3 egocentric semantic map (paper, appendix F) and has the seven MiniGrid
 actions (left, right, forward, pickup, drop, toggle, done).

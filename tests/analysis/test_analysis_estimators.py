@@ -27,7 +27,7 @@ gammas = st.floats(min_value=0.05, max_value=0.999)
 
 
 def naive(df, gamma, weighting):
-    """Row-by-row reference implementation of the definitions in DESIGN.md."""
+    """Row-by-row reference implementation of the definitions in docs/design.md ("The bound")."""
     per_ep: dict[int, list[float]] = {}
     tot = dict(w=0.0, wi=0.0, miss=0.0, wich=0.0, wcn=0.0)
     for row in df.itertuples():

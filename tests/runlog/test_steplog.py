@@ -1,7 +1,7 @@
 """The per-step log: its columns are the step record's, and they are what the analysis package reads."""
 
 from analysis.runs import BOUND_COLUMNS, STEP_COLUMNS
-from pvp_hitl.envs.shared_control import RECORD_KEYS
+from runlog.schema import RECORD_KEYS
 from runlog.steplog import BASE_COLUMNS, columns
 
 

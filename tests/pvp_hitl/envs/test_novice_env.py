@@ -6,7 +6,7 @@ from gymnasium.utils.env_checker import check_env
 
 from human_models import SimulatedHuman
 from pvp_hitl import make_novice_env, make_task
-from pvp_hitl.envs.shared_control import RECORD_KEYS
+from runlog.schema import RECORD_KEYS
 
 MINIGRID = ["minigrid-empty", "minigrid-tworoom", "minigrid-fourroom"]
 ALL_TASKS = [*MINIGRID, "highway"]

@@ -11,12 +11,14 @@ import pandas as pd
 import pytest
 import torch
 
-from pvp_hitl.learners.variants import resolve_learner_config, variant
-from pvp_hitl.learners.buffers import BalancedSampler, Batch, buffer_factory
+from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import LearnerConfig, RunConfig
+from pvp_hitl.learners.buffers import BalancedSampler, Batch, buffer_factory
 from pvp_hitl.learners.imitation import ImitationLearner, iwr_weights
-from pvp_hitl.learners.sac import SACLearner, intervention_cost
-from pvp_hitl.run.trainer import Trainer, main, train
+from pvp_hitl.learners.losses import intervention_cost
+from pvp_hitl.learners.sac import SACLearner
+from pvp_hitl.learners.variants import resolve_learner_config, variant
+from pvp_hitl.run.trainer import Trainer, train
 
 GAMMA = 0.9
 HIGHWAY_ALGOS = ("bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp")
@@ -110,9 +112,9 @@ def test_haco_proxy_term_soft_td_and_cost_critic_match_hand_computation():
 def test_haco_cosine_cost_and_actor_objective_match_hand_computation():
     b = _batch()
     b.action_human, b.action_novice = torch.tensor([[1.0, 0.0], [0.0, 1.0]]), torch.tensor([[1.0, 1.0], [0.0, 1.0]])
-    cost = intervention_cost(b, "cosine").numpy()
+    cost = intervention_cost(b.intervene, b.action_human, b.action_novice, "cosine").numpy()
     assert cost == pytest.approx([1 - 1 / math.sqrt(2), 0.0])  # the second step was not taken over
-    assert intervention_cost(b, "unit").numpy() == pytest.approx([1.0, 0.0])
+    assert intervention_cost(b.intervene, b.action_human, b.action_novice, "unit").numpy() == pytest.approx([1.0, 0.0])
 
     learner = _sac("haco")
     a, logp = _next_actions(learner)  # the same draw, now a ~ π(·|s) (μ and σ do not depend on the state)
@@ -224,7 +226,7 @@ def test_a_restored_learner_takes_the_same_update(algo):
 def test_sac_based_algos_on_a_discrete_task_are_a_clear_error(tmp_path, capsys, algo):
     with pytest.raises(ValueError, match=f"algo '{algo}' is SAC-based and needs a continuous action space"):
         variant(algo, discrete=True)
-    assert main(["--task", "minigrid-empty", "--algo", algo, "--out", str(tmp_path / "run")]) == 1
+    assert cli_main(["train", "--task", "minigrid-empty", "--algo", algo, "--out", str(tmp_path / "run")]) == 1
     assert "needs a continuous action space (a continuous task such as highway)" in capsys.readouterr().out
 
 
@@ -305,17 +307,18 @@ def test_bc_collects_the_demonstrations_then_trains_offline(tmp_path):
 
 
 def test_bc_run_config_resolves_idempotently_so_a_resume_matches():
-    from pvp_hitl.learners.imitation import offline_config
+    from pvp_hitl.learners.variants import resolve_run_config
 
     v = variant("bc", discrete=True)
-    cfg = RunConfig.from_dict({"task": "minigrid-empty", "algo": "bc", "steps": 30_000})
-    offline_config(cfg, v)
+    given = RunConfig.from_dict({"task": "minigrid-empty", "algo": "bc", "steps": 30_000})
+    before = given.to_dict()
+    cfg = resolve_run_config(given, v)
+    assert given.to_dict() == before  # the caller's config is not changed
     assert (cfg.steps, cfg.learner.learning_starts, cfg.learner.gradient_steps) == (30_000, 30_000, 2344)
-    again = RunConfig.from_dict(cfg.to_dict())
-    offline_config(again, v)
+    again = resolve_run_config(RunConfig.from_dict(cfg.to_dict()), v)
     assert again.to_dict() == cfg.to_dict()
     with pytest.raises(ValueError, match="learner.bc_demo_steps must be a positive integer"):
-        offline_config(RunConfig.from_dict({"algo": "bc", "learner": {"bc_demo_steps": 0}}), v)
+        resolve_run_config(RunConfig.from_dict({"algo": "bc", "learner": {"bc_demo_steps": 0}}), v)
 
 
 def _noisy_highway():

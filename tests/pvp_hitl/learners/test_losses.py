@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import torch
 
-from pvp_hitl.learners.variants import resolve_learner_config, variant
-from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.config import LearnerConfig
+from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.dqn import DQNLearner
 from pvp_hitl.learners.td3 import TD3Learner
+from pvp_hitl.learners.variants import resolve_learner_config, variant
 
 GAMMA = 0.9
 

@@ -12,10 +12,11 @@ import pandas as pd
 import pytest
 import torch
 
-from pvp_hitl.run.checkpoint import load_checkpoint
+from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
+from pvp_hitl.run.checkpoint import load_checkpoint
+from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
-from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, main, resume, train
 
 
 def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:
@@ -149,7 +150,7 @@ def test_nan_in_a_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path
 def test_bad_arguments_give_clear_errors(tmp_path, capsys, argv, message):
     argv = [a.replace("X", str(tmp_path / "run")) for a in argv]
     try:
-        code = main(argv)
+        code = cli_main(["train", *argv])
     except SystemExit as exit_:
         code = exit_.code
     captured = capsys.readouterr()

@@ -12,10 +12,12 @@ import time
 import pandas as pd
 import pytest
 
+from pvp_hitl import cli
+from pvp_hitl.run.trainer import TIMING_KEYS
+from pvp_hitl.sweeps import driver
 from pvp_hitl.sweeps import report as report_mod
 from pvp_hitl.sweeps import spec as sweep
 from pvp_hitl.sweeps.backends import _host_port
-from pvp_hitl.run.trainer import TIMING_KEYS
 
 TINY = {
     "task": "minigrid-empty", "steps": 150,
@@ -60,7 +62,7 @@ def drop_timing(summary):
 @pytest.fixture(scope="module")
 def grid(tmp_path_factory):
     out = tmp_path_factory.mktemp("grid")
-    df = sweep.run(spec(GRID), out, workers=2, progress=False)
+    df = driver.run(spec(GRID), out, workers=2, progress=False)
     return out, df
 
 
@@ -114,7 +116,7 @@ def _closed_port():
 def test_bad_input_fails_before_any_run(tmp_path, bad, kwargs, match):
     start = time.time()
     with pytest.raises((ValueError, RuntimeError), match=match):
-        sweep.run(bad, tmp_path / "out", progress=False, **kwargs)
+        driver.run(bad, tmp_path / "out", progress=False, **kwargs)
     assert time.time() - start < 10
     assert not (tmp_path / "out").exists()
 
@@ -122,7 +124,7 @@ def test_bad_input_fails_before_any_run(tmp_path, bad, kwargs, match):
 def test_cli_reports_a_bad_spec_with_exit_code_2(tmp_path, capsys):
     path = tmp_path / "spec.toml"
     toml_spec(path, {"human.epsilom": [0.1]})
-    assert sweep.main([str(path), "--out", str(tmp_path / "out")]) == 2
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "human.epsilom" in capsys.readouterr().err
 
 
@@ -146,7 +148,7 @@ def test_a_2x2x2_sweep_completes_with_8_distinct_done_runs(grid):
 def test_rerunning_a_finished_sweep_skips_every_run(grid):
     out, _ = grid
     mtimes = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/summary.json")}
-    df = sweep.run(spec(GRID), out, workers=2, progress=False)
+    df = driver.run(spec(GRID), out, workers=2, progress=False)
     assert set(df["status"]) == {"done"} and set(df["attempts"]) == {1}
     assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
 
@@ -176,14 +178,14 @@ def test_report_aggregates_over_seeds(grid):
 
 def test_a_failing_run_is_recorded_with_its_traceback_and_retried_only_when_asked(tmp_path):
     out = tmp_path / "out"
-    df = sweep.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
+    df = driver.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
     status = dict(zip(df["human.epsilon"], df["status"], strict=True))
     assert status == {0.0: "done", 2.0: "failed"}
     bad = df[df["status"] == "failed"].iloc[0]
     assert "Traceback" in bad["error"] and "epsilon" in bad["error"] and bad["attempts"] == 1
-    df = sweep.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
+    df = driver.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
     assert sorted(df["attempts"]) == [1, 1]  # nothing re-run
-    df = sweep.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False, retry_failed=True)
+    df = driver.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False, retry_failed=True)
     by_eps = {r["human.epsilon"]: r for _, r in df.iterrows()}
     assert by_eps[2.0]["attempts"] == 2 and by_eps[2.0]["status"] == "failed" and "epsilon" in by_eps[2.0]["error"]
     assert by_eps[0.0]["attempts"] == 1
@@ -192,7 +194,7 @@ def test_a_failing_run_is_recorded_with_its_traceback_and_retried_only_when_aske
 def test_an_unrecorded_finish_is_marked_done_and_a_partial_run_is_resumed(tmp_path):
     out = tmp_path / "out"
     s = spec({"seed": [0, 1]}, steps=200)
-    sweep.run(s, out, workers=2, progress=False)
+    driver.run(s, out, workers=2, progress=False)
     (first, second), db = sorted(rows(out)), sqlite3.connect(out / "index.sqlite")
     # first: finished but the driver died before recording it; second: killed after a checkpoint
     db.execute("UPDATE runs SET status = 'running', summary = NULL")
@@ -200,7 +202,7 @@ def test_an_unrecorded_finish_is_marked_done_and_a_partial_run_is_resumed(tmp_pa
     db.close()
     (out / "runs" / second / "summary.json").unlink()
     assert (out / "runs" / second / "checkpoint.pt").exists()
-    df = sweep.run(s, out, workers=2, progress=False).set_index("id")
+    df = driver.run(s, out, workers=2, progress=False).set_index("id")
     assert set(df["status"]) == {"done"}
     assert df.loc[first, "attempts"] == 1 and json.loads(rows(out)[first]["summary"])["total_steps"] == 200
     assert df.loc[second, "attempts"] == 2 and df.loc[second, "mode"] == "resumed"
@@ -250,7 +252,7 @@ def test_ray_backend_gives_the_same_results_as_the_local_pool(grid, tmp_path):
     out_local, local = grid
     part = {"human.epsilon": [0.1], "algo": ["pvp", "dqn"], "seed": [1]}
     try:
-        df = sweep.run(spec(part), tmp_path / "ray", backend="ray", workers=2, progress=False)
+        df = driver.run(spec(part), tmp_path / "ray", backend="ray", workers=2, progress=False)
     finally:
         if ray.is_initialized():
             ray.shutdown()

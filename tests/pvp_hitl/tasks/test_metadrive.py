@@ -207,8 +207,8 @@ def test_passes_the_pettingzoo_api_test(md):
 def test_a_short_pvp_run_writes_its_summary(md, tmp_path):
     from analysis.bound import check
     from pvp_hitl.config import RunConfig
-    from pvp_hitl.tasks.metadrive import MetaDrive
     from pvp_hitl.run.trainer import train
+    from pvp_hitl.tasks.metadrive import MetaDrive
 
     class ShortMetaDrive(MetaDrive):  # the trainer makes its evaluation task as type(task)()
         def __init__(self, **kwargs):

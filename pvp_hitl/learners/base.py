@@ -1,0 +1,82 @@
+"""What a learner provides to the training loop (docs/design.md, "The learners").
+
+:class:`Learner` is the contract; :class:`LearnerBase` supplies the defaults of the optional
+hooks, so the loop calls every method unconditionally.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import torch
+
+from pvp_hitl.learners.buffers import BalancedSampler, Batch
+
+
+@runtime_checkable
+class Learner(Protocol):
+    """A learner trained by :class:`pvp_hitl.run.trainer.Trainer`.
+
+    Attributes:
+        rng: numpy generator of the acting noise (checkpointed by the trainer).
+        generator: torch generator of the batch sampling and the losses' noise (in ``state_dict``).
+        nonfinite: a bool tensor that turns True once a loss is NaN or infinite.
+    """
+
+    rng: np.random.Generator
+    generator: torch.Generator
+    nonfinite: torch.Tensor
+
+    def act(self, obs: Any, *, explore: bool, step: int) -> Any:
+        """The novice's action at ``obs`` (``explore``: the training-time behaviour, e.g. ε-greedy)."""
+        ...
+
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        """One gradient step; returns the loss terms (detached)."""
+        ...
+
+    def end_of_step(self) -> None:
+        """Called once per environment step after its gradient steps (DQN moves its target here)."""
+        ...
+
+    def bind(self, sampler: BalancedSampler) -> None:
+        """Called once with the replay data before training (IWR reads its novice/human counts)."""
+        ...
+
+    def q_values(self, batch: Batch) -> tuple[float, float]:
+        """Mean proxy Q of the behaviour and of the novice actions on ``batch`` (NaN without a critic)."""
+        ...
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything a checkpoint needs to continue exactly (networks, optimisers, generator)."""
+        ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+    def weights(self) -> dict[str, torch.Tensor]:
+        """The online networks' parameters: what a trained policy is (``weights.pt``)."""
+        ...
+
+
+class LearnerBase:
+    """Defaults of :class:`Learner`'s hooks and the NaN flag's bookkeeping."""
+
+    nonfinite: torch.Tensor
+
+    def end_of_step(self) -> None:  # noqa: B027 - a default; DQN overrides it
+        """Nothing to do after an environment step."""
+
+    def bind(self, sampler: BalancedSampler) -> None:  # noqa: B027 - a default; IWR overrides it
+        """The learner does not read the replay data directly."""
+
+    @staticmethod
+    def _gradient_step(opt: Any, loss: torch.Tensor, inputs: list[torch.Tensor] | None = None) -> None:
+        """``zero_grad``, ``backward`` (into ``inputs`` only, if given) and ``step`` of ``opt``."""
+        opt.zero_grad()
+        loss.backward(inputs=inputs)
+        opt.step()
+
+    def _flag_nonfinite(self, *losses: torch.Tensor) -> None:
+        for loss in losses:
+            self.nonfinite |= ~torch.isfinite(loss)

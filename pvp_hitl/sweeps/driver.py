@@ -1,0 +1,141 @@
+"""The sweep driver: expand a spec, reconcile it with the index, execute what is left (resumable).
+
+One driver per sweep directory at a time (a lock file); see :mod:`pvp_hitl.sweeps.spec` for the
+spec, the run ids and the index, and :mod:`pvp_hitl.sweeps.backends` for where runs execute.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import sys
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from pvp_hitl.sweeps.backends import make_backend
+from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
+from pvp_hitl.sweeps.spec import SpecError, expand, load_spec
+
+
+def _lock(out: Path) -> Any:
+    f = open(out / ".sweep.lock", "w")  # noqa: SIM115 - held for the driver's lifetime
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        raise RuntimeError(f"another sweep driver is running on {out}") from None
+    return f
+
+
+def _reconcile(index: Index, runs: list[Run], out: Path, retry_failed: bool) -> list[tuple[Run, bool]]:
+    """The runs to execute, each with ``fresh`` (start from scratch); records runs found finished."""
+    rows = index.rows()
+    todo = []
+    for run in runs:
+        status, summary_path = rows[run.id]["status"], out / "runs" / run.id / "summary.json"
+        summary = None
+        if summary_path.exists():
+            try:
+                summary = json.loads(summary_path.read_text())
+            except (OSError, ValueError):
+                summary = None
+        if summary is not None:
+            if status != "done":  # finished, but the driver died before recording it
+                index.update(run.id, status="done", summary=json.dumps(summary), error=None,
+                             ended_at=iso_time(summary_path.stat().st_mtime))
+            continue
+        if status == "failed" and not retry_failed:
+            continue
+        fresh = status == "failed" or summary_path.exists()  # retried, or a corrupt summary
+        index.update(run.id, status="pending")
+        todo.append((run, fresh))
+    return todo
+
+
+def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "local", workers: int | None = None,
+        address: str | None = None, retry_failed: bool = False, progress: bool = True) -> pd.DataFrame:
+    """Run (or resume) the sweep ``spec`` into ``out``; returns the index rows of its runs.
+
+    Args:
+        spec: a TOML path or a dict (see the module docstring).
+        out: the sweep directory (``runs/``, ``index.sqlite``).
+        backend: ``"local"`` (process pool) or ``"ray"``.
+        workers: parallel runs; default ``os.cpu_count()`` (local) or the cluster's CPUs (Ray).
+        address: a Ray cluster to join (``host:port``, ``ray://host:port`` or ``auto``); None starts a
+            local Ray instance.
+        retry_failed: run failed runs again, from scratch.
+        progress: show a progress bar over runs.
+    """
+    raw = load_spec(spec)
+    runs = expand(raw)
+    out = Path(out).resolve()
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise SpecError(f"workers must be a positive integer, got {workers!r}")
+    if backend == "local" and address is not None:
+        raise SpecError("--address is for the ray backend")
+    be = make_backend(backend, workers, address)  # checks ray and the address before any run
+    aborted = True
+    try:
+        (out / "runs").mkdir(parents=True, exist_ok=True)
+        (out / "locks").mkdir(exist_ok=True)
+        lock = _lock(out)
+        try:
+            index = Index(out / "index.sqlite")
+            try:
+                index.add(runs, raw)
+                todo = _reconcile(index, runs, out, retry_failed)
+                _execute(index, be, todo, out, [r.id for r in runs], progress)
+                aborted = False
+                return index.frame([r.id for r in runs])
+            finally:
+                index.close()
+        finally:
+            lock.close()
+    finally:
+        be.shutdown(abort=aborted)
+
+
+def _execute(index: Index, be: Any, todo: list[tuple[Run, bool]], out: Path, ids: list[str], progress: bool) -> None:
+    counts = dict.fromkeys(STATUSES, 0)
+    for row in index.rows(ids).values():
+        counts[row["status"]] += 1
+    finished_before = counts["done"] + counts["failed"]
+    pending, inflight, crashes = deque(todo), {}, set()
+    bar = tqdm(total=len(ids), initial=finished_before, unit="run", disable=not progress, dynamic_ncols=True,
+               desc="sweep", file=sys.stderr)
+    try:
+        while pending or inflight:
+            while pending and len(inflight) < be.workers:
+                run, fresh = pending.popleft()
+                index.start(run.id)
+                task = {"id": run.id, "config": run.config, "dir": str(out / "runs" / run.id),
+                        "lock": str(out / "locks" / f"{run.id}.lock"), "fresh": fresh}
+                inflight[be.submit(task)] = (run, fresh)
+            for handle in be.wait(list(inflight), timeout=0.5):
+                run, fresh = inflight.pop(handle)
+                res = be.result(handle, run.id)
+                if res.get("crashed") and run.id not in crashes:  # the worker process died: try once more
+                    crashes.add(run.id)
+                    pending.appendleft((run, fresh))
+                    continue
+                index.update(run.id, status=res["status"], started_at=iso_time(res.get("started_at")),
+                             ended_at=iso_time(res["ended_at"]), duration=res.get("duration"), worker=res.get("worker"),
+                             mode=res.get("mode"), error=res.get("error"),
+                             summary=json.dumps(res["summary"]) if res.get("summary") is not None else None)
+                counts[res["status"]] += 1
+                bar.update(1)
+            bar.set_postfix(done=counts["done"], failed=counts["failed"], running=len(inflight), refresh=False)
+            bar.refresh()
+    except BaseException:
+        for run, _ in inflight.values():  # interrupted: these will be resumed by the next invocation
+            index.update(run.id, status="pending")
+        raise
+    finally:
+        bar.close()
+
+
+__all__ = ["run"]
