@@ -122,7 +122,7 @@ def _check_config(config: dict[str, Any], path: Path) -> None:
 
 
 def validate_steps(steps: pd.DataFrame, *, required: tuple[str, ...] = BOUND_COLUMNS,
-                   source: str = "steps") -> pd.DataFrame:
+                   source: str = "steps", contiguous: bool = False) -> pd.DataFrame:
     """Check a per-step log and return a clean copy (sorted by ``step`` when present).
 
     Checks, each raising ValueError that names the column and ``source``:
@@ -131,7 +131,9 @@ def validate_steps(steps: pd.DataFrame, *, required: tuple[str, ...] = BOUND_COL
     * every indicator column present holds only 0/1;
     * the rows of each episode are contiguous and ``t`` runs 0, 1, 2, ... inside it;
     * ``terminated``/``truncated`` (when present) are set only on an episode's last row;
-    * ``violation_behavior = (1 - intervene) * violation_novice + intervene * violation_human``.
+    * ``violation_behavior = (1 - intervene) * violation_novice + intervene * violation_human``;
+    * with ``contiguous`` (a run's own log): ``step`` runs 0, 1, ..., N − 1 and ``episode`` 0, 1, ...
+      with no gap, so a log missing steps or episodes is refused.
     """
     if not isinstance(steps, pd.DataFrame):
         raise TypeError(f"{source}: expected a pandas DataFrame, got {type(steps).__name__}")
@@ -165,6 +167,8 @@ def validate_steps(steps: pd.DataFrame, *, required: tuple[str, ...] = BOUND_COL
 
     ep = df["episode"].to_numpy()
     t = df["t"].to_numpy()
+    if contiguous:
+        _check_contiguous(df, source)
     starts = np.r_[True, ep[1:] != ep[:-1]]
     if len(np.unique(ep)) != int(starts.sum()):
         raise ValueError(f"{source}: the rows of each episode must be contiguous (column episode)")
@@ -246,8 +250,23 @@ def _read_csv(path: Path) -> pd.DataFrame:
         raise ValueError(f"{path}: the file is empty") from None
 
 
-def load_run(path: str | os.PathLike[str]) -> Run:
-    """Load and validate the run directory ``path``.
+def _check_contiguous(df: pd.DataFrame, source: str) -> None:
+    if "step" in df.columns:
+        step = df["step"].to_numpy()
+        gap = np.flatnonzero(step != np.arange(len(df)))
+        if len(gap):
+            raise ValueError(f"{source}: column step must run 0, 1, ..., {len(df) - 1} without gaps; row {gap[0]} "
+                             f"holds step {step[gap[0]]} (a log cut or missing steps; allow_gaps=True to analyse it)")
+    episodes = pd.unique(df["episode"])
+    if not np.array_equal(episodes, np.arange(len(episodes))):
+        first = int(np.flatnonzero(episodes != np.arange(len(episodes)))[0])
+        raise ValueError(f"{source}: episodes must be numbered 0, 1, ... without gaps; episode {episodes[first]} "
+                         f"follows {episodes[first - 1] if first else 'nothing'} (allow_gaps=True to analyse it)")
+
+
+def load_run(path: str | os.PathLike[str], *, allow_gaps: bool = False) -> Run:
+    """Load and validate the run directory ``path``; its step log must hold steps 0…N−1 and, when the
+    run finished, ``summary.json``'s ``total_steps`` rows (``allow_gaps=True`` skips both checks).
 
     Raises:
         FileNotFoundError: the directory, its ``config.toml`` or its ``steps.csv`` does not exist.
@@ -260,7 +279,8 @@ def load_run(path: str | os.PathLike[str]) -> Run:
     if not steps_path.is_file():
         raise FileNotFoundError(f"run directory {path} has no step log steps.csv")
     config = _read_config(path)
-    steps = validate_steps(_read_csv(steps_path), required=STEP_COLUMNS, source=str(steps_path))
+    steps = validate_steps(_read_csv(steps_path), required=STEP_COLUMNS, source=str(steps_path),
+                           contiguous=not allow_gaps)
 
     evals = None
     eval_path = path / "eval.csv"
@@ -280,6 +300,10 @@ def load_run(path: str | os.PathLike[str]) -> Run:
             raise ValueError(f"{summary_path}: not valid JSON ({exc})") from None
         if not isinstance(summary, dict):
             raise ValueError(f"{summary_path}: expected a JSON object")
+        total = summary.get("total_steps")
+        if not allow_gaps and isinstance(total, int) and total != len(steps):
+            raise ValueError(f"{steps_path} holds {len(steps)} rows but the run took {total} steps "
+                             f"({summary_path}); allow_gaps=True to analyse it anyway")
     return Run(path=path, config=config, steps=steps, eval=evals, summary=summary)
 
 

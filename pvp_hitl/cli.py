@@ -7,6 +7,7 @@ Every subcommand's arguments are declared here; the work is done by the library 
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import sys
 from collections.abc import Callable
@@ -82,9 +83,8 @@ def config_from_args(args: argparse.Namespace):
 
 
 def _train(argv: list[str]) -> int:
-    from pvp_hitl.learners.variants import variant
     from pvp_hitl.run.trainer import NonFiniteLoss, resume, train
-    from pvp_hitl.tasks import make_task
+    from pvp_hitl.validation import validate_config
 
     p = _train_parser()
     args = p.parse_args(argv)
@@ -94,14 +94,15 @@ def _train(argv: list[str]) -> int:
         else:
             if not args.out:
                 p.error("--out DIR is required (or --resume DIR)")
-            cfg = config_from_args(args)
-            if cfg.steps <= 0:
-                p.error(f"--steps must be positive, got {cfg.steps}")
-            variant(cfg.algo, make_task(cfg.task).discrete)  # fail on a bad algo/task before any work
+            cfg = validate_config(config_from_args(args))  # before any work or any file
             summary = train(cfg, args.out)
     except (ValueError, NonFiniteLoss) as err:
-        print(f"pvp-hitl train: error: {err}")
-        return 1
+        print(f"pvp-hitl train: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # disk full, permissions, a path that is a file: name it, no traceback
+        what = errno.errorcode.get(err.errno or 0, "OSError")
+        print(f"pvp-hitl train: error: {what}: {err.strerror or err} ({err.filename or '?'})", file=sys.stderr)
+        return 2
     print(json.dumps(summary, indent=2))
     return 0
 

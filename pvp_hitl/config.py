@@ -9,6 +9,7 @@ column of appendix F.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -161,21 +162,46 @@ def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
     kwargs = {}
     for name, value in data.items():
         sub = _NESTED.get(known[name].name) if cls is RunConfig else None
+        if sub is not None and not isinstance(value, dict):
+            raise ValueError(f"config key {prefix}{name} must be a table of {sub.__name__} keys, got {value!r}")
         kwargs[name] = _build(sub, value, f"{prefix}{name}.") if sub else value
     obj = cls(**kwargs)
-    defaults = cls()
-    for name in kwargs:  # type check against the default (ints are accepted for floats)
-        default, value = getattr(defaults, name), getattr(obj, name)
-        if default is None or dataclasses.is_dataclass(default):
-            continue
-        ok = isinstance(value, type(default)) or (isinstance(default, float) and isinstance(value, int))
-        if isinstance(value, bool) and not isinstance(default, bool):
-            ok = False
-        if not ok:
-            raise ValueError(
-                f"config key {prefix}{name} must be {type(default).__name__}, got {value!r} ({type(value).__name__})"
-            )
+    check_types(obj, prefix)
     return obj
+
+
+def _is(value: Any, kind: str) -> bool:
+    if kind == "None":
+        return value is None
+    if kind == "bool":
+        return isinstance(value, bool)
+    if kind == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "float":
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if kind == "str":
+        return isinstance(value, str)
+    if kind.startswith("list["):
+        return isinstance(value, list) and all(_is(v, kind[5:-1]) for v in value)
+    raise TypeError(f"no check for the annotation {kind!r}")
+
+
+def check_types(obj: Any, prefix: str = "") -> None:
+    """Raise ValueError naming the key unless every field of the dataclass ``obj`` (nested ones too)
+    holds a value of its annotated type (ints are accepted for floats, bools only for bools)."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(f.type) or dataclasses.is_dataclass(value):
+            if not dataclasses.is_dataclass(value):
+                raise ValueError(f"config key {prefix}{f.name} must be a table, got {value!r}")
+            check_types(value, f"{prefix}{f.name}.")
+            continue
+        kinds = [k.strip() for k in str(f.type).split("|")]
+        if not any(_is(value, k) for k in kinds):
+            raise ValueError(f"config key {prefix}{f.name} must be {' or '.join(kinds)}, got {value!r} "
+                             f"({type(value).__name__})")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"config key {prefix}{f.name} must be finite, got {value!r}")
 
 
 _NESTED = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "run": RunOptions}

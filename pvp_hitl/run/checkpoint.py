@@ -7,7 +7,10 @@ file. Loading never unpickles code: random-generator states travel as JSON strin
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -18,23 +21,54 @@ from human_models import Human
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.base import Learner
 from pvp_hitl.learners.buffers import BalancedSampler
-from runlog.atomic import replace_atomically, write_json
+from runlog.atomic import write_bytes, write_json
+
+MAGIC = b"PVPHITL-CKPT1\n"  # then 32 bytes of SHA-256 of the payload, then the torch file
+PREVIOUS = ".prev"  # checkpoint.pt -> checkpoint.prev.pt: the last two are kept
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, unreadable, corrupt (its digest does not match) or not a run state."""
+
+
+def previous_path(path: str | Path) -> Path:
+    """Where the checkpoint before ``path`` is kept (``checkpoint.prev.pt``)."""
+    path = Path(path)
+    return path.with_name(path.stem + PREVIOUS + path.suffix)
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
-    """Write ``state`` (tensors, numbers, strings, nested dicts/lists) atomically."""
-    replace_atomically(path, lambda f: torch.save(state, f))
+    """Write ``state`` (tensors, numbers, strings, nested dicts/lists) atomically, with a SHA-256 of its
+    bytes in front; the checkpoint it replaces becomes :func:`previous_path`."""
+    path = Path(path)
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    payload = buf.getvalue()
+    tmp = path.with_name(f".{path.name}.new")
+    write_bytes(tmp, MAGIC + hashlib.sha256(payload).digest() + payload)
+    if path.exists():
+        os.replace(path, previous_path(path))
+    os.replace(tmp, path)
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Read a checkpoint safely; raises ValueError naming the file if it cannot be read."""
+    """Read a checkpoint safely (``weights_only``: no code is unpickled) and check its digest; raises
+    :class:`CheckpointError` naming the file if it is missing, corrupt or unreadable."""
     path = Path(path)
     if not path.exists():
-        raise ValueError(f"no checkpoint at {path}")
+        raise CheckpointError(f"no checkpoint at {path}")
+    data = path.read_bytes()
+    if data.startswith(MAGIC):
+        digest, payload = data[len(MAGIC):len(MAGIC) + 32], data[len(MAGIC) + 32:]
+        if hashlib.sha256(payload).digest() != digest:
+            raise CheckpointError(f"checkpoint {path} is corrupt: its SHA-256 does not match its content")
+    else:  # written before checkpoints carried a digest
+        payload = data
     try:
-        return torch.load(path, map_location="cpu", weights_only=True)
+        state = torch.load(io.BytesIO(payload), map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for a corrupt or unsafe file
-        raise ValueError(f"cannot read checkpoint {path}: {err}") from err
+        raise CheckpointError(f"cannot read checkpoint {path}: {err}") from err
+    return state
 
 
 def rng_state(rng: np.random.Generator) -> str:
@@ -44,6 +78,10 @@ def rng_state(rng: np.random.Generator) -> str:
 
 def set_rng_state(rng: np.random.Generator, state: str) -> None:
     rng.bit_generator.state = json.loads(state)
+
+
+RUN_STATE_KEYS = frozenset({"config", "counters", "evals", "rngs", "env_next_index", "env_episode", "learner",
+                            "buffers"})
 
 
 def run_state(*, config: dict[str, Any], counters: dict[str, Any], evals: list[dict[str, float]], env: NoviceEnv,
@@ -63,6 +101,9 @@ def restore_run_state(state: dict[str, Any], *, where: Path, config: dict[str, A
                       evals: list[dict[str, float]], env: NoviceEnv, human: Human, learner: Learner,
                       sampler: BalancedSampler) -> None:
     """Load :func:`run_state` into the parts of a run (``counters`` and ``evals`` in place)."""
+    missing = RUN_STATE_KEYS - set(state) if isinstance(state, dict) else RUN_STATE_KEYS
+    if missing:
+        raise CheckpointError(f"checkpoint in {where} is not a run state (missing {', '.join(sorted(missing))})")
     if json.loads(state["config"]) != config:
         raise ValueError(f"checkpoint in {where} was written by a different configuration")
     try:
@@ -79,4 +120,5 @@ def restore_run_state(state: dict[str, Any], *, where: Path, config: dict[str, A
         human.set_rng_state(json.loads(state["rngs"]["human"]))
 
 
-__all__ = ["load_checkpoint", "restore_run_state", "run_state", "save_checkpoint", "write_json"]
+__all__ = ["CheckpointError", "load_checkpoint", "previous_path", "restore_run_state", "run_state", "save_checkpoint",
+           "write_json"]

@@ -17,11 +17,13 @@ Run directory: ``config.toml`` (resolved), ``steps.csv``, ``eval.csv``, ``summar
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
 import torch
 from tqdm import tqdm
 
@@ -32,11 +34,20 @@ from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.variants import resolve_run_config, variant
-from pvp_hitl.run.checkpoint import load_checkpoint, restore_run_state, run_state, save_checkpoint
+from pvp_hitl.run.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    previous_path,
+    restore_run_state,
+    run_state,
+    save_checkpoint,
+)
 from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate, truncate_eval_log
+from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
 from pvp_hitl.tasks import Task, make_task
-from runlog.atomic import replace_atomically, write_json
-from runlog.steplog import StepLogWriter, truncate_log
+from pvp_hitl.validation import validate_config
+from runlog.atomic import replace_atomically, write_json, write_text
+from runlog.steplog import StepLogWriter, truncate_log, verify_log
 
 TIMING_KEYS = ("steps_per_second", "wall_time")
 
@@ -58,8 +69,7 @@ class Trainer:
 
     def __init__(self, cfg: RunConfig, out: str | Path, *, task: Task | None = None,
                  human: Human | None = None) -> None:
-        if cfg.steps <= 0:
-            raise ValueError(f"steps must be positive, got {cfg.steps}")
+        validate_config(cfg)
         torch.set_num_threads(1)
         self.out = Path(out)
         self.task = task or make_task(cfg.task)
@@ -84,7 +94,8 @@ class Trainer:
         )
         self.learner.bind(self.sampler)
         self.action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
-        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0}
+        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0,
+                         "wall_time": 0.0}
         self.evals: list[dict[str, float]] = []
         self.tb = None
 
@@ -93,20 +104,45 @@ class Trainer:
         return {"config": self.cfg.to_dict(), "counters": self.counters, "evals": self.evals, "env": self.env,
                 "human": self.human, "learner": self.learner, "sampler": self.sampler}
 
-    def _save_checkpoint(self) -> None:
-        save_checkpoint(self.out / "checkpoint.pt", run_state(**self._parts()))
+    def _save_checkpoint(self, log: StepLogWriter) -> None:
+        log.flush()
+        log.check_intact()
+        state = run_state(**self._parts())
+        state["log"] = {"rows": log.rows, "sha256": log.digest()}
+        save_checkpoint(self.out / "checkpoint.pt", state)
 
     def _resume_files(self) -> None:
         out, c = self.out, self.counters
-        ckpt = out / "checkpoint.pt"
-        if ckpt.exists():
-            restore_run_state(load_checkpoint(ckpt), where=out, **self._parts())
-        else:  # killed before its first checkpoint: start over
+        state, path = self._last_good_checkpoint()
+        if state is None:  # killed before its first checkpoint: start over
             for name in ("steps.csv", "eval.csv"):
                 (out / name).unlink(missing_ok=True)
+        else:
+            restore_run_state(state, where=path, **self._parts())
+            log = state.get("log", {})  # checkpoints of earlier versions hold no digest
+            verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
         if (out / "steps.csv").exists():
             truncate_log(out / "steps.csv", c["step"])
         truncate_eval_log(out / "eval.csv", c["step"], self.cfg.steps)
+
+    def _last_good_checkpoint(self) -> tuple[dict[str, Any] | None, Path]:
+        """The newest checkpoint that reads and matches its digest; the one before it if it does not."""
+        latest, previous = self.out / "checkpoint.pt", previous_path(self.out / "checkpoint.pt")
+        errors = []
+        for path in (latest, previous):
+            if not path.exists():
+                continue
+            try:
+                state = load_checkpoint(path)
+            except CheckpointError as err:
+                errors.append(str(err))
+                continue
+            if errors:
+                print(f"pvp-hitl: {errors[0]}; resuming from the previous checkpoint {path}", file=sys.stderr)
+            return state, path
+        if errors:
+            raise CheckpointError("; ".join(errors) + "; no good checkpoint is left")
+        return None, latest
 
     # -- evaluation -------------------------------------------------------------------------------
     def _evaluate(self, log: EvalLog) -> dict[str, float]:
@@ -125,14 +161,19 @@ class Trainer:
     # -- the loop ---------------------------------------------------------------------------------
     def run(self, *, resume: bool = False) -> dict[str, Any]:
         """Train to ``cfg.steps`` (from the last checkpoint with ``resume``); returns the summary."""
+        check_directory(self.out)
+        if not resume:
+            check_fresh(self.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        with RunLock(self.out):
+            return self._run(resume)
+
+    def _run(self, resume: bool) -> dict[str, Any]:
         cfg, out, c = self.cfg, self.out, self.counters
-        out.mkdir(parents=True, exist_ok=True)
         if resume:
             self._resume_files()
         else:
-            if (out / "steps.csv").exists() or (out / "checkpoint.pt").exists():
-                raise ValueError(f"{out} already holds a run; use --resume {out} to continue it")
-            cfg.save(out / "config.toml")
+            write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))
         if cfg.run.tensorboard:
             self.tb = _tensorboard(out)
         log = StepLogWriter(out / "steps.csv", self.action_dim)
@@ -140,8 +181,8 @@ class Trainer:
         lcfg, learner, sampler, env = cfg.learner, self.learner, self.sampler, self.env
         explore = self.variant.explore
         batch_size, gradient_steps, generator = lcfg.batch_size, lcfg.gradient_steps, learner.generator
-        start_time, start_step = time.perf_counter(), c["step"]
-        last_ckpt = c["step"]
+        start_time, time_before = time.perf_counter(), c["wall_time"]
+        last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
         stopped = False
         obs, _ = env.reset(seed=cfg.seed) if c["step"] == 0 else env.reset()
         bar = tqdm(total=cfg.steps, initial=c["step"], unit="step", disable=not cfg.run.progress, dynamic_ncols=True)
@@ -180,29 +221,30 @@ class Trainer:
                     c["episodes_done"] += 1
                     c["successes"] += rec["success"]
                     if bool(learner.nonfinite):
-                        raise NonFiniteLoss(
-                            f"a loss became NaN or infinite before step {c['step']}; the run stopped and "
-                            f"the last good checkpoint ({last_ckpt} steps) is kept in {out}")
-                    if c["step"] - last_ckpt >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
-                        log.flush()
-                        self._save_checkpoint()
+                        raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
+                                            f"the run stopped; {_kept(last_ckpt, out)}")
+                    if c["step"] - (last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
+                        c["wall_time"] = time_before + time.perf_counter() - start_time
+                        self._save_checkpoint(log)
                         last_ckpt = c["step"]
                     if c["step"] % 50 == 0 or cfg.eval.every == 0:
                         bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
                     if self.tb is not None:
                         self.tb.add_scalar("train/intervention_rate", c["human_steps"] / c["step"], c["step"])
                     obs, _ = env.reset()
+            log.check_intact()
         finally:
             bar.close()
             log.close()
         if bool(learner.nonfinite):
             eval_log.close()
-            raise NonFiniteLoss(f"a loss became NaN or infinite; the last good checkpoint ({last_ckpt} steps) is kept")
+            raise NonFiniteLoss(f"a loss became NaN or infinite; {_kept(last_ckpt, out)}")
         if not stopped:
             self._evaluate(eval_log)
         eval_log.close()
         elapsed = time.perf_counter() - start_time
-        summary = self._summary((c["step"] - start_step) / max(elapsed, 1e-9), elapsed, stopped)
+        total = time_before + elapsed  # every segment of a resumed run (up to its checkpoints) counts
+        summary = self._summary(c["step"] / max(total, 1e-9), total, stopped)
         weights = {k: v.clone() for k, v in learner.weights().items()}
         replace_atomically(out / "weights.pt", lambda f: torch.save(weights, f))
         write_json(out / "summary.json", summary)
@@ -223,6 +265,12 @@ class Trainer:
             "final_eval": final, "best_eval": {k: best[k] for k in ("step", *EVAL_KEYS)} if best else None,
             "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
         }
+
+
+def _kept(last_ckpt: int | None, out: Path) -> str:
+    if last_ckpt is None:
+        return f"no checkpoint was written yet in {out}"
+    return f"the last good checkpoint ({last_ckpt} steps) is kept in {out}"
 
 
 def _tensorboard(out: Path):

@@ -30,23 +30,26 @@ from pathlib import Path
 from typing import Any
 
 from pvp_hitl.sweeps.index import Run
+from pvp_hitl.sweeps.orphans import die_with_parent, watch_driver
 
 CONNECT_TIMEOUT = 3.0
 DEFAULT_RAY_PORT = 6379
 RAY_CLIENT_PORT = 10001
 # imported once in the fork server, so a new worker does not pay for them (torch._dynamo: first optimizer step)
 PRELOAD = ["pvp_hitl.run.trainer", "pvp_hitl.tasks.minigrid", "pvp_hitl.tasks.highway", "torch._dynamo",
-           "pvp_hitl.sweeps.backends"]
+           "pvp_hitl.sweeps.backends", "pvp_hitl.sweeps.forkserver_guard"]
 
 
 
 # -- execution ----------------------------------------------------------------------------------
 
 
-def _init_worker() -> None:
+def _init_worker(driver: int) -> None:
     import torch
 
     torch.set_num_threads(1)
+    die_with_parent()
+    watch_driver(driver)
 
 
 def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> list[str]:
@@ -125,7 +128,8 @@ class LocalBackend:
         if self.pool is None or getattr(self.pool, "_broken", False):
             if self.pool is not None:
                 self.pool.shutdown(wait=False, cancel_futures=True)
-            self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=self.ctx, initializer=_init_worker)
+            self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=self.ctx, initializer=_init_worker,
+                                               initargs=(os.getpid(),))
         return self.pool.submit(execute, task)
 
     def wait(self, handles: list[cf.Future], timeout: float) -> list[cf.Future]:

@@ -43,6 +43,13 @@ class Index:
 
     def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
         path = Path(path)
+        try:
+            self._open(path, readonly)
+        except sqlite3.DatabaseError as err:
+            raise ValueError(f"the sweep index {path} is unreadable ({err}); move it away and re-run the sweep "
+                             "command: finished runs are found again from their summary.json") from None
+
+    def _open(self, path: Path, readonly: bool) -> None:
         if readonly:
             if not path.exists():
                 raise ValueError(f"no sweep index at {path}")

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import sqlite3
 import sys
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,9 @@ def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
         axes = index.meta("axes", [])
         ids = index.meta("run_ids")
         rows = index.rows(ids)
+    except sqlite3.DatabaseError as err:
+        raise ValueError(f"the sweep index {out / 'index.sqlite'} is unreadable ({err}); "
+                         "re-run the sweep command to rebuild the runs it lists") from None
     finally:
         index.close()
     if not rows:
@@ -64,7 +68,12 @@ def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
         for k in group:
             rec[k] = _key(values[k] if k in values else config.get(k))
         if row["status"] == "done":
-            metrics = training_metrics(rec["dir"])
+            try:
+                metrics = training_metrics(rec["dir"])
+            except (OSError, ValueError) as err:  # a done run whose files are gone or damaged: skip it
+                rec.update(status="broken", error=str(err))
+                records.append(rec)
+                continue
             rec.update({c: metrics[c] for c in TABLE_COLUMNS})
             rec["mismatches"] = len(metrics["mismatches"])
             rec.update(_bound(rec["dir"], str(config.get("algo"))))
@@ -101,7 +110,7 @@ def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
         values = values if isinstance(values, tuple) else (values,)
         done = sub[sub["status"] == "done"]
         row: dict[str, Any] = dict(zip(keys, values, strict=True)) if group else {}
-        row.update(n_runs=len(done), n_failed=int((sub["status"] == "failed").sum()),
+        row.update(n_runs=len(done), n_failed=int(sub["status"].isin(("failed", "broken")).sum()),
                    seeds=" ".join(str(s) for s in sorted(done["seed"].tolist())))
         for m in metrics:
             col = pd.to_numeric(done[m], errors="coerce")
@@ -121,7 +130,7 @@ def _cell(mean: float, std: float) -> str:
     return f"{mean:{digits}}" + (f" ± {std:{digits}}" if math.isfinite(std) else "")
 
 
-def to_markdown(table: pd.DataFrame, group: list[str]) -> str:
+def to_markdown(table: pd.DataFrame, group: list[str], broken: pd.DataFrame | None = None) -> str:
     from analysis.metrics import TABLE_COLUMNS
 
     metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
@@ -136,7 +145,14 @@ def to_markdown(table: pd.DataFrame, group: list[str]) -> str:
     note = ("Mean ± std (ddof = 1) over seeds of the done runs. Metrics: analysis.metrics.training_metrics; "
             "S, bound_params = (κ + εψ)/(1−γ) and holds_params (runs where it held / runs with a verdict): "
             "analysis.bound.check, discounted weighting.")
-    return "\n".join(["# Sweep report", "", *lines, "", note, ""])
+    return "\n".join(["# Sweep report", "", *lines, "", note, "", *_broken_lines(broken)])
+
+
+def _broken_lines(broken: pd.DataFrame | None) -> list[str]:
+    if broken is None or broken.empty:
+        return []
+    return ["## Skipped runs (done in the index, but their files cannot be read)", "",
+            *[f"- {r['id']}: {r['error']}" for _, r in broken.iterrows()], ""]
 
 
 def plots(df: pd.DataFrame, group: list[str], out: Path) -> list[Path]:
@@ -179,8 +195,11 @@ def report(out: str | Path, *, plot: bool = False) -> pd.DataFrame:
     out = Path(out)
     df, group = run_rows(out)
     table = aggregate(df, group)
+    broken = df[df["status"] == "broken"]
+    for _, r in broken.iterrows():
+        print(f"pvp-hitl report: skipped {r['id']}: {r['error']}", file=sys.stderr)
     table.to_csv(out / "report.csv", index=False)
-    (out / "report.md").write_text(to_markdown(table, group))
+    (out / "report.md").write_text(to_markdown(table, group, broken))
     if plot:
         plots(df, group, out)
     return table

@@ -55,6 +55,7 @@ from typing import Any
 
 from pvp_hitl.config import _NESTED, RunConfig, set_key
 from pvp_hitl.sweeps.index import Run
+from pvp_hitl.validation import check_values, validate_config
 
 SPEC_KEYS = ("base", "axes", "exclude")
 _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay", "human.release_after": "rel",
@@ -104,9 +105,11 @@ def _floats(obj: Any, cls: type = RunConfig) -> Any:
     return obj
 
 
-def _build(data: dict[str, Any], where: str) -> RunConfig:
+def _build(data: dict[str, Any], where: str, *, whole: bool = False) -> RunConfig:
+    """The config of ``data``; each value checked, and with ``whole`` the combination too."""
+    check = validate_config if whole else check_values
     try:
-        return _floats(RunConfig.from_dict(data))
+        return _floats(check(RunConfig.from_dict(data)))
     except (ValueError, TypeError) as err:
         raise SpecError(f"{where}: {err}") from None
 
@@ -202,7 +205,7 @@ def expand(spec: str | Path | dict[str, Any]) -> list[Run]:
     runs: dict[str, Run] = {}
     for combo in itertools.product(*axes.values()):
         values = dict(zip(axes, combo, strict=True))
-        cfg = _build(_merge(base, values), f"combination {values}")
+        cfg = _build(_merge(base, values), f"combination {values}", whole=True)
         if any(_matches(rule, _flat(cfg)) for rule in spec["exclude"]):
             continue
         config = cfg.to_dict()

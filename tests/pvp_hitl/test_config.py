@@ -161,9 +161,6 @@ def test_set_key_sets_nested_keys_and_keeps_the_siblings():
     assert (cfg.learner.gamma, cfg.learner.tau, cfg.human.epsilon, cfg.seed, cfg.steps) == (0.95, 0.01, 0.2, 3, 5)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: fields whose default is None (lr, batch_size, learning_starts, "
-                                       "gradient_steps, stop_td_at_takeover_start, bc_*, haco_cost) skip the type "
-                                       "check, so any value is accepted")
 @pytest.mark.parametrize("field, value", [
     ("lr", "fast"), ("batch_size", 1.5), ("stop_td_at_takeover_start", 3), ("haco_cost", 1),
 ])
@@ -173,16 +170,13 @@ def test_wrong_types_of_fields_defaulting_to_none_are_refused(field, value):
     assert f"learner.{field}" in str(err.value)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: the elements of learner.hidden are not checked")
 @pytest.mark.parametrize("hidden", [["256"], [64.5, 64]])
 def test_hidden_sizes_must_be_integers(hidden):
     with pytest.raises(ValueError, match="learner.hidden"):
         RunConfig.from_dict({"learner": {"hidden": hidden}})
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a non-table value for a table key raises TypeError (5) or reports "
-                                       "unknown keys made of its characters ('x' -> human.x)")
-@pytest.mark.parametrize("value", [5, "x"])
+@pytest.mark.parametrize("value", [5, "x"])  # used to raise TypeError / report "unknown key human.x"
 def test_a_table_key_given_a_plain_value_is_refused_naming_the_table(value):
     with pytest.raises(ValueError) as err:
         RunConfig.from_dict({"human": value})

@@ -226,8 +226,8 @@ def test_a_restored_learner_takes_the_same_update(algo):
 def test_sac_based_algos_on_a_discrete_task_are_a_clear_error(tmp_path, capsys, algo):
     with pytest.raises(ValueError, match=f"algo '{algo}' is SAC-based and needs a continuous action space"):
         variant(algo, discrete=True)
-    assert cli_main(["train", "--task", "minigrid-empty", "--algo", algo, "--out", str(tmp_path / "run")]) == 1
-    assert "needs a continuous action space (a continuous task such as highway)" in capsys.readouterr().out
+    assert cli_main(["train", "--task", "minigrid-empty", "--algo", algo, "--out", str(tmp_path / "run")]) == 2
+    assert "needs a continuous action space (a continuous task such as highway)" in capsys.readouterr().err
 
 
 def test_defaults_follow_appendix_f():

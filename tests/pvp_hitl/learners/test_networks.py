@@ -43,7 +43,22 @@ def _maps(kind: str, shape: tuple[int, int, int], n: int = 12, seed: int = 0) ->
         return rows.expand(n, h, w, c).contiguous()
     if kind == "zeros":  # conv1 = its bias everywhere: ties, and ReLU zeroing the negative channels
         return torch.zeros(n, h, w, c, dtype=torch.uint8)
+    if kind in ("tied-distinct", "partly-tied"):  # see _tie_without_equal_patches
+        maps = torch.randint(0, 11, (n, h, w, c), generator=g, dtype=torch.uint8)
+        if kind == "tied-distinct":  # the channels other than the last constant per map: four-way ties
+            maps[..., :-1] = maps[:, :1, :1, :-1]
+        else:  # ... constant along each row: the two elements of a window's row tie, its two rows differ
+            maps[..., :-1] = maps[:, :, :1, :-1]
+        return maps
     raise AssertionError(kind)
+
+
+def _tie_without_equal_patches(net: MiniGridCNN) -> None:
+    """Zero conv1's weights on the last channel: that channel then never changes a conv1 output, so the
+    "tied-distinct" maps tie in every pooling window although the four patches differ (in that channel),
+    and which element the max-pool routes the gradient to shows in the gradient of those weights."""
+    with torch.no_grad():
+        net.features[0].weight[:, -1] = 0.0
 
 
 def _reference(net: MiniGridCNN, obs: torch.Tensor) -> torch.Tensor:
@@ -51,7 +66,7 @@ def _reference(net: MiniGridCNN, obs: torch.Tensor) -> torch.Tensor:
 
 
 SHAPES = [(7, 7, 3), (9, 11, 3)]  # the MiniGrid map; a larger, non-square one (several conv3 cells)
-MAPS = ["uint8", "minigrid", "constant", "binary", "stripes", "zeros"]
+MAPS = ["uint8", "minigrid", "constant", "binary", "stripes", "zeros", "tied-distinct", "partly-tied"]
 
 
 @pytest.mark.parametrize("kind", MAPS)
@@ -59,6 +74,8 @@ MAPS = ["uint8", "minigrid", "constant", "binary", "stripes", "zeros"]
 def test_minigrid_cnn_forward_equals_its_reference_stack_in_value_and_gradient(shape, kind):
     torch.manual_seed(1)
     net = MiniGridCNN(7, shape)
+    if kind in ("tied-distinct", "partly-tied"):
+        _tie_without_equal_patches(net)
     obs = _maps(kind, shape)
     out, ref = net(obs), _reference(net, obs)
     assert out.shape == ref.shape == (len(obs), 7)

@@ -9,7 +9,7 @@ import pickle
 import pytest
 import torch
 
-from pvp_hitl.run.checkpoint import load_checkpoint, save_checkpoint, write_json
+from pvp_hitl.run.checkpoint import CheckpointError, load_checkpoint, previous_path, save_checkpoint, write_json
 
 
 def _state() -> dict:
@@ -56,12 +56,25 @@ def test_save_load_round_trip_of_nested_tensors_numbers_and_strings(tmp_path):
     assert torch.signbit(load_checkpoint(path)["buffers"]["human"]["done"][1])  # -0.0 stays -0.0
 
 
-def test_saving_again_replaces_the_checkpoint(tmp_path):
+def test_saving_again_replaces_the_checkpoint_and_keeps_the_one_before(tmp_path):
     path = tmp_path / "checkpoint.pt"
     save_checkpoint(path, {"step": 1, "w": torch.ones(3)})
     save_checkpoint(path, {"step": 2, "w": torch.zeros(2)})
-    _assert_same(load_checkpoint(path), {"step": 2, "w": torch.zeros(2)})
-    assert sorted(os.listdir(tmp_path)) == ["checkpoint.pt"]
+    save_checkpoint(path, {"step": 3, "w": torch.zeros(1)})
+    _assert_same(load_checkpoint(path), {"step": 3, "w": torch.zeros(1)})
+    _assert_same(load_checkpoint(previous_path(path)), {"step": 2, "w": torch.zeros(2)})
+    assert sorted(os.listdir(tmp_path)) == ["checkpoint.prev.pt", "checkpoint.pt"]
+
+
+def test_a_checkpoint_with_flipped_bytes_is_refused(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, {"step": 1, "w": torch.arange(1000.0)})
+    data = bytearray(path.read_bytes())
+    for i in range(200, 220):  # 20 bytes inside the payload
+        data[-i] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(CheckpointError, match="corrupt: its SHA-256 does not match"):
+        load_checkpoint(path)
 
 
 def _failing_save(error: BaseException):

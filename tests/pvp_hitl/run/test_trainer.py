@@ -144,7 +144,7 @@ def test_nan_in_a_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path
     "argv, message",
     [(["--task", "minigrid-empty", "--algo", "sac", "--out", "X"], "unknown algo 'sac'; known algos: pvp"),
      (["--task", "minigrid-empty", "--algo", "td3", "--out", "X"], "needs a continuous action space"),
-     (["--task", "minigrid-empty", "--steps", "0", "--out", "X"], "--steps must be positive"),
+     (["--task", "minigrid-empty", "--steps", "0", "--out", "X"], "config key steps must be >= 1, got 0"),
      (["--task", "minigrid-mars", "--out", "X"], "unknown task 'minigrid-mars'")],
 )
 def test_bad_arguments_give_clear_errors(tmp_path, capsys, argv, message):
@@ -162,7 +162,8 @@ def test_resuming_from_an_unreadable_or_mismatched_checkpoint_is_an_error(tmp_pa
     run = tmp_path / "run"
     train(small(steps=250), run)
     (run / "checkpoint.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="cannot read checkpoint"):
+    (run / "checkpoint.prev.pt").unlink()
+    with pytest.raises(ValueError, match="(?s)cannot read checkpoint .*no good checkpoint is left"):
         resume(run)
     other = tmp_path / "other"
     train(small(steps=250, seed=5), other)

@@ -178,17 +178,26 @@ def test_report_aggregates_over_seeds(grid):
 
 def test_a_failing_run_is_recorded_with_its_traceback_and_retried_only_when_asked(tmp_path):
     out = tmp_path / "out"
-    df = driver.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
-    status = dict(zip(df["human.epsilon"], df["status"], strict=True))
-    assert status == {0.0: "done", 2.0: "failed"}
+    axes = {"learner.lr": [1e-4, 1e30]}  # the second one's losses overflow: NonFiniteLoss at run time
+    df = driver.run(spec(axes), out, workers=2, progress=False)
+    status = dict(zip(df["learner.lr"], df["status"], strict=True))
+    assert status == {1e-4: "done", 1e30: "failed"}
     bad = df[df["status"] == "failed"].iloc[0]
-    assert "Traceback" in bad["error"] and "epsilon" in bad["error"] and bad["attempts"] == 1
-    df = driver.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False)
+    assert "Traceback" in bad["error"] and "NaN or infinite" in bad["error"] and bad["attempts"] == 1
+    df = driver.run(spec(axes), out, workers=2, progress=False)
     assert sorted(df["attempts"]) == [1, 1]  # nothing re-run
-    df = driver.run(spec({"human.epsilon": [0.0, 2.0]}), out, workers=2, progress=False, retry_failed=True)
-    by_eps = {r["human.epsilon"]: r for _, r in df.iterrows()}
-    assert by_eps[2.0]["attempts"] == 2 and by_eps[2.0]["status"] == "failed" and "epsilon" in by_eps[2.0]["error"]
-    assert by_eps[0.0]["attempts"] == 1
+    df = driver.run(spec(axes), out, workers=2, progress=False, retry_failed=True)
+    by_lr = {r["learner.lr"]: r for _, r in df.iterrows()}
+    assert by_lr[1e30]["attempts"] == 2 and by_lr[1e30]["status"] == "failed"
+    assert by_lr[1e-4]["attempts"] == 1
+
+
+def test_a_sweep_with_an_out_of_range_value_fails_before_any_run(tmp_path):
+    with pytest.raises(sweep.SpecError, match=r"human.epsilon must be a probability in \[0, 1\], got 2.0"):
+        driver.run(spec({"human.epsilon": [0.0, 2.0]}), tmp_path / "out", workers=2, progress=False)
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(sweep.SpecError, match="algo 'td3' is TD3-based"):
+        sweep.expand(spec({"algo": ["pvp", "td3"]}))  # the combination with the discrete task
 
 
 def test_an_unrecorded_finish_is_marked_done_and_a_partial_run_is_resumed(tmp_path):
@@ -261,3 +270,75 @@ def test_ray_backend_gives_the_same_results_as_the_local_pool(grid, tmp_path):
     for _, r in df.iterrows():
         assert drop_timing(r["summary"]) == drop_timing(expected[r["id"]])
         assert steps_logged(tmp_path / "ray" / "runs" / r["id"]) == list(range(150))
+
+
+def _descendants(pid):
+    """Every process below ``pid`` (from /proc: pid -> parent pid)."""
+    parents = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    parents[int(entry)] = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has ended
+    except OSError:
+        return False
+
+
+def test_killing_the_driver_alone_leaves_no_worker_running(tmp_path):
+    path = toml_spec(tmp_path / "spec.toml", {"seed": [0, 1, 2, 3]}, steps=3000)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pvp_hitl.cli", "sweep", str(path), "--out", str(out), "--workers", "2",
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline, below = time.time() + 120, set()
+        while time.time() < deadline and not any((out / "runs").glob("*/steps.csv")):
+            time.sleep(0.2)
+        below = _descendants(proc.pid)
+        assert len(below) >= 3, f"the sweep did not start its fork server and workers: {below}"
+        os.kill(proc.pid, signal.SIGKILL)  # the driver alone, not its process group
+        proc.wait()
+        deadline = time.time() + 20
+        while time.time() < deadline and any(_alive(p) for p in below):
+            time.sleep(0.2)
+        left = sorted(p for p in below if _alive(p))
+        assert left == [], f"{len(left)} of {len(below)} sweep processes outlived the driver"
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def test_report_skips_and_lists_a_done_run_whose_log_is_gone(tmp_path, capsys):
+    out = tmp_path / "out"
+    driver.run(spec({"seed": [0, 1]}, steps=150), out, workers=2, progress=False)
+    broken = sorted((out / "runs").iterdir())[0]
+    (broken / "steps.csv").unlink()
+    table = report_mod.report(out)
+    assert int(table["n_runs"].sum()) == 1 and int(table["n_failed"].sum()) == 1
+    assert broken.name in capsys.readouterr().err
+    assert f"- {broken.name}:" in (out / "report.md").read_text()
+
+
+def test_a_corrupt_sweep_index_is_a_named_error(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "index.sqlite").write_bytes(b"this is not a database, only some bytes" * 100)
+    with pytest.raises(ValueError, match="the sweep index .*index.sqlite is unreadable"):
+        report_mod.report(out)
+    with pytest.raises(ValueError, match="is unreadable"):
+        driver.run(spec({"seed": [0]}, steps=50), out, workers=1, progress=False)

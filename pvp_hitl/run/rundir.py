@@ -1,0 +1,82 @@
+"""A run directory: refusing someone else's files, and one writer at a time (docs/design.md, "Runs").
+
+A new run goes only into a missing or empty directory; a directory holding a run is continued with
+``--resume``, and any other non-empty directory is refused (nothing of it is overwritten). While a
+run writes, it holds an exclusive ``flock`` on ``DIR/.lock``: a second writer (another ``train
+--resume`` of the same directory, or a sweep worker) is refused with the holder's pid.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+from pathlib import Path
+from typing import IO
+
+RUN_FILES = frozenset({"config.toml", "steps.csv", "eval.csv", "summary.json", "checkpoint.pt", "checkpoint.prev.pt",
+                       "weights.pt", "best.pt", "bound.json", "tb", ".lock"})
+LOCK = ".lock"
+
+
+class RunDirError(ValueError):
+    """A run directory that cannot be used (a file, someone else's files, another writer)."""
+
+
+def check_directory(out: Path) -> None:
+    """``out`` is a directory or can become one."""
+    if out.exists() and not out.is_dir():
+        raise RunDirError(f"--out {out} is a file, not a directory")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise RunDirError(f"--out {out}: {parent} is a file, not a directory")
+            break
+
+
+def check_fresh(out: Path) -> None:
+    """Refuse to start a new run in ``out`` if it holds a run or anything else."""
+    if not out.exists():
+        return
+    entries = sorted(p.name for p in out.iterdir() if p.name != LOCK)
+    if not entries:
+        return
+    if {"steps.csv", "checkpoint.pt", "checkpoint.prev.pt"} & set(entries):
+        raise RunDirError(f"{out} already holds a run; use --resume {out} to continue it")
+    raise RunDirError(f"{out} is not empty and holds no run of pvp-hitl's ({', '.join(entries[:5])}"
+                      f"{', ...' if len(entries) > 5 else ''}); give a new or empty directory")
+
+
+class RunLock:
+    """An exclusive lock on ``DIR/.lock`` for as long as the run writes ``DIR``."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = out / LOCK
+        self._file: IO[str] | None = None
+
+    def acquire(self) -> None:
+        f = open(self.path, "a+")  # noqa: SIM115 - held until release()
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "?"
+            f.close()
+            raise RunDirError(f"another process (pid {holder}) is writing the run in {self.path.parent}; "
+                              "wait for it to finish or stop it first") from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        self._file = f
+
+    def release(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> RunLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
