@@ -111,7 +111,8 @@ class Trainer:
         if hasattr(self.learner, "bind"):  # IWR weighs by the buffer's novice/human counts
             self.learner.bind(self.sampler)
         self.action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
-        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0}
+        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "crash_events": 0,
+                         "successes": 0, "episodes_done": 0}
         self.evals: list[dict[str, float]] = []
         self.tb = None
 
@@ -187,7 +188,7 @@ class Trainer:
         batch_size, gradient_steps, generator = lcfg.batch_size, lcfg.gradient_steps, learner.generator
         start_time, start_step = time.perf_counter(), c["step"]
         last_ckpt = c["step"]
-        stopped = False
+        stopped = in_cost = False  # in_cost: the previous step of this episode had cost (crash events are onsets)
         obs, _ = self.env.reset(seed=cfg.seed) if c["step"] == 0 else self.env.reset()
         bar = tqdm(total=cfg.steps, initial=c["step"], unit="step", disable=not cfg.run.progress, dynamic_ncols=True)
         try:
@@ -205,6 +206,8 @@ class Trainer:
                 c["step"] += 1
                 c["human_steps"] += rec["intervene"]
                 c["cost"] += rec["cost"]
+                c["crash_events"] += rec["cost"] > 0 and not in_cost
+                in_cost = rec["cost"] > 0
                 obs = next_obs
                 if c["step"] >= lcfg.learning_starts:
                     updated = False
@@ -225,6 +228,7 @@ class Trainer:
                     c["episode"] += 1
                     c["episodes_done"] += 1
                     c["successes"] += rec["success"]
+                    in_cost = False
                     if bool(learner.nonfinite):
                         raise NonFiniteLoss(
                             f"a loss became NaN or infinite before step {c['step']}; the run stopped and "
@@ -276,7 +280,8 @@ class Trainer:
             "task": self.cfg.task, "algo": self.cfg.algo, "seed": self.cfg.seed,
             "total_steps": c["step"], "human_steps": int(c["human_steps"]),
             "intervention_rate": c["human_steps"] / max(c["step"], 1),
-            "total_safety_cost": float(c["cost"]), "episodes": c["episodes_done"],
+            "total_safety_cost": float(c["cost"]), "crash_events": int(c["crash_events"]),
+            "episodes": c["episodes_done"],
             "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
             "final_eval": final, "best_eval": {k: best[k] for k in ("step", *EVAL_KEYS)} if best else None,
             "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
