@@ -59,13 +59,12 @@ import numpy as np
 from pvp_hitl.tasks.base import Task
 from pvp_hitl.tasks.metadrive_expert import (
     DEFAULT_STD_FLOOR,
-    STEER,
-    THROTTLE,
     MetaDriveExpert,
     MetaDriveOracle,
     MetaDriveState,
     expert_observation,
 )
+from pvp_hitl.tasks.metadrive_planner import OTHERS_RANGE, STEER, THROTTLE, GuardedTeacher
 
 OFFLINE_ENV = "PVP_HITL_METADRIVE_OFFLINE"
 OBS_DIM, EXPERT_OBS_DIM, NUM_OTHERS = 259, 275, 4
@@ -82,6 +81,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "vehicle_config": {"lidar": {"num_lasers": 240, "distance": 50, "num_others": NUM_OTHERS}},
 }
 _ROAD_BEHIND, _ROAD_AHEAD, _ROAD_STEP = 4.0, 40.0, 2.0  # the sampled road geometry [m]
+TEACHERS = ("idm-guard", "idm", "ppo")
 _local_owner: Any = None  # the simulator that runs in this process, if any
 
 
@@ -133,8 +133,11 @@ class _Simulator:
         self.env = SafeMetaDriveEnv(config)
         self.render_enabled = render
         self.obs: np.ndarray | None = None
+        self.idm: Any = None
 
     def reset(self, seed: int) -> tuple[np.ndarray, dict]:
+        from metadrive.policy.idm_policy import IDMPolicy
+
         try:
             obs, _ = self.env.reset(seed=int(seed))
         except (OSError, ValueError) as err:  # the first reset starts the engine, which fetches the assets
@@ -143,6 +146,7 @@ class _Simulator:
             raise RuntimeError(f"MetaDrive could not fetch its assets ({err}); on a machine without internet set "
                                f"{OFFLINE_ENV}=1 or pass offline=True (physics only, no rendering)") from err
         self.obs = np.asarray(obs, dtype=np.float32)
+        self.idm = IDMPolicy(self.env.agent, int(seed))  # the teacher's prior, seeded by the scene
         return self._task_obs(), {"cost": 0.0, "success": False, "route_completion": 0.0, "crash": False,
                                   "out_of_road": False}
 
@@ -163,21 +167,31 @@ class _Simulator:
         ego = self.env.agent
         pos = np.asarray(ego.position, dtype=np.float64)[:2]
         heading = float(ego.heading_theta)
-        lidar = self.obs[_OTHERS.stop :]
-        dist_max = float(ego.config["lidar"]["distance"])
-        hit = np.flatnonzero(lidar < 1.0)
-        offset = float(getattr(self.env.engine.get_sensor("lidar"), "start_phase_offset", 0.0))
-        angles = heading + offset + hit * (2.0 * np.pi / len(lidar))
-        r = lidar[hit].astype(np.float64) * dist_max
-        obstacles = pos + np.stack([r * np.cos(angles), r * np.sin(angles)], axis=1)
         points, normals, left, right = self._road(ego, pos)
         return MetaDriveState(
             obs=self._task_obs(), expert_obs=expert_observation(self.obs), position=pos, heading=heading,
             speed=float(ego.speed), size=(float(ego.LENGTH), float(ego.WIDTH)),
             wheelbase=float(ego.FRONT_WHEELBASE + ego.REAR_WHEELBASE), max_steer=float(np.deg2rad(ego.max_steering)),
             max_speed=float(ego.max_speed_m_s), road_points=points, road_normals=normals, road_left=left,
-            road_right=right, obstacles=obstacles.reshape(-1, 2),
+            road_right=right, others=self._others(ego, pos), prior_action=self._prior(),
         )
+
+    def _prior(self) -> np.ndarray:
+        """IDMPolicy's action for the ego now (advances its controllers: call once per step)."""
+        return np.clip(np.asarray(self.idm.act(), dtype=np.float64), -1.0, 1.0)
+
+    def _others(self, ego: Any, pos: np.ndarray) -> np.ndarray:
+        """Every other object within OTHERS_RANGE: x, y, heading, vx, vy, half length, half width."""
+        rows = []
+        for obj in self.env.engine.get_objects().values():
+            if obj is ego:
+                continue
+            p = obj.position
+            if (p[0] - pos[0]) ** 2 + (p[1] - pos[1]) ** 2 > OTHERS_RANGE**2:
+                continue
+            v = obj.velocity
+            rows.append((p[0], p[1], obj.heading_theta, v[0], v[1], 0.5 * obj.LENGTH, 0.5 * obj.WIDTH))
+        return np.array(rows, dtype=np.float64).reshape(-1, 7)
 
     def _road(self, ego: Any, pos: np.ndarray) -> tuple[np.ndarray, ...]:
         """The route's reference line (its leftmost lane) sampled around the ego, with the road's lateral range."""
@@ -291,7 +305,7 @@ class MetaDrive(Task):
     test_seeds = range(1000, 1050)
 
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
-                 std_floor: Any = DEFAULT_STD_FLOOR, **config_overrides: Any) -> None:
+                 std_floor: Any = DEFAULT_STD_FLOOR, teacher: str = "idm-guard", **config_overrides: Any) -> None:
         global _local_owner
         self._finalizer = weakref.finalize(self, lambda: None)
         super().__init__(render_mode)
@@ -307,7 +321,11 @@ class MetaDrive(Task):
         self.max_episode_steps = int(self.config["horizon"])
         self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(OBS_DIM,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.expert = MetaDriveExpert()
+        if teacher not in TEACHERS:
+            raise ValueError(f"metadrive: teacher must be one of {TEACHERS}, got {teacher!r}")
+        self.prior = MetaDriveExpert()
+        self.expert = self.prior if teacher == "ppo" else GuardedTeacher(guard=teacher == "idm-guard")
+        self.teacher = teacher
         self.oracle = MetaDriveOracle(self.expert, std_floor=std_floor)
         local = process == "local" or (process == "auto" and _local_owner is None)
         if local and _local_owner is not None:

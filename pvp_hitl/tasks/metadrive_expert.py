@@ -32,17 +32,17 @@ Oracle (:class:`MetaDriveOracle`), ``C(s, a) = 1`` iff
    danger is left to part 2. Throttle keeps the shipped expert's own std (typically ~0.23, within 2x
    of the authors'): with their 0.458 the ellipse would span the whole throttle range, and a novice
    that never drives off (throttle 0 against the expert's ~+1) would never be corrected; or
-2. **MetaDrive's imminent crash / out-of-road**: holding ``a`` for :data:`LOOKAHEAD_S` s (a kinematic
-   bicycle model fitted to MetaDrive's vehicle, :data:`YAW_GAIN`, :data:`ACCEL_GAIN`, :data:`BRAKE_GAIN`)
-   puts the ego's side (centre +- half width) outside the lateral range of its route (the sampled road geometry behind
-   MetaDrive's ``dist_to_left_side`` / ``dist_to_right_side``), or its footprint (+:data:`MARGIN`) on a
-   lidar return (the 240 lidar points of the observation, held static) -- **while the expert's action
-   does not**. An accident the expert's own action cannot avoid (e.g. when the PPO expert is stuck
-   against a parked car) is not a violation of its intent; so ``C(s, expert(s)) = 0`` always.
+2. **MetaDrive's imminent crash / out-of-road**: holding ``a`` for :data:`LOOKAHEAD_S` s on the look-ahead
+   model of :mod:`~pvp_hitl.tasks.metadrive_planner` (a kinematic bicycle fitted to MetaDrive's vehicle; every
+   other object keeps its velocity) puts the ego's side outside the lateral range of its route (the sampled
+   road geometry behind MetaDrive's ``dist_to_left_side`` / ``dist_to_right_side``) or its box
+   (+:data:`MARGIN`) on another object's predicted box -- **while the expert's action does not**. An
+   accident the expert's own action cannot avoid is not a violation of its intent; so
+   ``C(s, expert(s)) = 0`` always.
 
-Measured (``bench/metadrive_expert.py``, the expert driving the 50 test scenes, 32,109 steps):
-``C(s, expert(s)) = 0`` on 100 % of its steps; a uniformly random action is flagged on 86.6 % of them
-(unlikely 85.0 %, unsafe 21.6 %), on 98.2 % without the std floor.
+The oracle works with any expert that has ``distribution(state) -> (mean, std)``: the PPO expert here, or the
+task's default teacher (:class:`~pvp_hitl.tasks.metadrive_planner.GuardedTeacher`, a fixed std around its
+action). Measurements of both: ``bench/metadrive_teacher.py`` and ``bench/README.md``.
 
 ``violating_action`` draws the Mahalanobis radius uniformly between the 95 % radius and ``error_span``
 times it, in a uniform direction, clipped to the action space (retried until ``C = 1``); with
@@ -58,16 +58,14 @@ from typing import Any
 
 import numpy as np
 
-STEER, THROTTLE = 0, 1
+from pvp_hitl.tasks.metadrive_planner import DT, contacts, off_road, rollout
+
 AUTHORS_STD = (0.1365, 0.4583)  # exp(log_std) of the authors' simulated-human PPO expert (steer, throttle)
 DEFAULT_STD_FLOOR = (AUTHORS_STD[0], 0.0)  # the task's floor on the expert's std: the authors' steering std
 CONFIDENCE = 0.95  # takeover when the expert's tail mass of the action is below 1 - CONFIDENCE
 ERROR_SPAN = 4.0  # violating_action: Mahalanobis radius drawn in [r95, ERROR_SPAN * r95]
-LOOKAHEAD_S, LOOKAHEAD_DT = 1.0, 0.1  # look-ahead of the safety part [s]
-MARGIN = 0.3  # added to the ego's half length / width for the lidar contact test [m]
-# Fitted on MetaDrive 0.4.3's default vehicle (10 Hz, 40 deg max steering): yaw rate = YAW_GAIN * v *
-# tan(steer * max_steer) / wheelbase; dv/dt = ACCEL_GAIN * throttle (>= 0) or BRAKE_GAIN * throttle (< 0).
-YAW_GAIN, ACCEL_GAIN, BRAKE_GAIN = 0.71, 2.5, 10.0
+LOOKAHEAD_S = 1.0  # look-ahead of the safety part [s]
+MARGIN = 0.3  # added to the ego's half length / width for the oracle's contact test [m]
 _LAYERS = ("fc_1", "fc_2", "fc_out")
 _FLIPPED = (10, 15)  # navigation entries of the expert observation flipped by MetaDrive's loader
 
@@ -78,7 +76,9 @@ class MetaDriveState:
 
     ``road_*``: the route's centre line sampled every ~2 m from a few metres behind the ego to ~40 m ahead,
     with each sample's lateral unit vector and the lateral range ``[road_left, road_right]`` of the road
-    in that lane's coordinates; ``obstacles``: the lidar returns (world points).
+    in that lane's coordinates; ``others``: every other object within ~40 m, one row each (columns
+    ``OX .. OHW`` of :mod:`~pvp_hitl.tasks.metadrive_planner`: position, heading, velocity, half length,
+    half width); ``prior_action``: what MetaDrive's ``IDMPolicy`` driving the ego would do (the teacher's prior).
     """
 
     obs: np.ndarray  # (259,) the task observation
@@ -94,7 +94,8 @@ class MetaDriveState:
     road_normals: np.ndarray  # (K, 2)
     road_left: np.ndarray  # (K,)
     road_right: np.ndarray  # (K,)
-    obstacles: np.ndarray  # (M, 2)
+    others: np.ndarray  # (M, 7)
+    prior_action: np.ndarray  # (2,) IDMPolicy's [steering, throttle], clipped
 
 
 def default_weights_path() -> Path:
@@ -191,34 +192,10 @@ class MetaDriveOracle:
 
     @staticmethod
     def predicts_accident(s: MetaDriveState, action: Any) -> bool:
-        """Holding ``action`` for LOOKAHEAD_S: the ego's side crosses the route's edge or it touches a lidar point."""
-        steer = min(max(float(action[STEER]), -1.0), 1.0) * s.max_steer
-        thr = min(max(float(action[THROTTLE]), -1.0), 1.0)
-        acc = (ACCEL_GAIN if thr >= 0.0 else BRAKE_GAIN) * thr
-        x, y, psi, v = float(s.position[0]), float(s.position[1]), s.heading, s.speed
-        steps = round(LOOKAHEAD_S / LOOKAHEAD_DT)
-        poses = np.empty((steps, 3))
-        for k in range(steps):
-            v = min(max(v + acc * LOOKAHEAD_DT, 0.0), s.max_speed)
-            psi += YAW_GAIN * v * math.tan(steer) / s.wheelbase * LOOKAHEAD_DT
-            x += v * math.cos(psi) * LOOKAHEAD_DT
-            y += v * math.sin(psi) * LOOKAHEAD_DT
-            poses[k] = x, y, psi
-        if len(s.road_points):
-            rel = poses[:, None, :2] - s.road_points[None]  # (K, N, 2)
-            j = np.argmin(np.einsum("knd,knd->kn", rel, rel), axis=1)
-            lat = np.einsum("kd,kd->k", rel[np.arange(steps), j], s.road_normals[j])
-            half = 0.5 * s.size[1]  # MetaDrive's out-of-road fires about when the body's edge crosses the boundary
-            if np.any((lat - half < s.road_left[j]) | (lat + half > s.road_right[j])):
-                return True
-        if len(s.obstacles):
-            d = s.obstacles[None] - poses[:, None, :2]  # (K, M, 2)
-            c, sn = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
-            lon, lat = d[..., 0] * c + d[..., 1] * sn, -d[..., 0] * sn + d[..., 1] * c
-            hit = (np.abs(lon) <= 0.5 * s.size[0] + MARGIN) & (np.abs(lat) <= 0.5 * s.size[1] + MARGIN)
-            if hit.any():
-                return True
-        return False
+        """Holding ``action`` for LOOKAHEAD_S: the ego's side crosses the route's edge or its box (+MARGIN)
+        touches another object's predicted box (:mod:`~pvp_hitl.tasks.metadrive_planner`)."""
+        poses = rollout(s, action, round(LOOKAHEAD_S / DT))
+        return bool(off_road(s, poses).any() or contacts(s, poses, MARGIN).any())
 
     # -- the error model ----------------------------------------------------------------------------
     def violating_action(self, state: MetaDriveState, rng: np.random.Generator) -> np.ndarray | None:

@@ -140,21 +140,41 @@ def test_the_likelihood_rule_is_the_95_percent_ellipse(task):
             type(oracle)(task.expert, **bad)
 
 
-def test_the_task_floors_the_expert_steering_std_at_the_authors_simulated_human(task):
-    from pvp_hitl.tasks.metadrive_expert import AUTHORS_STD
+def test_the_ppo_oracle_floors_the_expert_steering_std_at_the_authors_simulated_human(task):
+    from pvp_hitl.tasks.metadrive_expert import AUTHORS_STD, DEFAULT_STD_FLOOR, MetaDriveOracle
 
     task.reset(seed=task.test_seeds[2])
     drive(task, 30)
     state = task.state()
-    mean, std = task.expert.distribution(state)
+    oracle = MetaDriveOracle(task.prior, std_floor=DEFAULT_STD_FLOOR)  # what teacher="ppo" builds
+    mean, std = task.prior.distribution(state)
     assert std[0] < AUTHORS_STD[0]  # the shipped expert is far more certain in steering than the floor
     m = np.clip(mean, -1.0, 1.0)
     r95 = math.sqrt(2.0 * math.log(20.0))
     for k in (0.9, 1.1):
         a = m + np.array([k * r95 * AUTHORS_STD[0], 0.0])
         if abs(a[0]) <= 1.0:
-            assert task.oracle.unlikely(state, a) == (k > 1.0)
-    assert task.oracle.unlikely(state, m + np.array([0.0, 1.1 * r95 * std[1]]))  # throttle: the expert's own std
+            assert oracle.unlikely(state, a) == (k > 1.0)
+    assert oracle.unlikely(state, m + np.array([0.0, 1.1 * r95 * std[1]]))  # throttle: the expert's own std
+
+
+def test_the_teacher_is_guarded_idm_and_its_ellipse_has_the_fixed_std(task):
+    from pvp_hitl.tasks.metadrive_planner import TEACHER_STD, GuardedTeacher
+
+    assert isinstance(task.expert, GuardedTeacher) and task.expert.guard and task.teacher == "idm-guard"
+    task.reset(seed=task.test_seeds[5])
+    drive(task, 20)
+    state = task.state()
+    action = task.expert(state)
+    assert state.prior_action.shape == (2,) and state.others.shape[1] == 7
+    mean, std = task.expert.distribution(state)
+    np.testing.assert_array_equal(mean, action)
+    np.testing.assert_array_equal(std, TEACHER_STD)
+    r95 = math.sqrt(2.0 * math.log(20.0))
+    assert not task.oracle.unlikely(state, action + np.array([0.0, 0.9 * r95 * TEACHER_STD[1]]))
+    assert task.oracle.unlikely(state, action + np.array([0.0, 1.1 * r95 * TEACHER_STD[1]]))
+    with pytest.raises(ValueError, match="teacher"):
+        make_task("metadrive", teacher="human")
 
 
 def test_violating_actions_are_flagged(task):
@@ -221,3 +241,80 @@ def test_a_short_pvp_run_writes_its_summary(md, tmp_path):
     assert summary["human_steps"] > 0 and summary["final_eval"] is not None
     report = check(tmp_path, incomplete="keep")
     assert report.discounted.holds_measured
+
+
+# -- the look-ahead model and the teacher's guard, on hand-made snapshots (no simulator) ----------------------
+def snapshot(others=(), prior=(0.0, 0.5), speed=8.0):
+    from pvp_hitl.tasks.metadrive_expert import MetaDriveState
+
+    return MetaDriveState(
+        obs=np.zeros(259, np.float32), expert_obs=np.zeros(275, np.float32), position=np.zeros(2), heading=0.0,
+        speed=speed, size=(4.515, 1.852), wheelbase=2.5, max_steer=math.radians(40.0), max_speed=22.0,
+        road_points=np.zeros((0, 2)), road_normals=np.zeros((0, 2)), road_left=np.zeros(0), road_right=np.zeros(0),
+        others=np.array(others, dtype=np.float64).reshape(-1, 7), prior_action=np.array(prior))
+
+
+def test_rollout_holds_speed_and_heading_at_zero_input():
+    from pvp_hitl.tasks.metadrive_planner import DT, rollout
+
+    poses = rollout(snapshot(), (0.0, 0.0), 10)
+    np.testing.assert_allclose(poses[:, 0], 8.0 * DT * np.arange(1, 11))
+    np.testing.assert_allclose(poses[:, 1:], 0.0, atol=1e-12)
+    assert rollout(snapshot(), (0.5, 0.0), 10)[-1, 2] > 0.0  # positive steering turns left
+
+
+def _inside(points, centre, heading, half_len, half_wid):
+    d = points - centre
+    c, s = math.cos(heading), math.sin(heading)
+    return (np.abs(d @ [c, s]) <= half_len) & (np.abs(d @ [-s, c]) <= half_wid)
+
+
+def test_the_contact_test_agrees_with_a_sampled_overlap_of_the_two_boxes():
+    from pvp_hitl.tasks.metadrive_planner import contacts
+
+    rng = np.random.default_rng(0)
+    u, v = np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41))
+    grid = np.stack([u.ravel(), v.ravel()], axis=1)
+    seen = {True: 0, False: 0}
+    for _ in range(300):
+        pose = np.array([[*rng.uniform(-4, 4, 2), rng.uniform(-np.pi, np.pi)]])
+        other = [*rng.uniform(-4, 4, 2), rng.uniform(-np.pi, np.pi), 0.0, 0.0, *rng.uniform(0.1, 2.5, 2)]
+        state = snapshot([other])
+        hit = bool(contacts(state, pose, 0.0)[0])
+        seen[hit] += 1
+        grow = 0.05 if hit else -0.05  # a sampled test on a slightly grown (shrunk) ego box must agree
+        hl, hw = 0.5 * state.size[0] + grow, 0.5 * state.size[1] + grow
+        c, s = math.cos(pose[0, 2]), math.sin(pose[0, 2])
+        pts = pose[0, :2] + (grid * [hl, hw]) @ np.array([[c, s], [-s, c]])
+        assert _inside(pts, np.array(other[:2]), other[2], other[5], other[6]).any() == hit
+    assert min(seen.values()) > 30  # both outcomes were exercised
+
+
+def test_the_guard_brakes_for_a_stopped_car_ahead_and_keeps_idm_otherwise():
+    from pvp_hitl.tasks.metadrive_planner import GuardedTeacher
+
+    teacher = GuardedTeacher()
+    stopped = [12.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]
+    action, guarded = teacher.plan(snapshot([stopped]))
+    np.testing.assert_allclose(action, [0.0, -0.6], atol=1e-6)  # the gentlest throttle that stops in time
+    assert guarded
+    for others in ([], [[40.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]], [[12.0, 0.0, 0.0, 8.0, 0.0, 2.3, 0.95]]):
+        action, guarded = teacher.plan(snapshot(others))  # far away, or ahead at the same speed
+        np.testing.assert_allclose(action, [0.0, 0.5], atol=1e-6)
+        assert not guarded
+    unguarded = GuardedTeacher(guard=False)
+    np.testing.assert_allclose(unguarded(snapshot([stopped])), [0.0, 0.5], atol=1e-6)
+
+
+def test_the_oracle_flags_driving_on_into_the_stopped_car_but_never_the_teacher():
+    from pvp_hitl.tasks.metadrive_expert import MetaDriveOracle
+    from pvp_hitl.tasks.metadrive_planner import GuardedTeacher
+
+    oracle = MetaDriveOracle(GuardedTeacher())
+    state = snapshot([[12.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]])
+    teacher = oracle.expert(state)
+    assert not oracle(state, teacher) and not oracle.predicts_accident(state, teacher)
+    on = np.array([0.0, teacher[1] + 0.5])  # inside the ellipse (2.2 std), but on into the car
+    assert not oracle.unlikely(state, on) and oracle.unsafe(state, on) and oracle(state, on)
+    free = snapshot()
+    assert not oracle.unsafe(free, np.array([0.0, 1.0]))
