@@ -5,11 +5,13 @@ human: epsilon = kappa = delay = 0, release after 1 acceptable step) into ``benc
 (resumed with :func:`pvp_hitl.run.trainer.resume` when that directory already holds an unfinished run), then
 prints the test success rate (the novice alone on the 50 test scenes), the human data usage (human steps
 and rate), the total safety cost during training, and the paper's PVP row (MetaDrive-Keyboard, a real
-human): 0.857 success, 14.6K (0.37) human steps, 76.8 total cost. Also reports the bound check
+human): 0.857 success, 14.6K (0.37) human steps, 76.8 total cost. The simulated human follows the task's
+default teacher (IDMPolicy with the look-ahead guard, :mod:`pvp_hitl.tasks.metadrive_planner`). Training
+cost is shown both as cost steps and as crash events (onsets). Also reports the bound check
 (:func:`analysis.bound.check`).
 
-Runs offline (``PVP_HITL_METADRIVE_OFFLINE=1`` is set unless already set). Slow: on the 2-core dev machine
-about an hour; run it under ``nice`` in the background.
+Runs offline (``PVP_HITL_METADRIVE_OFFLINE=1`` is set unless already set). Slow; run it under ``nice`` in the
+background. Running it again on the same ``--out`` resumes a killed run from its last checkpoint.
 
     python bench/metadrive_pvp.py [--steps 40000] [--out bench/results/metadrive-pvp] [--seed 0]
 """
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
          f"{PAPER['human_steps'] / 1000:.1f}K ({PAPER['intervention_rate']:.2f})"),
         ("total data usage", f"{summary['total_steps'] / 1000:.0f}K", "40K"),
         ("total safety cost", f"{summary['total_safety_cost']:.1f}", f"{PAPER['total_safety_cost']:.1f}"),
-        ("  crash events", f"{crash_events(out)}", "(the paper's 'number of crashes')"),
+        ("  crash events", f"{summary.get('crash_events', crash_events(out))}", "(the paper's 'number of crashes')"),
         ("test episodic cost", f"{final.get('episodic_cost', float('nan')):.2f}", "0.898"),
         ("test episodic return", f"{final.get('episodic_return', float('nan')):.1f}", "353.6"),
         ("test route completion", f"{final.get('route_completion', float('nan')):.3f}", "-"),

@@ -104,12 +104,16 @@ def test_expert_drives_mostly_without_violations(task):
 
 def test_oracle_flags_a_hard_swerve_and_the_prediction_comes_true(task):
     task.reset(seed=task.test_seeds[1])
-    drive(task, 80)
-    state = task.state()
-    expert = task.expert(state)
+    drive(task, 40)
+    for _ in range(200):  # on to a state where the teacher's own action is predicted safe (not mid-turn)
+        state = task.state()
+        expert = task.expert(state)
+        if abs(expert[0]) < 0.3 and not task.oracle.predicts_accident(state, expert) and state.speed > 3.0:
+            break
+        task.step(expert)
     assert task.oracle.tail_mass(state, expert) == pytest.approx(1.0) and not task.oracle(state, expert)
-    for steer in (1.0, -1.0):
-        assert task.oracle(state, np.array([steer, expert[1]], dtype=np.float32))
+    far = -1.0 if expert[0] > 0 else 1.0  # full lock away from the teacher's steering: > 7 std off
+    assert task.oracle(state, np.array([far, expert[1]], dtype=np.float32))
     edge = toward_nearer_edge(state)
     swerve = np.array([edge, 0.5], dtype=np.float32)
     assert task.oracle.predicts_accident(state, swerve) and task.oracle.unsafe(state, swerve)
@@ -227,8 +231,8 @@ def test_passes_the_pettingzoo_api_test(md):
 def test_a_short_pvp_run_writes_its_summary(md, tmp_path):
     from analysis.bound import check
     from pvp_hitl.config import RunConfig
-    from pvp_hitl.tasks.metadrive import MetaDrive
     from pvp_hitl.run.trainer import train
+    from pvp_hitl.tasks.metadrive import MetaDrive
 
     class ShortMetaDrive(MetaDrive):  # the trainer makes its evaluation task as type(task)()
         def __init__(self, **kwargs):

@@ -1,0 +1,126 @@
+"""Where the time of a PVP MetaDrive run goes: simulator, state snapshot, teacher + oracle, learner, evaluation.
+
+Runs one PVP-TD3 training of ``--steps`` steps (perfect simulated human) with one final evaluation of
+``--eval-episodes`` test scenes, and times each part of it with both the wall clock and this thread's CPU
+clock (``time.thread_time``; on a loaded machine the wall time of a part grows with the load, its CPU time
+much less). The evaluation's simulator runs in a child process: its CPU time is read with ``psutil``.
+Prints a table (ms per training step, or seconds) and writes ``--json``.
+
+    python bench/metadrive_profile.py [--steps 2000] [--eval-episodes 3] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Clock:
+    """Accumulates wall and CPU seconds per part; nested parts are charged to the outermost one only."""
+
+    def __init__(self) -> None:
+        self.wall: dict[str, float] = defaultdict(float)
+        self.cpu: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+        self._depth = 0
+
+    def wrap(self, obj: Any, name: str, part: str) -> None:
+        fn = getattr(obj, name)
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            if self._depth:
+                return fn(*args, **kwargs)
+            self._depth += 1
+            w, c = time.perf_counter(), time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self._depth -= 1
+                self.wall[part] += time.perf_counter() - w
+                self.cpu[part] += time.thread_time() - c
+                self.calls[part] += 1
+
+        setattr(obj, name, timed)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--eval-episodes", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
+    sys.path.insert(0, str(ROOT))
+    import psutil
+
+    from pvp_hitl.config import RunConfig
+    from pvp_hitl.run.trainer import Trainer
+
+    cfg = RunConfig.from_dict({
+        "task": "metadrive", "algo": "pvp", "steps": args.steps, "seed": args.seed,
+        "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0, "release_after": 1},
+        "eval": {"every": 0, "episodes": args.eval_episodes}, "run": {"progress": False, "checkpoint_every": 10**9},
+    })
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as out:
+        trainer = Trainer(cfg, out)
+        setup = time.perf_counter() - t0
+        clock = Clock()
+        task = trainer.task
+        clock.wrap(task._sim, "step", "simulator step")
+        clock.wrap(task._sim, "state", "state snapshot (incl. IDM)")
+        clock.wrap(type(task.expert), "__call__", "teacher + oracle")  # special methods: on the class
+        clock.wrap(type(task.oracle), "__call__", "teacher + oracle")
+        clock.wrap(trainer.learner, "update", "TD3 update")
+        clock.wrap(trainer.learner, "act", "novice act")
+        clock.wrap(trainer, "_evaluate", "final evaluation (parent)")
+        child = getattr(trainer.eval_task._sim, "proc", None)
+        child_cpu0 = sum(psutil.Process(child.pid).cpu_times()[:2]) if child is not None else 0.0
+        w, c = time.perf_counter(), time.thread_time()
+        summary = trainer.run()
+        total_wall, total_cpu = time.perf_counter() - w, time.thread_time() - c
+        child_cpu = sum(psutil.Process(child.pid).cpu_times()[:2]) - child_cpu0 if child is not None else 0.0
+        trainer.task.close()
+        trainer.eval_task.close()
+    steps = summary["total_steps"]
+    parts = sorted(clock.wall, key=lambda k: -clock.wall[k])
+    ev = "final evaluation (parent)"
+    train_wall = total_wall - clock.wall[ev]
+    train_cpu = total_cpu - clock.cpu[ev]
+    print(f"PVP on metadrive: {steps} steps + final evaluation of {args.eval_episodes} test scenes "
+          f"(setup {setup:.1f} s; run {total_wall:.1f} s wall)")
+    print(f"  {'part':30s}{'wall ms/step':>14s}{'cpu ms/step':>13s}{'calls':>8s}")
+    rows = {}
+    for part in parts:
+        if part == ev:
+            continue
+        rows[part] = (1e3 * clock.wall[part] / steps, 1e3 * clock.cpu[part] / steps, clock.calls[part])
+    rest = (1e3 * (train_wall - sum(clock.wall[p] for p in rows)) / steps,
+            1e3 * (train_cpu - sum(clock.cpu[p] for p in rows)) / steps, 0)
+    rows["rest of the loop"] = rest
+    rows["training loop, total"] = (1e3 * train_wall / steps, 1e3 * train_cpu / steps, steps)
+    for part, (wms, cms, n) in rows.items():
+        print(f"  {part:30s}{wms:14.2f}{cms:13.2f}{n:8d}")
+    print(f"  final evaluation: {clock.wall[ev]:.1f} s wall, parent CPU {clock.cpu[ev]:.1f} s, "
+          f"child (simulator) CPU {child_cpu:.1f} s; success {summary['final_eval']['success_rate']:.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({
+            "steps": steps, "eval_episodes": args.eval_episodes, "setup_s": setup, "run_wall_s": total_wall,
+            "per_step_ms": {p: {"wall": r[0], "cpu": r[1]} for p, r in rows.items()},
+            "eval_wall_s": clock.wall[ev], "eval_parent_cpu_s": clock.cpu[ev], "eval_child_cpu_s": child_cpu,
+            "load_avg": os.getloadavg()}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
