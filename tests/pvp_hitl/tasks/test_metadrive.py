@@ -243,6 +243,12 @@ def test_a_short_pvp_run_writes_its_summary(md, tmp_path):
     summary = train(cfg, tmp_path, task=ShortMetaDrive())
     assert (tmp_path / "summary.json").exists() and summary["total_steps"] == 100
     assert summary["human_steps"] > 0 and summary["final_eval"] is not None
+    import pandas as pd
+
+    steps = pd.read_csv(tmp_path / "steps.csv", usecols=["episode", "cost"])
+    hit = steps["cost"] > 0
+    onsets = hit & ~(hit.shift(1, fill_value=False) & (steps["episode"] == steps["episode"].shift(1)))
+    assert summary["crash_events"] == int(onsets.sum()) and summary["total_safety_cost"] == float(steps["cost"].sum())
     report = check(tmp_path, incomplete="keep")
     assert report.discounted.holds_measured
 
