@@ -28,13 +28,26 @@ def _new_figure(figsize: tuple[float, float] = (6.0, 4.0)) -> Figure:
     return fig
 
 
+RATES = ("success_rate", "route_completion", "intervention_rate", "takeover_rate")
+
+
 def _save(fig: Figure, path: PathLike) -> Path:
+    """Save ``fig`` as the PNG ``path`` and as a PDF beside it (same name, ``.pdf``)."""
     path = Path(path)
     if path.suffix.lower() != ".png":
-        raise ValueError(f"plots are saved as PNG; got the path {path}")
+        raise ValueError(f"plots are saved as PNG (and a PDF beside it); got the path {path}")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, format="png", dpi=120)
+    fig.savefig(path.with_suffix(".pdf"), format="pdf")
     return path
+
+
+def _band(ax: Any, grid: np.ndarray, mean: np.ndarray, std: np.ndarray, color: Any, rate: bool) -> None:
+    """mean ± std, clipped to [0, 1] for a rate (a success rate has no values outside it)."""
+    low, high = mean - std, mean + std
+    if rate:
+        low, high = np.clip(low, 0.0, 1.0), np.clip(high, 0.0, 1.0)
+    ax.fill_between(grid, low, high, color=color, alpha=0.2, lw=0)
 
 
 def _as_reports_frame(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport], **check_kwargs: Any
@@ -150,9 +163,11 @@ def plot_learning_curves(runs: Sequence[PathLike | Run], path: PathLike, *, metr
     for name, curves in sorted(groups.items()):
         grid, mean, std = _mean_std_on_grid(curves)
         line = ax.plot(grid, mean, label=f"{name} (n={len(curves)})")[0]
-        ax.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+        _band(ax, grid, mean, std, line.get_color(), metric in RATES)
     ax.set_xlabel("training step")
     ax.set_ylabel(metric.replace("_", " "))
+    if metric in RATES:
+        ax.set_ylim(0.0, 1.02)
     ax.legend(fontsize="small", title=group_by)
     return _save(fig, path)
 
@@ -179,9 +194,9 @@ def plot_intervention_rate(runs: Sequence[PathLike | Run], path: PathLike, *, wi
         grid, mean, std = _mean_std_on_grid(curves)
         line = ax.plot(grid, mean, label=f"{name}" + (f" (n={len(curves)})" if len(curves) > 1 else ""))[0]
         if len(curves) > 1:
-            ax.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+            _band(ax, grid, mean, std, line.get_color(), rate=True)
     ax.set_xlabel("training step")
     ax.set_ylabel(f"intervention rate (rolling mean, {window} steps)")
-    ax.set_ylim(-0.02, 1.02)
+    ax.set_ylim(0.0, 1.02)
     ax.legend(fontsize="small", title=group_by)
     return _save(fig, path)

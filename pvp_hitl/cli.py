@@ -43,40 +43,73 @@ def _rollout(argv: list[str]) -> int:
 
 
 # -- train ------------------------------------------------------------------------------------------
+_CONFIG_FLAGS = [("task", "task"), ("algo", "algo"), ("steps", "steps"), ("seed", "seed"), ("human", "human.kind"),
+                 *_HUMAN_FLAGS, ("eval_every", "eval.every"), ("eval_episodes", "eval.episodes"),
+                 ("tensorboard", "run.tensorboard")]
+
+
 def _train_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pvp-hitl train", description="Train a learner with a human in the loop.")
-    p.add_argument("--task")
-    p.add_argument("--algo")
-    p.add_argument("--steps", type=int)
-    p.add_argument("--seed", type=int)
-    p.add_argument("--out", help="run directory")
-    p.add_argument("--config", help="a TOML file with a RunConfig; flags override it")
-    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
-    p.add_argument("--human", choices=["simulated", "keyboard", "gamepad"])
-    p.add_argument("--epsilon", type=float)
-    p.add_argument("--kappa", type=float)
-    p.add_argument("--delay", type=int)
-    p.add_argument("--release-after", type=int)
-    p.add_argument("--profile", choices=list(PROFILE_NAMES))
-    p.add_argument("--eval-every", type=int)
-    p.add_argument("--eval-episodes", type=int)
-    p.add_argument("--tensorboard", action="store_true", default=None)
-    p.add_argument("--no-progress", action="store_true")
+    from pvp_hitl.config import RunConfig
+    from pvp_hitl.learners.variants import ALGOS
+    from pvp_hitl.tasks import task_ids
+
+    d = RunConfig()
+    p = argparse.ArgumentParser(
+        prog="pvp-hitl train",
+        description="Train a learner with a human in the loop into a run directory (config.toml, steps.csv, "
+                    "eval.csv, summary.json, checkpoint.pt, weights.pt). Flags override --config, which overrides "
+                    "the defaults of pvp_hitl/config.py (the paper's appendix).")
+    p.add_argument("--task", help=f"task id ({', '.join(task_ids())}, a registered one, or module:Class)",
+                   default=None, metavar="ID")
+    p.add_argument("--algo", choices=list(ALGOS), default=None, help=f"algorithm (default {d.algo})")
+    p.add_argument("--steps", type=int, help=f"environment steps in all (default {d.steps}); with --resume: "
+                                             "extend the run to this many steps")
+    p.add_argument("--seed", type=int, help=f"seed of everything (default {d.seed})")
+    p.add_argument("--out", help="the run directory (new or empty)")
+    p.add_argument("--config", help="a TOML file with a RunConfig (the layout of a run's config.toml)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="any config key, e.g. --set learner.lr=3e-4 --set human.delay=2 (TOML values)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
+    p.add_argument("--human", choices=["simulated", "keyboard", "gamepad"], help="who shares control "
+                                                                                  f"(default {d.human.kind})")
+    p.add_argument("--epsilon", type=float, help="simulated human's error rate ε in [0, 1] (default 0)")
+    p.add_argument("--kappa", type=float, help="simulated human's miss rate κ in [0, 1] (default 0)")
+    p.add_argument("--delay", type=int, help="simulated human's reaction delay in steps (default 0)")
+    p.add_argument("--release-after", type=int, help="acceptable novice steps before the human releases "
+                                                     "(default 1)")
+    p.add_argument("--profile", choices=list(PROFILE_NAMES), help="device profile of a simulated human "
+                                                                  "(continuous tasks)")
+    p.add_argument("--eval-every", type=int, help=f"evaluate every N steps, 0 = only at the end "
+                                                  f"(default {d.eval.every})")
+    p.add_argument("--eval-episodes", type=int, help=f"test episodes per evaluation (default {d.eval.episodes})")
+    p.add_argument("--tensorboard", action="store_true", default=None, help="also write TensorBoard logs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
+def _toml_value(text: str):
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word: a string
+
+
 def config_from_args(args: argparse.Namespace):
-    """The RunConfig of ``--config`` (or the defaults) with the flags given on the command line."""
+    """The RunConfig of ``--config`` (or the defaults) with the flags and ``--set`` values given."""
     from pvp_hitl.config import RunConfig, set_key
 
     data = RunConfig.load(args.config).to_dict() if args.config else RunConfig().to_dict()
-    flags = [("task", "task"), ("algo", "algo"), ("steps", "steps"), ("seed", "seed"), ("human", "human.kind"),
-             *_HUMAN_FLAGS, ("eval_every", "eval.every"), ("eval_episodes", "eval.episodes"),
-             ("tensorboard", "run.tensorboard")]
-    for key, dotted in flags:
+    for key, dotted in _CONFIG_FLAGS:
         value = getattr(args, key)
         if value is not None:
             set_key(data, dotted, value)
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set takes KEY=VALUE, got {item!r}")
+        set_key(data, key.strip(), _toml_value(value.strip()))
     if args.no_progress:
         set_key(data, "run.progress", False)
     return RunConfig.from_dict(data)
@@ -90,7 +123,13 @@ def _train(argv: list[str]) -> int:
     args = p.parse_args(argv)
     try:
         if args.resume:
-            summary = resume(args.resume)
+            changing = [f"--{k.replace('_', '-')}" for k, _ in _CONFIG_FLAGS if k != "steps" and getattr(args, k)
+                        is not None] + (["--config"] if args.config else []) + (["--set"] if args.set else []) + \
+                       (["--out"] if args.out else [])
+            if changing:
+                raise ValueError(f"--resume continues a run with its own config.toml; {', '.join(changing)} would "
+                                 "change it (only --steps, to extend the run, and --no-progress are accepted)")
+            summary = resume(args.resume, steps=args.steps)
         else:
             if not args.out:
                 p.error("--out DIR is required (or --resume DIR)")
@@ -104,6 +143,32 @@ def _train(argv: list[str]) -> int:
         print(f"pvp-hitl train: error: {what}: {err.strerror or err} ({err.filename or '?'})", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))
+    return 0
+
+
+# -- eval -------------------------------------------------------------------------------------------
+def _eval(argv: list[str]) -> int:
+    """Evaluate a saved policy: metrics on test or validation seeds, optionally with a human and a video."""
+    from pvp_hitl.run.eval_cli import evaluate_run
+
+    p = argparse.ArgumentParser(prog="pvp-hitl eval", description=_eval.__doc__,
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("run", help="a run directory")
+    p.add_argument("--which", choices=["final", "best"], default="final", help="weights.pt or best.pt")
+    p.add_argument("--episodes", type=int, default=20, help="episodes to play")
+    p.add_argument("--seeds", choices=["test", "val"], default="test", help="the task's seed split")
+    p.add_argument("--human", choices=["none", "simulated", "keyboard", "gamepad"], default="none",
+                   help="who shares control while evaluating (none: the novice alone)")
+    p.add_argument("--video", metavar="OUT.mp4", help="also write an MP4 of the episodes, takeovers marked "
+                                                      "(needs the video extra: imageio[ffmpeg])")
+    args = p.parse_args(argv)
+    try:
+        result = evaluate_run(args.run, which=args.which, episodes=args.episodes, seeds=args.seeds,
+                              human=args.human, video=args.video)
+    except (ValueError, RuntimeError) as err:
+        print(f"pvp-hitl eval: error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(result, indent=2))
     return 0
 
 
@@ -167,6 +232,7 @@ def _bound(argv: list[str]) -> int:
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "rollout": (_rollout, "roll out a fixed novice with a simulated human"),
     "train": (_train, "train a learner with a human in the loop"),
+    "eval": (_eval, "evaluate a saved policy (metrics, optionally with a human and a video)"),
     "bound": (_bound, "check the intent-violation bound on run directories"),
     "sweep": (_sweep, "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
     "report": (_report, "aggregate a sweep over seeds: report.csv, report.md, plots"),
@@ -175,8 +241,14 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--version":
+        from pvp_hitl import __version__
+
+        print(f"pvp-hitl {__version__}")
+        return 0
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: pvp-hitl COMMAND [ARGS]\n\ncommands:")
+        print("usage: pvp-hitl [--version] COMMAND [ARGS]   (pvp-hitl COMMAND --help for a command's flags)"
+              "\n\ncommands:")
         for name, (_, help_text) in COMMANDS.items():
             print(f"  {name:10s} {help_text}")
         return 0 if argv else 2

@@ -13,7 +13,7 @@ from typing import Any
 from human_models.params import HumanParams
 from pvp_hitl.config import EvalConfig, HumanConfig, LearnerConfig, RunConfig, RunOptions, check_types
 from pvp_hitl.learners.variants import variant
-from pvp_hitl.tasks import task_class, task_ids
+from pvp_hitl.tasks import task_class
 
 HUMAN_KINDS = ("simulated", "keyboard", "gamepad")
 MAX_SEED = 2**63 - 1
@@ -77,9 +77,10 @@ def check_values(cfg: Any) -> RunConfig:
 def validate_config(cfg: Any) -> RunConfig:
     """Check ``cfg`` (see the module docstring); returns it unchanged. Errors name the key and the value."""
     check_values(cfg)
-    if cfg.task not in task_ids():
-        raise ValueError(f"config key task: unknown task {cfg.task!r}; known tasks: {', '.join(task_ids())}")
-    discrete = task_class(cfg.task).discrete
+    try:
+        discrete = task_class(cfg.task).discrete
+    except ValueError as err:
+        raise ValueError(f"config key task: {err}") from None
     try:
         v = variant(cfg.algo, discrete)
     except ValueError as err:

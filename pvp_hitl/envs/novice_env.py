@@ -19,6 +19,7 @@ import numpy as np
 from human_models import Human
 from pvp_hitl.envs.humans import HumanSpec, NoHuman, as_human, resolve_human
 from pvp_hitl.envs.shared_control import SharedControl
+from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, task_render_mode
 from pvp_hitl.tasks import Task, make_task
 
 
@@ -32,9 +33,9 @@ class NoviceEnv(gym.Env):
             test seeds in order.
     """
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata = {"render_modes": ["human", "rgb_array"]}
 
-    def __init__(self, task: Task, human: Human, *, seeds: str = "train") -> None:
+    def __init__(self, task: Task, human: Human, *, seeds: str = "train", render_mode: str | None = None) -> None:
         if seeds not in ("train", "test"):
             raise ValueError(f"seeds must be 'train' or 'test', got {seeds!r}")
         self.task = task
@@ -42,7 +43,8 @@ class NoviceEnv(gym.Env):
         self.core = SharedControl(task)
         self.observation_space = task.observation_space
         self.action_space = task.action_space
-        self.render_mode = task.render_mode
+        self.render_mode = check_render_mode(render_mode) or task.render_mode
+        self._window = FrameWindow(f"pvp-hitl: {task.id}") if self.render_mode == "human" else None
         self._seed_set = task.train_seeds if seeds == "train" else task.test_seeds
         self._sequential = seeds == "test"
         self._rng = np.random.default_rng()
@@ -97,10 +99,16 @@ class NoviceEnv(gym.Env):
         return self.core.state
 
     def render(self) -> np.ndarray | None:
-        return self.task.render()
+        frame = self.task.render()
+        if self._window is None:
+            return frame
+        self._window.show(frame)
+        return None
 
     def close(self) -> None:
         self.human.close()  # a device window goes first: the simulator may quit pygame
+        if self._window is not None:
+            self._window.close()
         self.task.close()
 
 
@@ -118,8 +126,9 @@ def make_novice_env(
     ``seed`` seeds the simulated human made from a mapping or a name; pass it to ``reset`` as well
     to fix the episode layouts.
     """
-    task_obj = make_task(task, render_mode=render_mode, **task_kwargs) if isinstance(task, str) else task
-    return NoviceEnv(task_obj, resolve_human(human, task_obj, seed=seed), seeds=seeds)
+    task_obj = make_task(task, render_mode=task_render_mode(render_mode), **task_kwargs) if isinstance(task, str) \
+        else task
+    return NoviceEnv(task_obj, resolve_human(human, task_obj, seed=seed), seeds=seeds, render_mode=render_mode)
 
 
 __all__ = ["NoHuman", "NoviceEnv", "make_novice_env", "resolve_human"]

@@ -19,6 +19,7 @@ import numpy as np
 from pettingzoo import AECEnv
 
 from pvp_hitl.envs.shared_control import SharedControl
+from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, task_render_mode
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.tasks.base import EpisodeOver
 
@@ -32,13 +33,15 @@ class SharedControlEnv(AECEnv):
         task: the task instance the two agents share.
     """
 
-    metadata = {"name": "pvp_hitl_shared_control_v0", "render_modes": ["rgb_array"], "is_parallelizable": False}
+    metadata = {"name": "pvp_hitl_shared_control_v0", "render_modes": ["human", "rgb_array"],
+                "is_parallelizable": False}
 
     def __init__(self, task: Task, render_mode: str | None = None) -> None:
         super().__init__()
         self.task = task
         self.core = SharedControl(task)
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode)
+        self._window = FrameWindow(f"pvp-hitl: {task.id}") if render_mode == "human" else None
         self.possible_agents = [NOVICE, HUMAN]
         self._obs_spaces = {
             NOVICE: task.observation_space,
@@ -105,16 +108,23 @@ class SharedControlEnv(AECEnv):
         self._accumulate_rewards()
 
     def render(self) -> np.ndarray | None:
-        return self.task.render()
+        frame = self.task.render()
+        if self._window is None:
+            return frame
+        self._window.show(frame)
+        return None
 
     def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
         self.task.close()
 
 
 def make_shared_env(task: str, *, seed: int | None = None, render_mode: str | None = None, **task_kwargs: Any):
     """The PettingZoo AEC shared-control environment for ``task`` (a task id), reset with ``seed``
     if one is given."""
-    env = SharedControlEnv(make_task(task, render_mode=render_mode, **task_kwargs), render_mode=render_mode)
+    env = SharedControlEnv(make_task(task, render_mode=task_render_mode(render_mode), **task_kwargs),
+                           render_mode=render_mode)
     if seed is not None:
         env.reset(seed=seed)
     return env

@@ -170,8 +170,14 @@ class ReplayBuffer:
         if size > self.capacity:
             raise ValueError(f"checkpoint buffer holds {size} transitions, more than the capacity {self.capacity}")
         if not ((pos == size < self.capacity) or (size == self.capacity and 0 <= pos < size)):
-            raise ValueError(f"checkpoint buffer (size {size}, position {pos}) comes from a buffer of another "
-                             f"capacity than {self.capacity}")
+            # written by a buffer of another capacity (a run extended to more steps): its oldest transition
+            # sits at ``pos`` (or 0 if it never filled); lay the transitions out oldest first, as a buffer
+            # of this capacity that had received them would
+            if not (0 <= pos <= size):
+                raise ValueError(f"checkpoint buffer position {pos} is outside its {size} transitions")
+            order = (torch.arange(size) + (pos if pos < size else 0)) % max(size, 1)
+            state = {**state, **{k: state[k][order] for k in (*_OBS_FIELDS, *self.data)}}
+            pos = size % self.capacity
         for key in (*_OBS_FIELDS, *self.data):
             expected = self.obs_shape if key in _OBS_FIELDS else tuple(self.data[key].shape[1:])
             if tuple(state[key].shape[1:]) != expected:

@@ -104,8 +104,12 @@ def restore_run_state(state: dict[str, Any], *, where: Path, config: dict[str, A
     missing = RUN_STATE_KEYS - set(state) if isinstance(state, dict) else RUN_STATE_KEYS
     if missing:
         raise CheckpointError(f"checkpoint in {where} is not a run state (missing {', '.join(sorted(missing))})")
-    if json.loads(state["config"]) != config:
+    saved = json.loads(state["config"])
+    if {**saved, "steps": None} != {**config, "steps": None}:  # an extension changes only the step count
         raise ValueError(f"checkpoint in {where} was written by a different configuration")
+    if config["steps"] < json.loads(state["counters"])["step"]:
+        raise ValueError(f"checkpoint in {where} is at step {json.loads(state['counters'])['step']}, "
+                         f"beyond the run's {config['steps']} steps")
     try:
         learner.load_state_dict(state["learner"])
         sampler.load_state_dict(state["buffers"])

@@ -16,6 +16,7 @@ Run directory: ``config.toml`` (resolved), ``steps.csv``, ``eval.csv``, ``summar
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -172,6 +173,7 @@ class Trainer:
         cfg, out, c = self.cfg, self.out, self.counters
         if resume:
             self._resume_files()
+            write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))  # an extension's new step count
         else:
             write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))
         if cfg.run.tensorboard:
@@ -184,7 +186,10 @@ class Trainer:
         start_time, time_before = time.perf_counter(), c["wall_time"]
         last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
         stopped = in_cost = False  # in_cost: the previous step of this episode had cost (crash events are onsets)
+        if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one
+            c["episode"] += 1
         obs, _ = env.reset(seed=cfg.seed) if c["step"] == 0 else env.reset()
+        at_boundary = True
         bar = tqdm(total=cfg.steps, initial=c["step"], unit="step", disable=not cfg.run.progress, dynamic_ncols=True)
         try:
             while c["step"] < cfg.steps:
@@ -218,7 +223,8 @@ class Trainer:
                 if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
                     row = self._evaluate(eval_log)
                     bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
-                if terminated or truncated:
+                at_boundary = terminated or truncated
+                if at_boundary:
                     c["episode"] += 1
                     c["episodes_done"] += 1
                     c["successes"] += rec["success"]
@@ -239,6 +245,7 @@ class Trainer:
         finally:
             bar.close()
             log.close()
+        log_for_checkpoint = log
         if bool(learner.nonfinite):
             eval_log.close()
             raise NonFiniteLoss(f"a loss became NaN or infinite; {_kept(last_ckpt, out)}")
@@ -250,6 +257,9 @@ class Trainer:
         summary = self._summary(c["step"] / max(total, 1e-9), total, stopped)
         weights = {k: v.clone() for k, v in learner.weights().items()}
         replace_atomically(out / "weights.pt", lambda f: torch.save(weights, f))
+        c["wall_time"], c["mid_episode"] = total, not at_boundary
+        self._save_checkpoint(log_for_checkpoint)
+        c.pop("mid_episode")  # the final state: `--resume DIR --steps N` extends from it
         write_json(out / "summary.json", summary)
         if self.tb is not None:
             self.tb.close()
@@ -290,12 +300,26 @@ def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: H
     return Trainer(cfg, out, task=task, human=human).run()
 
 
-def resume(out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:
-    """Continue the run in ``out`` from its last checkpoint."""
+def resume(out: str | Path, *, steps: int | None = None, task: Task | None = None,
+           human: Human | None = None) -> dict[str, Any]:
+    """Continue the run in ``out`` from its last checkpoint; with ``steps``, to that many steps in all.
+
+    Extending a finished run to ``steps`` continues from its final checkpoint: the learner, the
+    buffers, the counters and the random streams are those of the finished run, and its unfinished
+    last episode is abandoned (the next step starts a new episode). So an extended run equals a run
+    made to ``steps`` from the start up to the first run's end, and differs after it: that last
+    episode, the buffers' capacity (``min(buffer_size, steps)``) and DQN's ε schedule (a fraction of
+    ``steps``) are the extended run's own.
+    """
     out = Path(out)
     if not (out / "config.toml").exists():
         raise ValueError(f"{out} holds no run to resume (no config.toml)")
-    return Trainer(RunConfig.load(out / "config.toml"), out, task=task, human=human).run(resume=True)
+    cfg = RunConfig.load(out / "config.toml")
+    if steps is not None and steps != cfg.steps:
+        if steps < cfg.steps:
+            raise ValueError(f"--steps {steps} is below the run's {cfg.steps} steps; a run cannot be shortened")
+        cfg = dataclasses.replace(cfg, steps=steps)
+    return Trainer(cfg, out, task=task, human=human).run(resume=True)
 
 
 __all__ = ["NonFiniteLoss", "TIMING_KEYS", "Trainer", "resume", "train"]

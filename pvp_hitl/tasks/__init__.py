@@ -1,43 +1,103 @@
 """The task registry: ``make_task(task_id)`` builds a :class:`~pvp_hitl.tasks.base.Task`.
 
-Known ids (see each module for its configuration and seeds):
+Built-in ids (see each module for its configuration and seeds):
 
 * ``minigrid-empty``     MiniGrid-Empty-Random-6x6
 * ``minigrid-tworoom``   MiniGrid-MultiRoom-N2-S4
 * ``minigrid-fourroom``  MiniGrid-MultiRoom-N4-S5-v1 (the fixed four-room version)
 * ``highway``            highway-env, continuous steering + acceleration
 * ``metadrive``          MetaDrive safety benchmark (SafeMetaDriveEnv); needs the ``[metadrive]`` extra
+
+Your own tasks (the contract is in ``docs/tasks.md``) join in one of three ways, and are then known
+to ``make_task``, the CLI, sweeps and the gymnasium ids alike:
+
+* :func:`register_task` ``("my-task", MyTask)`` or ``("my-task", "my_package.tasks:MyTask")`` in
+  your code (a sweep's worker processes see it only if the registering module is imported there:
+  prefer the next two for sweeps);
+* an entry point in your package's metadata, group ``pvp_hitl.tasks``:
+  ``my-task = "my_package.tasks:MyTask"``;
+* the path itself as the id: ``make_task("my_package.tasks:MyTask")``.
 """
 
 from __future__ import annotations
 
 import importlib
+from importlib.metadata import entry_points
 from typing import Any
 
 from pvp_hitl.tasks.base import EpisodeOver, Task
 
-# id -> (module, class name); modules are imported on demand so that an optional simulator is only
-# needed by the task that uses it.
-_REGISTRY: dict[str, tuple[str, str]] = {
-    "minigrid-empty": ("pvp_hitl.tasks.minigrid", "EmptyRandom6x6"),
-    "minigrid-tworoom": ("pvp_hitl.tasks.minigrid", "TwoRoom"),
-    "minigrid-fourroom": ("pvp_hitl.tasks.minigrid", "FourRoom"),
-    "highway": ("pvp_hitl.tasks.highway", "Highway"),
-    "metadrive": ("pvp_hitl.tasks.metadrive", "MetaDrive"),
+ENTRY_POINT_GROUP = "pvp_hitl.tasks"
+# id -> "module:Class" (imported on demand, so an optional simulator is only needed by its task) or a class
+_REGISTRY: dict[str, str | type[Task]] = {
+    "minigrid-empty": "pvp_hitl.tasks.minigrid:EmptyRandom6x6",
+    "minigrid-tworoom": "pvp_hitl.tasks.minigrid:TwoRoom",
+    "minigrid-fourroom": "pvp_hitl.tasks.minigrid:FourRoom",
+    "highway": "pvp_hitl.tasks.highway:Highway",
+    "metadrive": "pvp_hitl.tasks.metadrive:MetaDrive",
 }
+_entry_points_loaded = False
+
+
+def register_task(task_id: str, task: str | type[Task], *, overwrite: bool = False) -> None:
+    """Make ``task`` (a :class:`Task` subclass, or ``"module:Class"``) known as ``task_id``."""
+    if not isinstance(task_id, str) or not task_id or ":" in task_id:
+        raise ValueError(f"a task id must be a non-empty string without ':', got {task_id!r}")
+    if isinstance(task, str):
+        if task.count(":") != 1:
+            raise ValueError(f"task {task_id!r}: give a Task subclass or 'module:Class', got {task!r}")
+    elif not (isinstance(task, type) and issubclass(task, Task)):
+        raise ValueError(f"task {task_id!r}: {task!r} is not a subclass of pvp_hitl.tasks.Task")
+    _load_entry_points()
+    if task_id in _REGISTRY and not overwrite and _REGISTRY[task_id] != task:
+        raise ValueError(f"task id {task_id!r} is taken (by {_REGISTRY[task_id]!r}); pass overwrite=True to replace it")
+    _REGISTRY[task_id] = task
+
+
+def _load_entry_points() -> None:
+    global _entry_points_loaded
+    if _entry_points_loaded:
+        return
+    _entry_points_loaded = True
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        _REGISTRY.setdefault(ep.name, ep.value)
 
 
 def task_ids() -> list[str]:
-    """The known task ids."""
+    """The known task ids (built-in, registered and from entry points)."""
+    _load_entry_points()
     return sorted(_REGISTRY)
 
 
+def _import(path: str, task_id: str) -> type[Task]:
+    module, _, name = path.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"task {task_id!r}: cannot import {path!r} ({err})") from err
+    if not (isinstance(cls, type) and issubclass(cls, Task)):
+        raise ValueError(f"task {task_id!r}: {path!r} is not a subclass of pvp_hitl.tasks.Task")
+    return cls
+
+
 def task_class(task_id: str) -> type[Task]:
-    """The class implementing ``task_id``; raises ValueError listing the known ids."""
+    """The class implementing ``task_id`` (or ``"module:Class"``); raises ValueError listing the known ids."""
+    if isinstance(task_id, str) and task_id.count(":") == 1:
+        return _import(task_id, task_id)
+    _load_entry_points()
     if task_id not in _REGISTRY:
         raise ValueError(f"unknown task {task_id!r}; known tasks: {', '.join(task_ids())}")
-    module, name = _REGISTRY[task_id]
-    return getattr(importlib.import_module(module), name)
+    entry = _REGISTRY[task_id]
+    return _import(entry, task_id) if isinstance(entry, str) else entry
+
+
+def is_known(task_id: str) -> bool:
+    """True if :func:`task_class` can resolve ``task_id``."""
+    try:
+        task_class(task_id)
+    except ValueError:
+        return False
+    return True
 
 
 def make_task(task_id: str, *, render_mode: str | None = None, **task_kwargs: Any) -> Task:
@@ -45,4 +105,5 @@ def make_task(task_id: str, *, render_mode: str | None = None, **task_kwargs: An
     return task_class(task_id)(render_mode=render_mode, **task_kwargs)
 
 
-__all__ = ["EpisodeOver", "Task", "make_task", "task_class", "task_ids"]
+__all__ = ["ENTRY_POINT_GROUP", "EpisodeOver", "Task", "is_known", "make_task", "register_task", "task_class",
+           "task_ids"]

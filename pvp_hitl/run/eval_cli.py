@@ -1,0 +1,71 @@
+"""``pvp-hitl eval RUN``: a saved policy's metrics on a seed split, optionally with a human in the loop
+and an MP4 of the episodes with the takeover steps marked (a red frame)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pvp_hitl.envs.humans import resolve_human
+from pvp_hitl.envs.novice_env import NoviceEnv
+from pvp_hitl.run.policy import load_policy
+from pvp_hitl.tasks import make_task
+
+BORDER = 6  # pixels of the takeover frame
+
+
+def mark_takeover(frame: np.ndarray) -> np.ndarray:
+    """``frame`` with a red border (a step the human controlled)."""
+    out = frame.copy()
+    out[:BORDER], out[-BORDER:], out[:, :BORDER], out[:, -BORDER:] = (255, 0, 0), (255, 0, 0), (255, 0, 0), (255, 0, 0)
+    return out
+
+
+def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, seeds: str = "test",
+                 human: str = "none", video: str | None = None) -> dict[str, Any]:
+    """Play ``episodes`` episodes of the run's policy on the ``seeds`` split; returns the mean metrics
+    (success rate, return, cost, route completion, takeover rate) and writes ``video`` if given."""
+    if episodes <= 0:
+        raise ValueError(f"--episodes must be positive, got {episodes}")
+    writer = None
+    if video is not None:
+        try:
+            import imageio.v2 as imageio
+        except ImportError as err:
+            raise RuntimeError("--video needs the video extra: pip install 'pvp-hitl[video]'") from err
+    policy = load_policy(run, which)
+    task = make_task(policy.config.task, render_mode="rgb_array" if video or human in ("keyboard", "gamepad")
+                     else None)
+    env = NoviceEnv(task, resolve_human(human, task, seed=policy.config.seed), seeds=seeds)
+    if video is not None:
+        writer = imageio.get_writer(video, fps=10, macro_block_size=1)
+    totals = {"success_rate": 0.0, "episodic_return": 0.0, "episodic_cost": 0.0, "route_completion": 0.0}
+    steps = takeovers = 0
+    try:
+        for _ in range(episodes):
+            obs, _ = env.reset()
+            while True:
+                obs, _, terminated, truncated, info = env.step(policy.predict(obs))
+                steps += 1
+                takeovers += info["intervene"]
+                totals["episodic_return"] += info["reward"]
+                totals["episodic_cost"] += info["cost"]
+                if writer is not None:
+                    frame = task.render()
+                    writer.append_data(mark_takeover(frame) if info["intervene"] else frame)
+                if terminated or truncated:
+                    break
+            totals["success_rate"] += float(info["success"])
+            totals["route_completion"] += float(info["route_completion"])
+    finally:
+        if writer is not None:
+            writer.close()
+        env.close()
+    result: dict[str, Any] = {k: v / episodes for k, v in totals.items()}
+    result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=episodes, steps=steps,
+                  takeover_rate=takeovers / max(steps, 1))
+    if video is not None:
+        result["video"] = str(video)
+    return result

@@ -1,0 +1,80 @@
+"""Trained policies from run directories: :func:`load_policy` and ``pvp-hitl eval`` (docs/design.md, "Runs").
+
+A run directory holds ``weights.pt`` (the final policy) and, when the run evaluated on validation
+seeds, ``best.pt`` (the policy selected there). :func:`load_policy` rebuilds the run's learner from
+its ``config.toml``, loads the weights (``weights_only=True``) and returns a :class:`Policy` whose
+``predict(obs)`` is the novice's deterministic action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from pvp_hitl.config import RunConfig
+from pvp_hitl.learners.base import Learner
+from pvp_hitl.learners.registry import build_learner
+from pvp_hitl.learners.variants import resolve_run_config, variant
+from pvp_hitl.tasks import Task, make_task
+
+WEIGHT_FILES = {"final": "weights.pt", "best": "best.pt"}
+
+
+@dataclass
+class Policy:
+    """A trained novice. ``predict(obs)`` is its action (no exploration); ``task`` the task it was trained on."""
+
+    learner: Learner
+    config: RunConfig
+    task: Task
+    source: Path
+
+    def predict(self, obs: Any) -> Any:
+        return self.learner.act(obs, explore=False, step=0)
+
+    def __call__(self, obs: Any) -> Any:
+        return self.predict(obs)
+
+
+def load_weights(learner: Learner, weights: dict[str, torch.Tensor], source: Path) -> None:
+    """Copy ``weights`` (a ``weights.pt``) into the learner's networks; the names must match exactly."""
+    own = learner.weights()  # views of the parameters: copying into them sets the networks
+    if set(own) != set(weights):
+        missing, extra = sorted(set(own) - set(weights)), sorted(set(weights) - set(own))
+        raise ValueError(f"{source} does not hold this learner's weights (missing {missing[:3]}, "
+                         f"unexpected {extra[:3]})")
+    with torch.no_grad():
+        for name, tensor in own.items():
+            if tensor.shape != weights[name].shape:
+                raise ValueError(f"{source}: {name} has shape {tuple(weights[name].shape)}, the learner "
+                                 f"{tuple(tensor.shape)}")
+            tensor.copy_(weights[name])
+
+
+def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None = None) -> Policy:
+    """The policy of the run in ``run_dir``: ``which="final"`` (``weights.pt``) or ``"best"`` (``best.pt``)."""
+    run_dir = Path(run_dir)
+    if which not in WEIGHT_FILES:
+        raise ValueError(f"which must be 'final' or 'best', got {which!r}")
+    path = run_dir / WEIGHT_FILES[which]
+    if not (run_dir / "config.toml").exists():
+        raise ValueError(f"{run_dir} holds no run (no config.toml)")
+    if not path.exists():
+        hint = " (best.pt is written by runs that evaluate on validation seeds)" if which == "best" else \
+            " (written when the run finishes)"
+        raise ValueError(f"{run_dir} has no {path.name}{hint}")
+    cfg = RunConfig.load(run_dir / "config.toml")
+    task = task or make_task(cfg.task)
+    v = variant(cfg.algo, task.discrete)
+    cfg = resolve_run_config(cfg, v)
+    torch.set_num_threads(1)
+    learner = build_learner(cfg, v, task.observation_space, task.action_space)
+    try:
+        weights = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises several types for a corrupt or unsafe file
+        raise ValueError(f"cannot read {path}: {err}") from err
+    load_weights(learner, weights, path)
+    return Policy(learner, cfg, task, path)
