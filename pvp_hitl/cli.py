@@ -172,6 +172,26 @@ def _eval(argv: list[str]) -> int:
     return 0
 
 
+# -- export ---------------------------------------------------------------------------------------
+def _export(argv: list[str]) -> int:
+    """Export a run (trained with run.log_observations = true) as a dataset."""
+    p = argparse.ArgumentParser(prog="pvp-hitl export", description=_export.__doc__)
+    p.add_argument("run", help="a run directory")
+    p.add_argument("--format", choices=["minari"], default="minari", help="the dataset format (default minari)")
+    p.add_argument("--out", required=True, help="the directory the dataset is written under")
+    p.add_argument("--id", help="the dataset id (default pvp_hitl/<task>/<run>-v0)")
+    args = p.parse_args(argv)
+    from pvp_hitl.run.export import export_minari
+
+    try:
+        dataset = export_minari(args.run, args.out, dataset_id=args.id)
+    except (ValueError, RuntimeError) as err:
+        print(f"pvp-hitl export: error: {err}", file=sys.stderr)
+        return 2
+    print(f"{dataset.spec.dataset_id}: {dataset.total_episodes} episodes, {dataset.total_steps} steps in {args.out}")
+    return 0
+
+
 # -- sweep and report -------------------------------------------------------------------------------
 def _sweep(argv: list[str]) -> int:
     from pvp_hitl.sweeps.driver import run
@@ -233,6 +253,7 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "rollout": (_rollout, "roll out a fixed novice with a simulated human"),
     "train": (_train, "train a learner with a human in the loop"),
     "eval": (_eval, "evaluate a saved policy (metrics, optionally with a human and a video)"),
+    "export": (_export, "export a run as a Minari dataset"),
     "bound": (_bound, "check the intent-violation bound on run directories"),
     "sweep": (_sweep, "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
     "report": (_report, "aggregate a sweep over seeds: report.csv, report.md, plots"),

@@ -46,6 +46,7 @@ _RANGES: list[tuple[str, Any, str]] = [
     ("eval.every", lambda v: v >= 0, ">= 0 (0: only at the end)"),
     ("eval.episodes", lambda v: v >= 1, ">= 1"),
     ("run.checkpoint_every", lambda v: v >= 1, ">= 1"),
+    ("run.log_every", lambda v: v >= 1, ">= 1"),
 ]
 
 

@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from human_models import Human, StopRequested, make_demonstrator
 from pvp_hitl.config import RunConfig
-from pvp_hitl.envs.humans import NoHuman, as_human, human_from_config
+from pvp_hitl.envs.humans import DEVICE_KINDS, NoHuman, as_human, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
@@ -44,10 +44,12 @@ from pvp_hitl.run.checkpoint import (
     save_checkpoint,
 )
 from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate, truncate_eval_log
+from pvp_hitl.run.logger import TensorBoardLogger
 from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
 from runlog.atomic import replace_atomically, write_json, write_text
+from runlog.obslog import ObservationLog, truncate_observations
 from runlog.steplog import StepLogWriter, truncate_log, verify_log
 
 TIMING_KEYS = ("steps_per_second", "wall_time")
@@ -73,7 +75,8 @@ class Trainer:
         validate_config(cfg)
         torch.set_num_threads(1)
         self.out = Path(out)
-        self.task = task or make_task(cfg.task)
+        device = cfg.human.kind in DEVICE_KINDS  # a real person must see the task: it renders frames
+        self.task = task or make_task(cfg.task, render_mode="rgb_array" if device else None)
         self.variant = variant(cfg.algo, self.task.discrete)
         self.cfg = cfg = resolve_run_config(cfg, self.variant)
         if not self.variant.human:
@@ -99,6 +102,7 @@ class Trainer:
                          "successes": 0, "episodes_done": 0, "wall_time": 0.0}
         self.evals: list[dict[str, float]] = []
         self.tb = None
+        self.obs_log: ObservationLog | None = None
 
     # -- checkpoints ------------------------------------------------------------------------------
     def _parts(self) -> dict[str, Any]:
@@ -110,6 +114,9 @@ class Trainer:
         log.check_intact()
         state = run_state(**self._parts())
         state["log"] = {"rows": log.rows, "sha256": log.digest()}
+        if self.obs_log is not None:
+            self.obs_log.flush()
+            state["log"]["observations"] = self.obs_log.rows
         save_checkpoint(self.out / "checkpoint.pt", state)
 
     def _resume_files(self) -> None:
@@ -122,6 +129,8 @@ class Trainer:
             restore_run_state(state, where=path, **self._parts())
             log = state.get("log", {})  # checkpoints of earlier versions hold no digest
             verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
+            if self.cfg.run.log_observations:
+                truncate_observations(out, int(log.get("observations", 0)))
         if (out / "steps.csv").exists():
             truncate_log(out / "steps.csv", c["step"])
         truncate_eval_log(out / "eval.csv", c["step"], self.cfg.steps)
@@ -155,8 +164,8 @@ class Trainer:
         self.evals.append(row)
         log.write(row)
         if self.tb is not None:
-            for k in EVAL_KEYS:
-                self.tb.add_scalar(f"eval/{k}", row[k], row["step"])
+            for k in (*EVAL_KEYS, "q_behavior", "q_novice"):
+                self.tb.scalar(f"eval/{k}", row[k], row["step"])
         return row
 
     # -- the loop ---------------------------------------------------------------------------------
@@ -177,8 +186,11 @@ class Trainer:
         else:
             write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))
         if cfg.run.tensorboard:
-            self.tb = _tensorboard(out)
+            self.tb = TensorBoardLogger(out)
         log = StepLogWriter(out / "steps.csv", self.action_dim)
+        if cfg.run.log_observations:
+            space = self.task.observation_space
+            self.obs_log = ObservationLog(out, space.dtype, space.shape)
         eval_log = EvalLog(out / "eval.csv")
         lcfg, learner, sampler, env = cfg.learner, self.learner, self.sampler, self.env
         explore = self.variant.explore
@@ -200,6 +212,10 @@ class Trainer:
                     stopped = True
                     break
                 log.write(rec, step=c["step"], episode=c["episode"])
+                if self.obs_log is not None:
+                    self.obs_log.write(obs)
+                    if terminated or truncated:
+                        self.obs_log.write(next_obs)
                 sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
                             action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
                             done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"])
@@ -215,11 +231,16 @@ class Trainer:
                         batch = sampler.sample(batch_size, generator)
                         if batch is None:
                             break
-                        learner.update(batch)
+                        terms = learner.update(batch)
+                        if self.tb is not None:
+                            self.tb.add_terms(terms)
                         updated = True
                     if updated:
                         learner.end_of_step()
                 bar.update(1)
+                if self.tb is not None and c["step"] % cfg.run.log_every == 0:
+                    self.tb.flush_terms(c["step"])
+                    self.tb.scalar("train/takeover_rate", c["human_steps"] / c["step"], c["step"])
                 if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
                     row = self._evaluate(eval_log)
                     bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
@@ -238,13 +259,15 @@ class Trainer:
                         last_ckpt = c["step"]
                     if c["step"] % 50 == 0 or cfg.eval.every == 0:
                         bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
-                    if self.tb is not None:
-                        self.tb.add_scalar("train/intervention_rate", c["human_steps"] / c["step"], c["step"])
                     obs, _ = env.reset()
             log.check_intact()
+            if self.obs_log is not None and not at_boundary:  # the episode the run's end cut: its last observation
+                self.obs_log.write(obs)
         finally:
             bar.close()
             log.close()
+            if self.obs_log is not None:
+                self.obs_log.close()
         log_for_checkpoint = log
         if bool(learner.nonfinite):
             eval_log.close()
@@ -262,6 +285,8 @@ class Trainer:
         c.pop("mid_episode")  # the final state: `--resume DIR --steps N` extends from it
         write_json(out / "summary.json", summary)
         if self.tb is not None:
+            final = summary["final_eval"] or {}
+            self.tb.hparams(cfg.to_dict(), {"intervention_rate": summary["intervention_rate"], **final})
             self.tb.close()
         return summary
 
@@ -285,14 +310,6 @@ def _kept(last_ckpt: int | None, out: Path) -> str:
     if last_ckpt is None:
         return f"no checkpoint was written yet in {out}"
     return f"the last good checkpoint ({last_ckpt} steps) is kept in {out}"
-
-
-def _tensorboard(out: Path):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError as err:
-        raise RuntimeError("--tensorboard needs the tensorboard extra: pip install 'pvp-hitl[tensorboard]'") from err
-    return SummaryWriter(str(out / "tb"))
 
 
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:

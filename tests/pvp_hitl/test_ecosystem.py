@@ -143,3 +143,31 @@ def test_figures_come_as_png_and_pdf_with_rates_clipped_to_zero_one(run_dir, tmp
     assert ax.low.min() >= 0.0 and ax.high.max() <= 1.0
     _band(ax, np.arange(3.0), np.array([0.0, 0.5, 1.0]), np.array([0.3, 0.3, 0.3]), "C0", rate=False)
     assert ax.low.min() < 0.0
+
+
+def test_a_run_exports_to_minari_and_loads_back(tmp_path, capsys):
+    import minari
+
+    out = tmp_path / "run"
+    train(small(steps=130, run={"log_observations": True, "progress": False, "checkpoint_every": 50}), out)
+    resume(out, steps=170)  # an extension after a cut episode keeps the observation log aligned
+    assert cli(["export", str(out), "--out", str(tmp_path / "datasets")]) == 0
+    assert "episodes" in capsys.readouterr().out
+    import os
+
+    os.environ["MINARI_DATASETS_PATH"] = str(tmp_path / "datasets")
+    try:
+        dataset = minari.load_dataset("pvp_hitl/minigrid-empty/run-v0")
+    finally:
+        os.environ.pop("MINARI_DATASETS_PATH")
+    steps = pd.read_csv(out / "steps.csv")
+    assert dataset.total_steps == len(steps) == 170 and dataset.total_episodes == steps.episode.nunique()
+    episodes = list(dataset.iterate_episodes())
+    first = steps[steps.episode == 0]
+    assert list(episodes[0].actions) == list(first.action_behavior)
+    assert list(episodes[0].infos["action_novice"]) == list(first.action_novice)
+    assert list(episodes[0].infos["intervene"]) == list(first.intervene)
+    obs, _ = pvp_hitl.make_novice_env("minigrid-empty", "none").reset(seed=0)  # the run's first layout
+    assert np.array_equal(episodes[0].observations[0], obs) and len(episodes[0].observations) == len(first) + 1
+    with pytest.raises(SystemExit):
+        cli(["export", str(out)])  # --out is required

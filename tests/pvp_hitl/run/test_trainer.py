@@ -212,7 +212,17 @@ def test_td3_learners_on_highway_are_reward_free_only_for_pvp(tmp_path, algo, re
     assert _same_weights(_weights(tmp_path / "plain"), _weights(tmp_path / "noisy")) == reward_free
 
 
-def test_tensorboard_scalars_are_written_when_asked(tmp_path):
-    train(small(steps=200, run={"tensorboard": True}), tmp_path / "run")
+def test_tensorboard_gets_loss_terms_q_values_takeover_rate_evaluations_and_hparams(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    train(small(steps=200, run={"tensorboard": True, "log_every": 50}), tmp_path / "run")
     events = list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))
     assert events and events[0].stat().st_size > 0
+    acc = EventAccumulator(str(tmp_path / "run" / "tb"))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"loss/td", "loss/pv", "loss/loss", "train/takeover_rate", "eval/success_rate", "eval/q_behavior",
+            "eval/q_novice"} <= tags
+    assert [e.step for e in acc.Scalars("loss/pv")] == [50, 100, 150, 200]
+    hparams = list((tmp_path / "run" / "tb").rglob("events.out.tfevents.*"))
+    assert len(hparams) >= 2  # add_hparams writes the resolved config into its own event file
