@@ -1,42 +1,26 @@
 """Check the intent-violation bound of PVP (appendix D) on a run's log.
 
-The theorem::
+:func:`check` returns a :class:`BoundReport` with, in this order of importance:
 
-    S = E_tau sum_t gamma^t C(s_t, a_t)  <=  (kappa + epsilon * psi) / (1 - gamma)
+* ``tight`` -- **the verdict**: the proof's first line, the discounted per-step violation rate is at
+  most κ + εψ, tested one-sided on the episodes (``holds`` / ``violated`` / ``inconclusive``, with the
+  margin W(κ + εψ) − S and its interval, and, for a violation, whether the misses (κ) or the errors in
+  control (ε) exceed the human's parameters). See :mod:`analysis.verdicts`.
+* ``stated`` -- the theorem as printed, S ≤ (κ + εψ)/(1 − γ), tested the same way, with its slack
+  factor W(1 − γ) and ``vacuous`` (the bound is at least the largest Σ_t γ^t an episode can reach, so
+  no log could fail it).
+* ``effective`` -- the human as measured: the joint miss rate κ̂, the effective miss rate
+  κ_eff = P(I = 0 | C_n = 1) (a delay raises it above κ) and ε_eff = ε̂, the in-control error rate
+  (a device profile raises it above ε: the oracle labels the profiled action, so ε̂ counts it).
+* ``identities`` -- equalities of the estimator algebra, true on any log, with their numeric error:
+  S = W(κ̂ + ε̂ψ) and κ̂ = κ_eff·P_w(C_n = 1); hence the "measured" bound (κ̂ + ε̂ψ)/(1 − γ) and the
+  effective one (κ_eff + ε̂ψ)/(1 − γ) are above S by algebra. They are never reported as passing.
+* ``discounted`` / ``uniform`` -- every estimate with its two-sided interval under the two weightings
+  (:mod:`analysis.estimators`). Under uniform weights the rates are per-step frequencies; the reading
+  S ≤ (κ̂_u + ε̂_u ψ_u)/(1 − γ) (``uniform.bound_measured``) can fail, its gap is reported as a number.
 
-:func:`check` evaluates it under two weightings of the rates (see :mod:`analysis.estimators`):
-
-* ``discounted`` (w_t = gamma^t, t the in-episode index) -- **the weighting the theorem is about**.
-  Here ``S = W (kappa_hat + epsilon_hat psi)`` with ``W = mean_e sum_t gamma^t < 1/(1-gamma)``, so the
-  bound from the measured rates, ``(kappa_hat + epsilon_hat psi)/(1-gamma)``, holds exactly on any log.
-* ``uniform`` (w_t = 1) -- the rates as plain per-step frequencies, i.e. reading "s ~ P_pi_b" as the
-  state-visitation frequency of the log. The block's ``S`` and ``W`` are the uniform ones
-  (``S`` = mean episode sum of C, ``W`` = mean episode length) and the identity
-  ``S_u = W_u (kappa_u + epsilon_u psi_u)`` is again exact -- an equality, nothing to check. The
-  *inequality* the paper's statement makes under this reading is
-  ``S_discounted <= (kappa_u + epsilon_u psi_u)/(1-gamma)``: the left-hand side stays the discounted S
-  of the theorem (field ``lhs``), only the rates change. That one can fail: violations early in long
-  episodes weigh up to 1 in S but only 1/length in a uniform rate.
-
-Bounds in each block, all compared with ``lhs`` (= the discounted S):
-
-* ``bound_measured`` = ``rate / (1-gamma)``, rate = kappa_hat + epsilon_hat psi of the block;
-* ``bound_params``   = ``(kappa + epsilon psi) / (1-gamma)``: the human's own kappa and epsilon
-  (from the config or the arguments), psi measured;
-* ``bound_eff``      = ``(kappa_eff + epsilon psi) / (1-gamma)``: kappa replaced by the effective
-  miss rate P(I=0 | Cn=1), which counts the misses a reaction delay adds. Since
-  kappa_hat = kappa_eff P(Cn=1) <= kappa_eff, this bound holds whenever the human's errors while in
-  control are at most epsilon.
-
-Decision rules:
-
-* ``holds_measured``: point values, ``lhs <= bound_measured`` (relative tolerance 1e-9 for rounding).
-  It is a statement about the log's own empirical distribution, so no interval is involved.
-* ``holds_params`` / ``holds_eff``: ``lhs.low <= bound.high``, both ends of two-sided intervals at
-  level ``confidence``. If the true S is at most the true bound, a failure needs S's lower end above
-  the true S or the bound's upper end below the true bound, each of probability (1-confidence)/2, so
-  a human that satisfies the assumptions fails with probability at most 1 - confidence. ``None``
-  when the bound is unknown (no epsilon/kappa) or no interval exists (fewer than 2 episodes).
+The verdicts use the human's configured κ and ε (or the ones passed in); a real human's must be
+passed. Without them ``tight`` and ``stated`` are None.
 """
 
 from __future__ import annotations
@@ -53,6 +37,7 @@ import pandas as pd
 from analysis.estimators import (
     STATISTICS,
     WEIGHTINGS,
+    EpisodeSums,
     Estimate,
     binomial_intervals,
     bootstrap_ratios,
@@ -70,28 +55,23 @@ from analysis.runs import (
     load_run,
     validate_steps,
 )
+from analysis.verdicts import Verdict, max_episode_weight, tight_and_stated
 
 NOTE = (
-    "The theorem (PVP, appendix D) is about the discounted weighting: S = mean over episodes of "
-    "sum_t gamma^t C(s_t,a_t) <= (kappa + epsilon*psi)/(1-gamma) with the rates weighted by gamma^t "
-    "(t = step index inside the episode). The 'uniform' block weights every step equally; its "
-    "bounds are compared with the same discounted S (field lhs) and may fail."
+    "Verdict = 'tight': per episode D = sum_t gamma^t (C_t - kappa - epsilon*I_t), the proof's first line "
+    "(PVP appendix D); E[D] <= 0 tested one-sided on the episode bootstrap; margin = -mean D = "
+    "W(kappa + epsilon*psi) - S. 'stated' = the theorem's S <= (kappa + epsilon*psi)/(1-gamma), which has "
+    "the slack factor W(1-gamma). 'identities' are algebra (true on any log), shown with their error."
 )
-_REL_TOL = 1e-9
 FEW_EPISODES = 10
-
-
-def _leq(a: float, b: float) -> bool:
-    return a <= b + _REL_TOL * max(abs(a), abs(b)) + 1e-15
 
 
 @dataclass
 class WeightingReport:
-    """The estimates, bounds and verdicts under one weighting (see the module docstring).
+    """The estimates under one weighting; numbers only, no verdict.
 
-    ``S``, ``W`` and the rates use this block's weighting; ``lhs`` is always the discounted S (the
-    theorem's left-hand side) that the three bounds are compared with. ``identity_error`` is the
-    relative error of ``S = W (kappa_hat + epsilon_hat psi)`` (0 up to rounding on a valid log).
+    ``bound_measured`` = (κ̂ + ε̂ψ)/(1 − γ) and ``bound_eff`` = (κ_eff + εψ)/(1 − γ) from this block's
+    rates, ``bound_params`` = (κ + εψ)/(1 − γ); ``lhs`` is always the discounted S (the theorem's left side).
     """
 
     weighting: str
@@ -107,21 +87,16 @@ class WeightingReport:
     bound_measured: Estimate
     bound_params: Estimate
     bound_eff: Estimate
-    holds_measured: bool
-    holds_params: bool | None
-    holds_eff: bool | None
     identity_error: float
+    kappa_identity_error: float
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for name, value in self.__dict__.items():
-            out[name] = value.to_dict() if isinstance(value, Estimate) else json_safe(value)
-        return out
+        return {k: v.to_dict() if isinstance(v, Estimate) else json_safe(v) for k, v in self.__dict__.items()}
 
 
 @dataclass
 class BoundReport:
-    """The result of :func:`check`: one :class:`WeightingReport` per weighting, plus context."""
+    """The result of :func:`check` (see the module docstring)."""
 
     source: str
     gamma: float
@@ -130,9 +105,14 @@ class BoundReport:
     epsilon: float | None
     kappa: float | None
     delay: int | None
+    profile: str | None
     n_episodes: int
     n_steps: int
     dropped_incomplete_episode: bool
+    tight: Verdict | None
+    stated: Verdict | None
+    effective: dict[str, Any]
+    identities: dict[str, Any]
     discounted: WeightingReport
     uniform: WeightingReport
     run: dict[str, Any] = field(default_factory=dict)
@@ -144,11 +124,21 @@ class BoundReport:
             raise KeyError(weighting)
         return getattr(self, weighting)
 
+    @property
+    def verdict(self) -> str | None:
+        """The primary verdict (``tight``), or None without κ and ε."""
+        return None if self.tight is None else self.tight.verdict
+
     def to_dict(self) -> dict[str, Any]:
-        """A strict-JSON-able dict (NaN becomes None)."""
-        out = {k: json_safe(v) for k, v in self.__dict__.items() if k not in WEIGHTINGS}
-        for w in WEIGHTINGS:
-            out[w] = self[w].to_dict()
+        """A strict-JSON-able dict (NaN becomes None) holding every number and both verdicts."""
+        out: dict[str, Any] = {}
+        for k, v in self.__dict__.items():
+            if isinstance(v, WeightingReport | Verdict):
+                out[k] = v.to_dict()
+            elif isinstance(v, dict):
+                out[k] = json_safe({kk: vv.to_dict() if isinstance(vv, Estimate) else vv for kk, vv in v.items()})
+            else:
+                out[k] = json_safe(v)
         return out
 
 
@@ -158,67 +148,48 @@ def _interval_of(samples: np.ndarray | None, value: float, confidence: float) ->
     return percentile_interval(samples, value, confidence)
 
 
-def _scaled(e: Estimate, scale: float, offset: float = 0.0) -> Estimate:
-    return Estimate(offset + e.value * scale, offset + e.low * scale, offset + e.high * scale)
+def _rel_error(a: float, b: float) -> float:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return 0.0 if a == b or not math.isfinite(b) else float("nan")
+    return abs(a - b) / abs(a) if a != 0 else abs(b)
 
 
-def _holds(lhs: Estimate, bound: Estimate) -> bool | None:
-    if not (math.isfinite(lhs.low) and math.isfinite(bound.high)):
-        return None
-    return _leq(lhs.low, bound.high)
-
-
-def _block(weighting: str, gamma: float, point: dict[str, float], boot: dict[str, np.ndarray] | None,
+def _block(weighting: str, sums: EpisodeSums, point: dict[str, float], boot: dict[str, np.ndarray] | None,
            binom: dict[str, Estimate] | None, lhs: Estimate, epsilon: float | None, kappa: float | None,
            confidence: float) -> WeightingReport:
     est = {k: _interval_of(None if boot is None else boot[k], point[k], confidence) for k in STATISTICS}
     if binom:
         est.update(binom)
-    g = 1.0 / (1.0 - gamma)
-    bound_measured = _scaled(est["rate"], g)
+    g = 1.0 / (1.0 - sums.gamma)
     psi = est["psi"]
     bound_params = Estimate.nan()
     bound_eff = Estimate.nan()
     if epsilon is not None and kappa is not None:
         bound_params = Estimate(*((kappa + epsilon * p) * g for p in (psi.value, psi.low, psi.high)))
-    if epsilon is not None:
-        # no novice violation at all means no miss: the kappa_eff term is then 0
+    if epsilon is not None:  # no novice violation means no miss: the kappa_eff term is then 0
         ke = est["kappa_eff"]
-        value = (np.nan_to_num(ke.value) + epsilon * psi.value) * g
-        if binom:
-            bound_eff = Estimate(value, (np.nan_to_num(ke.low) + epsilon * psi.low) * g,
-                                 (np.nan_to_num(ke.high) + epsilon * psi.high) * g)
-        elif boot is not None:
-            samples = (np.nan_to_num(boot["kappa_eff"]) + epsilon * boot["psi"]) * g
-            bound_eff = percentile_interval(samples, value, confidence)
-        else:
-            bound_eff = Estimate(value, np.nan, np.nan)
-    # S = W (kappa_hat + epsilon_hat psi); the epsilon term is 0 when nobody intervened
-    s, w = point["S"], point["W"]
-    r = point["kappa_hat"] + (point["epsilon_hat"] * point["psi"] if point["psi"] > 0 else 0.0)
-    identity_error = abs(s - w * r) / abs(s) if s != 0 else abs(w * r)
+        bound_eff = Estimate(*((np.nan_to_num(k) + epsilon * p) * g
+                               for k, p in ((ke.value, psi.value), (ke.low, psi.low), (ke.high, psi.high))))
+    tot = sums.totals()
+    eps_term = point["epsilon_hat"] * point["psi"] if point["psi"] > 0 else 0.0
+    rho_n = tot["wCn"] / tot["w"] if tot["w"] > 0 else 0.0
+    kappa_eff = point["kappa_eff"] if tot["wCn"] > 0 else 0.0
     return WeightingReport(
-        weighting=weighting,
-        gamma=gamma,
-        **{k: est[k] for k in STATISTICS},
-        lhs=lhs,
-        bound_measured=bound_measured,
-        bound_params=bound_params,
-        bound_eff=bound_eff,
-        holds_measured=_leq(lhs.value, bound_measured.value),
-        holds_params=_holds(lhs, bound_params),
-        holds_eff=_holds(lhs, bound_eff),
-        identity_error=float(identity_error),
+        weighting=weighting, gamma=sums.gamma, **{k: est[k] for k in STATISTICS}, lhs=lhs,
+        bound_measured=Estimate(*(x * g for x in (est["rate"].value, est["rate"].low, est["rate"].high))),
+        bound_params=bound_params, bound_eff=bound_eff,
+        identity_error=_rel_error(point["S"], point["W"] * (point["kappa_hat"] + eps_term)),
+        kappa_identity_error=_rel_error(point["kappa_hat"], kappa_eff * rho_n),
     )
 
 
 def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: float | None,
-             notes: list[str]) -> tuple[pd.DataFrame, str, float, float | None, float | None, Any, dict]:
+             notes: list[str]) -> tuple[pd.DataFrame, str, float, float | None, float | None, Any, Any, dict]:
     """The step log and the parameters, from a run directory / Run or a DataFrame plus arguments."""
     if isinstance(source, pd.DataFrame):
         if gamma is None:
             raise ValueError("gamma is required when checking a DataFrame (no config to read it from)")
-        return source, "<DataFrame>", check_gamma(gamma), epsilon, kappa, None, {}
+        return source, "<DataFrame>", check_gamma(gamma), epsilon, kappa, None, None, {}
     if not isinstance(source, Run | str | os.PathLike):
         raise TypeError(f"check() expects a run directory, a Run or a DataFrame, got {type(source).__name__}")
     run = source if isinstance(source, Run) else load_run(source)
@@ -231,30 +202,31 @@ def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: flo
         kappa = human.get("kappa") if kappa is None else kappa
     elif epsilon is None or kappa is None:
         notes.append(f"human kind is {kind!r}: its epsilon/kappa are unknown unless passed to check()")
-    delay = human.get("delay")
     info = {k: run.config.get(k) for k in ("task", "algo", "seed", "steps") if k in run.config}
     info.update({f"human_{k}": v for k, v in human.items() if not isinstance(v, dict | list)})
-    return run.steps, str(run.path), check_gamma(gamma), epsilon, kappa, delay, info
+    return (run.steps, str(run.path), check_gamma(gamma), epsilon, kappa, human.get("delay"),
+            human.get("profile") or None, info)
 
 
 def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float | None = None,
           epsilon: float | None = None, kappa: float | None = None, confidence: float = 0.99,
           interval: str = "bootstrap", n_resamples: int = 2000, seed: int = 0,
-          incomplete: str = "drop") -> BoundReport:
+          incomplete: str = "drop", delay: int | None = None, profile: str | None = None) -> BoundReport:
     """Check the bound on a run directory (or :class:`~analysis.runs.Run`, or a steps DataFrame).
 
     Args:
         source: a run directory, a loaded Run, or a steps.csv-shaped DataFrame.
         gamma: the discount; default: ``[learner].gamma`` of the config (0.99 if absent). Required for
             a DataFrame. Must lie in (0, 1).
-        epsilon, kappa: the human's parameters for ``bound_params``; default: ``[human]`` of the config
-            when the human is simulated. Without them ``bound_params`` and ``holds_params`` are None.
-        confidence: two-sided level of every interval (see the module docstring for the decision rule).
-        interval: ``"bootstrap"`` (episode bootstrap, default) or ``"binomial"`` for the rates
-            (see :mod:`analysis.estimators`).
+        epsilon, kappa: the human's parameters the verdicts test; default: ``[human]`` of the config
+            when the human is simulated. Without them ``tight`` and ``stated`` are None.
+        confidence: the level of every one-sided test and of each end of every interval.
+        interval: ``"bootstrap"`` (episode bootstrap, default) or ``"binomial"`` for the rates'
+            intervals (see :mod:`analysis.estimators`); the verdicts always use the episode bootstrap.
         n_resamples, seed: the bootstrap's size and seed (reports are reproducible).
         incomplete: ``"drop"`` (default) drops a last episode the run stopped inside of; ``"keep"``
             keeps it as a prefix.
+        delay, profile: the human's, for the report's attribution (default: the config's).
     """
     confidence = check_confidence(confidence)
     if interval not in ("bootstrap", "binomial"):
@@ -262,7 +234,10 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
     if incomplete not in ("drop", "keep"):
         raise ValueError(f"incomplete must be 'drop' or 'keep', got {incomplete!r}")
     notes: list[str] = []
-    steps, name, gamma, epsilon, kappa, delay, info = _resolve(source, gamma, epsilon, kappa, notes)
+    steps, name, gamma, epsilon, kappa, cfg_delay, cfg_profile, info = _resolve(source, gamma, epsilon, kappa,
+                                                                                notes)
+    delay = cfg_delay if delay is None else delay
+    profile = cfg_profile if profile is None else (profile or None)
     epsilon = None if epsilon is None else check_probability(epsilon, "epsilon")
     kappa = None if kappa is None else check_probability(kappa, "kappa")
     steps = validate_steps(steps, source=name)
@@ -279,37 +254,72 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         replicates = bootstrap_ratios([sums[w] for w in WEIGHTINGS], n_resamples=n_resamples, seed=seed)
         boots = dict(zip(WEIGHTINGS, replicates, strict=True))
     else:
-        notes.append("fewer than 2 episodes: no interval, holds_params/holds_eff are None")
+        notes.append("fewer than 2 episodes: no interval, the verdicts are inconclusive")
     if 2 <= n_episodes < FEW_EPISODES:
         notes.append(f"only {n_episodes} episodes: the bootstrap intervals are rough")
     binoms = {w: binomial_intervals(steps, gamma=gamma, weighting=w, confidence=confidence)
               if interval == "binomial" else None for w in WEIGHTINGS}
     d_boot = boots["discounted"]
     lhs = _interval_of(None if d_boot is None else d_boot["S"], points["discounted"]["S"], confidence)
-    blocks = {w: _block(w, gamma, points[w], boots[w], binoms[w], lhs, epsilon, kappa, confidence)
+    blocks = {w: _block(w, sums[w], points[w], boots[w], binoms[w], lhs, epsilon, kappa, confidence)
               for w in WEIGHTINGS}
+    d = blocks["discounted"]
+    tight = stated = None
+    lengths = sums["uniform"].table[:, 0]
+    trunc = steps.groupby("episode", sort=False)["truncated"].max().to_numpy() if "truncated" in steps else None
+    max_weight, horizon = max_episode_weight(lengths, lengths[trunc == 1] if trunc is not None else lengths[:0],
+                                             gamma)
+    if epsilon is not None and kappa is not None:
+        tight, stated = tight_and_stated(sums["discounted"], kappa=kappa, epsilon=epsilon, confidence=confidence,
+                                         n_resamples=n_resamples, seed=seed, max_weight=max_weight,
+                                         delay=delay, profile=profile)
+        stated.extra["horizon"] = horizon
+    effective = {"kappa_hat": d.kappa_hat, "kappa_eff": d.kappa_eff, "epsilon_eff": d.epsilon_hat,
+                 "kappa_eff_above_kappa": None if kappa is None else bool(np.nan_to_num(d.kappa_eff.value) > kappa),
+                 "epsilon_eff_above_epsilon": None if epsilon is None
+                 else bool(np.nan_to_num(d.epsilon_hat.value) > epsilon)}
+    identities = {
+        "S = W (kappa_hat + epsilon_hat psi)": {w: blocks[w].identity_error for w in WEIGHTINGS},
+        "kappa_hat = kappa_eff P_w(Cn = 1)": {w: blocks[w].kappa_identity_error for w in WEIGHTINGS},
+        "measured bound (kappa_hat + epsilon_hat psi)/(1-gamma) - S": d.bound_measured.value - d.S.value,
+        "effective bound (kappa_eff + epsilon_hat psi)/(1-gamma) - S": (
+            (np.nan_to_num(d.kappa_eff.value) + np.nan_to_num(d.epsilon_hat.value) * d.psi.value)
+            / (1.0 - gamma) - d.S.value),
+        "uniform reading (kappa_u + epsilon_u psi_u)/(1-gamma) - S (not an identity, can be < 0)":
+            blocks["uniform"].bound_measured.value - d.S.value,
+    }
     if delay:
-        notes.append(
-            f"delay = {delay} > 0: reaction delay adds misses that kappa does not count; compare "
-            "bound_eff (kappa_eff in place of kappa) with bound_params"
-        )
+        notes.append(f"delay = {delay} > 0: a reaction delay adds misses that kappa does not count "
+                     "(see effective.kappa_eff)")
+    if profile:
+        notes.append(f"profile {profile!r}: the oracle labels the profiled action, so its noise is in epsilon_eff")
     if not math.isfinite(points["discounted"]["epsilon_hat"]):
         notes.append("no step with intervene = 1: epsilon_hat is undefined (its term epsilon_hat*psi is 0)")
     return BoundReport(
         source=name, gamma=gamma, confidence=confidence, interval=interval, epsilon=epsilon, kappa=kappa,
-        delay=delay, n_episodes=n_episodes, n_steps=len(steps), dropped_incomplete_episode=dropped,
+        delay=delay, profile=profile, n_episodes=n_episodes, n_steps=len(steps), dropped_incomplete_episode=dropped,
+        tight=tight, stated=stated, effective=effective, identities=identities,
         discounted=blocks["discounted"], uniform=blocks["uniform"], run=info, notes=notes,
     )
 
 
 def reports_frame(reports: list[BoundReport]) -> pd.DataFrame:
-    """One row per report: context columns and ``{weighting}_{field}[_low|_high]`` for every estimate."""
+    """One row per report: context, ``tight_*`` / ``stated_*`` verdict columns, and
+    ``{weighting}_{field}[_low|_high]`` for every estimate."""
     rows = []
     for rep in reports:
         row: dict[str, Any] = {"source": rep.source, "name": Path(rep.source).name, "gamma": rep.gamma,
                                "epsilon": rep.epsilon, "kappa": rep.kappa, "delay": rep.delay,
                                "n_episodes": rep.n_episodes, "n_steps": rep.n_steps}
         row.update({k: v for k, v in rep.run.items() if k not in row})
+        for name in ("tight", "stated"):
+            v: Verdict | None = getattr(rep, name)
+            row[f"{name}_verdict"] = None if v is None else v.verdict
+            for end in ("value", "low", "high"):
+                key = f"{name}_margin" + ("" if end == "value" else f"_{end}")
+                row[key] = np.nan if v is None else getattr(v.margin, end)
+        row["tight_attributed_to"] = None if rep.tight is None else rep.tight.extra["attributed_to"]
+        row["stated_vacuous"] = None if rep.stated is None else rep.stated.extra["vacuous"]
         for w in WEIGHTINGS:
             for key, value in rep[w].__dict__.items():
                 if isinstance(value, Estimate):

@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from analysis.bound import BoundReport, check
+from analysis.estimators import Estimate
+from analysis.verdicts import VIOLATED, Verdict
 from runlog.atomic import write_json
 
 BOUND_JSON = "bound.json"
@@ -30,28 +32,37 @@ def _fmt(x: float | None, width: int = 8) -> str:
     return f"{x:{width}.4g}"
 
 
-def _verdict(v: bool | None) -> str:
-    return {True: "yes", False: "NO", None: "-"}[v]
+def _v(v: Verdict | None) -> str:
+    return "-" if v is None else v.verdict
+
+
+def _interval(e: Estimate | None) -> str:
+    if e is None:
+        return "-".center(19)
+    return f"[{_fmt(e.low, 8)},{_fmt(e.high, 8)}]"
 
 
 _HEADER = (
     f"{'run':<24} {'eps':>5} {'kap':>5} {'d':>3} {'ep':>5} {'gamma':>6} "
-    f"{'S':>8} {'S_low':>8} {'psi':>8} {'kap_hat':>8} {'eps_hat':>8} {'kap_eff':>8} "
-    f"{'B_meas':>8} {'B_par':>8} {'B_par_hi':>8} {'holds':>5} {'B_eff':>8} {'eff':>4} "
-    f"{'B_unif':>8} {'unif':>4}"
+    f"{'tight':>12} {'margin':>8} {'margin interval':>19} {'attributed':>10} "
+    f"{'stated':>12} {'margin':>8} {'margin interval':>19} {'vacuous':>7} {'W(1-g)':>6} "
+    f"{'kap_hat':>8} {'kap_eff':>8} {'eps_eff':>8} {'id_err':>8}"
 )
 
 
 def _row(name: str, rep: BoundReport) -> str:
-    d, u = rep.discounted, rep.uniform
+    d, t, s = rep.discounted, rep.tight, rep.stated
+    attributed = "-" if t is None or t.extra["attributed_to"] is None else t.extra["attributed_to"]
+    vacuous = "-" if s is None else ("yes" if s.extra["vacuous"] else "no")
+    id_err = max(rep.identities["S = W (kappa_hat + epsilon_hat psi)"].values())
     return (
         f"{name[:24]:<24} {_fmt(rep.epsilon, 5)} {_fmt(rep.kappa, 5)} "
         f"{'-' if rep.delay is None else rep.delay:>3} {rep.n_episodes:>5} {rep.gamma:>6.3g} "
-        f"{_fmt(d.S.value)} {_fmt(d.S.low)} {_fmt(d.psi.value)} {_fmt(d.kappa_hat.value)} "
-        f"{_fmt(d.epsilon_hat.value)} {_fmt(d.kappa_eff.value)} {_fmt(d.bound_measured.value)} "
-        f"{_fmt(d.bound_params.value)} {_fmt(d.bound_params.high)} {_verdict(d.holds_params):>5} "
-        f"{_fmt(d.bound_eff.value)} {_verdict(d.holds_eff):>4} "
-        f"{_fmt(u.bound_measured.value)} {_verdict(u.holds_measured):>4}"
+        f"{_v(t):>12} {_fmt(None if t is None else t.margin.value)} {_interval(None if t is None else t.margin)} "
+        f"{attributed:>10} "
+        f"{_v(s):>12} {_fmt(None if s is None else s.margin.value)} {_interval(None if s is None else s.margin)} "
+        f"{vacuous:>7} {_fmt(d.W.value * (1 - rep.gamma), 6)} "
+        f"{_fmt(d.kappa_hat.value)} {_fmt(d.kappa_eff.value)} {_fmt(d.epsilon_hat.value)} {_fmt(id_err)}"
     )
 
 
@@ -59,26 +70,31 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="pvp-hitl bound",
         description=(
-            "Check PVP's intent-violation bound S <= (kappa + eps*psi)/(1-gamma) on run directories; "
-            "print a table and write DIR/bound.json. Columns: S, S_low = discounted S and its lower "
-            "interval end; B_meas = (kappa_hat + eps_hat*psi)/(1-gamma); B_par = the bound from the "
-            "human's kappa, epsilon (holds: S_low <= B_par_hi); B_eff = the same with the effective "
-            "miss rate; B_unif / unif = the measured bound with uniform-weight rates, and whether S "
-            "stays below it."
+            "Check PVP's intent-violation bound on run directories; print a table and write DIR/bound.json "
+            "(every number and both verdicts). Columns: tight = the verdict, the proof's first line "
+            "E[sum_t gamma^t (C_t - kappa - eps*I_t)] <= 0 per episode, tested one-sided at --confidence on "
+            "the episode bootstrap: holds / violated / inconclusive; margin = W(kappa + eps*psi) - S with its "
+            "pair of one-sided bounds; attributed = kappa (misses), epsilon (errors in control) or joint. "
+            "stated = the theorem's S <= (kappa + eps*psi)/(1-gamma), same test; W(1-g) is its slack factor, "
+            "vacuous = the bound is at least the largest sum_t gamma^t an episode can reach. kap_hat = joint "
+            "miss rate, kap_eff = P(I=0 | Cn=1), eps_eff = in-control error rate (profile noise included); "
+            "id_err = the error of the identity S = W(kap_hat + eps_hat*psi), never a verdict."
         ),
     )
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run directories")
     p.add_argument("--gamma", type=float, default=None, help="discount (default: [learner].gamma)")
     p.add_argument("--epsilon", type=float, default=None, help="human error rate (default: [human].epsilon)")
     p.add_argument("--kappa", type=float, default=None, help="human miss rate (default: [human].kappa)")
-    p.add_argument("--confidence", type=float, default=0.99, help="interval level (default 0.99)")
-    p.add_argument("--interval", choices=("bootstrap", "binomial"), default="bootstrap")
+    p.add_argument("--confidence", type=float, default=0.99,
+                   help="level of each one-sided test and interval end (default 0.99)")
+    p.add_argument("--interval", choices=("bootstrap", "binomial"), default="bootstrap",
+                   help="intervals of the rates (the verdicts always use the episode bootstrap)")
     p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (default 2000)")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     p.add_argument("--keep-incomplete", action="store_true", help="keep a last, incomplete episode")
     p.add_argument("--no-write", action="store_true", help="do not write DIR/bound.json")
     p.add_argument("--strict", action="store_true",
-                   help="exit with status 1 if the discounted params bound fails on some run")
+                   help="exit with status 1 when any run's tight or stated verdict is 'violated'")
     return p
 
 
@@ -87,7 +103,7 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None,
     """``pvp-hitl bound DIR [DIR ...]``; returns the exit status.
 
     0 on success; 1 if some directory could not be checked (its error goes to stderr; the other
-    directories are still checked), or with ``--strict`` if a discounted ``holds_params`` is False;
+    directories are still checked), or with ``--strict`` if any run's verdict is ``violated``;
     2 for bad arguments.
     """
     out = stdout or sys.stdout
@@ -113,7 +129,7 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None,
             print(_HEADER, file=out)
             printed_header = True
         print(_row(Path(d).resolve().name, rep), file=out)
-        if args.strict and rep.discounted.holds_params is False:
+        if args.strict and VIOLATED in (_v(rep.tight), _v(rep.stated)):
             status = status or 1
     return status
 

@@ -1,4 +1,4 @@
-"""The bound: where the uniform weighting fails, what delay does, and the params bound at 99%."""
+"""The bound on hand-made logs: the tight verdict, the stated line, identities, attribution."""
 
 from __future__ import annotations
 
@@ -8,13 +8,9 @@ import math
 import numpy as np
 import pytest
 from analysis_logs import frame_from_arrays, merged_config, simulate_human, write_run
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from analysis.bound import NOTE, check, reports_frame
-
-FIELDS = ("S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_measured", "bound_params",
-          "holds_measured", "holds_params", "gamma")
+from analysis.verdicts import HOLDS, INCONCLUSIVE, VIOLATED, one_sided
 
 
 def early_violation_log(n_episodes=20, length=500):
@@ -25,97 +21,141 @@ def early_violation_log(n_episodes=20, length=500):
     return frame_from_arrays([length] * n_episodes, np.zeros(n), cn, np.zeros(n))
 
 
-def test_uniform_weighting_fails_where_discounted_holds():
-    gamma = 0.99
-    rep = check(early_violation_log(), gamma=gamma)
-    d, u = rep.discounted, rep.uniform
-    assert d.S.value == pytest.approx(1.0)
-    assert u.lhs.value == pytest.approx(1.0)  # both blocks compare the discounted S
-    assert u.kappa_hat.value == pytest.approx(1 / 500)
-    assert u.bound_measured.value == pytest.approx((1 / 500) / (1 - gamma))  # 0.2 < 1
-    assert d.holds_measured is True
-    assert u.holds_measured is False
-    # the uniform identity is still exact: S_u = W_u * rate_u = 500 * 1/500
-    assert u.S.value == pytest.approx(1.0) and u.W.value == pytest.approx(500)
+def test_perfect_human_holds_with_zero_margin():
+    n = 10 * 8
+    df = frame_from_arrays([8] * 10, np.ones(n), np.ones(n), np.zeros(n))
+    rep = check(df, gamma=0.99, epsilon=0.0, kappa=0.0)
+    assert rep.verdict == HOLDS and rep.tight.margin.value == 0.0
+    assert rep.stated.verdict == HOLDS
 
 
-def test_uniform_params_bound_fails_on_early_takeovers():
-    """Takeovers in the first 10 steps of 1000-step episodes; the human errs on half its steps."""
-    length, n_episodes = 1000, 30
-    i = np.tile((np.arange(length) < 10).astype(int), n_episodes)
-    ch = np.tile(((np.arange(length) < 10) & (np.arange(length) % 2 == 0)).astype(int), n_episodes)
-    df = frame_from_arrays([length] * n_episodes, i, i, ch)
-    rep = check(df, gamma=0.99, epsilon=0.6, kappa=0.0)  # the human's true error rate 0.5 <= 0.6
-    assert rep.discounted.holds_params is True
-    assert rep.uniform.holds_params is False
-    assert rep.uniform.psi.value == pytest.approx(0.01)
+def test_tight_margin_is_W_times_kappa_plus_eps_psi_minus_S_and_splits_into_misses_and_errors():
+    df = simulate_human(n_episodes=50, horizon=20, p_violate=0.4, delay=1, kappa=0.2, epsilon=0.3, seed=3)
+    rep = check(df, gamma=0.95, epsilon=0.1, kappa=0.05)
+    d, t = rep.discounted, rep.tight
+    assert t.margin.value == pytest.approx(d.W.value * (0.05 + 0.1 * d.psi.value) - d.S.value)
+    assert t.extra["miss"].margin.value + t.extra["error"].margin.value == pytest.approx(t.margin.value)
+    assert t.extra["miss"].margin.value == pytest.approx(d.W.value * (0.05 - d.kappa_hat.value))
+    assert t.margin.low <= t.margin.value <= t.margin.high
 
 
-def test_delay_breaks_the_nominal_kappa_bound():
+def test_human_missing_far_more_than_its_kappa_is_violated_though_the_stated_bound_holds():
+    """The issue's case: a human missing 90 % checked as kappa = 0.3, short episodes, gamma = 0.99."""
+    df = simulate_human(n_episodes=150, horizon=20, p_violate=0.5, kappa=0.9, epsilon=0.0, seed=0)
+    rep = check(df, gamma=0.99, epsilon=0.0, kappa=0.3)
+    assert rep.stated.verdict == HOLDS  # the stated bound has a slack of W(1 - gamma) < 0.2
+    assert rep.stated.extra["slack_W_1_minus_gamma"].value < 0.2
+    assert rep.verdict == VIOLATED and rep.tight.margin.high < 0
+    assert rep.tight.extra["attributed_to"] == "kappa"
+
+
+def test_stated_bound_is_flagged_vacuous_when_no_episode_could_reach_it():
+    df = simulate_human(n_episodes=40, horizon=20, p_violate=0.5, kappa=0.3, epsilon=0.2, seed=1)
+    rep = check(df, gamma=0.99, epsilon=0.2, kappa=0.3)
+    # 0.3/(1-0.99) = 30 > sum_{t<20} 0.99^t = 18.2
+    assert rep.stated.extra["horizon"] == 20
+    assert rep.stated.extra["max_episode_weight"] == pytest.approx((1 - 0.99**20) / 0.01)
+    assert rep.stated.extra["vacuous"] is True
+    assert check(df, gamma=0.9, epsilon=0.2, kappa=0.3).stated.extra["vacuous"] is False
+
+
+def test_interval_straddling_zero_is_inconclusive():
+    """kappa = 0, eps = 0.5; one-step takeovers erring on every other episode: D_e = +-0.5, mean 0."""
+    n = 40
+    df = frame_from_arrays([1] * n, np.ones(n), np.ones(n), np.arange(n) % 2)
+    rep = check(df, gamma=0.9, epsilon=0.5, kappa=0.0)
+    assert rep.verdict == INCONCLUSIVE
+    assert rep.tight.margin.low < 0 < rep.tight.margin.high and rep.tight.margin.value == 0.0
+    assert rep.tight.extra["attributed_to"] is None
+
+
+def test_one_sided_rule_on_given_resamples():
+    assert one_sided(-1.0, np.linspace(-2, -0.5, 100), 0.99)[0] == VIOLATED
+    assert one_sided(1.0, np.linspace(0.5, 2, 100), 0.99)[0] == HOLDS
+    assert one_sided(0.1, np.linspace(-1, 1, 100), 0.99)[0] == INCONCLUSIVE
+    assert one_sided(0.0, np.zeros(100), 0.99)[0] == HOLDS
+    assert one_sided(-1.0, None, 0.99)[0] == INCONCLUSIVE
+
+
+def test_single_episode_is_inconclusive_without_an_interval():
+    df = frame_from_arrays([10], np.zeros(10), np.ones(10), np.zeros(10))
+    rep = check(df, gamma=0.9, epsilon=0.0, kappa=0.0)
+    assert rep.n_episodes == 1 and rep.verdict == INCONCLUSIVE
+    assert math.isnan(rep.tight.margin.low) and rep.tight.margin.value < 0
+    assert rep.to_dict()["discounted"]["S"]["low"] is None
+
+
+def test_identities_are_reported_with_their_error_never_as_a_verdict():
+    df = simulate_human(n_episodes=30, horizon=25, p_violate=0.4, delay=2, kappa=0.1, epsilon=0.2, seed=2)
+    rep = check(df, gamma=0.99, epsilon=0.2, kappa=0.1)
+    ids = rep.identities
+    for w in ("discounted", "uniform"):
+        assert ids["S = W (kappa_hat + epsilon_hat psi)"][w] < 1e-12
+        assert ids["kappa_hat = kappa_eff P_w(Cn = 1)"][w] < 1e-12
+    assert ids["measured bound (kappa_hat + epsilon_hat psi)/(1-gamma) - S"] >= 0
+    assert ids["effective bound (kappa_eff + epsilon_hat psi)/(1-gamma) - S"] >= 0
+    text = json.dumps(rep.to_dict())
+    assert "holds_measured" not in text and "holds_eff" not in text and "holds_params" not in text
+    assert not any(isinstance(v, bool) for v in json.loads(text)["identities"].values())
+
+
+def test_uniform_reading_of_the_rates_can_fall_below_S():
+    rep = check(early_violation_log(), gamma=0.99, epsilon=0.0, kappa=0.0)
+    assert rep.discounted.S.value == pytest.approx(1.0)
+    assert rep.uniform.kappa_hat.value == pytest.approx(1 / 500)
+    gap = rep.identities["uniform reading (kappa_u + epsilon_u psi_u)/(1-gamma) - S (not an identity, can be < 0)"]
+    assert gap == pytest.approx(0.2 - 1.0)
+    assert rep.identities["measured bound (kappa_hat + epsilon_hat psi)/(1-gamma) - S"] >= 0
+
+
+def test_delay_is_a_violation_of_kappa_with_the_delay_as_likely_cause():
     df = simulate_human(n_episodes=200, horizon=40, p_violate=0.3, delay=3, kappa=0.0, epsilon=0.0, seed=1)
-    rep = check(df, gamma=0.95, epsilon=0.0, kappa=0.0)
-    d = rep.discounted
-    assert d.bound_params.value == 0.0 and d.S.value > 0
-    assert d.holds_params is False
-    assert d.kappa_eff.value > 0
-    assert d.S.value <= d.bound_eff.value
-    assert d.holds_eff is True
+    rep = check(df, gamma=0.95, epsilon=0.0, kappa=0.0, delay=3)
+    assert rep.verdict == VIOLATED
+    assert rep.tight.extra["attributed_to"] == "kappa"
+    assert rep.tight.extra["likely_cause"] == "reaction delay 3"
+    assert rep.effective["kappa_eff"].value > 0 and rep.effective["kappa_eff_above_kappa"] is True
 
 
-def test_no_delay_no_miss_no_error_means_no_violation():
-    """Control for the delay test: with d = 0 the same human catches every violation at once."""
-    df = simulate_human(n_episodes=200, horizon=40, p_violate=0.3, delay=0, kappa=0.0, epsilon=0.0, seed=1)
-    rep = check(df, gamma=0.95, epsilon=0.0, kappa=0.0)
-    assert rep.discounted.S.value == 0.0
-    assert rep.discounted.kappa_eff.value == 0.0
-    assert rep.discounted.holds_params is True
+def test_in_control_errors_above_epsilon_are_attributed_to_epsilon():
+    """Takeovers of every step whose actions violate 40 % of the time, checked as eps = 0.1."""
+    rng = np.random.default_rng(0)
+    n = 60 * 10
+    df = frame_from_arrays([10] * 60, np.ones(n), np.ones(n), (rng.random(n) < 0.4).astype(int))
+    rep = check(df, gamma=0.9, epsilon=0.1, kappa=0.0, profile="keyboard")
+    assert rep.verdict == VIOLATED and rep.tight.extra["attributed_to"] == "epsilon"
+    assert rep.tight.extra["likely_cause"] == "device profile keyboard"
+    assert rep.effective["epsilon_eff"].value == pytest.approx(0.4, abs=0.1)
 
 
-@settings(max_examples=25, deadline=None, derandomize=True)
-@given(delay=st.integers(1, 6), p=st.floats(0.05, 0.6), gamma=st.floats(0.8, 0.99), seed=st.integers(0, 1000))
-def test_delayed_human_effective_miss_bound(delay, p, gamma, seed):
-    df = simulate_human(n_episodes=60, horizon=30, p_violate=p, delay=delay, kappa=0.0, epsilon=0.0,
-                        seed=seed)
-    rep = check(df, gamma=gamma, epsilon=0.0, kappa=0.0, n_resamples=300)
-    d = rep.discounted
-    # the first violation of an episode is always missed (the takeover starts `delay` steps later)
-    assert d.S.value > d.bound_params.value == 0.0
-    assert d.holds_params is False
-    # exact: S = W kappa_hat <= W kappa_eff <= kappa_eff / (1 - gamma)
-    assert d.S.value <= d.bound_eff.value
-    assert d.holds_eff is True
+def test_no_kappa_or_epsilon_means_no_verdict(tmp_path):
+    df = simulate_human(n_episodes=10, horizon=10, p_violate=0.3, seed=0)
+    run = write_run(tmp_path / "kb", df, config=merged_config(human={"kind": "keyboard"}))
+    rep = check(run)
+    assert rep.epsilon is None and rep.tight is None and rep.stated is None and rep.verdict is None
+    assert check(run, epsilon=0.1, kappa=0.1).verdict in (HOLDS, VIOLATED, INCONCLUSIVE)
 
 
-@settings(max_examples=30, deadline=None, derandomize=True)
-@given(kappa=st.floats(0, 0.5), epsilon=st.floats(0, 0.5), p=st.floats(0.05, 0.9), gamma=st.floats(0.8, 0.99),
-       p_end=st.sampled_from([0.0, 0.05, 0.2]), seed=st.integers(0, 10_000))
-def test_params_bound_holds_for_an_undelayed_human(kappa, epsilon, p, gamma, p_end, seed):
-    df = simulate_human(n_episodes=80, horizon=40, p_violate=p, delay=0, kappa=kappa, epsilon=epsilon,
-                        p_end=p_end, seed=seed)
-    rep = check(df, gamma=gamma, epsilon=epsilon, kappa=kappa, n_resamples=400)
-    assert rep.discounted.holds_params is True
-    assert rep.discounted.holds_eff is True
-
-
-def test_report_fields_and_json(tmp_path):
+def test_report_reads_the_config_and_writes_strict_json(tmp_path):
     df = simulate_human(n_episodes=30, horizon=20, p_violate=0.4, delay=2, kappa=0.1, epsilon=0.2, seed=5)
     run = write_run(tmp_path / "run", df, config=merged_config(
-        human={"epsilon": 0.2, "kappa": 0.1, "delay": 2}, learner={"gamma": 0.9}))
+        human={"epsilon": 0.2, "kappa": 0.1, "delay": 2, "profile": ""}, learner={"gamma": 0.9}))
     rep = check(run)
     assert rep.gamma == 0.9 and rep.epsilon == 0.2 and rep.kappa == 0.1 and rep.delay == 2
+    assert rep.profile is None
     assert any("delay" in n for n in rep.notes)
     d = json.loads(json.dumps(rep.to_dict(), allow_nan=False))
-    assert d["note"] == NOTE and "discounted" in d["note"]
+    assert d["note"] == NOTE
+    assert d["tight"]["verdict"] in ("holds", "violated", "inconclusive")
+    assert set(d["tight"]["margin"]) == {"value", "low", "high"}
+    assert {"verdict", "margin", "bound", "slack_W_1_minus_gamma", "vacuous"} <= set(d["stated"])
+    assert {"kappa_hat", "kappa_eff", "epsilon_eff"} <= set(d["effective"])
     for w in ("discounted", "uniform"):
-        for f in FIELDS:
-            assert f in d[w], (w, f)
-        for f in ("S", "psi", "bound_params"):
-            assert set(d[w][f]) == {"value", "low", "high"}
-    # explicit arguments override the config
+        assert {"S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_params"} <= set(d[w])
     assert check(run, gamma=0.5, epsilon=0.0, kappa=0.0).discounted.bound_params.value == 0.0
     frame = reports_frame([rep, check(run, gamma=0.5)])
     assert list(frame["gamma"]) == [0.9, 0.5]
-    assert "discounted_S_low" in frame.columns and "uniform_holds_measured" in frame.columns
+    assert {"tight_verdict", "tight_margin_low", "stated_verdict", "stated_vacuous"} <= set(frame.columns)
 
 
 def test_incomplete_last_episode_is_dropped():
@@ -126,36 +166,13 @@ def test_incomplete_last_episode_is_dropped():
     assert kept.n_episodes == 3 and not kept.dropped_incomplete_episode
 
 
-def test_single_episode_has_no_interval():
-    df = frame_from_arrays([10], np.zeros(10), np.ones(10), np.zeros(10))
-    rep = check(df, gamma=0.9, epsilon=0.0, kappa=1.0)
-    assert rep.n_episodes == 1
-    assert math.isnan(rep.discounted.S.low)
-    assert rep.discounted.holds_params is None
-    assert rep.discounted.holds_measured is True
-    assert rep.to_dict()["discounted"]["S"]["low"] is None
-
-
-def test_non_simulated_human_has_no_params_bound(tmp_path):
-    df = simulate_human(n_episodes=10, horizon=10, p_violate=0.3, seed=0)
-    run = write_run(tmp_path / "kb", df, config=merged_config(human={"kind": "keyboard"}))
-    rep = check(run)
-    assert rep.epsilon is None and rep.discounted.holds_params is None
-    assert math.isnan(rep.discounted.bound_params.value)
-    assert check(run, epsilon=0.1, kappa=0.1).discounted.holds_params is not None
-
-
-def test_params_rule_uses_intervals_where_the_bound_is_tight():
-    """kappa = 0 and episodes much longer than 1/(1-gamma): E[S] is within 1e-5 of the params bound.
-
-    The point estimates then exceed the bound on about half the seeds, by chance alone; the interval
-    rule must pass a correct human on every one of them.
-    """
-    point_fails = 0
-    for seed in range(16):
-        df = simulate_human(n_episodes=60, horizon=80, p_violate=0.5, delay=0, kappa=0.0, epsilon=0.3,
+def test_false_alarm_rate_at_the_boundary_is_at_most_the_stated_level():
+    """kappa = 0 and in-control errors at exactly epsilon: E[D] = 0. Over 300 independent logs, the
+    tight check says 'violated' at c = 0.9 on about 10 % of them (binomial upper 99.9 % end: 17 %)."""
+    alarms = 0
+    for seed in range(300):
+        df = simulate_human(n_episodes=40, horizon=15, p_violate=0.5, delay=0, kappa=0.0, epsilon=0.3,
                             seed=seed)
-        d = check(df, gamma=0.8, epsilon=0.3, kappa=0.0, n_resamples=500).discounted
-        point_fails += d.lhs.value > d.bound_params.value
-        assert d.holds_params is True, seed
-    assert point_fails >= 3
+        alarms += check(df, gamma=0.9, epsilon=0.3, kappa=0.0, confidence=0.9, n_resamples=400).verdict == VIOLATED
+    assert alarms <= 0.17 * 300, alarms
+    assert alarms >= 0.03 * 300, alarms  # and the test is not vacuous: it does fire at the boundary
