@@ -51,7 +51,13 @@ Gamepad (SDL joystick numbering, Xbox layout; every index is a constructor argum
 
 Joystick input is read even when the window is not focused (``SDL_JOYSTICK_ALLOW_BACKGROUND_EVENTS``).
 One device window per process. pygame is imported by this package only; nothing else in the library
-needs it or a display. For headless use (tests) set ``SDL_VIDEODRIVER=dummy`` before the window opens.
+needs it or a display. Without a real display (pygame falls back to its ``dummy`` or ``offscreen``
+driver) a device raises RuntimeError at construction: nobody could answer it. For headless use
+(tests, scripted input) set ``SDL_VIDEODRIVER=dummy`` and pass ``allow_headless=True``.
+
+Signals are not the human: the devices set ``SDL_NO_SIGNAL_HANDLERS=1`` so that SDL does not turn a
+SIGTERM into the QUIT event of a closed window (which raises StopRequested and is recorded as
+``stopped_by_human``); a SIGTERM ends the process as it would without a device.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from human_models.devices.base import APPROVE, PAUSE, Command, DeviceHuman, pygame
+from human_models.devices.base import APPROVE, PAUSE, Command, DeviceHuman, check_display, pygame
 
 # gamepad inputs, as ("button", index) or ("dir", "left" | "right" | "up") -> discrete command
 GAMEPAD_DISCRETE: dict[tuple[str, Any], Command] = {
@@ -32,6 +32,7 @@ class GamepadHuman(DeviceHuman):
         button_map: discrete tasks: ("button", i) / ("dir", "left"|"right"|"up") -> action or "approve".
         joystick: use this joystick object (get_axis / get_button / get_hat / get_num*) instead.
         steering_index: which action component is steering (the other is acceleration).
+        allow_headless: accept pygame's dummy/offscreen driver (tests); otherwise that is an error.
     """
 
     kind = "gamepad"
@@ -39,7 +40,8 @@ class GamepadHuman(DeviceHuman):
     def __init__(self, task: Any = None, *, fps: float | None = 10.0, index: int = 0, steer_axis: int = 0,
                  throttle_axis: int = 1, dead_zone: float = 0.1, takeover_buttons: Sequence[int] = (0, 5),
                  pause_button: int = 7, button_map: Mapping[tuple[str, Any], Command] | None = None,
-                 joystick: Any = None, steering_index: int = 0) -> None:
+                 joystick: Any = None, steering_index: int = 0, allow_headless: bool = False) -> None:
+        check_display(self.kind, allow_headless)  # before looking for a joystick
         if not 0 <= dead_zone < 1:
             raise ValueError(f"dead_zone must be in [0, 1), got {dead_zone!r}")
         if joystick is None:
@@ -58,7 +60,7 @@ class GamepadHuman(DeviceHuman):
         self.pause_button = pause_button
         self.button_map = dict(GAMEPAD_DISCRETE if button_map is None else button_map)
         self._prev: set[tuple[str, Any]] = set()
-        super().__init__(task, fps=fps, steering_index=steering_index)
+        super().__init__(task, fps=fps, steering_index=steering_index, allow_headless=allow_headless)
 
     def _axis(self, i: int) -> float:
         js = self.joystick

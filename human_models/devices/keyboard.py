@@ -28,17 +28,18 @@ class KeyboardHuman(DeviceHuman):
         fps: continuous tasks: steps per second ``act`` paces the loop to; None = no pacing.
         increment: continuous tasks: how far a held key moves its axis per step (ramping).
         steering_index: which action component is steering (the other is acceleration).
+        allow_headless: accept pygame's dummy/offscreen driver (tests); otherwise that is an error.
     """
 
     kind = "keyboard"
 
     def __init__(self, task: Any = None, *, fps: float | None = 10.0, increment: float = 0.25,
-                 steering_index: int = 0) -> None:
+                 steering_index: int = 0, allow_headless: bool = False) -> None:
         if not 0 < increment <= 2:
             raise ValueError(f"increment must be in (0, 2], got {increment!r}")
         self.increment = float(increment)
         self._held: set[int] = set()
-        super().__init__(task, fps=fps, steering_index=steering_index)
+        super().__init__(task, fps=fps, steering_index=steering_index, allow_headless=allow_headless)
 
     def _pause_keys(self) -> frozenset[int]:
         return PAUSE_KEYS if self._discrete else PAUSE_KEYS | {pygame.K_p}

@@ -1,50 +1,130 @@
-"""The bound on logs of the real simulated human (human_models.SimulatedHuman) in MiniGrid.
+"""The bound on logs of the real simulated human (human_models.SimulatedHuman), via rollout_log.
 
-Uses ``pvp_hitl.envs.rollout.rollout_log``, which rolls out a fixed novice with the simulated human and
-returns a steps.csv-shaped DataFrame. With delay 0 the human satisfies the paper's assumptions
-(each violating proposal is missed with probability kappa, each action in control violates with
-probability at most epsilon), so ``S <= (kappa + epsilon psi)/(1-gamma)`` must hold at the 99% level.
+``pvp_hitl.envs.rollout.rollout_log`` rolls out a fixed novice with the simulated human and returns
+a steps.csv-shaped DataFrame. With delay 0 the human satisfies the paper's assumptions: each violating
+proposal is missed with probability κ, so the joint rate E[(1 − I) C(s, a_n)] of Assumption D.2 is at
+most κ (the conditional miss probability bounds the joint rate from above), and each action in
+control violates with probability ε (MiniGrid and highway always have a violating action; highway's
+expert is never flagged without a profile).
+
+False alarms. The tests run the checks at CONFIDENCE = 0.999, so a human that meets its parameters
+is called ``violated`` with probability at most about 0.001 per log; most examples are strictly
+inside the bound (E[(1 − I) C_n] < κ when the novice does not always violate), and only κ = 0 sits
+at the boundary. With derandomized hypothesis the examples are fixed, so the suite is deterministic;
+over the ~30 boundary-or-inside examples here the chance that one of them is a false alarm is ≲ 3 %,
+which is what a new seed or a changed example would risk.
 """
 
 from __future__ import annotations
 
-from hypothesis import given, settings
+import pytest
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+import human_models.simulated as simulated
 from analysis.bound import check
 from analysis.runs import STEP_COLUMNS, validate_steps
+from analysis.verdicts import VIOLATED
 from pvp_hitl.envs.rollout import rollout_log
+from pvp_hitl.tasks import make_task
 
-TASK = "minigrid-empty"
-STEPS = 3000
+CONFIDENCE = 0.999
+RESAMPLES = 2000
+MINIGRID = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
+TASKS = (*MINIGRID, "highway")
+STEPS = {"minigrid-empty": 1500, "minigrid-tworoom": 2000, "minigrid-fourroom": 2500, "highway": 900}
+SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
 
-@settings(max_examples=12, deadline=None, derandomize=True)
-@given(
-    epsilon=st.floats(0.0, 0.5),
-    kappa=st.floats(0.0, 0.5),
-    gamma=st.floats(0.8, 0.99),
-    novice=st.sampled_from(["random", "biased"]),
-    seed=st.integers(0, 2**16),
-)
-def test_params_bound_holds_for_the_simulated_human(epsilon, kappa, gamma, novice, seed):
-    df = rollout_log(TASK, human={"epsilon": epsilon, "kappa": kappa, "delay": 0}, novice=novice,
-                     steps=STEPS, seed=seed)
-    validate_steps(df, required=STEP_COLUMNS, source="rollout_log")
-    rep = check(df, gamma=gamma, epsilon=epsilon, kappa=kappa, confidence=0.99, n_resamples=1000)
-    d = rep.discounted
+def log_of(task_id, human, *, novice="random", seed=0, steps=None):
+    """A rollout log; highway runs 3-second episodes (30 steps) to get enough episodes quickly."""
+    task = make_task("highway", duration=3) if task_id == "highway" else task_id
+    df = rollout_log(task, human=human, novice=novice, steps=steps or STEPS[task_id], seed=seed)
+    return validate_steps(df, required=STEP_COLUMNS, source="rollout_log")
+
+
+def tight(df, gamma, epsilon, kappa, **kw):
+    return check(df, gamma=gamma, epsilon=epsilon, kappa=kappa, confidence=CONFIDENCE, n_resamples=RESAMPLES,
+                 **kw)
+
+
+@settings(max_examples=16, **SETTINGS)
+@given(task=st.sampled_from(TASKS), epsilon=st.floats(0.0, 0.4), kappa=st.floats(0.0, 0.5),
+       release_after=st.integers(1, 4), gamma=st.floats(0.9, 0.999), novice=st.sampled_from(["random", "biased"]),
+       seed=st.integers(0, 2**16))
+def test_tight_check_is_not_violated_at_delay_0(task, epsilon, kappa, release_after, gamma, novice, seed):
+    human = {"epsilon": epsilon, "kappa": kappa, "delay": 0, "release_after": release_after}
+    rep = tight(log_of(task, human, novice=novice, seed=seed), gamma, epsilon, kappa)
+    event(f"{task}: {rep.verdict}")
     assert rep.n_episodes >= 10
-    assert d.holds_measured is True
-    assert d.holds_params is True, (d.lhs, d.bound_params)
-    # with delay 0 a violating proposal goes through only when missed: P(I=0 | Cn=1) is kappa
-    assert d.holds_eff is True
+    assert rep.verdict != VIOLATED, (rep.tight.margin, rep.effective)
+    # with delay 0 a violating proposal goes through only when missed: P(I=0 | Cn=1) estimates kappa
+    assert rep.identities["S = W (kappa_hat + epsilon_hat psi)"]["discounted"] < 1e-9
 
 
-def test_delayed_simulated_human_breaks_the_nominal_bound():
-    """A perfect but slow human (kappa = epsilon = 0, delay 2): the nominal bound is 0, S is not."""
-    df = rollout_log(TASK, human={"epsilon": 0.0, "kappa": 0.0, "delay": 2}, novice="random",
-                     steps=STEPS, seed=1)
-    d = check(df, gamma=0.95, epsilon=0.0, kappa=0.0).discounted
-    assert d.bound_params.value == 0.0 and d.S.value > 0
-    assert d.holds_params is False
-    assert d.kappa_eff.value > 0 and d.holds_eff is True
+@settings(max_examples=10, **SETTINGS)
+@given(task=st.sampled_from(TASKS), delay=st.integers(1, 4), epsilon=st.floats(0.0, 0.3),
+       release_after=st.integers(1, 3), gamma=st.floats(0.9, 0.999), seed=st.integers(0, 2**16))
+def test_delay_at_kappa_0_with_a_violating_novice_is_violated_and_blamed_on_kappa(task, delay, epsilon,
+                                                                                 release_after, gamma, seed):
+    """The triggering step of every takeover is let through: the joint miss rate is above kappa = 0."""
+    human = {"epsilon": epsilon, "kappa": 0.0, "delay": delay, "release_after": release_after}
+    rep = tight(log_of(task, human, seed=seed), gamma, epsilon, 0.0, delay=delay)
+    assert rep.effective["kappa_hat"].value > 0
+    assert rep.verdict == VIOLATED, (rep.tight.margin, rep.effective)
+    assert "kappa" in rep.tight.extra["attributed_to"]
+    assert rep.tight.extra["likely_cause"].startswith("reaction delay")
+
+
+@settings(max_examples=10, **SETTINGS)
+@given(task=st.sampled_from(MINIGRID), delay=st.integers(1, 4), kappa=st.floats(0.05, 0.95),
+       epsilon=st.floats(0.0, 0.3), gamma=st.floats(0.9, 0.999), seed=st.integers(0, 2**16))
+def test_delay_is_violated_whenever_it_pushes_the_joint_miss_rate_above_kappa(task, delay, kappa, epsilon,
+                                                                             gamma, seed):
+    """The joint rate E_w[(1 - I) C_n] is measured on an independent log 4x as long (the reference).
+
+    Where the reference puts it above kappa by 0.1, the check must say violated; where below by 0.1,
+    it must not; in between no assertion (the power of one log is not enough there)."""
+    human = {"epsilon": epsilon, "kappa": kappa, "delay": delay}
+    ref = tight(log_of(task, human, seed=seed + 1, steps=4 * STEPS[task]), gamma, epsilon, kappa)
+    joint = ref.effective["kappa_hat"].value
+    rep = tight(log_of(task, human, seed=seed), gamma, epsilon, kappa)
+    event("above kappa + 0.1" if joint > kappa + 0.1 else "below kappa - 0.1" if joint < kappa - 0.1 else "near")
+    if joint > kappa + 0.1:
+        assert rep.verdict == VIOLATED, (joint, kappa, rep.tight.margin)
+    elif joint < kappa - 0.1:
+        assert rep.verdict != VIOLATED, (joint, kappa, rep.tight.margin)
+
+
+def _doubled(param):
+    """SimulatedHuman.__init__ with kappa or epsilon doubled: the human breaks its stated parameter."""
+    original = simulated.SimulatedHuman.__init__
+
+    def init(self, *args, **kwargs):
+        kwargs[param] = min(1.0, 2 * kwargs.get(param, 0.0))
+        original(self, *args, **kwargs)
+
+    return init
+
+
+@pytest.mark.parametrize("task", MINIGRID)
+@pytest.mark.parametrize("param, value", [("kappa", 0.2), ("epsilon", 0.15)])
+def test_mutation_a_human_missing_or_erring_twice_as_often_is_violated(monkeypatch, task, param, value):
+    """The random novice violates on most steps; the human is patched to miss (or err) at 2x its
+    parameter, and the check, told the stated parameter, must say violated and name it."""
+    human = {"epsilon": 0.05, "kappa": 0.05, "delay": 0, param: value}
+    assert tight(log_of(task, human, seed=7), 0.99, human["epsilon"], human["kappa"]).verdict != VIOLATED
+    monkeypatch.setattr(simulated.SimulatedHuman, "__init__", _doubled(param))
+    rep = tight(log_of(task, human, seed=7), 0.99, human["epsilon"], human["kappa"])
+    assert rep.verdict == VIOLATED, (rep.tight.margin, rep.effective)
+    assert {"kappa": "kappa", "epsilon": "epsilon"}[param] in rep.tight.extra["attributed_to"]
+
+
+def test_keyboard_profile_on_highway_is_an_epsilon_violation_at_epsilon_0():
+    """The profile's quantised, rate-limited action is labelled by the oracle: eps_eff > 0 = eps."""
+    human = {"epsilon": 0.0, "kappa": 0.0, "delay": 0, "profile": "keyboard"}
+    rep = tight(log_of("highway", human, seed=0, steps=1500), 0.99, 0.0, 0.0, profile="keyboard")
+    assert rep.effective["epsilon_eff"].value > 0
+    assert rep.verdict == VIOLATED
+    assert rep.tight.extra["attributed_to"] == "epsilon"
+    assert rep.tight.extra["likely_cause"] == "device profile keyboard"

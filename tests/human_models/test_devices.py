@@ -88,7 +88,7 @@ def devices():
     made = []
 
     def make(cls=KeyboardHuman, task=None, **kwargs):
-        human = cls(**kwargs)
+        human = cls(allow_headless=True, **kwargs)
         made.append(human)
         if task is not None:
             human.bind(task)
@@ -117,7 +117,7 @@ def in_thread(fn: Callable[[], object]) -> tuple[threading.Thread, dict]:
 # -- construction -----------------------------------------------------------------------------------
 def test_devices_follow_the_protocol_and_open_no_window_before_bind():
     pygame.display.quit()
-    human = KeyboardHuman()
+    human = KeyboardHuman(allow_headless=True)
     assert isinstance(human, Human)
     assert not pygame.display.get_init()  # lazy: nothing opened yet
     with pytest.raises(RuntimeError, match="bind"):
@@ -126,7 +126,7 @@ def test_devices_follow_the_protocol_and_open_no_window_before_bind():
 
 
 def test_make_device_human_binds_and_rejects_unknown_kinds(devices):
-    human = make_device_human("keyboard", FakeDiscreteTask(), fps=None)
+    human = make_device_human("keyboard", FakeDiscreteTask(), fps=None, allow_headless=True)
     try:
         assert isinstance(human, KeyboardHuman) and human.task is not None
         assert pygame.display.get_surface() is not None
@@ -146,11 +146,62 @@ def test_unsupported_action_space_is_refused(devices):
 def test_gamepad_without_joystick_raises_at_construction(monkeypatch):
     monkeypatch.setattr(pygame.joystick, "get_count", lambda: 0)
     with pytest.raises(RuntimeError, match="no gamepad/joystick found"):
-        GamepadHuman()
+        GamepadHuman(allow_headless=True)
     with pytest.raises(RuntimeError, match="no gamepad/joystick found"):
-        make_device_human("gamepad", FakeContinuousTask())
+        make_device_human("gamepad", FakeContinuousTask(), allow_headless=True)
     with pytest.raises(RuntimeError, match="no gamepad/joystick found"):
-        pvp_hitl.make_novice_env("minigrid-empty", human="gamepad")
+        pvp_hitl.make_novice_env("minigrid-empty", human={"kind": "gamepad", "allow_headless": True})
+
+
+@pytest.mark.parametrize("make", [
+    lambda: KeyboardHuman(),
+    lambda: KeyboardHuman(FakeDiscreteTask()),
+    lambda: GamepadHuman(joystick=FakeJoystick()),
+    lambda: make_device_human("keyboard", FakeContinuousTask()),
+    lambda: pvp_hitl.make_novice_env("minigrid-empty", human="keyboard"),
+], ids=["keyboard", "keyboard-bound", "gamepad", "by-kind", "novice-env"])
+def test_a_device_without_a_real_display_raises_at_construction(make):
+    """The dummy driver (as pygame's fallback without a display) shows nobody anything: act() would
+    wait forever at 0 steps. Construction refuses unless allow_headless=True."""
+    pygame.display.quit()
+    with pytest.raises(RuntimeError, match="no real display.*allow_headless=True"):
+        make()
+    assert not pygame.display.get_init()  # nothing left open
+
+
+_SIGTERM_SCRIPT = """
+import os, signal, sys, time
+os.environ["SDL_VIDEODRIVER"] = "dummy"
+sys.path.insert(0, sys.argv[1])
+sys.path.insert(0, sys.argv[2])
+from test_devices import FakeDiscreteTask
+from human_models import StopRequested
+from human_models.devices import KeyboardHuman
+human = KeyboardHuman(FakeDiscreteTask(), fps=None, allow_headless=True)
+os.kill(os.getpid(), signal.SIGTERM)
+time.sleep(0.5)
+try:
+    human._handle()
+except StopRequested:
+    print("StopRequested")
+    sys.exit(0)
+print("no stop")
+"""
+
+
+def test_sigterm_is_not_turned_into_the_human_stopping():
+    """SDL's own SIGTERM handler posts QUIT, read as a closed window -> StopRequested -> the trainer
+    records stopped_by_human. With the device, a SIGTERM must end the process as a signal."""
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.run([sys.executable, "-c", _SIGTERM_SCRIPT, str(root), str(Path(__file__).parent)],
+                          capture_output=True, text=True, timeout=60)
+    assert "StopRequested" not in proc.stdout
+    assert proc.returncode == -signal.SIGTERM, (proc.returncode, proc.stdout, proc.stderr[-2000:])
 
 
 # -- discrete (MiniGrid) ----------------------------------------------------------------------------
@@ -350,7 +401,8 @@ def test_minigrid_end_to_end_through_the_novice_env(devices):
 
 
 def test_keyboard_by_name_in_make_novice_env(devices):
-    env = pvp_hitl.make_novice_env("minigrid-empty", human="keyboard", render_mode="rgb_array")
+    env = pvp_hitl.make_novice_env("minigrid-empty", human={"kind": "keyboard", "allow_headless": True},
+                                   render_mode="rgb_array")
     try:
         assert isinstance(env.human, KeyboardHuman)
         env.reset(seed=1)
