@@ -1,13 +1,17 @@
 """The two-agent shared-control environment as a PettingZoo AEC environment.
 
 Each turn ``novice_0`` observes the task observation and proposes ``a_n``; then ``human_0``
-observes ``{"observation": obs, "novice_action": a_n}`` and answers
+observes ``{"observation": obs, "novice_action": a_n, "novice_moved": 1}`` and answers
 ``{"intervene": 0|1, "action": a_h}``; the environment applies ``a_h if intervene else a_n``.
 
 Both agents' rewards are 0 (the method is reward-free). After the human's move, ``infos`` of both
 agents hold the step record of :mod:`pvp_hitl.envs.shared_control` (task reward, cost, success, the
 three actions and the three violation labels). Spaces are declared once and returned as the same
 objects on every call.
+
+Before the novice has moved in a turn, ``novice_action`` holds a placeholder of the action space
+(0 or zeros) that is not a proposal: ``novice_moved`` is then 0. A simulated human playing
+``human_0`` reads the task state (what the expert and the oracle need) from :meth:`state_for`.
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ class SharedControlEnv(AECEnv):
         self.possible_agents = [NOVICE, HUMAN]
         self._obs_spaces = {
             NOVICE: task.observation_space,
-            HUMAN: gym.spaces.Dict({"observation": task.observation_space, "novice_action": task.action_space}),
+            HUMAN: gym.spaces.Dict({"observation": task.observation_space, "novice_action": task.action_space,
+                                    "novice_moved": gym.spaces.Discrete(2)}),
         }
         self._act_spaces = {
             NOVICE: task.action_space,
@@ -50,6 +55,7 @@ class SharedControlEnv(AECEnv):
         }
         self._obs: Any = None
         self._novice_action: Any = None
+        self._novice_moved = 0
         self.agents: list[str] = []
 
     def observation_space(self, agent: str) -> gym.Space:
@@ -65,6 +71,7 @@ class SharedControlEnv(AECEnv):
     def reset(self, seed: int | None = None, options: dict | None = None) -> None:
         self._obs, info = self.core.reset(seed=seed)
         self._novice_action = self._placeholder_action()
+        self._novice_moved = 0
         self.agents = self.possible_agents[:]
         self.rewards = {a: 0.0 for a in self.agents}
         self._cumulative_rewards = {a: 0.0 for a in self.agents}
@@ -76,7 +83,16 @@ class SharedControlEnv(AECEnv):
     def observe(self, agent: str) -> Any:
         if agent == NOVICE:
             return self._obs
-        return {"observation": self._obs, "novice_action": self._novice_action}
+        return {"observation": self._obs, "novice_action": self._novice_action, "novice_moved": self._novice_moved}
+
+    def state_for(self, agent: str = HUMAN) -> Any:
+        """The task's current state snapshot for ``human_0`` (what the expert and the oracle read).
+
+        The novice learns from its observation only, so ``novice_0`` has no state accessor.
+        """
+        if agent != HUMAN:
+            raise ValueError(f"state_for: only {HUMAN!r} reads the task state, got {agent!r}")
+        return self.core.state
 
     def step(self, action: Any) -> None:
         if not self.agents:
@@ -88,6 +104,7 @@ class SharedControlEnv(AECEnv):
         self._cumulative_rewards[agent] = 0.0
         if agent == NOVICE:
             self._novice_action = self.task.check_action(action)
+            self._novice_moved = 1
             self.agent_selection = HUMAN
             return
         if not isinstance(action, dict) or set(action) != {"intervene", "action"}:
@@ -101,6 +118,7 @@ class SharedControlEnv(AECEnv):
             self.rewards[a] = 0.0
         if not done:
             self._novice_action = self._placeholder_action()
+            self._novice_moved = 0
         self.agent_selection = NOVICE
         self._accumulate_rewards()
 

@@ -76,3 +76,37 @@ def test_stepping_after_the_episode_ended_raises():
             env.step({"intervene": 0, "action": 6})
     with pytest.raises(EpisodeOver):
         env.step(0)
+
+
+@pytest.mark.parametrize("task_id", ["minigrid-empty", "highway"])
+def test_human_observation_flags_a_placeholder_before_the_novice_moved(task_id):
+    env = make_shared_env(task_id, seed=0)
+    space = env.observation_space("human_0")
+    before = env.observe("human_0")
+    assert before["novice_moved"] == 0 and space.contains(before)
+    novice = env.action_space("novice_0").sample()
+    env.step(novice)
+    after = env.observe("human_0")
+    assert after["novice_moved"] == 1 and space.contains(after)
+    np.testing.assert_array_equal(after["novice_action"], env.task.check_action(novice))
+    env.step({"intervene": 0, "action": after["novice_action"]})
+    if env.agents:  # the next turn starts again without a proposal
+        assert env.observe("human_0")["novice_moved"] == 0
+    assert env.observation_space("human_0") is space and env.action_space("human_0") is env.action_space("human_0")
+
+
+def test_a_simulated_human_plays_human_0_through_the_public_state_accessor():
+    from human_models import SimulatedHuman
+
+    env = make_shared_env("minigrid-tworoom", seed=1)
+    human = SimulatedHuman(env.task.expert, env.task.oracle, seed=0)
+    human.reset(seed=1)
+    env.step(0)  # turn left: usually not the expert's action
+    obs = env.observe("human_0")
+    state = env.state_for("human_0")
+    assert state is env.core.state
+    decision = human.act(obs["observation"], obs["novice_action"], state)
+    env.step({"intervene": int(decision.intervene), "action": decision.action})
+    assert env.infos["human_0"]["violation_novice"] == decision.violation_novice
+    with pytest.raises(ValueError, match="human_0"):
+        env.state_for("novice_0")
