@@ -6,6 +6,7 @@ pandas DataFrames; never imports torch or :mod:`pvp_hitl`.
 * :mod:`analysis.runs`       -- :func:`load_run` and log validation
 * :mod:`analysis.estimators` -- weighted estimators and their intervals
 * :mod:`analysis.bound`      -- :func:`check` -> :class:`BoundReport`
+* :mod:`analysis.verdicts`   -- the one-sided tests: ``tight`` (the verdict) and ``stated``
 * :mod:`analysis.metrics`    -- :func:`training_metrics` (the paper's Table-1 columns)
 * :mod:`analysis.plots`      -- PNG figures (Agg canvas)
 * :mod:`analysis.cli`        -- :func:`bound_main` (``pvp-hitl bound DIR ...``)

@@ -55,7 +55,7 @@ from analysis.runs import (
     load_run,
     validate_steps,
 )
-from analysis.verdicts import Verdict, max_episode_weight, tight_and_stated
+from analysis.verdicts import Verdict, effective_and_identities, max_episode_weight, tight_and_stated
 
 NOTE = (
     "Verdict = 'tight': per episode D = sum_t gamma^t (C_t - kappa - epsilon*I_t), the proof's first line "
@@ -263,7 +263,6 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
     lhs = _interval_of(None if d_boot is None else d_boot["S"], points["discounted"]["S"], confidence)
     blocks = {w: _block(w, sums[w], points[w], boots[w], binoms[w], lhs, epsilon, kappa, confidence)
               for w in WEIGHTINGS}
-    d = blocks["discounted"]
     tight = stated = None
     lengths = sums["uniform"].table[:, 0]
     trunc = steps.groupby("episode", sort=False)["truncated"].max().to_numpy() if "truncated" in steps else None
@@ -274,20 +273,7 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
                                          n_resamples=n_resamples, seed=seed, max_weight=max_weight,
                                          delay=delay, profile=profile)
         stated.extra["horizon"] = horizon
-    effective = {"kappa_hat": d.kappa_hat, "kappa_eff": d.kappa_eff, "epsilon_eff": d.epsilon_hat,
-                 "kappa_eff_above_kappa": None if kappa is None else bool(np.nan_to_num(d.kappa_eff.value) > kappa),
-                 "epsilon_eff_above_epsilon": None if epsilon is None
-                 else bool(np.nan_to_num(d.epsilon_hat.value) > epsilon)}
-    identities = {
-        "S = W (kappa_hat + epsilon_hat psi)": {w: blocks[w].identity_error for w in WEIGHTINGS},
-        "kappa_hat = kappa_eff P_w(Cn = 1)": {w: blocks[w].kappa_identity_error for w in WEIGHTINGS},
-        "measured bound (kappa_hat + epsilon_hat psi)/(1-gamma) - S": d.bound_measured.value - d.S.value,
-        "effective bound (kappa_eff + epsilon_hat psi)/(1-gamma) - S": (
-            (np.nan_to_num(d.kappa_eff.value) + np.nan_to_num(d.epsilon_hat.value) * d.psi.value)
-            / (1.0 - gamma) - d.S.value),
-        "uniform reading (kappa_u + epsilon_u psi_u)/(1-gamma) - S (not an identity, can be < 0)":
-            blocks["uniform"].bound_measured.value - d.S.value,
-    }
+    effective, identities = effective_and_identities(blocks, gamma, kappa, epsilon)
     if delay:
         notes.append(f"delay = {delay} > 0: a reaction delay adds misses that kappa does not count "
                      "(see effective.kappa_eff)")

@@ -154,3 +154,25 @@ def tight_and_stated(sums: EpisodeSums, *, kappa: float, epsilon: float, confide
         "vacuous": bool(bound_value >= max_weight),
     })
     return tight, stated
+
+
+def effective_and_identities(blocks: dict[str, Any], gamma: float, kappa: float | None,
+                             epsilon: float | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The human's measured rates (``effective``) and the estimator identities with their errors, from
+    the :class:`~analysis.bound.WeightingReport` of each weighting."""
+    d, u = blocks["discounted"], blocks["uniform"]
+    effective = {"kappa_hat": d.kappa_hat, "kappa_eff": d.kappa_eff, "epsilon_eff": d.epsilon_hat,
+                 "kappa_eff_above_kappa": None if kappa is None else bool(np.nan_to_num(d.kappa_eff.value) > kappa),
+                 "epsilon_eff_above_epsilon": None if epsilon is None
+                 else bool(np.nan_to_num(d.epsilon_hat.value) > epsilon)}
+    identities = {
+        "S = W (kappa_hat + epsilon_hat psi)": {w: b.identity_error for w, b in blocks.items()},
+        "kappa_hat = kappa_eff P_w(Cn = 1)": {w: b.kappa_identity_error for w, b in blocks.items()},
+        "measured bound (kappa_hat + epsilon_hat psi)/(1-gamma) - S": d.bound_measured.value - d.S.value,
+        "effective bound (kappa_eff + epsilon_hat psi)/(1-gamma) - S": (
+            (np.nan_to_num(d.kappa_eff.value) + np.nan_to_num(d.epsilon_hat.value) * d.psi.value)
+            / (1.0 - gamma) - d.S.value),
+        "uniform reading (kappa_u + epsilon_u psi_u)/(1-gamma) - S (not an identity, can be < 0)":
+            u.bound_measured.value - d.S.value,
+    }
+    return effective, identities

@@ -87,10 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from analysis.bound import check
 
-        r = check(out).discounted
-        print(f"bound (discounted): S = {r.S.value:.3f} <= (kappa_hat + eps_hat * psi) / (1 - gamma) = "
-              f"{r.bound_measured.value:.3f}: {r.holds_measured}  (psi = {r.psi.value:.3f}, "
-              f"kappa_hat = {r.kappa_hat.value:.4f}, eps_hat = {r.epsilon_hat.value:.4f})")
+        rep = check(out)
+        r = rep.discounted
+        print(f"bound: tight check {rep.verdict} (margin {rep.tight.margin.value:.3f}), S = {r.S.value:.3f}  "
+              f"(psi = {r.psi.value:.3f}, kappa_hat = {r.kappa_hat.value:.4f}, eps_hat = {r.epsilon_hat.value:.4f})")
     except Exception as err:  # noqa: BLE001 - the numbers above stand on their own
         print(f"bound check failed: {err!r}")
     return 0

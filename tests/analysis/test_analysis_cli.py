@@ -9,8 +9,8 @@ from analysis_logs import merged_config, simulate_human, write_run
 
 from analysis.cli import bound_main, write_json_atomic
 
-REQUIRED = ("S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_measured", "bound_params",
-            "holds_measured", "holds_params", "gamma")
+REQUIRED = ("S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_measured", "bound_params", "gamma")
+TOP = ("tight", "stated", "effective", "identities", "discounted", "uniform", "epsilon", "kappa", "delay")
 
 
 def _run(tmp_path, name, **human):
@@ -26,18 +26,21 @@ def test_bound_main_writes_json_with_the_required_keys(tmp_path):
     assert bound_main([str(a), str(b)], stdout=out, stderr=err) == 0, err.getvalue()
     lines = out.getvalue().strip().splitlines()
     assert len(lines) == 3 and lines[0].split()[0] == "run"
+    assert lines[0].split()[6] == "tight" and "stated" in lines[0].split()
     assert lines[1].startswith("run_a") and lines[2].startswith("run_bb")
     for d in (a, b):
         data = json.loads((d / "bound.json").read_text())
-        assert "discounted" in data["note"]
+        assert "tight" in data["note"]
         assert data["gamma"] == 0.95 and data["confidence"] == 0.99
+        assert set(TOP) <= set(data)
         for w in ("discounted", "uniform"):
             assert set(REQUIRED) <= set(data[w])
             assert set(data[w]["S"]) == {"value", "low", "high"}
-            assert isinstance(data[w]["holds_measured"], bool)
         assert sorted(p.name for p in d.iterdir()) == ["bound.json", "config.toml", "steps.csv"]
     data = json.loads((b / "bound.json").read_text())
-    assert data["delay"] == 2 and data["discounted"]["holds_params"] is False  # delay with kappa = 0
+    assert data["delay"] == 2 and data["tight"]["verdict"] == "violated"  # delay with kappa = 0
+    assert data["tight"]["attributed_to"] == "kappa" and " violated " in lines[2]
+    assert json.loads((a / "bound.json").read_text())["tight"]["verdict"] != "violated"
 
 
 def test_bound_main_options_and_errors(tmp_path):
@@ -45,7 +48,9 @@ def test_bound_main_options_and_errors(tmp_path):
     out, err = io.StringIO(), io.StringIO()
     assert bound_main([str(a), "--no-write", "--gamma", "0.9"], stdout=out, stderr=err) == 0
     assert not (a / "bound.json").exists()
-    assert bound_main([str(a), "--no-write", "--strict"], stdout=out, stderr=err) == 1
+    assert bound_main([str(a), "--no-write", "--strict"], stdout=out, stderr=err) == 1  # delay 3 at kappa 0
+    # the same run checked with the kappa_eff it shows is not violated: --strict passes
+    assert bound_main([str(a), "--no-write", "--strict", "--kappa", "0.9"], stdout=out, stderr=err) == 0
     # a missing directory is reported, the others are still checked
     err = io.StringIO()
     assert bound_main([str(tmp_path / "missing"), str(a)], stdout=io.StringIO(), stderr=err) == 1

@@ -12,6 +12,6 @@ def test_bound_sweep_writes_figures_and_shows_delay_breaking_the_nominal_bound(t
     table = pd.read_csv(tmp_path / "bound_sweep.csv")
     assert set(paths) == {tmp_path / "bound_delay.png", tmp_path / "bound_sweep.csv"}
     delayed = table[table.delay == 2]
-    assert not delayed.discounted_holds_params.any()  # κ = 0 nominally, but the delay lets violations through
-    assert delayed.discounted_holds_eff.all()
-    assert table[table.delay == 0].discounted_holds_params.all()
+    assert (delayed.tight_verdict == "violated").all()  # κ = 0 nominally, but the delay lets violations through
+    assert (delayed.tight_attributed_to == "kappa").all()
+    assert (table[table.delay == 0].tight_verdict != "violated").all()
