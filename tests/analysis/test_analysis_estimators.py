@@ -83,7 +83,7 @@ def test_discounted_measured_bound_holds_on_every_log(df, gamma):
     eps_psi = 0.0 if d.psi.value == 0 else d.epsilon_hat.value * d.psi.value
     assert d.S.value <= (d.kappa_hat.value + eps_psi) / (1 - gamma) * (1 + 1e-12)
     assert d.W.value <= 1 / (1 - gamma)
-    assert d.holds_measured is True
+    assert rep.identities["measured bound (kappa_hat + epsilon_hat psi)/(1-gamma) - S"] >= -1e-9
     # the report's own identity check, under both weightings
     assert rep.discounted.identity_error < 1e-9
     assert rep.uniform.identity_error < 1e-9
