@@ -8,12 +8,13 @@ when they are not axes). Per run:
   table): human/total data usage, intervention rate, total safety cost, test return/cost/success/route
   completion (NaN without an evaluation);
 * the bound check of :func:`analysis.bound.check`, discounted block (the weighting the theorem is
-  about): ``S``, ``bound_params`` = (κ + εψ)/(1−γ) with the human's own ε, κ, and ``holds_params``;
+  about): ``S``, ``bound_params`` = (κ + εψ)/(1−γ) with the human's own ε, κ, and the tight verdict
+  ``tight`` (holds / violated / inconclusive, the proof's per-step inequality) with its ``tight_margin``;
   empty for the RL baselines (``td3``, ``dqn``: no human, so no bound to check).
 
 Columns: the configuration keys, ``n_runs`` (done), ``n_failed``, ``seeds``, ``{m}_mean`` and ``{m}_std``
-(ddof = 1, NaN for one seed) of each metric, ``holds_params_rate`` (fraction of runs with a verdict for
-which the bound held) and ``holds_params_n`` (runs with a verdict). Written to ``DIR/report.csv`` and
+(ddof = 1, NaN for one seed) of each metric, ``tight_holds``, ``tight_violated``, ``tight_inconclusive``
+(runs with each verdict) and ``tight_n`` (runs with a verdict). Written to ``DIR/report.csv`` and
 ``DIR/report.md``; ``--plot`` adds ``DIR/plots/``: the bound against each swept human parameter (per
 algo when algo is swept), learning curves and intervention rate.
 """
@@ -34,7 +35,8 @@ from human_models.params import PARAM_NAMES
 from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.index import Index
 
-BOUND_COLUMNS = ("S", "bound_params")
+BOUND_COLUMNS = ("S", "bound_params", "tight_margin")
+VERDICTS = ("holds", "violated", "inconclusive")
 HUMAN_PARAMS = tuple(f"human.{name}" for name in PARAM_NAMES if name != "profile")  # the numeric ones
 
 
@@ -89,10 +91,13 @@ def _bound(run_dir: str, algo: str) -> dict[str, Any]:
     if variant is not None and not variant.human:  # S would be the novice's own violations, the bound 0
         return {"bound_error": f"no human in the loop ({algo}): the bound does not apply"}
     try:
-        disc = check(run_dir).discounted
+        report = check(run_dir)
+        disc = report.discounted
     except ValueError as err:  # e.g. a log without one complete episode: no bound, the rest stands
         return {"bound_error": str(err)}
-    return {"S": disc.S.value, "bound_params": disc.bound_params.value, "holds_params": disc.holds_params}
+    tight = report.tight.verdict if report.tight is not None else None
+    return {"S": disc.S.value, "bound_params": disc.bound_params.value, "tight": tight,
+            "tight_margin": report.tight.margin.value if report.tight is not None else math.nan}
 
 
 def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
@@ -100,7 +105,7 @@ def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
     from analysis.metrics import TABLE_COLUMNS
 
     metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
-    for m in (*metrics, "holds_params"):
+    for m in (*metrics, "tight"):
         if m not in df.columns:
             df[m] = np.nan
     keys = group or ["_all"]
@@ -116,9 +121,10 @@ def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
             col = pd.to_numeric(done[m], errors="coerce")
             row[f"{m}_mean"] = col.mean() if len(col) else math.nan
             row[f"{m}_std"] = col.std(ddof=1) if len(col) > 1 else math.nan
-        verdicts = [v for v in done["holds_params"] if isinstance(v, bool | np.bool_)]
-        row["holds_params_rate"] = float(np.mean(verdicts)) if verdicts else math.nan
-        row["holds_params_n"] = len(verdicts)
+        verdicts = [v for v in done["tight"] if isinstance(v, str)]
+        for name in VERDICTS:
+            row[f"tight_{name}"] = sum(v == name for v in verdicts)
+        row["tight_n"] = len(verdicts)
         out.append(row)
     return pd.DataFrame(out)
 
@@ -134,16 +140,16 @@ def to_markdown(table: pd.DataFrame, group: list[str], broken: pd.DataFrame | No
     from analysis.metrics import TABLE_COLUMNS
 
     metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
-    header = [*group, "runs", "failed", *metrics, "holds_params"]
+    header = [*group, "runs", "failed", *metrics, "tight (holds/violated/inconclusive)"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for _, r in table.iterrows():
-        holds = "–" if not r["holds_params_n"] else f"{r['holds_params_rate'] * r['holds_params_n']:.0f}/" \
-                                                      f"{r['holds_params_n']}"
+        holds = "–" if not r["tight_n"] else "/".join(str(int(r[f"tight_{v}"])) for v in VERDICTS)
         cells = [str(r[k]) for k in group] + [str(r["n_runs"]), str(r["n_failed"])]
         cells += [_cell(r[f"{m}_mean"], r[f"{m}_std"]) for m in metrics] + [holds]
         lines.append("| " + " | ".join(cells) + " |")
     note = ("Mean ± std (ddof = 1) over seeds of the done runs. Metrics: analysis.metrics.training_metrics; "
-            "S, bound_params = (κ + εψ)/(1−γ) and holds_params (runs where it held / runs with a verdict): "
+            "S, bound_params = (κ + εψ)/(1−γ), tight_margin and the tight verdict counts (runs that hold / are "
+            "violated / are inconclusive): "
             "analysis.bound.check, discounted weighting.")
     return "\n".join(["# Sweep report", "", *lines, "", note, "", *_broken_lines(broken)])
 

@@ -159,7 +159,7 @@ def test_report_aggregates_over_seeds(grid):
     assert len(table) == 4 and set(table["n_runs"]) == {2} and set(table["seeds"]) == {"0 1"}
     assert {"human.epsilon", "algo", "task"} <= set(table.columns) and "seed" not in table.columns
     for col in ("intervention_rate_mean", "intervention_rate_std", "test_success_rate_mean", "S_mean",
-                "bound_params_mean", "holds_params_rate"):
+                "bound_params_mean", "tight_holds", "tight_violated"):
         assert col in table.columns
     pvp = table[(table["algo"] == "pvp") & (table["human.epsilon"] == 0.1)].iloc[0]
     from analysis.metrics import training_metrics
@@ -168,7 +168,8 @@ def test_report_aggregates_over_seeds(grid):
              if r.config["algo"] == "pvp" and r.config["human"]["epsilon"] == 0.1]
     assert pvp["intervention_rate_mean"] == pytest.approx(sum(rates) / 2)
     dqn = table[table["algo"] == "dqn"]  # no human: no bound columns (S would be the novice's violations)
-    assert dqn["S_mean"].isna().all() and dqn["holds_params_rate"].isna().all() and pvp["S_mean"] == pvp["S_mean"]
+    assert dqn["S_mean"].isna().all() and (dqn["tight_n"] == 0).all()
+    assert pvp["tight_n"] == 2 and pvp["S_mean"] == pvp["S_mean"]
     per_run, _ = report_mod.run_rows(out)
     assert per_run[per_run["algo"] == "dqn"]["bound_error"].str.contains("no human").all()
     assert pd.read_csv(out / "report.csv").shape[0] == 4
