@@ -59,7 +59,7 @@ def test_without_the_extra_the_task_names_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "metadrive", None)  # import metadrive raises ImportError
     monkeypatch.delitem(sys.modules, "pvp_hitl.tasks.metadrive", raising=False)
     message = r"task 'metadrive' needs the metadrive extra: pip install 'pvp-hitl\[metadrive\]'"
-    with pytest.raises(ImportError, match=message):
+    with pytest.raises(ValueError, match=message):  # task_class's error, naming the extra
         task_class("metadrive")
 
 
