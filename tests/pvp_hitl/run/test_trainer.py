@@ -142,7 +142,7 @@ def test_nan_in_a_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path
 
 @pytest.mark.parametrize(
     "argv, message",
-    [(["--task", "minigrid-empty", "--algo", "sacc", "--out", "X"], "invalid choice: 'sacc' (choose from pvp"),
+    [(["--task", "minigrid-empty", "--algo", "sacc", "--out", "X"], "invalid choice: 'sacc' (choose from 'pvp'"),
      (["--task", "minigrid-empty", "--algo", "td3", "--out", "X"], "needs a continuous action space"),
      (["--task", "minigrid-empty", "--steps", "0", "--out", "X"], "config key steps must be >= 1, got 0"),
      (["--task", "minigrid-mars", "--out", "X"], "unknown task 'minigrid-mars'")],
