@@ -54,16 +54,37 @@ class LearnerConfig:
         stop_td_at_takeover_start: mask the TD loss on takeover-start steps: True / False.
         policy_delay, target_policy_noise, target_noise_clip: TD3's 2, 0.2, 0.5.
         exploration_noise: Gaussian action noise of the TD3 baseline = 0.1.
-        exploration_fraction, exploration_initial_eps, exploration_final_eps: ε-greedy schedule of
-            the DQN baseline, 0.3 / 0 / 0.05 as in the paper's DQN (MiniGrid) table.
+        exploration_schedule: the DQN baseline's ε-greedy schedule, filling the three fields below
+            when they are None: "standard" (the default: ε from 1.0 to 0.05 over the first 10 % of the
+            run, SB3's DQN defaults; the stronger of the two on minigrid-tworoom, bench/learning.py) or
+            "appendix" (appendix F's DQN (MiniGrid) table read literally: 0 to 0.05 over 30 %).
+        exploration_fraction, exploration_initial_eps, exploration_final_eps: the schedule's fraction
+            of the run, initial and final ε (None = from ``exploration_schedule``).
         hidden: MLP hidden sizes (256, 256).
         bc_demo_steps: ``bc`` only: the number of expert demonstration steps (the paper uses 30K);
             None = the run's ``steps``, which is then set to it.
         bc_epochs: ``bc`` only: passes over the demonstrations of the offline training (None = 20);
             ``bc`` resolves ``gradient_steps`` to ⌈bc_epochs · N / batch_size⌉, all taken after the
             last demonstration, and ``learning_starts`` to N.
-        haco_cost: HACO's intervention cost: "unit" (1 at every takeover step) or "cosine"
-            (1 − cos(a_h, a_n) at every takeover step).
+        haco_cost: HACO's intervention cost: "cosine-start" (1 − cos(a_h, a_n) at takeover starts
+            only: Li et al. 2022, the default of ``haco``), "unit" (1 at every takeover step: the
+            PVP repository's rewrite, the default of ``haco-pvp-repo``) or "cosine" (1 − cos at every
+            takeover step).
+        td_loss: ρ of the TD loss: "mse" (the paper's squared error, eq:td-learning; default) or
+            "huber" (δ = 1, SB3's DQN).
+        max_grad_norm: clip the gradient's global norm to this before each optimiser step (SB3's DQN
+            uses 10); None = no clipping (the default: appendix F names none).
+        cost_limit: SAC-Lag's limit d on the expected discounted episode cost, 0 by default: the
+            multiplier λ ≥ 0 grows while Q^C(s, π(s)) > d (``sac-lag`` only).
+        lagrange_lr: SAC-Lag's learning rate of log λ (None = ``lr``).
+        rounds: HG-DAgger / IWR round protocol: number of rounds of human-gated collection after the
+            BC warm start (the paper's 5).
+        round_steps: environment steps per round (the paper's 5,000); the run's ``steps`` is set to
+            ``warmup_steps + rounds · round_steps``.
+        warmup_steps: demonstration steps of the BC warm start before the first round (None = one
+            round's steps).
+        round_epochs: passes over the aggregate data set at the end of the warm start and of each
+            round (None = 20, bc's offline budget).
     """
 
     gamma: float = 0.99
@@ -80,13 +101,22 @@ class LearnerConfig:
     target_policy_noise: float = 0.2
     target_noise_clip: float = 0.5
     exploration_noise: float = 0.1
-    exploration_fraction: float = 0.3
-    exploration_initial_eps: float = 0.0
-    exploration_final_eps: float = 0.05
+    exploration_schedule: str = "standard"
+    exploration_fraction: float | None = None
+    exploration_initial_eps: float | None = None
+    exploration_final_eps: float | None = None
     hidden: list[int] = field(default_factory=lambda: [256, 256])
     bc_demo_steps: int | None = None
     bc_epochs: int | None = None
     haco_cost: str | None = None
+    td_loss: str = "mse"
+    max_grad_norm: float | None = None
+    cost_limit: float = 0.0
+    lagrange_lr: float | None = None
+    rounds: int = 5
+    round_steps: int = 5000
+    warmup_steps: int | None = None
+    round_epochs: int | None = None
 
 
 @dataclass

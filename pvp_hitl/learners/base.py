@@ -71,10 +71,17 @@ class LearnerBase:
         """The learner does not read the replay data directly."""
 
     @staticmethod
-    def _gradient_step(opt: Any, loss: torch.Tensor, inputs: list[torch.Tensor] | None = None) -> None:
-        """``zero_grad``, ``backward`` (into ``inputs`` only, if given) and ``step`` of ``opt``."""
+    def _gradient_step(opt: Any, loss: torch.Tensor, inputs: list[torch.Tensor] | None = None,
+                       max_grad_norm: float | None = None) -> None:
+        """``zero_grad``, ``backward`` (into ``inputs`` only, if given), the gradient's global norm
+        clipped to ``max_grad_norm`` (if given; ``opt`` is a :class:`~pvp_hitl.learners.optim.FlatAdam`
+        whose gradient is one tensor) and ``step`` of ``opt``."""
         opt.zero_grad()
         loss.backward(inputs=inputs)
+        if max_grad_norm is not None:
+            with torch.no_grad():
+                norm = opt.grad.norm()
+                opt.grad.mul_((max_grad_norm / (norm + 1e-6)).clamp(max=1.0))
         opt.step()
 
     def _flag_nonfinite(self, *losses: torch.Tensor) -> None:

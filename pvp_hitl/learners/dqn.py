@@ -4,10 +4,14 @@ Loss for one batch (the terms are :mod:`pvp_hitl.learners.losses`)::
 
     J = J_TD + pv_coefficient · J_PV (or J_CQL),   y = r + γ (1 − done) max_a' Q̂(s', a')
 
-with r = 0 unless the variant uses the task reward and ``m = 1 − takeover_start`` if
-``stop_td_at_takeover_start`` (off by default for DQN). The novice is ``argmax_a Q(s, a)``
-(no ε-greedy for PVP); the DQN baseline explores ε-greedily with a linear schedule. The target
-network moves by polyak averaging once per environment step (τ = 0.005, interval 1).
+with J_TD carrying the factor ½ of every learner here (PV : TD = 1 : 1 as in TD3 and
+eq:pvp-main-loss; losses.py states the convention), ρ the squared error or the Huber loss
+(``td_loss``), r = 0 unless the variant uses the task reward and ``m = 1 − takeover_start`` if
+``stop_td_at_takeover_start`` (off by default for DQN). J_PV drops the −B term where a_h = a_n (the
+overlap mask). The gradient's norm is clipped to ``max_grad_norm`` if set. The novice is
+``argmax_a Q(s, a)`` (no ε-greedy for PVP); the DQN baseline explores ε-greedily with a linear
+schedule (``exploration_schedule``). The target network moves by polyak averaging once per
+environment step (τ = 0.005, interval 1).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import torch
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import MiniGridCNN
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
@@ -81,18 +85,19 @@ class DQNLearner(LearnerBase):
                                    b.reward if v.reward else None)
             q_behavior = q_all.gather(1, b.action[:, None]).squeeze(1)
             mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
-            terms["td"] = td_loss(q_behavior, target, mask)
+            terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
             loss = loss + terms["td"]
         if v.proxy is not None:
             q_human = q_all.gather(1, b.action_human[:, None]).squeeze(1)
             q_novice = q_all.gather(1, b.action_novice[:, None]).squeeze(1)
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b))
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b),
+                                        actions_differ(b.action_human, b.action_novice))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         return loss, terms
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         loss, terms = self.loss(b)
-        self._gradient_step(self.opt, loss)
+        self._gradient_step(self.opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
         self._flag_nonfinite(loss)
         terms["loss"] = loss.detach()

@@ -7,15 +7,22 @@ terms live on the intervened rows) may be given just those rows and still be ave
 
 Per critic Q and batch of N transitions (the tex labels are those of the paper's source)::
 
-    J_TD  = c · (1/N) Σ_i m_i (Q(s_i, a_i) − y_i)²                          eq:td-learning
+    J_TD  = c · (1/N) Σ_i ρ(m_i (Q(s_i, a_i) − y_i))                       eq:td-learning
     y     = r + γ (1 − done) V̂(s')            (r = 0: reward-free PVP)
-    J_PV  = (1/N) Σ_i I_i [(Q(s_i, a_h,i) − B)² + (Q(s_i, a_n,i) + B)²]     equation:proxy-q-labeling
+    J_PV  = (1/N) Σ_i I_i [(Q(s_i, a_h,i) − B)² + d_i (Q(s_i, a_n,i) + B)²]  equation:proxy-q-labeling
     J_CQL = (1/N) Σ_i I_i [Q(s_i, a_n,i) − Q(s_i, a_h,i)]                   §4.2, "Connection to CQL"
     J     = J_PV + J_TD                                                     eq:pvp-main-loss
 
-with m the TD mask (0 at takeover starts when ``stop_td_at_takeover_start``) and c the TD scale
-(½ for TD3 and SAC, as their original implementations). HACO's intervention cost (Li et al., 2022)
-and behaviour cloning's weighted regression are here too.
+with m the TD mask (0 at takeover starts when ``stop_td_at_takeover_start``), ρ the squared error
+(or, as an option, the Huber loss of SB3's DQN) and c = ½ the TD scale of every learner (TD3's and
+SAC's original implementations use ½·MSE; DQN uses it too, so that the PV and TD terms have the
+same weight 1 : 1 in every learner as eq:pvp-main-loss writes them: J_PV is a sum of two squared
+errors against labels, J_TD one squared error, and the ½ of J_TD matches the official PVP code's
+weighting of TD3, whose J_TD carries ½). d_i = 1[a_h,i ≠ a_n,i] is the overlap mask of the official
+PVP code: when the human's action equals the novice's, the −B label of the novice action would
+cancel the +B label of the same action and pull Q(s, a) to 0, so only the +B term is kept (exact
+equality, also for continuous actions: :func:`actions_differ`). HACO's intervention cost (Li et al.,
+2022) and behaviour cloning's weighted regression are here too.
 """
 
 from __future__ import annotations
@@ -31,21 +38,40 @@ def td_target(next_value: torch.Tensor, done: torch.Tensor, gamma: float,
     return target if reward is None else reward + target
 
 
+TD_LOSSES = ("mse", "huber")
+
+
 def td_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = None,
-            scale: float = 1.0) -> torch.Tensor:
-    """``J_TD = scale · mean_i m_i (Q_i − y_i)²`` per critic, summed over the critics (eq:td-learning)."""
+            scale: float = 1.0, kind: str = "mse") -> torch.Tensor:
+    """``J_TD = scale · mean_i ρ(m_i (Q_i − y_i))`` per critic, summed over the critics (eq:td-learning);
+    ρ(x) = x² (``"mse"``) or the Huber loss with δ = 1 (``"huber"``, SB3 DQN's ``smooth_l1_loss``)."""
     error = q - target
     if mask is not None:
         error = mask * error
-    loss = error.pow(2).mean(dim=-1).sum()
+    if kind == "mse":
+        per_step = error.pow(2)
+    elif kind == "huber":
+        per_step = F.huber_loss(error, torch.zeros_like(error), reduction="none", delta=1.0)
+    else:
+        raise ValueError(f"unknown TD loss {kind!r}; use one of {', '.join(TD_LOSSES)}")
+    loss = per_step.mean(dim=-1).sum()
     return loss if scale == 1.0 else scale * loss
 
 
+def actions_differ(action_human: torch.Tensor, action_novice: torch.Tensor) -> torch.Tensor:
+    """The overlap mask ``d = 1[a_h ≠ a_n]`` of each row, as a float (exact equality; for continuous
+    actions all components equal)."""
+    differ = action_human != action_novice
+    if differ.dim() > 1:
+        differ = differ.flatten(1).any(dim=1)
+    return differ.to(torch.float32)
+
+
 def proxy_value_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor, bound: float,
-                     n_batch: int) -> torch.Tensor:
-    """PVP's ``J_PV = (1/N) Σ_i I_i [(Q(s, a_h) − B)² + (Q(s, a_n) + B)²]`` (equation:proxy-q-labeling),
-    per critic, summed over the critics."""
-    per_step = (q_human - bound).pow(2) + (q_novice + bound).pow(2)
+                     n_batch: int, differ: torch.Tensor) -> torch.Tensor:
+    """PVP's ``J_PV = (1/N) Σ_i I_i [(Q(s, a_h) − B)² + d_i (Q(s, a_n) + B)²]`` (equation:proxy-q-labeling),
+    per critic, summed over the critics; ``differ`` is the overlap mask d (:func:`actions_differ`)."""
+    per_step = (q_human - bound).pow(2) + differ * (q_novice + bound).pow(2)
     return (intervene * per_step).sum(dim=-1).div(n_batch).sum()
 
 
@@ -56,10 +82,11 @@ def cql_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Ten
 
 
 def proxy_loss(kind: str, q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor,
-               bound: float, n_batch: int) -> torch.Tensor:
-    """The proxy term of a variant: ``"pv"`` (:func:`proxy_value_loss`) or ``"cql"`` (:func:`cql_loss`)."""
+               bound: float, n_batch: int, differ: torch.Tensor) -> torch.Tensor:
+    """The proxy term of a variant: ``"pv"`` (:func:`proxy_value_loss`) or ``"cql"`` (:func:`cql_loss`,
+    which is 0 where a_h = a_n by itself)."""
     if kind == "pv":
-        return proxy_value_loss(q_human, q_novice, intervene, bound, n_batch)
+        return proxy_value_loss(q_human, q_novice, intervene, bound, n_batch, differ)
     if kind == "cql":
         return cql_loss(q_human, q_novice, intervene, n_batch)
     raise ValueError(f"unknown proxy loss {kind!r}; use 'pv' or 'cql'")

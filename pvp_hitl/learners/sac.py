@@ -37,7 +37,7 @@ from torch import nn
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import intervention_cost, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import actions_differ, intervention_cost, proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import TwinCritic, mlp
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
@@ -141,11 +141,12 @@ class SACLearner(LearnerBase):
         loss = torch.zeros(())
         if v.td:
             mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
-            terms["td"] = td_loss(self.critic(obs, b.action), target, mask, scale=0.5)
+            terms["td"] = td_loss(self.critic(obs, b.action), target, mask, scale=0.5, kind=cfg.td_loss)
             loss = loss + terms["td"]
         if v.proxy is not None:
             q_human, q_novice = self.critic(obs, b.action_human), self.critic(obs, b.action_novice)
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b))
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b),
+                                        actions_differ(b.action_human, b.action_novice))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         if self.cost_critic is not None:
             with torch.no_grad():
@@ -167,7 +168,7 @@ class SACLearner(LearnerBase):
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and (stochastic novice) the temperature."""
         loss, terms = self.critic_loss(b)
-        self._gradient_step(self.critic_opt, loss)
+        self._gradient_step(self.critic_opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         actor_loss, log_prob = self.actor_loss(b)
         self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
         if self.variant.stochastic:

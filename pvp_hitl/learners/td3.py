@@ -21,7 +21,7 @@ import torch
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import Actor, TwinCritic
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
@@ -93,10 +93,11 @@ class TD3Learner(LearnerBase):
         loss = torch.zeros(())
         if v.td:
             mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
-            terms["td"] = td_loss(q_behavior, target, mask, scale=0.5)
+            terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
             loss = loss + terms["td"]
         if v.proxy is not None:  # on the intervened rows only, averaged over the whole batch
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene[human], cfg.q_value_bound, len(b))
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene[human], cfg.q_value_bound, len(b),
+                                        actions_differ(a_h, a_n))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         return loss, terms
 
@@ -110,7 +111,7 @@ class TD3Learner(LearnerBase):
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics (and, every ``policy_delay``, of the actor)."""
         loss, terms = self.critic_loss(b)
-        self._gradient_step(self.critic_opt, loss)
+        self._gradient_step(self.critic_opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
         self._flag_nonfinite(loss)
         if self.n_updates % self.cfg.policy_delay == 0:

@@ -30,8 +30,11 @@ import math
 from dataclasses import dataclass, replace
 
 from pvp_hitl.config import LearnerConfig, RunConfig
+from pvp_hitl.learners.losses import TD_LOSSES
 
 BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
+# the DQN baseline's ε-greedy schedules: (fraction of the run, initial ε, final ε)
+EXPLORATION_SCHEDULES = {"standard": (0.1, 1.0, 0.05), "appendix": (0.3, 0.0, 0.05)}
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,13 @@ def resolve_learner_config(cfg: LearnerConfig, v: Variant) -> LearnerConfig:
             "gradient_steps": 1 if td3 else 32,
             "stop_td_at_takeover_start": v.base == "td3" and v.human,
         }
+    if cfg.exploration_schedule not in EXPLORATION_SCHEDULES:
+        raise ValueError(f"learner.exploration_schedule must be one of {', '.join(EXPLORATION_SCHEDULES)}, "
+                         f"got {cfg.exploration_schedule!r}")
+    fraction, initial, final = EXPLORATION_SCHEDULES[cfg.exploration_schedule]
+    defaults.update(exploration_fraction=fraction, exploration_initial_eps=initial, exploration_final_eps=final)
+    if cfg.td_loss not in TD_LOSSES:
+        raise ValueError(f"learner.td_loss must be one of {', '.join(TD_LOSSES)}, got {cfg.td_loss!r}")
     return replace(cfg, **{k: val for k, val in defaults.items() if getattr(cfg, k) is None})
 
 

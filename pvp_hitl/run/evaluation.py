@@ -1,5 +1,12 @@
-"""Evaluation of the novice alone (no human) on a task's test seeds, and its log ``eval.csv``
-(docs/design.md, "Runs")."""
+"""Evaluation of the novice alone (no human) on a task's validation and test seeds, and its log
+``eval.csv`` (docs/design.md, "Runs").
+
+Each evaluation plays the first ``episodes`` seeds of the validation split (``val_seeds``) and of the
+test split (``test_seeds``); ``eval.csv`` holds one row per split, the validation row first, with the
+split named in the ``split`` column. Model selection (:func:`select_best`) reads the validation rows
+only, so a reported "best" test score is the test score of the checkpoint chosen on validation,
+never a maximum over the test seeds.
+"""
 
 from __future__ import annotations
 
@@ -17,18 +24,29 @@ from pvp_hitl.tasks import Task
 from runlog.atomic import write_text
 
 EVAL_KEYS = ("success_rate", "episodic_return", "episodic_cost", "route_completion")
-EVAL_COLUMNS = ("step", *EVAL_KEYS, "q_behavior", "q_novice")
+EVAL_COLUMNS = ("step", "split", *EVAL_KEYS, "q_behavior", "q_novice")
+SPLITS = ("val", "test")  # the order of an evaluation's rows
 
 
-def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int) -> dict[str, float]:
-    """Run ``policy`` on the first ``episodes`` test seeds of ``task``; mean success rate,
+def split_seeds(task: Task, split: str) -> range:
+    """The episode seeds of ``split``: "val" (model selection) or "test" (reported scores)."""
+    if split == "val":
+        return task.val_seeds
+    if split == "test":
+        return task.test_seeds
+    raise ValueError(f"evaluation split must be one of {', '.join(SPLITS)}, got {split!r}")
+
+
+def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int, split: str = "test") -> dict[str, float]:
+    """Run ``policy`` on the first ``episodes`` seeds of ``split`` of ``task``; mean success rate,
     episodic task return, episodic cost and final route completion."""
     if episodes <= 0:
         raise ValueError(f"evaluation episodes must be positive, got {episodes}")
+    seeds = split_seeds(task, split)
     env = NoviceEnv(task, NoHuman(), seeds="test")
     returns, costs, successes, completions = [], [], [], []
-    for _ in range(episodes):
-        obs, _ = env.reset()
+    for k in range(episodes):
+        obs, _ = env.reset(options={"task_seed": int(seeds[k % len(seeds)])})
         ret = cost = 0.0
         while True:
             obs, _, terminated, truncated, info = env.step(policy(obs))
@@ -46,6 +64,20 @@ def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int) -> dict[st
         "episodic_cost": float(np.mean(costs)),
         "route_completion": float(np.mean(completions)),
     }
+
+
+def select_best(evals: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The evaluation chosen on the validation split: the highest (success rate, return) of the
+    validation rows, the earliest on ties; returns its step, its test scores and its validation
+    scores (None without validation rows)."""
+    val = [r for r in evals if r.get("split") == "val"]
+    if not val:
+        return None
+    best = max(val, key=lambda r: (r["success_rate"], r["episodic_return"]))
+    test = next((r for r in evals if r.get("split") == "test" and r["step"] == best["step"]), None)
+    return {"step": best["step"], "selected_on": "val", "scores_of": "test",
+            **{k: (test[k] if test else float("nan")) for k in EVAL_KEYS},
+            "val": {k: best[k] for k in EVAL_KEYS}}
 
 
 class EvalLog:

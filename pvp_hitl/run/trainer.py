@@ -3,15 +3,16 @@
 
 Each environment step: the novice proposes, the human decides (inside :class:`NoviceEnv`), the
 record goes to ``steps.csv`` and the transition to the buffers; then ``gradient_steps`` updates
-(1 for TD3, 32 for DQN per appendix F). Every ``eval.every`` steps the novice is evaluated alone on
-the test seeds (``eval.csv``). Checkpoints are taken at the first episode end after every
-``run.checkpoint_every`` steps — at an episode boundary the whole state of a run is the learner,
+(1 for TD3, 32 for DQN per appendix F). Every ``eval.every`` steps the novice is evaluated alone
+on the validation and the test seeds (``eval.csv``, a row per split); the evaluation best on
+validation is ``best_eval`` in the summary (with its test scores) and its weights are ``best.pt``.
+Checkpoints are taken at the first episode end after every ``run.checkpoint_every`` steps — at an episode boundary the whole state of a run is the learner,
 the buffers, the counters and the random generators, so a resumed run continues exactly where the
 killed one was: its per-step log holds every step once and its final weights equal an
 uninterrupted run's.
 
 Run directory: ``config.toml`` (resolved), ``steps.csv``, ``eval.csv``, ``summary.json``,
-``checkpoint.pt``, ``weights.pt``.
+``checkpoint.pt``, ``weights.pt``, ``best.pt``.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.checkpoint import load_checkpoint, restore_run_state, run_state, save_checkpoint
-from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate, truncate_eval_log
+from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, select_best, truncate_eval_log
 from pvp_hitl.tasks import Task, make_task
 from runlog.atomic import replace_atomically, write_json
 from runlog.steplog import StepLogWriter, truncate_log
@@ -110,16 +111,25 @@ class Trainer:
 
     # -- evaluation -------------------------------------------------------------------------------
     def _evaluate(self, log: EvalLog) -> dict[str, float]:
+        """Evaluate on the validation and the test split (a row each); a new best on validation
+        writes ``best.pt``. Returns the test row."""
         learner = self.learner
-        row = {"step": self.counters["step"],
-               **evaluate(self.eval_task, lambda o: learner.act(o, explore=False, step=0), self.cfg.eval.episodes)}
+        best_before = select_best(self.evals)
         recent = self.sampler.human.recent(1000)
-        row["q_behavior"], row["q_novice"] = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
-        self.evals.append(row)
-        log.write(row)
-        if self.tb is not None:
-            for k in EVAL_KEYS:
-                self.tb.add_scalar(f"eval/{k}", row[k], row["step"])
+        q = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
+        for split in SPLITS:
+            scores = evaluate(self.eval_task, lambda o: learner.act(o, explore=False, step=0),
+                              self.cfg.eval.episodes, split)
+            row = {"step": self.counters["step"], "split": split, **scores, "q_behavior": q[0], "q_novice": q[1]}
+            self.evals.append(row)
+            log.write(row)
+            if self.tb is not None:
+                for k in EVAL_KEYS:
+                    self.tb.add_scalar(f"eval_{split}/{k}", row[k], row["step"])
+        best = select_best(self.evals)
+        if best_before is None or best["step"] != best_before["step"]:
+            weights = {k: v.clone() for k, v in learner.weights().items()}
+            replace_atomically(self.out / "best.pt", lambda f: torch.save(weights, f))
         return row
 
     # -- the loop ---------------------------------------------------------------------------------
@@ -212,15 +222,16 @@ class Trainer:
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped: bool) -> dict[str, Any]:
         c = self.counters
-        final = {k: self.evals[-1][k] for k in EVAL_KEYS} if self.evals else None
-        best = max(self.evals, key=lambda r: (r["success_rate"], r["episodic_return"])) if self.evals else None
+        tests = [r for r in self.evals if r.get("split") == "test"]
+        final = {k: tests[-1][k] for k in EVAL_KEYS} if tests else None
+        best = select_best(self.evals)
         return {
             "task": self.cfg.task, "algo": self.cfg.algo, "seed": self.cfg.seed,
             "total_steps": c["step"], "human_steps": int(c["human_steps"]),
             "intervention_rate": c["human_steps"] / max(c["step"], 1),
             "total_safety_cost": float(c["cost"]), "episodes": c["episodes_done"],
             "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
-            "final_eval": final, "best_eval": {k: best[k] for k in ("step", *EVAL_KEYS)} if best else None,
+            "final_eval": final, "best_eval": best,
             "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
         }
 

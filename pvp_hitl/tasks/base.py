@@ -29,8 +29,8 @@ class Task(ABC):
         id: the task id used by :func:`pvp_hitl.make_task`.
         discrete: True for a ``Discrete`` action space.
         observation_space, action_space: declared once per instance (the same objects on every call).
-        train_seeds, test_seeds: disjoint episode seeds; training draws from the first, evaluation
-            uses the second.
+        train_seeds, test_seeds, val_seeds: disjoint episode seeds; training draws from the first,
+            evaluation uses the second, model selection (the best checkpoint) the third.
         expert, oracle: the task's expert policy and violation oracle ``C(s, a)``.
         max_episode_steps: the time limit.
         render_mode: None or "rgb_array".
@@ -40,6 +40,7 @@ class Task(ABC):
     discrete: ClassVar[bool]
     train_seeds: ClassVar[range]
     test_seeds: ClassVar[range]
+    val_seeds: ClassVar[range]
 
     observation_space: gym.Space
     action_space: gym.Space

@@ -135,6 +135,7 @@ class Highway(Task):
     discrete = False
     train_seeds = range(0, 100_000)
     test_seeds = range(1_000_000, 1_000_050)
+    val_seeds = range(1_000_050, 1_000_100)
 
     def __init__(self, *, render_mode: str | None = None, **config_overrides: Any) -> None:
         super().__init__(render_mode)  # validates render_mode (None or "rgb_array")

@@ -289,6 +289,7 @@ class MetaDrive(Task):
     discrete = False
     train_seeds = range(100, 150)
     test_seeds = range(1000, 1050)
+    val_seeds = range(1050, 1100)
 
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
                  std_floor: Any = DEFAULT_STD_FLOOR, **config_overrides: Any) -> None:

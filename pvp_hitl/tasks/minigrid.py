@@ -194,6 +194,7 @@ class MiniGridTask(Task):
     discrete = True
     train_seeds = range(0, 100_000)
     test_seeds = range(100_000, 100_200)
+    val_seeds = range(100_200, 100_400)
     expert = ShortestPathExpert()
     oracle = ShortestPathOracle()
 

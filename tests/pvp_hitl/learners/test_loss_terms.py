@@ -8,23 +8,25 @@ from pvp_hitl.learners import losses
 Q_H = torch.tensor([[0.5, 2.0, -1.0], [1.0, 0.0, 0.0]])  # two critics, three rows
 Q_N = torch.tensor([[0.0, -1.0, 3.0], [-2.0, 1.0, 0.5]])
 I = torch.tensor([1.0, 0.0, 1.0])
+D = torch.ones(3)  # a_h ≠ a_n on every row
 
 
 def test_proxy_value_loss_averages_over_the_whole_batch_and_sums_the_critics():
     # critic 1: rows 0 and 2: (0.5-1)^2 + (0+1)^2 = 1.25; (-1-1)^2 + (3+1)^2 = 20  -> 21.25 / 3
     # critic 2: (1-1)^2 + (-2+1)^2 = 1; (0-1)^2 + (0.5+1)^2 = 3.25                   -> 4.25 / 3
-    assert losses.proxy_value_loss(Q_H, Q_N, I, 1.0, 3).item() == pytest.approx((21.25 + 4.25) / 3)
+    assert losses.proxy_value_loss(Q_H, Q_N, I, 1.0, 3, D).item() == pytest.approx((21.25 + 4.25) / 3)
     # given only the intervened rows, averaged over the same N, the value is the same
     rows = I.nonzero().squeeze(1)
-    assert losses.proxy_value_loss(Q_H[:, rows], Q_N[:, rows], I[rows], 1.0, 3).item() == pytest.approx(25.5 / 3)
+    got = losses.proxy_value_loss(Q_H[:, rows], Q_N[:, rows], I[rows], 1.0, 3, D[rows])
+    assert got.item() == pytest.approx(25.5 / 3)
 
 
 def test_cql_loss_is_the_intervened_gap_of_novice_over_human():
     # critic 1: (0-0.5) + (3+1) = 3.5; critic 2: (-2-1) + (0.5-0) = -2.5
     assert losses.cql_loss(Q_H, Q_N, I, 3).item() == pytest.approx((3.5 - 2.5) / 3)
-    assert losses.proxy_loss("cql", Q_H, Q_N, I, 1.0, 3).item() == losses.cql_loss(Q_H, Q_N, I, 3).item()
+    assert losses.proxy_loss("cql", Q_H, Q_N, I, 1.0, 3, D).item() == losses.cql_loss(Q_H, Q_N, I, 3).item()
     with pytest.raises(ValueError, match="unknown proxy loss 'kl'"):
-        losses.proxy_loss("kl", Q_H, Q_N, I, 1.0, 3)
+        losses.proxy_loss("kl", Q_H, Q_N, I, 1.0, 3, D)
 
 
 def test_td_target_is_reward_free_unless_a_reward_is_given():

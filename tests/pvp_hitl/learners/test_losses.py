@@ -112,14 +112,14 @@ def test_dqn_pv_and_td_losses_match_hand_computation():
     q = np.array([0.5, -1.0, 2.0])
     terms = _dqn("pvp").loss(_discrete_batch())[1]
     y = np.array([GAMMA * 3.0, 0.0])  # reward-free, max of the target Q, no bootstrap after done
-    assert terms["td"].item() == pytest.approx(np.mean((q[[0, 1]] - y) ** 2))
+    assert terms["td"].item() == pytest.approx(0.5 * np.mean((q[[0, 1]] - y) ** 2))  # ½: PV : TD = 1 : 1
     assert terms["pv"].item() == pytest.approx(np.mean([(q[0] - 1) ** 2 + (q[2] + 1) ** 2, 0.0]))
 
 
 def test_dqn_td_stop_mask_and_cql_match_hand_computation():
     q = np.array([0.5, -1.0, 2.0])
     terms = _dqn("pvp-cql", stop_td_at_takeover_start=True).loss(_discrete_batch())[1]
-    assert terms["td"].item() == pytest.approx(np.mean([0.0, (q[1] - 0.0) ** 2]))
+    assert terms["td"].item() == pytest.approx(0.5 * np.mean([0.0, (q[1] - 0.0) ** 2]))
     assert terms["cql"].item() == pytest.approx(np.mean([q[2] - q[0], 0.0]))
 
 
@@ -128,4 +128,4 @@ def test_dqn_baseline_uses_the_task_reward_and_no_proxy_term():
     terms = _dqn("dqn").loss(_discrete_batch())[1]
     y = np.array([1.0 + GAMMA * 3.0, 2.0])
     assert set(terms) == {"td"}
-    assert terms["td"].item() == pytest.approx(np.mean((q[[0, 1]] - y) ** 2))
+    assert terms["td"].item() == pytest.approx(0.5 * np.mean((q[[0, 1]] - y) ** 2))

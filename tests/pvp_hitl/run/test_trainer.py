@@ -77,7 +77,8 @@ def test_run_directory_holds_config_steps_eval_and_summary(tmp_path):
                 "violation_behavior", "reward", "cost", "terminated", "truncated", "action_novice"):
         assert col in steps.columns
     evals = pd.read_csv(run / "eval.csv")
-    assert list(evals.step) == [150, 300, 320]
+    assert list(evals.step) == [150, 150, 300, 300, 320, 320]
+    assert list(evals.split) == ["val", "test"] * 3
     for key in ("total_steps", "human_steps", "intervention_rate", "total_safety_cost", "final_eval",
                 "best_eval", "steps_per_second"):
         assert key in summary
