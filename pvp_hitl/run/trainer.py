@@ -6,8 +6,8 @@ record goes to ``steps.csv`` and the transition to the buffers; then ``gradient_
 (1 for TD3, 32 for DQN per appendix F). Every ``eval.every`` steps the novice is evaluated alone
 on the validation and the test seeds (``eval.csv``, a row per split); the evaluation best on
 validation is ``best_eval`` in the summary (with its test scores) and its weights are ``best.pt``.
-Checkpoints are taken at the first episode end after every ``run.checkpoint_every`` steps — at an episode boundary the whole state of a run is the learner,
-the buffers, the counters and the random generators, so a resumed run continues exactly where the
+Checkpoints are taken at the first episode end after every ``run.checkpoint_every`` steps — at an
+episode boundary the whole state of a run is the learner, the buffers, the counters and the random generators, so a resumed run continues exactly where the
 killed one was: its per-step log holds every step once and its final weights equal an
 uninterrupted run's.
 

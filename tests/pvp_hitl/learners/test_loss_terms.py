@@ -7,7 +7,7 @@ from pvp_hitl.learners import losses
 
 Q_H = torch.tensor([[0.5, 2.0, -1.0], [1.0, 0.0, 0.0]])  # two critics, three rows
 Q_N = torch.tensor([[0.0, -1.0, 3.0], [-2.0, 1.0, 0.5]])
-I = torch.tensor([1.0, 0.0, 1.0])
+I = torch.tensor([1.0, 0.0, 1.0])  # noqa: E741 - the paper's intervention indicator
 D = torch.ones(3)  # a_h ≠ a_n on every row
 
 
