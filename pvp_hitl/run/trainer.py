@@ -7,9 +7,9 @@ record goes to ``steps.csv`` and the transition to the buffers; then ``gradient_
 on the validation and the test seeds (``eval.csv``, a row per split); the evaluation best on
 validation is ``best_eval`` in the summary (with its test scores) and its weights are ``best.pt``.
 Checkpoints are taken at the first episode end after every ``run.checkpoint_every`` steps — at an
-episode boundary the whole state of a run is the learner, the buffers, the counters and the random generators, so a resumed run continues exactly where the
-killed one was: its per-step log holds every step once and its final weights equal an
-uninterrupted run's.
+episode boundary the whole state of a run is the learner, the buffers, the counters and the random
+generators, so a resumed run continues exactly where the killed one was: its per-step log holds
+every step once and its final weights equal an uninterrupted run's.
 
 Run directory: ``config.toml`` (resolved), ``steps.csv``, ``eval.csv``, ``summary.json``,
 ``checkpoint.pt``, ``weights.pt``, ``best.pt``.
