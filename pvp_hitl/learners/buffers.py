@@ -2,8 +2,9 @@
 shared-control transition, and the balanced sampler of PVP.
 
 A transition stores ``s, s', a_n, a_h, a`` (the behaviour action), ``done`` (termination only:
-a time-limit truncation is not a terminal state), ``intervene``, ``takeover_start`` and the task
-``reward`` (read only by the variants that use it). The novice buffer B_n holds the steps without
+a time-limit truncation is not a terminal state), ``intervene``, ``takeover_start``, the task
+``reward`` and the safety ``cost`` (read only by the variants that use them: the RL baselines and
+SAC-Lag). The novice buffer B_n holds the steps without
 takeover; the human buffer B_h the steps with takeover, including its first step.
 
 Layout (for speed and memory; what goes in comes out bit for bit):
@@ -30,7 +31,7 @@ import torch
 
 _OBS_FIELDS = ("obs", "next_obs")
 _ACTION_FIELDS = ("action_novice", "action_human", "action")
-_SCALAR_FIELDS = ("reward", "done", "intervene", "takeover_start")
+_SCALAR_FIELDS = ("reward", "done", "intervene", "takeover_start", "cost")
 
 
 @dataclass
@@ -46,10 +47,12 @@ class Batch:
     done: torch.Tensor
     intervene: torch.Tensor
     takeover_start: torch.Tensor
+    cost: torch.Tensor | None = None  # the task's safety cost (None in hand-made batches that need none)
 
     @staticmethod
     def cat(a: Batch, b: Batch) -> Batch:
-        return Batch(*(torch.cat([getattr(a, f.name), getattr(b, f.name)]) for f in fields(Batch)))
+        parts = [(getattr(a, f.name), getattr(b, f.name)) for f in fields(Batch)]
+        return Batch(*(None if x is None or y is None else torch.cat([x, y]) for x, y in parts))
 
     def __len__(self) -> int:
         return self.obs.shape[0]
@@ -114,7 +117,8 @@ class ReplayBuffer:
         return col.squeeze(1) if shape == () else col
 
     def add(self, **transition: Any) -> None:
-        """Store one transition (keyword per field of :class:`Batch`)."""
+        """Store one transition (keyword per field of :class:`Batch`; a missing ``cost`` is 0)."""
+        transition.setdefault("cost", 0.0)
         i, ring = self.pos, self.capacity + 1
         for key, array in self._np.items():
             array[i] = transition[key]
@@ -172,6 +176,8 @@ class ReplayBuffer:
         if not ((pos == size < self.capacity) or (size == self.capacity and 0 <= pos < size)):
             raise ValueError(f"checkpoint buffer (size {size}, position {pos}) comes from a buffer of another "
                              f"capacity than {self.capacity}")
+        if "cost" not in state:  # a checkpoint written before the cost field: its transitions cost 0
+            state = {**state, "cost": torch.zeros(size)}
         for key in (*_OBS_FIELDS, *self.data):
             expected = self.obs_shape if key in _OBS_FIELDS else tuple(self.data[key].shape[1:])
             if tuple(state[key].shape[1:]) != expected:

@@ -92,12 +92,29 @@ def proxy_loss(kind: str, q_human: torch.Tensor, q_novice: torch.Tensor, interve
     raise ValueError(f"unknown proxy loss {kind!r}; use 'pv' or 'cql'")
 
 
-def intervention_cost(intervene: torch.Tensor, action_human: torch.Tensor, action_novice: torch.Tensor,
-                      kind: str) -> torch.Tensor:
-    """HACO's intervention cost of each step: ``I`` ("unit") or ``I · (1 − cos(a_h, a_n))`` ("cosine")."""
+INTERVENTION_COSTS = ("cosine-start", "unit", "cosine")
+
+
+def intervention_cost(intervene: torch.Tensor, takeover_start: torch.Tensor, action_human: torch.Tensor,
+                      action_novice: torch.Tensor, kind: str) -> torch.Tensor:
+    """HACO's intervention cost of each step: ``T · (1 − cos(a_h, a_n))`` with T the takeover start
+    ("cosine-start", Li et al. 2022: charged once per takeover), ``I`` ("unit", the PVP repository's
+    rewrite) or ``I · (1 − cos(a_h, a_n))`` ("cosine")."""
     if kind == "unit":
         return intervene
-    return intervene * (1 - F.cosine_similarity(action_human, action_novice, dim=1, eps=1e-8))
+    gap = 1 - F.cosine_similarity(action_human, action_novice, dim=1, eps=1e-8)
+    if kind == "cosine-start":
+        return takeover_start * gap
+    if kind == "cosine":
+        return intervene * gap
+    raise ValueError(f"unknown intervention cost {kind!r}; use one of {', '.join(INTERVENTION_COSTS)}")
+
+
+def lagrange_loss(log_lagrange: torch.Tensor, cost_value: torch.Tensor, limit: float) -> torch.Tensor:
+    """SAC-Lag's multiplier loss ``J(λ) = −λ · mean(Q^C(s, π(s)) − d)`` with ``λ = exp(log λ)``: descending it
+    raises λ while the expected discounted cost exceeds the limit d and lowers it otherwise (dual ascent
+    on the constraint ``E Q^C ≤ d``; Ha et al. 2020, Stooke et al. 2020)."""
+    return -(log_lagrange.exp() * (cost_value.detach() - limit)).mean()
 
 
 def weighted_mean(per_step: torch.Tensor, weight: torch.Tensor | None = None) -> torch.Tensor:

@@ -1,5 +1,5 @@
-"""SAC (Haarnoja et al., 2018) with the human-in-the-loop terms of HACO and of "PVP w/ SP" as flags
-(paper §5.1 baselines, §5.4 "Stochastic policy", appendix F's HACO table).
+"""SAC (Haarnoja et al., 2018) with the human-in-the-loop terms of HACO and of "PVP w/ SP", and
+SAC-Lag's multiplier, as flags (paper §5.1 baselines, §5.4 "Stochastic policy", appendix F's HACO table).
 
 For one batch, with ``a', log π(a'|s')`` drawn from the current actor at ``s'`` (``a' = tanh μ(s')``
 and no entropy term for a deterministic novice), each twin critic ``Q_i`` minimises::
@@ -10,14 +10,19 @@ and no entropy term for a deterministic novice), each twin critic ``Q_i`` minimi
     J_CQL for HACO's proxy term, weighted by ``pv_coefficient`` (HACO's "CQL loss temperature" 1.0)
 
 with ``m = 1 − takeover_start`` when ``stop_td_at_takeover_start`` (pvp-sp, as PVP-TD3) and 1
-otherwise (HACO). HACO's intervention-cost critic ``Q^C`` learns the discounted intervention cost::
+otherwise (HACO). The cost critics ``Q^C_j`` (twin for ``haco``, one for ``haco-pvp-repo`` and
+SAC-Lag) learn a discounted cost on the action ``a_c``::
 
-    c     = I or I · (1 − cos(a_h, a_n))   (losses.intervention_cost: "unit", the default, or "cosine")
-    y_C   = c + γ (1 − done) Q̂^C(s', a')          (no entropy term)
-    J_C   = ½ · mean[ (Q^C(s, a) − y_C)² ]
+    c     = HACO: losses.intervention_cost ("cosine-start": T · (1 − cos(a_h, a_n)), the default of
+            haco; "unit": I, the default of haco-pvp-repo); SAC-Lag: the task's safety cost
+    a_c   = a_n (haco: Li et al. learn Q^C on the novice action) or a (haco-pvp-repo, SAC-Lag)
+    y_C   = c + γ (1 − done) min_j Q̂^C_j(s', a')          (no entropy term)
+    J_C   = ½ · Σ_j mean[ (Q^C_j(s, a_c) − y_C)² ]
 
 The actor, with ``a = tanh(μ(s) + σ(s) ξ)`` reparameterised (``a = tanh μ(s)`` if deterministic),
-minimises ``J_π = mean[ α log π(a|s) − min_i Q_i(s, a) + Q^C(s, a) ]`` (Q^C only for HACO) and the
+minimises ``J_π = mean[ α log π(a|s) − min_i Q_i(s, a) + λ min_j Q^C_j(s, a) ]`` (no Q^C term without a
+cost critic; λ = 1 for HACO, SAC-Lag's learned multiplier, updated after the actor by
+``losses.lagrange_loss`` against ``cost_limit``, log λ starting at 0) and the
 temperature ``J_α = −mean[ log α · (log π(a|s) + H̄) ]`` with ``H̄ = −dim(A)``, α starting at 1. One
 gradient step updates critics, actor and temperature, then polyak-averages the target critics.
 The novice samples ``a ~ π(·|s)`` while training (``explore``) and acts with ``tanh μ(s)`` when
@@ -37,13 +42,20 @@ from torch import nn
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import actions_differ, intervention_cost, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import (
+    INTERVENTION_COSTS,
+    actions_differ,
+    intervention_cost,
+    lagrange_loss,
+    proxy_loss,
+    td_loss,
+    td_target,
+)
 from pvp_hitl.learners.networks import TwinCritic, mlp
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
-HACO_COSTS = ("unit", "cosine")
 
 
 class GaussianActor(nn.Module):
@@ -80,8 +92,8 @@ class SACLearner(LearnerBase):
     """
 
     def __init__(self, obs_dim: int, act_dim: int, cfg: LearnerConfig, variant: Variant, seed: int) -> None:
-        if variant.cost_critic and cfg.haco_cost not in HACO_COSTS:
-            raise ValueError(f"learner.haco_cost must be one of {', '.join(HACO_COSTS)}, got {cfg.haco_cost!r}")
+        if variant.cost_critic and variant.cost_signal == "intervention" and cfg.haco_cost not in INTERVENTION_COSTS:
+            raise ValueError(f"learner.haco_cost must be one of {', '.join(INTERVENTION_COSTS)}, got {cfg.haco_cost!r}")
         torch.manual_seed(seed)
         self.cfg, self.variant = cfg, variant
         hidden = tuple(cfg.hidden)
@@ -91,7 +103,7 @@ class SACLearner(LearnerBase):
         critic_params = list(self.critic.parameters())
         self.cost_critic: TwinCritic | None = None
         if variant.cost_critic:
-            self.cost_critic = TwinCritic(obs_dim, act_dim, 1, hidden)
+            self.cost_critic = TwinCritic(obs_dim, act_dim, variant.cost_critics, hidden)
             self.cost_critic_target = copy.deepcopy(self.cost_critic).requires_grad_(False)
             critic_params += list(self.cost_critic.parameters())
         self.log_alpha = torch.zeros(1, requires_grad=True)
@@ -99,6 +111,8 @@ class SACLearner(LearnerBase):
         self.actor_opt = FlatAdam(self.actor.parameters(), cfg.lr)
         self.critic_opt = FlatAdam(critic_params, cfg.lr)  # the critics and, for HACO, the cost critic
         self.alpha_opt = FlatAdam([self.log_alpha], cfg.lr)
+        self.log_lagrange = torch.zeros(1, requires_grad=True)  # SAC-Lag's log λ (λ = 1 at the start)
+        self.lagrange_opt = FlatAdam([self.log_lagrange], cfg.lagrange_lr or cfg.lr)
         targets = [self.critic_target] + ([self.cost_critic_target] if self.cost_critic is not None else [])
         self._target_flat = flat_target(self.critic_opt, nn.ModuleList(targets))
         self._actor_params = list(self.actor.parameters())
@@ -150,27 +164,45 @@ class SACLearner(LearnerBase):
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         if self.cost_critic is not None:
             with torch.no_grad():
-                cost = intervention_cost(b.intervene, b.action_human, b.action_novice, cfg.haco_cost)
-                cost_target = td_target(self.cost_critic_target(next_obs, next_action)[0], b.done, cfg.gamma, cost)
-            terms["cost"] = td_loss(self.cost_critic(obs, b.action)[0], cost_target, scale=0.5)
+                if v.cost_signal == "safety":
+                    cost = b.cost
+                else:
+                    cost = intervention_cost(b.intervene, b.takeover_start, b.action_human, b.action_novice,
+                                             cfg.haco_cost)
+                next_cost = self.cost_critic_target(next_obs, next_action).min(dim=0).values
+                cost_target = td_target(next_cost, b.done, cfg.gamma, cost)
+            cost_action = b.action_novice if v.cost_action == "novice" else b.action
+            terms["cost"] = td_loss(self.cost_critic(obs, cost_action), cost_target, scale=0.5)
             loss = loss + terms["cost"]
         return loss, terms
 
-    def actor_loss(self, b: Batch) -> tuple[torch.Tensor, torch.Tensor]:
-        """J_π = mean[α log π − min_i Q_i + Q^C] on fresh policy actions; returns (J_π, log π)."""
+    @property
+    def lagrange(self) -> torch.Tensor:
+        """The weight λ of Q^C in the actor loss: SAC-Lag's learned multiplier, 1 for HACO."""
+        return self.log_lagrange.detach().exp()[0] if self.variant.lagrangian else torch.ones(())
+
+    def actor_loss(self, b: Batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+        """J_π = mean[α log π − min_i Q_i + λ min_j Q^C_j] on fresh policy actions; returns (J_π, log π,
+        min_j Q^C_j (detached) or None)."""
         obs = b.obs.flatten(1).float()
         action, log_prob = self._policy(obs)
         per_step = self.alpha * log_prob - self.critic(obs, action).min(dim=0).values
+        cost_value = None
         if self.cost_critic is not None:
-            per_step = per_step + self.cost_critic(obs, action)[0]
-        return per_step.mean(), log_prob.detach()
+            cost_q = self.cost_critic(obs, action).min(dim=0).values
+            per_step = per_step + self.lagrange * cost_q
+            cost_value = cost_q.detach()
+        return per_step.mean(), log_prob.detach(), cost_value
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and (stochastic novice) the temperature."""
         loss, terms = self.critic_loss(b)
         self._gradient_step(self.critic_opt, loss, max_grad_norm=self.cfg.max_grad_norm)
-        actor_loss, log_prob = self.actor_loss(b)
+        actor_loss, log_prob, cost_value = self.actor_loss(b)
         self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
+        if self.variant.lagrangian:
+            self._gradient_step(self.lagrange_opt, lagrange_loss(self.log_lagrange, cost_value, self.cfg.cost_limit))
+            terms["lagrange"] = self.lagrange
         if self.variant.stochastic:
             alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy)).mean()
             self._gradient_step(self.alpha_opt, alpha_loss)
@@ -190,11 +222,12 @@ class SACLearner(LearnerBase):
     # -- checkpoints ------------------------------------------------------------------------------
     def _modules(self) -> tuple[str, ...]:
         extra = ("cost_critic", "cost_critic_target") if self.cost_critic is not None else ()
-        return ("actor", "critic", "critic_target", *extra, "actor_opt", "critic_opt", "alpha_opt")
+        return ("actor", "critic", "critic_target", *extra, "actor_opt", "critic_opt", "alpha_opt", "lagrange_opt")
 
     def state_dict(self) -> dict:
         return {**{name: getattr(self, name).state_dict() for name in self._modules()},
-                "log_alpha": self.log_alpha.detach().clone(), "generator": self.generator.get_state(),
+                "log_alpha": self.log_alpha.detach().clone(), "log_lagrange": self.log_lagrange.detach().clone(),
+                "generator": self.generator.get_state(),
                 "n_updates": self.n_updates}
 
     def load_state_dict(self, state: dict) -> None:
@@ -202,6 +235,7 @@ class SACLearner(LearnerBase):
             getattr(self, name).load_state_dict(state[name])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
+            self.log_lagrange.copy_(state["log_lagrange"])
         self.generator.set_state(state["generator"])
         self.n_updates = int(state["n_updates"])
 
@@ -211,4 +245,4 @@ class SACLearner(LearnerBase):
         if self.cost_critic is not None:
             nets["cost_critic"] = self.cost_critic
         out = {f"{n}.{k}": v for n, net in nets.items() for k, v in net.state_dict().items()}
-        return {**out, "log_alpha": self.log_alpha.detach()}
+        return {**out, "log_alpha": self.log_alpha.detach(), "log_lagrange": self.log_lagrange.detach()}

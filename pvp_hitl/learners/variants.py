@@ -11,12 +11,25 @@ the one TD3 learner and the one DQN learner (paper §4, §5.4 and Table 3), neve
 ``td3``         TD3 with the task reward, no human, Gaussian exploration (continuous)
 ``dqn``         DQN with the task reward, no human, ε-greedy exploration (discrete)
 ``pvp-sp``      PVP on a SAC-style stochastic novice ("PVP w/ SP", §5.4; continuous)
-``haco``        HACO (Li et al., 2022): SAC + CQL-style proxy term + intervention-cost critic,
-                one buffer, uniform sampling, stochastic novice (continuous)
-``haco-no-sp``  HACO with a deterministic novice ("HACO w/o SP", §5.4; continuous)
+``haco``        HACO as Li et al. (2022) and its code define it: SAC + CQL-style proxy term + twin
+                intervention-cost critics learned on the novice action, cost 1 − cos(a_h, a_n)
+                charged at takeover starts; one buffer, uniform sampling, stochastic novice
+``haco-no-sp``  ``haco`` with a deterministic novice ("HACO w/o SP", §5.4; continuous)
+``haco-pvp-repo``  the PVP repository's rewrite of HACO: unit cost on every takeover step, one cost
+                critic learned on the behaviour action
+``sac-lag``     SAC-Lagrangian: SAC with the task reward, a safety-cost critic and a learned
+                Lagrange multiplier on it (cost limit ``learner.cost_limit``; no human)
+``sac``, ``ppo``  Stable-Baselines3's SAC and PPO on the task reward, no human (the ``baselines`` extra;
+                :mod:`pvp_hitl.run.external`)
+``expert``      the task's expert alone ("Human Demo." of Table 1): it drives ``steps`` training steps,
+                then is evaluated (:mod:`pvp_hitl.run.external`)
 ``bc``          behaviour cloning on expert demonstrations, trained offline (Table 1)
-``hg-dagger``   human-gated DAgger: behaviour cloning on the human-controlled steps only
-``iwr``         intervention weighted regression: cloning of all steps, human steps up-weighted
+``hg-dagger``   human-gated DAgger (Kelly et al., 2019) with its round protocol: a BC warm start on
+                demonstrations, then rounds of human-gated collection, each followed by retraining
+                on the aggregate of the human-labelled data (``hg-dagger-online``: a gradient step per
+                environment step instead)
+``iwr``         intervention weighted regression (Mandlekar et al., 2020), the same rounds, all steps
+                cloned with the human steps up-weighted (``iwr-online``: online)
 ==============  =====================================================================
 
 The PVP variants run on TD3 for continuous tasks and on DQN for discrete ones; the SAC-based ones
@@ -53,9 +66,16 @@ class Variant:
             novices); PVP's novice is deterministic.
         stochastic: SAC's stochastic policy with the entropy terms and a learned temperature;
             False = a deterministic actor (tanh of the mean) without entropy ("w/o SP").
-        cost_critic: HACO's intervention-cost critic Q^C; the actor maximises Q − Q^C.
+        cost_critic: a cost critic Q^C; the actor maximises Q − Q^C (HACO) or Q − λ Q^C (SAC-Lag).
+        cost_signal: what Q^C learns: "intervention" (HACO's intervention cost, ``haco_cost``) or
+            "safety" (the task's safety cost, SAC-Lag).
+        cost_action: the action Q^C is learned on: "novice" (HACO, Li et al.) or "behavior".
+        cost_critics: 2 (twin cost critics, min over them as for Q) or 1.
+        lagrangian: SAC-Lag's learned multiplier λ on Q^C against ``cost_limit``.
         weighted: IWR's weights, human steps up-weighted by the novice/human count ratio.
         offline: collect demonstrations first, train once on them afterwards (BC).
+        rounds: HG-DAgger / IWR's round protocol (BC warm start, rounds of collection, retraining on
+            the aggregate at each round end; no updates within a round).
         discrete: the task's action space, set by :func:`variant` (picks the imitation defaults).
     """
 
@@ -69,8 +89,13 @@ class Variant:
     explore: bool = False
     stochastic: bool = False
     cost_critic: bool = False
+    cost_signal: str = "intervention"
+    cost_action: str = "novice"
+    cost_critics: int = 2
+    lagrangian: bool = False
     weighted: bool = False
     offline: bool = False
+    rounds: bool = False
     discrete: bool | None = None
 
 
@@ -89,10 +114,20 @@ ALGOS: dict[str, Variant] = {
     "pvp-sp": replace(_PVP, base="sac", explore=True, stochastic=True),
     "haco": _HACO,
     "haco-no-sp": replace(_HACO, explore=False, stochastic=False),
+    "haco-pvp-repo": replace(_HACO, cost_action="behavior", cost_critics=1),
+    "sac-lag": Variant(base="sac", proxy=None, reward=True, balanced=False, human=False, explore=True,
+                       stochastic=True, cost_critic=True, cost_signal="safety", cost_action="behavior",
+                       cost_critics=1, lagrangian=True),
+    "sac": Variant(base="sb3", proxy=None, td=False, reward=True, balanced=False, human=False, explore=True),
+    "ppo": Variant(base="sb3", proxy=None, td=False, reward=True, balanced=False, human=False, explore=True),
+    "expert": Variant(base="expert", proxy=None, td=False, balanced=False),
     "bc": replace(_IMITATION, offline=True),
-    "hg-dagger": replace(_IMITATION, novice_data=False),
-    "iwr": replace(_IMITATION, weighted=True),
+    "hg-dagger": replace(_IMITATION, novice_data=False, rounds=True),
+    "hg-dagger-online": replace(_IMITATION, novice_data=False),
+    "iwr": replace(_IMITATION, weighted=True, rounds=True),
+    "iwr-online": replace(_IMITATION, weighted=True),
 }
+SB3_CONTINUOUS_ONLY = ("sac",)
 
 
 def variant(algo: str, discrete: bool) -> Variant:
@@ -105,6 +140,8 @@ def variant(algo: str, discrete: bool) -> Variant:
         raise ValueError(f"algo {algo!r} is DQN-based and needs a discrete action space; use td3 or pvp")
     if base == "td3" and discrete:
         raise ValueError(f"algo {algo!r} is TD3-based and needs a continuous action space; use dqn or pvp")
+    if algo in SB3_CONTINUOUS_ONLY and discrete:
+        raise ValueError(f"algo {algo!r} needs a continuous action space; on a discrete task use ppo or dqn")
     if base == "sac" and discrete:
         raise ValueError(f"algo {algo!r} is SAC-based and needs a continuous action space (a continuous task "
                          f"such as highway); on a discrete task use pvp, bc, hg-dagger or iwr")
@@ -121,7 +158,8 @@ def resolve_learner_config(cfg: LearnerConfig, v: Variant) -> LearnerConfig:
     if v.base == "sac":
         defaults = {"lr": 3e-4, "batch_size": 128, "learning_starts": 100, "gradient_steps": 1,
                     "stop_td_at_takeover_start": v.human and v.proxy == "pv",
-                    "haco_cost": "unit" if v.cost_critic else None}
+                    "haco_cost": ("cosine-start" if v.cost_action == "novice" else "unit")
+                    if v.cost_critic and v.cost_signal == "intervention" else None}
     else:
         td3 = v.base == "td3" or (v.base == "imitation" and v.discrete is False)
         defaults = {

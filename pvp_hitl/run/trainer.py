@@ -166,7 +166,8 @@ class Trainer:
                 log.write(rec, step=c["step"], episode=c["episode"])
                 sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
                             action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
-                            done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"])
+                            done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"],
+                            cost=rec["cost"])
                 c["step"] += 1
                 c["human_steps"] += rec["intervene"]
                 c["cost"] += rec["cost"]

@@ -84,8 +84,8 @@ def _next_actions(learner):
     return np.tanh(u), log_prob
 
 
-def test_haco_proxy_term_soft_td_and_cost_critic_match_hand_computation():
-    learner = _sac("haco")
+def test_haco_pvp_repo_proxy_term_soft_td_and_cost_critic_match_hand_computation():
+    learner = _sac("haco-pvp-repo")
     b = _batch()
     a2, logp = _next_actions(learner)
     _, terms = learner.critic_loss(b)
@@ -112,13 +112,14 @@ def test_haco_proxy_term_soft_td_and_cost_critic_match_hand_computation():
 def test_haco_cosine_cost_and_actor_objective_match_hand_computation():
     b = _batch()
     b.action_human, b.action_novice = torch.tensor([[1.0, 0.0], [0.0, 1.0]]), torch.tensor([[1.0, 1.0], [0.0, 1.0]])
-    cost = intervention_cost(b.intervene, b.action_human, b.action_novice, "cosine").numpy()
+    cost = intervention_cost(b.intervene, b.takeover_start, b.action_human, b.action_novice, "cosine").numpy()
     assert cost == pytest.approx([1 - 1 / math.sqrt(2), 0.0])  # the second step was not taken over
-    assert intervention_cost(b.intervene, b.action_human, b.action_novice, "unit").numpy() == pytest.approx([1.0, 0.0])
+    unit = intervention_cost(b.intervene, b.takeover_start, b.action_human, b.action_novice, "unit").numpy()
+    assert unit == pytest.approx([1.0, 0.0])
 
-    learner = _sac("haco")
+    learner = _sac("haco-pvp-repo")
     a, logp = _next_actions(learner)  # the same draw, now a ~ π(·|s) (μ and σ do not depend on the state)
-    loss, _ = learner.actor_loss(_batch())
+    loss, _, _ = learner.actor_loss(_batch())
     s = _batch().obs.numpy()
     expected = np.mean([math.exp(LOG_ALPHA) * logp[i] - _q(s[i], a[i]).min() + _qc(s[i], a[i]) for i in range(2)])
     assert loss.item() == pytest.approx(expected, rel=1e-5)
@@ -234,12 +235,13 @@ def test_defaults_follow_appendix_f():
     haco = resolve_learner_config(LearnerConfig(), variant("haco", discrete=False))
     assert (haco.lr, haco.batch_size, haco.learning_starts, haco.gradient_steps, haco.tau, haco.gamma) == \
         (3e-4, 128, 100, 1, 0.005, 0.99)
-    assert haco.haco_cost == "unit" and haco.stop_td_at_takeover_start is False and haco.pv_coefficient == 1.0
+    assert haco.haco_cost == "cosine-start" and haco.stop_td_at_takeover_start is False and haco.pv_coefficient == 1.0
+    assert resolve_learner_config(LearnerConfig(), variant("haco-pvp-repo", discrete=False)).haco_cost == "unit"
     assert resolve_learner_config(LearnerConfig(), variant("pvp-sp", discrete=False)).stop_td_at_takeover_start
     pvp = resolve_learner_config(LearnerConfig(), variant("pvp", discrete=False))
     assert (pvp.lr, pvp.batch_size, pvp.haco_cost) == (1e-4, 100, None)  # unchanged
     v = variant("haco", discrete=False)
-    with pytest.raises(ValueError, match="learner.haco_cost must be one of unit, cosine"):
+    with pytest.raises(ValueError, match="learner.haco_cost must be one of cosine-start, unit, cosine"):
         SACLearner(2, 1, resolve_learner_config(LearnerConfig(haco_cost="quadratic"), v), v, seed=0)
 
 

@@ -43,8 +43,10 @@ def test_td_loss_masks_and_scales_per_critic():
 
 def test_intervention_cost_is_unit_or_one_minus_cosine_on_takeover_steps():
     a_h, a_n = torch.tensor([[1.0, 0.0], [1.0, 0.0]]), torch.tensor([[0.0, 1.0], [1.0, 0.0]])
-    assert losses.intervention_cost(torch.tensor([1.0, 0.0]), a_h, a_n, "unit").tolist() == [1.0, 0.0]
-    assert losses.intervention_cost(torch.tensor([1.0, 1.0]), a_h, a_n, "cosine").tolist() == pytest.approx([1.0, 0.0])
+    t = torch.tensor([0.0, 0.0])
+    assert losses.intervention_cost(torch.tensor([1.0, 0.0]), t, a_h, a_n, "unit").tolist() == [1.0, 0.0]
+    cosine = losses.intervention_cost(torch.tensor([1.0, 1.0]), t, a_h, a_n, "cosine")
+    assert cosine.tolist() == pytest.approx([1.0, 0.0])
 
 
 def test_weighted_mean_is_the_weighted_average():
