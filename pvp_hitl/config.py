@@ -77,10 +77,10 @@ class LearnerConfig:
         cost_limit: SAC-Lag's limit d on the expected discounted episode cost, 0 by default: the
             multiplier λ ≥ 0 grows while Q^C(s, π(s)) > d (``sac-lag`` only).
         lagrange_lr: SAC-Lag's learning rate of log λ (None = ``lr``).
-        rounds: HG-DAgger / IWR round protocol: number of rounds of human-gated collection after the
-            BC warm start (the paper's 5).
-        round_steps: environment steps per round (the paper's 5,000); the run's ``steps`` is set to
-            ``warmup_steps + rounds · round_steps``.
+        rounds: HG-DAgger / IWR round protocol (:mod:`pvp_hitl.learners.rounds`): rounds of
+            human-gated collection after the BC warm start (the paper's 5).
+        round_steps: environment steps per round (the paper's 5,000); None = ``steps`` / (rounds + 1),
+            so 30,000 steps give the paper's 5 × 5,000 after a warm start of 5,000.
         warmup_steps: demonstration steps of the BC warm start before the first round (None = one
             round's steps).
         round_epochs: passes over the aggregate data set at the end of the warm start and of each
@@ -114,7 +114,7 @@ class LearnerConfig:
     cost_limit: float = 0.0
     lagrange_lr: float | None = None
     rounds: int = 5
-    round_steps: int = 5000
+    round_steps: int | None = None
     warmup_steps: int | None = None
     round_epochs: int | None = None
 

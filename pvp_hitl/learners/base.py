@@ -40,6 +40,11 @@ class Learner(Protocol):
         """Called once per environment step after its gradient steps (DQN moves its target here)."""
         ...
 
+    def updates_at(self, step: int) -> int:
+        """How many gradient steps to take after ``step`` environment steps (HG-DAgger's and IWR's
+        rounds retrain only at round ends)."""
+        ...
+
     def bind(self, sampler: BalancedSampler) -> None:
         """Called once with the replay data before training (IWR reads its novice/human counts)."""
         ...
@@ -63,6 +68,11 @@ class LearnerBase:
     """Defaults of :class:`Learner`'s hooks and the NaN flag's bookkeeping."""
 
     nonfinite: torch.Tensor
+    cfg: Any
+
+    def updates_at(self, step: int) -> int:
+        """``gradient_steps`` once ``learning_starts`` steps are done, 0 before (appendix F)."""
+        return self.cfg.gradient_steps if step >= self.cfg.learning_starts else 0
 
     def end_of_step(self) -> None:  # noqa: B027 - a default; DQN overrides it
         """Nothing to do after an environment step."""

@@ -6,6 +6,11 @@
 ``iwr``        intervention weighted regression (Mandlekar et al., 2020): cloning of every step,
                the human steps up-weighted by the novice/human count ratio.
 
+``hg-dagger`` and ``iwr`` follow the originals' round protocol (:mod:`pvp_hitl.learners.rounds`: a BC
+warm start on demonstrations, then rounds of collection, retraining on the aggregate at each round
+end, no update within a round); ``hg-dagger-online`` and ``iwr-online`` take the loop's gradient
+steps at every environment step instead.
+
 Loss for one batch of behaviour transitions ``(s_i, a_i, I_i)``::
 
     ℓ_i = −log softmax(f(s_i))[a_i]           discrete: MiniGrid CNN, categorical head
@@ -43,6 +48,7 @@ from pvp_hitl.learners.buffers import BalancedSampler, Batch
 from pvp_hitl.learners.losses import weighted_mean
 from pvp_hitl.learners.networks import Actor, MiniGridCNN
 from pvp_hitl.learners.optim import FlatAdam
+from pvp_hitl.learners.rounds import retrain_steps, round_ends
 from pvp_hitl.learners.variants import Variant
 
 
@@ -62,10 +68,12 @@ class ImitationLearner(LearnerBase):
         cfg: resolved hyper-parameters (``lr``, ``hidden``).
         variant: the algorithm's flags (see :mod:`pvp_hitl.learners.variants`).
         seed: seeds the initial weights and the batch sampling.
+        total_steps: the run's length (for the round protocol's last round end).
     """
 
     def __init__(
-        self, obs_shape: tuple[int, ...], action_space: Any, cfg: LearnerConfig, variant: Variant, seed: int
+        self, obs_shape: tuple[int, ...], action_space: Any, cfg: LearnerConfig, variant: Variant, seed: int,
+        total_steps: int | None = None,
     ) -> None:
         torch.manual_seed(seed)
         self.cfg, self.variant = cfg, variant
@@ -80,6 +88,16 @@ class ImitationLearner(LearnerBase):
         self.n_updates = 0
         self.nonfinite = torch.zeros((), dtype=torch.bool)
         self._sampler: BalancedSampler | None = None
+        self._round_ends = round_ends(cfg, total_steps) if variant.rounds and total_steps else frozenset()
+
+    def updates_at(self, step: int) -> int:
+        """The round protocol: no update within a round, a retraining on the aggregate at each round end
+        (:func:`~pvp_hitl.learners.rounds.retrain_steps`); the online variants: the loop's default."""
+        if not self.variant.rounds:
+            return super().updates_at(step)
+        if step not in self._round_ends or self._sampler is None:
+            return 0
+        return retrain_steps(self.cfg, self._sampler.size)
 
     def bind(self, sampler: BalancedSampler) -> None:
         """Give IWR the replay data, whose novice/human counts set the weights."""

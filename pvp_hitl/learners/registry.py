@@ -21,7 +21,7 @@ def build_learner(cfg: RunConfig, v: Variant, observation_space: gym.Space, acti
     if v.base == "dqn":
         return DQNLearner(observation_space.shape, action_space.n, lcfg, v, cfg.seed, cfg.steps)
     if v.base == "imitation":
-        return ImitationLearner(observation_space.shape, action_space, lcfg, v, cfg.seed)
+        return ImitationLearner(observation_space.shape, action_space, lcfg, v, cfg.seed, cfg.steps)
     obs_dim, act_dim = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
     if v.base == "sac":
         return SACLearner(obs_dim, act_dim, lcfg, v, cfg.seed)

@@ -32,6 +32,7 @@ from pvp_hitl.envs.humans import NoHuman, as_human, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
+from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.checkpoint import load_checkpoint, restore_run_state, run_state, save_checkpoint
 from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, select_best, truncate_eval_log
@@ -74,6 +75,9 @@ class Trainer:
             human = as_human(human)
         if self.variant.offline:  # bc: the human takes over at every step
             human = make_demonstrator(human, cfg.seed)
+        elif self.variant.rounds:  # HG-DAgger, IWR: the BC warm start's demonstrations first
+            human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
+                                   round_schedule(cfg.learner, cfg.steps)[0])
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task) if task is None else type(task)()
@@ -149,7 +153,7 @@ class Trainer:
         eval_log = EvalLog(out / "eval.csv")
         lcfg, learner, sampler, env = cfg.learner, self.learner, self.sampler, self.env
         explore = self.variant.explore
-        batch_size, gradient_steps, generator = lcfg.batch_size, lcfg.gradient_steps, learner.generator
+        batch_size, generator = lcfg.batch_size, learner.generator
         start_time, start_step = time.perf_counter(), c["step"]
         last_ckpt = c["step"]
         stopped = False
@@ -172,9 +176,10 @@ class Trainer:
                 c["human_steps"] += rec["intervene"]
                 c["cost"] += rec["cost"]
                 obs = next_obs
-                if c["step"] >= lcfg.learning_starts:
+                n_updates = learner.updates_at(c["step"])
+                if n_updates:
                     updated = False
-                    for _ in range(gradient_steps):
+                    for _ in range(n_updates):
                         batch = sampler.sample(batch_size, generator)
                         if batch is None:
                             break

@@ -143,7 +143,7 @@ def test_nan_in_a_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path
 
 @pytest.mark.parametrize(
     "argv, message",
-    [(["--task", "minigrid-empty", "--algo", "sac", "--out", "X"], "unknown algo 'sac'; known algos: pvp"),
+    [(["--task", "minigrid-empty", "--algo", "sarsa", "--out", "X"], "unknown algo 'sarsa'; known algos: pvp"),
      (["--task", "minigrid-empty", "--algo", "td3", "--out", "X"], "needs a continuous action space"),
      (["--task", "minigrid-empty", "--steps", "0", "--out", "X"], "--steps must be positive"),
      (["--task", "minigrid-mars", "--out", "X"], "unknown task 'minigrid-mars'")],
