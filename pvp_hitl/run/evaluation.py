@@ -80,6 +80,23 @@ def select_best(evals: list[dict[str, Any]]) -> dict[str, Any] | None:
             "val": {k: best[k] for k in EVAL_KEYS}}
 
 
+def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]], steps_per_second: float,
+                elapsed: float, stopped: bool) -> dict[str, Any]:
+    """``summary.json`` of a run: its counters, ``final_eval`` (the last test evaluation) and
+    ``best_eval`` (:func:`select_best`: chosen on validation, with its test scores)."""
+    c = counters
+    tests = [r for r in evals if r.get("split") == "test"]
+    return {
+        "task": cfg.task, "algo": cfg.algo, "seed": cfg.seed,
+        "total_steps": c["step"], "human_steps": int(c["human_steps"]),
+        "intervention_rate": c["human_steps"] / max(c["step"], 1),
+        "total_safety_cost": float(c["cost"]), "episodes": c["episodes_done"],
+        "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
+        "final_eval": {k: tests[-1][k] for k in EVAL_KEYS} if tests else None, "best_eval": select_best(evals),
+        "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
+    }
+
+
 class EvalLog:
     """``eval.csv``: one row of :data:`EVAL_COLUMNS` per evaluation, flushed at once.
 

@@ -35,8 +35,9 @@ from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.checkpoint import load_checkpoint, restore_run_state, run_state, save_checkpoint
-from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, select_best, truncate_eval_log
-from pvp_hitl.tasks import Task, make_task
+from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, run_summary, select_best, truncate_eval_log
+from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
+from pvp_hitl.tasks import Task, make_task, task_class
 from runlog.atomic import replace_atomically, write_json
 from runlog.steplog import StepLogWriter, truncate_log
 
@@ -227,19 +228,7 @@ class Trainer:
         return summary
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped: bool) -> dict[str, Any]:
-        c = self.counters
-        tests = [r for r in self.evals if r.get("split") == "test"]
-        final = {k: tests[-1][k] for k in EVAL_KEYS} if tests else None
-        best = select_best(self.evals)
-        return {
-            "task": self.cfg.task, "algo": self.cfg.algo, "seed": self.cfg.seed,
-            "total_steps": c["step"], "human_steps": int(c["human_steps"]),
-            "intervention_rate": c["human_steps"] / max(c["step"], 1),
-            "total_safety_cost": float(c["cost"]), "episodes": c["episodes_done"],
-            "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
-            "final_eval": final, "best_eval": best,
-            "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
-        }
+        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped)
 
 
 def _tensorboard(out: Path):
@@ -251,7 +240,11 @@ def _tensorboard(out: Path):
 
 
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:
-    """Run ``cfg`` into the directory ``out``; returns the summary."""
+    """Run ``cfg`` into the directory ``out``; returns the summary. SB3's sac and ppo and the expert alone
+    run in :mod:`pvp_hitl.run.external` (same run directory)."""
+    if cfg.algo in EXTERNAL_ALGOS:
+        variant(cfg.algo, task_class(cfg.task).discrete)  # a clear error for sac on a discrete task
+        return run_external(cfg, out)
     return Trainer(cfg, out, task=task, human=human).run()
 
 
@@ -260,7 +253,10 @@ def resume(out: str | Path, *, task: Task | None = None, human: Human | None = N
     out = Path(out)
     if not (out / "config.toml").exists():
         raise ValueError(f"{out} holds no run to resume (no config.toml)")
-    return Trainer(RunConfig.load(out / "config.toml"), out, task=task, human=human).run(resume=True)
+    cfg = RunConfig.load(out / "config.toml")
+    if cfg.algo in EXTERNAL_ALGOS:  # no checkpoints: run again from the start
+        return run_external(cfg, out, rerun=True)
+    return Trainer(cfg, out, task=task, human=human).run(resume=True)
 
 
 __all__ = ["NonFiniteLoss", "TIMING_KEYS", "Trainer", "resume", "train"]

@@ -1,0 +1,176 @@
+"""Runs of policies that our training loop does not train: Stable-Baselines3's SAC and PPO (Table 1's
+RL rows, ``--algo sac|ppo``, the optional ``baselines`` extra) and the task's expert alone (Table 1's
+"Human Demo." row, ``--algo expert``). Each writes an ordinary run directory: ``config.toml``,
+``steps.csv``, ``eval.csv`` (validation and test rows), ``summary.json``, ``weights.pt`` and ``best.pt``.
+
+Why a separate runner and not the Learner protocol: SB3's algorithms own their collection loop
+(PPO's on-policy rollouts, SAC's replay and update schedule); wrapping them step by step behind
+``act``/``update`` would re-implement that loop. Here SB3 runs its own ``learn`` on a gymnasium view
+of the task with the task reward and no human (:class:`_TaskRewardEnv`, which logs every step to
+``steps.csv`` exactly as the trainer does), and a callback evaluates the deterministic policy every
+``eval.every`` steps with the trainer's evaluation (validation and test, ``best.pt`` on a new best
+validation score). Hyper-parameters are SB3's defaults (its SAC and PPO follow the original papers),
+with γ = ``learner.gamma`` and PPO's rollout length capped at the run's ``steps`` so that a short run
+updates at least once. These runs do not checkpoint: ``resume`` runs them again from the start
+(deterministic on CPU for a given seed).
+
+The expert run lets the task's expert drive ``steps`` training steps through the configured
+simulated human as demonstrator (the human data of Table 1's row: its training cost and success),
+then evaluates the expert alone (no ε) on the validation and test seeds; ``weights.pt`` is empty.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from human_models import make_demonstrator
+from pvp_hitl.config import RunConfig
+from pvp_hitl.envs.humans import NoHuman, human_from_config
+from pvp_hitl.envs.novice_env import NoviceEnv
+from pvp_hitl.run.evaluation import SPLITS, EvalLog, evaluate, run_summary, select_best
+from pvp_hitl.tasks import Task, make_task
+from runlog.atomic import replace_atomically, write_json
+from runlog.steplog import StepLogWriter
+
+SB3_ALGOS = ("sac", "ppo")
+EXTERNAL_ALGOS = (*SB3_ALGOS, "expert")
+
+
+class _Run:
+    """The bookkeeping shared by the external runs: counters, ``steps.csv``, evaluations, files."""
+
+    def __init__(self, cfg: RunConfig, out: Path, task: Task) -> None:
+        self.cfg, self.out, self.task = cfg, out, task
+        for name in ("steps.csv", "eval.csv", "best.pt", "summary.json"):  # a rerun starts over
+            (out / name).unlink(missing_ok=True)
+        self.action_dim = None if task.discrete else int(np.prod(task.action_space.shape))
+        self.log = StepLogWriter(out / "steps.csv", self.action_dim)
+        self.eval_log = EvalLog(out / "eval.csv")
+        self.eval_task = make_task(cfg.task)
+        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0}
+        self.evals: list[dict[str, Any]] = []
+        self.start = time.perf_counter()
+
+    def record(self, rec: dict, terminated: bool, truncated: bool) -> None:
+        c = self.counters
+        self.log.write(rec, step=c["step"], episode=c["episode"])
+        c["step"] += 1
+        c["human_steps"] += rec["intervene"]
+        c["cost"] += rec["cost"]
+        if terminated or truncated:
+            c["episode"] += 1
+            c["episodes_done"] += 1
+            c["successes"] += rec["success"]
+
+    def evaluate(self, policy: Any, weights: Any) -> None:
+        """Both splits at the current step; ``best.pt`` = ``weights()`` on a new best validation score."""
+        before = select_best(self.evals)
+        for split in SPLITS:
+            row = {"step": self.counters["step"], "split": split,
+                   **evaluate(self.eval_task, policy, self.cfg.eval.episodes, split),
+                   "q_behavior": float("nan"), "q_novice": float("nan")}
+            self.evals.append(row)
+            self.eval_log.write(row)
+        best = select_best(self.evals)
+        if before is None or best["step"] != before["step"]:
+            state = weights()
+            replace_atomically(self.out / "best.pt", lambda f: torch.save(state, f))
+
+    def finish(self, weights: dict[str, torch.Tensor]) -> dict[str, Any]:
+        self.log.close()
+        self.eval_log.close()
+        elapsed = time.perf_counter() - self.start
+        summary = run_summary(self.cfg, self.counters, self.evals, self.counters["step"] / max(elapsed, 1e-9),
+                              elapsed, False)
+        replace_atomically(self.out / "weights.pt", lambda f: torch.save(weights, f))
+        write_json(self.out / "summary.json", summary)
+        return summary
+
+
+class _TaskRewardEnv(gym.Env):
+    """The task for an RL baseline: no human, the task reward, every step logged by ``run``."""
+
+    def __init__(self, task: Task, run: _Run) -> None:
+        self.env, self.run = NoviceEnv(task, NoHuman()), run
+        self.observation_space, self.action_space = task.observation_space, task.action_space
+        self.discrete = task.discrete
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        return self.env.reset(seed=seed)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        action = int(np.asarray(action).reshape(-1)[0]) if self.discrete else np.asarray(action, dtype=np.float32)
+        obs, _, terminated, truncated, rec = self.env.step(action)
+        self.run.record(rec, terminated, truncated)
+        return obs, float(rec["reward"]), terminated, truncated, {}
+
+
+def _sb3_weights(model: Any) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in model.policy.state_dict().items()}
+
+
+def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
+    """Train SB3's ``cfg.algo`` (sac or ppo) on the task reward into ``out``."""
+    try:
+        from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.callbacks import BaseCallback
+    except ImportError as err:
+        raise ValueError("--algo sac|ppo needs the baselines extra: pip install 'pvp-hitl[baselines]'") from err
+    task = make_task(cfg.task)
+    run = _Run(cfg, out, task)
+    env = _TaskRewardEnv(task, run)
+    kwargs: dict[str, Any] = {"gamma": cfg.learner.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
+    if cfg.algo == "ppo":
+        model = PPO("MlpPolicy", env, n_steps=min(2048, cfg.steps), **kwargs)
+    else:
+        model = SAC("MlpPolicy", env, **kwargs)
+
+    def policy(obs: Any) -> Any:
+        action = model.predict(obs, deterministic=True)[0]
+        return int(action) if task.discrete else action
+
+    class Evaluate(BaseCallback):
+        def _on_step(self) -> bool:
+            step = run.counters["step"]
+            if cfg.eval.every and step % cfg.eval.every == 0 and step < cfg.steps:
+                run.evaluate(policy, lambda: _sb3_weights(model))
+            return True
+
+    model.learn(total_timesteps=cfg.steps, callback=Evaluate(), progress_bar=False)
+    run.evaluate(policy, lambda: _sb3_weights(model))
+    return run.finish(_sb3_weights(model))
+
+
+def run_expert(cfg: RunConfig, out: Path) -> dict[str, Any]:
+    """The expert alone: ``steps`` demonstration steps, then its evaluation (see the module doc)."""
+    task = make_task(cfg.task)
+    run = _Run(cfg, out, task)
+    env = NoviceEnv(task, make_demonstrator(human_from_config(cfg.human, task, cfg.seed), cfg.seed))
+    idle = 0 if task.discrete else np.zeros(task.action_space.shape, dtype=np.float32)  # overridden at every step
+    env.reset(seed=cfg.seed)
+    while run.counters["step"] < cfg.steps:
+        _, _, terminated, truncated, rec = env.step(idle)
+        run.record(rec, terminated, truncated)
+        if terminated or truncated:
+            env.reset()
+    eval_task = run.eval_task
+    run.evaluate(lambda obs: eval_task.expert(eval_task.state()), dict)
+    return run.finish({})
+
+
+def run_external(cfg: RunConfig, out: str | Path, *, rerun: bool = False) -> dict[str, Any]:
+    """Run ``cfg`` (algo sac, ppo or expert) into the directory ``out``; returns the summary. ``rerun``:
+    ``out`` holds this run, unfinished or finished, and it is run again from the start."""
+    torch.set_num_threads(1)
+    out = Path(out)
+    if not rerun and (out / "steps.csv").exists():
+        raise ValueError(f"{out} already holds a run; use --resume {out} to run it again")
+    out.mkdir(parents=True, exist_ok=True)
+    cfg.save(out / "config.toml")
+    return run_sb3(cfg, out) if cfg.algo in SB3_ALGOS else run_expert(cfg, out)
