@@ -27,6 +27,17 @@ temperature ``J_α = −mean[ log α · (log π(a|s) + H̄) ]`` with ``H̄ = −
 gradient step updates critics, actor and temperature, then polyak-averages the target critics.
 The novice samples ``a ~ π(·|s)`` while training (``explore``) and acts with ``tanh μ(s)`` when
 evaluated; "w/o SP" (``stochastic=False``) is deterministic throughout.
+
+Which HACO is reproduced: ``haco`` follows Li et al. (2022) and their code (decisionforce/HACO,
+``haco/algo/haco/haco.py``): reward-free twin Q on the behaviour action with ½·MSE, the proxy term
+−I·(Q(s, a) − Q(s, a_n)), twin cost critics learned on the novice action with the min over them in
+the target and in the actor, the cost 1 − cos(a_h, a_n) at a takeover start, α log π − Q + Q^C.
+Remaining differences: the proxy weight is appendix F's "CQL loss temperature" 1.0, while HACO's
+code defaults to 10; the learning rates are appendix F's 3e-4 (some of HACO's configs use 1e-4);
+the temperature is learned with target entropy −dim A; HACO's takeover cost is computed by its
+environment wrapper, ours from the logged (a_h, a_n, takeover start) of the shared-control record.
+``haco-pvp-repo`` is the PVP repository's rewrite (unit cost on every takeover step, one cost
+critic on the behaviour action).
 """
 
 from __future__ import annotations
