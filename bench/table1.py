@@ -4,12 +4,14 @@
     python bench/table1.py --task minigrid-tworoom --steps 3000 --seeds 0 1 --epsilon 0.05
     python bench/table1.py --algos pvp haco --workers 2 --eval-episodes 20
 
-Methods (those that apply to the task's action space): the RL baseline (td3 / dqn, task reward, no
-human), bc (``--bc-demos`` expert demonstration steps, default ``--steps``), hg-dagger, iwr, haco,
+Methods (those that apply to the task's action space): the RL baselines (SB3's sac and ppo, td3 /
+dqn, sac-lag; task reward, no human), the expert alone (Table 1's "Human Demo."), bc (``--bc-demos`` expert demonstration steps, default ``--steps``), hg-dagger, iwr, haco,
 haco-no-sp, pvp-sp and pvp, each with the hyper-parameters of appendix F. Columns, computed by
 :func:`analysis.metrics.training_metrics` (mean ± std over seeds): human data usage with the overall
 intervention rate, total data usage, total safety cost during training, and the final evaluation's
-test episodic return, episodic safety cost and success rate.
+test episodic return, episodic safety cost and success rate (the final evaluation on the test seeds;
+never a maximum over test evaluations — model selection uses the validation seeds, see
+``best_eval`` in each run's ``summary.json``).
 
 Runs go to ``bench/results/table1/<task>-<steps>-<human>/<algo>-s<seed>``; a finished run is not
 run again and an unfinished one resumes, so a killed benchmark continues where it stopped. Writes
@@ -29,8 +31,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-CONTINUOUS = ("td3", "bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp", "pvp")
-DISCRETE = ("dqn", "bc", "hg-dagger", "iwr", "pvp")
+CONTINUOUS = ("sac", "ppo", "td3", "sac-lag", "expert", "bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp", "pvp")
+DISCRETE = ("ppo", "dqn", "expert", "bc", "hg-dagger", "iwr", "pvp")
 COLUMNS = ("human data (rate)", "total data", "train cost", "test return", "test cost", "test success")
 
 
