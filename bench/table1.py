@@ -31,7 +31,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-CONTINUOUS = ("sac", "ppo", "td3", "sac-lag", "expert", "bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp", "pvp")
+CONTINUOUS = ("sac", "ppo", "td3", "sac-lag", "expert", "bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp",
+              "pvp")
 DISCRETE = ("ppo", "dqn", "expert", "bc", "hg-dagger", "iwr", "pvp")
 COLUMNS = ("human data (rate)", "total data", "train cost", "test return", "test cost", "test success")
 
