@@ -6,7 +6,8 @@
 
 Methods (those that apply to the task's action space): the RL baselines (SB3's sac and ppo, td3 /
 dqn, sac-lag; task reward, no human), the expert alone (Table 1's "Human Demo."), bc (``--bc-demos``
-expert demonstration steps, default ``--steps``), hg-dagger, iwr, haco, haco-no-sp, pvp-sp and pvp, each with the hyper-parameters of appendix F. Columns, computed by
+expert demonstration steps, default ``--steps``), hg-dagger, iwr, haco, haco-no-sp, pvp-sp and pvp,
+each with the hyper-parameters of appendix F. Columns, computed by
 :func:`analysis.metrics.training_metrics` (mean ± std over seeds): human data usage with the overall
 intervention rate, total data usage, total safety cost during training, and the final evaluation's
 test episodic return, episodic safety cost and success rate (the final evaluation on the test seeds;
