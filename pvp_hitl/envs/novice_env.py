@@ -29,15 +29,15 @@ class NoviceEnv(gym.Env):
     Args:
         task: the task instance.
         human: the human (see :func:`resolve_human`).
-        seeds: "train" to draw episode layouts from the task's training seeds, "test" to walk its
-            test seeds in order.
+        seeds: "train" to draw episode layouts from the task's training seeds, "val" or "test" to
+            walk its validation or test seeds in order.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"]}
 
     def __init__(self, task: Task, human: Human, *, seeds: str = "train", render_mode: str | None = None) -> None:
-        if seeds not in ("train", "test"):
-            raise ValueError(f"seeds must be 'train' or 'test', got {seeds!r}")
+        if seeds not in ("train", "val", "test"):
+            raise ValueError(f"seeds must be 'train', 'val' or 'test', got {seeds!r}")
         self.task = task
         self.human = human = as_human(human)
         self.core = SharedControl(task)
@@ -45,8 +45,8 @@ class NoviceEnv(gym.Env):
         self.action_space = task.action_space
         self.render_mode = check_render_mode(render_mode) or task.render_mode
         self._window = FrameWindow(f"pvp-hitl: {task.id}") if self.render_mode == "human" else None
-        self._seed_set = task.train_seeds if seeds == "train" else task.test_seeds
-        self._sequential = seeds == "test"
+        self._seed_set = {"train": task.train_seeds, "val": task.val_seeds, "test": task.test_seeds}[seeds]
+        self._sequential = seeds != "train"
         self._rng = np.random.default_rng()
         self._next_index = 0
         self._obs: Any = None

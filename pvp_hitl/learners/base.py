@@ -40,6 +40,11 @@ class Learner(Protocol):
         """Called once per environment step after its gradient steps (DQN moves its target here)."""
         ...
 
+    def updates_at(self, step: int) -> int:
+        """How many gradient steps to take after ``step`` environment steps (HG-DAgger's and IWR's
+        rounds retrain only at round ends)."""
+        ...
+
     def bind(self, sampler: BalancedSampler) -> None:
         """Called once with the replay data before training (IWR reads its novice/human counts)."""
         ...
@@ -63,6 +68,11 @@ class LearnerBase:
     """Defaults of :class:`Learner`'s hooks and the NaN flag's bookkeeping."""
 
     nonfinite: torch.Tensor
+    cfg: Any
+
+    def updates_at(self, step: int) -> int:
+        """``gradient_steps`` once ``learning_starts`` steps are done, 0 before (appendix F)."""
+        return self.cfg.gradient_steps if step >= self.cfg.learning_starts else 0
 
     def end_of_step(self) -> None:  # noqa: B027 - a default; DQN overrides it
         """Nothing to do after an environment step."""
@@ -71,10 +81,17 @@ class LearnerBase:
         """The learner does not read the replay data directly."""
 
     @staticmethod
-    def _gradient_step(opt: Any, loss: torch.Tensor, inputs: list[torch.Tensor] | None = None) -> None:
-        """``zero_grad``, ``backward`` (into ``inputs`` only, if given) and ``step`` of ``opt``."""
+    def _gradient_step(opt: Any, loss: torch.Tensor, inputs: list[torch.Tensor] | None = None,
+                       max_grad_norm: float | None = None) -> None:
+        """``zero_grad``, ``backward`` (into ``inputs`` only, if given), the gradient's global norm
+        clipped to ``max_grad_norm`` (if given; ``opt`` is a :class:`~pvp_hitl.learners.optim.FlatAdam`
+        whose gradient is one tensor) and ``step`` of ``opt``."""
         opt.zero_grad()
         loss.backward(inputs=inputs)
+        if max_grad_norm is not None:
+            with torch.no_grad():
+                norm = opt.grad.norm()
+                opt.grad.mul_((max_grad_norm / (norm + 1e-6)).clamp(max=1.0))
         opt.step()
 
     def _flag_nonfinite(self, *losses: torch.Tensor) -> None:

@@ -3,15 +3,16 @@
 
 Each environment step: the novice proposes, the human decides (inside :class:`NoviceEnv`), the
 record goes to ``steps.csv`` and the transition to the buffers; then ``gradient_steps`` updates
-(1 for TD3, 32 for DQN per appendix F). Every ``eval.every`` steps the novice is evaluated alone on
-the test seeds (``eval.csv``). Checkpoints are taken at the first episode end after every
-``run.checkpoint_every`` steps — at an episode boundary the whole state of a run is the learner,
-the buffers, the counters and the random generators, so a resumed run continues exactly where the
-killed one was: its per-step log holds every step once and its final weights equal an
-uninterrupted run's.
+(1 for TD3, 32 for DQN per appendix F). Every ``eval.every`` steps the novice is evaluated alone
+on the validation and the test seeds (``eval.csv``, a row per split); the evaluation best on
+validation is ``best_eval`` in the summary (with its test scores) and its weights are ``best.pt``.
+Checkpoints are taken at the first episode end after every ``run.checkpoint_every`` steps — at an
+episode boundary the whole state of a run is the learner, the buffers, the counters and the random
+generators, so a resumed run continues exactly where the killed one was: its per-step log holds
+every step once and its final weights equal an uninterrupted run's.
 
 Run directory: ``config.toml`` (resolved), ``steps.csv``, ``eval.csv``, ``summary.json``,
-``checkpoint.pt``, ``weights.pt``.
+``checkpoint.pt``, ``weights.pt``, ``best.pt``.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from pvp_hitl.envs.humans import DEVICE_KINDS, NoHuman, as_human, human_from_con
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
+from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.checkpoint import (
     CheckpointError,
@@ -43,7 +45,8 @@ from pvp_hitl.run.checkpoint import (
     run_state,
     save_checkpoint,
 )
-from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate, truncate_eval_log
+from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, run_summary, select_best, truncate_eval_log
+from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import TensorBoardLogger
 from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
 from pvp_hitl.tasks import Task, make_task
@@ -87,6 +90,9 @@ class Trainer:
             human = as_human(human)
         if self.variant.offline:  # bc: the human takes over at every step
             human = make_demonstrator(human, cfg.seed)
+        elif self.variant.rounds:  # HG-DAgger, IWR: the BC warm start's demonstrations first
+            human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
+                                   round_schedule(cfg.learner, cfg.steps)[0])
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task) if task is None else type(task)()
@@ -156,16 +162,25 @@ class Trainer:
 
     # -- evaluation -------------------------------------------------------------------------------
     def _evaluate(self, log: EvalLog) -> dict[str, float]:
+        """Evaluate on the validation and the test split (a row each); a new best on validation
+        writes ``best.pt``. Returns the test row."""
         learner = self.learner
-        row = {"step": self.counters["step"],
-               **evaluate(self.eval_task, lambda o: learner.act(o, explore=False, step=0), self.cfg.eval.episodes)}
+        best_before = select_best(self.evals)
         recent = self.sampler.human.recent(1000)
-        row["q_behavior"], row["q_novice"] = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
-        self.evals.append(row)
-        log.write(row)
-        if self.tb is not None:
-            for k in (*EVAL_KEYS, "q_behavior", "q_novice"):
-                self.tb.scalar(f"eval/{k}", row[k], row["step"])
+        q = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
+        for split in SPLITS:
+            scores = evaluate(self.eval_task, lambda o: learner.act(o, explore=False, step=0),
+                              self.cfg.eval.episodes, split)
+            row = {"step": self.counters["step"], "split": split, **scores, "q_behavior": q[0], "q_novice": q[1]}
+            self.evals.append(row)
+            log.write(row)
+            if self.tb is not None:
+                for k in (*EVAL_KEYS, "q_behavior", "q_novice"):
+                    self.tb.scalar(f"eval_{split}/{k}", row[k], row["step"])
+        best = select_best(self.evals)
+        if best_before is None or best["step"] != best_before["step"]:
+            weights = {k: v.clone() for k, v in learner.weights().items()}
+            replace_atomically(self.out / "best.pt", lambda f: torch.save(weights, f))
         return row
 
     # -- the loop ---------------------------------------------------------------------------------
@@ -194,7 +209,7 @@ class Trainer:
         eval_log = EvalLog(out / "eval.csv")
         lcfg, learner, sampler, env = cfg.learner, self.learner, self.sampler, self.env
         explore = self.variant.explore
-        batch_size, gradient_steps, generator = lcfg.batch_size, lcfg.gradient_steps, learner.generator
+        batch_size, generator = lcfg.batch_size, learner.generator
         start_time, time_before = time.perf_counter(), c["wall_time"]
         last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
         stopped = in_cost = False  # in_cost: the previous step of this episode had cost (crash events are onsets)
@@ -218,16 +233,18 @@ class Trainer:
                         self.obs_log.write(next_obs)
                 sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
                             action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
-                            done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"])
+                            done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"],
+                            cost=rec["cost"])
                 c["step"] += 1
                 c["human_steps"] += rec["intervene"]
                 c["cost"] += rec["cost"]
                 c["crash_events"] += rec["cost"] > 0 and not in_cost
                 in_cost = rec["cost"] > 0
                 obs = next_obs
-                if c["step"] >= lcfg.learning_starts:
+                n_updates = learner.updates_at(c["step"])
+                if n_updates:
                     updated = False
-                    for _ in range(gradient_steps):
+                    for _ in range(n_updates):
                         batch = sampler.sample(batch_size, generator)
                         if batch is None:
                             break
@@ -291,19 +308,7 @@ class Trainer:
         return summary
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped: bool) -> dict[str, Any]:
-        c = self.counters
-        final = {k: self.evals[-1][k] for k in EVAL_KEYS} if self.evals else None
-        best = max(self.evals, key=lambda r: (r["success_rate"], r["episodic_return"])) if self.evals else None
-        return {
-            "task": self.cfg.task, "algo": self.cfg.algo, "seed": self.cfg.seed,
-            "total_steps": c["step"], "human_steps": int(c["human_steps"]),
-            "intervention_rate": c["human_steps"] / max(c["step"], 1),
-            "total_safety_cost": float(c["cost"]), "crash_events": int(c["crash_events"]),
-            "episodes": c["episodes_done"],
-            "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
-            "final_eval": final, "best_eval": {k: best[k] for k in ("step", *EVAL_KEYS)} if best else None,
-            "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
-        }
+        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped)
 
 
 def _kept(last_ckpt: int | None, out: Path) -> str:
@@ -313,7 +318,11 @@ def _kept(last_ckpt: int | None, out: Path) -> str:
 
 
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:
-    """Run ``cfg`` into the directory ``out``; returns the summary."""
+    """Run ``cfg`` into the directory ``out``; returns the summary. SB3's sac and ppo and the expert alone
+    run in :mod:`pvp_hitl.run.external` (same run directory)."""
+    validate_config(cfg)  # a clear error for e.g. sac on a discrete task, before anything is written
+    if cfg.algo in EXTERNAL_ALGOS:
+        return run_external(cfg, out)
     return Trainer(cfg, out, task=task, human=human).run()
 
 
@@ -332,6 +341,8 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
     if not (out / "config.toml").exists():
         raise ValueError(f"{out} holds no run to resume (no config.toml)")
     cfg = RunConfig.load(out / "config.toml")
+    if cfg.algo in EXTERNAL_ALGOS:  # no checkpoints: run again from the start
+        return run_external(cfg, out, rerun=True)
     if steps is not None and steps != cfg.steps:
         if steps < cfg.steps:
             raise ValueError(f"--steps {steps} is below the run's {cfg.steps} steps; a run cannot be shortened")

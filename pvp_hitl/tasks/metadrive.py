@@ -108,6 +108,7 @@ class MetaDrive(Task):
     discrete = False
     train_seeds = range(100, 150)
     test_seeds = range(1000, 1050)
+    val_seeds = range(1050, 1100)
 
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
                  std_floor: Any = DEFAULT_STD_FLOOR, teacher: str = "idm-guard", **config_overrides: Any) -> None:
@@ -151,12 +152,12 @@ class MetaDrive(Task):
 
     @classmethod
     def scene(cls, seed: int | None, rng: np.random.Generator | None = None) -> int:
-        """The MetaDrive scene of a reset seed: a training or test seed is its own scene; any other integer
+        """The MetaDrive scene of a reset seed: a training, validation or test seed is its own scene; any other integer
         picks the training scene ``train_seeds[seed % 50]``; None a random training scene."""
         if seed is None:
             seed = int((rng or np.random.default_rng()).integers(len(cls.train_seeds)))
         seed = int(seed)
-        if seed in cls.train_seeds or seed in cls.test_seeds:
+        if seed in cls.train_seeds or seed in cls.val_seeds or seed in cls.test_seeds:
             return seed
         return int(cls.train_seeds[seed % len(cls.train_seeds)])
 
