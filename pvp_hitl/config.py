@@ -19,6 +19,8 @@ import tomli_w
 
 from human_models.params import PARAM_NAMES, HumanParams
 
+TD_LOSSES = ("mse", "huber")  # learner.td_loss: the squared TD error or the Huber loss
+
 
 @dataclass
 class HumanConfig(HumanParams):

@@ -30,6 +30,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from pvp_hitl.config import TD_LOSSES
+
 
 def td_target(next_value: torch.Tensor, done: torch.Tensor, gamma: float,
               reward: torch.Tensor | None = None) -> torch.Tensor:
@@ -38,7 +40,6 @@ def td_target(next_value: torch.Tensor, done: torch.Tensor, gamma: float,
     return target if reward is None else reward + target
 
 
-TD_LOSSES = ("mse", "huber")
 
 
 def td_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = None,

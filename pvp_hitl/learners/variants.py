@@ -42,8 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from pvp_hitl.config import LearnerConfig, RunConfig
-from pvp_hitl.learners.losses import TD_LOSSES
+from pvp_hitl.config import TD_LOSSES, LearnerConfig, RunConfig
 
 BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
 # the DQN baseline's ε-greedy schedules: (fraction of the run, initial ε, final ε)

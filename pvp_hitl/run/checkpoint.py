@@ -11,6 +11,7 @@ import hashlib
 import io
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +72,26 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     return state
 
 
+def last_good_checkpoint(path: Path) -> tuple[dict[str, Any] | None, Path]:
+    """The checkpoint at ``path`` if it reads and matches its digest, else the one before it (with a
+    message on stderr); ``(None, path)`` if there is none; CheckpointError if neither is good."""
+    errors = []
+    for candidate in (path, previous_path(path)):
+        if not candidate.exists():
+            continue
+        try:
+            state = load_checkpoint(candidate)
+        except CheckpointError as err:
+            errors.append(str(err))
+            continue
+        if errors:
+            print(f"pvp-hitl: {errors[0]}; resuming from the previous checkpoint {candidate}", file=sys.stderr)
+        return state, candidate
+    if errors:
+        raise CheckpointError("; ".join(errors) + "; no good checkpoint is left")
+    return None, path
+
+
 def rng_state(rng: np.random.Generator) -> str:
     """A numpy generator's state as JSON (a checkpoint holds no pickled objects)."""
     return json.dumps(rng.bit_generator.state)
@@ -124,5 +145,5 @@ def restore_run_state(state: dict[str, Any], *, where: Path, config: dict[str, A
         human.set_rng_state(json.loads(state["rngs"]["human"]))
 
 
-__all__ = ["CheckpointError", "load_checkpoint", "previous_path", "restore_run_state", "run_state", "save_checkpoint",
-           "write_json"]
+__all__ = ["CheckpointError", "last_good_checkpoint", "load_checkpoint", "previous_path", "restore_run_state",
+           "run_state", "save_checkpoint", "write_json"]

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -37,14 +36,7 @@ from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
-from pvp_hitl.run.checkpoint import (
-    CheckpointError,
-    load_checkpoint,
-    previous_path,
-    restore_run_state,
-    run_state,
-    save_checkpoint,
-)
+from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run_state, save_checkpoint
 from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, run_summary, select_best, truncate_eval_log
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import TensorBoardLogger
@@ -127,7 +119,7 @@ class Trainer:
 
     def _resume_files(self) -> None:
         out, c = self.out, self.counters
-        state, path = self._last_good_checkpoint()
+        state, path = last_good_checkpoint(out / "checkpoint.pt")
         if state is None:  # killed before its first checkpoint: start over
             for name in ("steps.csv", "eval.csv"):
                 (out / name).unlink(missing_ok=True)
@@ -140,25 +132,6 @@ class Trainer:
         if (out / "steps.csv").exists():
             truncate_log(out / "steps.csv", c["step"])
         truncate_eval_log(out / "eval.csv", c["step"], self.cfg.steps)
-
-    def _last_good_checkpoint(self) -> tuple[dict[str, Any] | None, Path]:
-        """The newest checkpoint that reads and matches its digest; the one before it if it does not."""
-        latest, previous = self.out / "checkpoint.pt", previous_path(self.out / "checkpoint.pt")
-        errors = []
-        for path in (latest, previous):
-            if not path.exists():
-                continue
-            try:
-                state = load_checkpoint(path)
-            except CheckpointError as err:
-                errors.append(str(err))
-                continue
-            if errors:
-                print(f"pvp-hitl: {errors[0]}; resuming from the previous checkpoint {path}", file=sys.stderr)
-            return state, path
-        if errors:
-            raise CheckpointError("; ".join(errors) + "; no good checkpoint is left")
-        return None, latest
 
     # -- evaluation -------------------------------------------------------------------------------
     def _evaluate(self, log: EvalLog) -> dict[str, float]:

@@ -75,7 +75,6 @@ def test_expert_alone_is_an_ordinary_run_of_demonstrations_and_its_evaluation(tm
 
 
 def test_ppo_through_sb3_writes_an_ordinary_run_and_reruns_on_resume(tmp_path):
-    pytest.importorskip("stable_baselines3")
     out = tmp_path / "run"
     train(_cfg("ppo"), out)
     first = _assert_ordinary_run(out, 60)

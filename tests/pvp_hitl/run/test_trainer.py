@@ -222,8 +222,8 @@ def test_tensorboard_gets_loss_terms_q_values_takeover_rate_evaluations_and_hpar
     acc = EventAccumulator(str(tmp_path / "run" / "tb"))
     acc.Reload()
     tags = set(acc.Tags()["scalars"])
-    assert {"loss/td", "loss/pv", "loss/loss", "train/takeover_rate", "eval/success_rate", "eval/q_behavior",
-            "eval/q_novice"} <= tags
+    assert {"loss/td", "loss/pv", "loss/loss", "train/takeover_rate", "eval_test/success_rate",
+            "eval_val/success_rate", "eval_test/q_behavior", "eval_test/q_novice"} <= tags
     assert [e.step for e in acc.Scalars("loss/pv")] == [50, 100, 150, 200]
     hparams = list((tmp_path / "run" / "tb").rglob("events.out.tfevents.*"))
     assert len(hparams) >= 2  # add_hparams writes the resolved config into its own event file
