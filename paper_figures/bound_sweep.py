@@ -9,9 +9,11 @@ and ``bound_sweep.csv``.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pandas as pd
+from tqdm import tqdm
 
 from analysis.bound import check, reports_frame
 from analysis.plots import plot_bound_sweep
@@ -25,6 +27,8 @@ GRID = {"epsilon": [0.0, 0.1, 0.2, 0.3, 0.5], "kappa": [0.0, 0.1, 0.2, 0.3, 0.5]
 def make(out: Path, quick: bool = False) -> list[Path]:
     steps, seeds = (2000, (0, 1)) if quick else (20_000, (0, 1, 2))
     frames, paths = [], []
+    bar = tqdm(total=sum(len(v) for v in GRID.values()) * len(seeds), desc="bound sweep", unit="log",
+               file=sys.stderr, dynamic_ncols=True)
     for param, values in GRID.items():
         reports, rows = [], []
         for value in values:
@@ -33,10 +37,12 @@ def make(out: Path, quick: bool = False) -> list[Path]:
                 log = rollout_log(TASK, human=human, novice="random", steps=steps, seed=seed)
                 reports.append(check(log, gamma=GAMMA, epsilon=human["epsilon"], kappa=human["kappa"]))
                 rows.append({"param": param, "seed": seed, **human})
+                bar.update(1)
         frame = pd.concat([pd.DataFrame(rows), reports_frame(reports).drop(columns=["epsilon", "kappa", "delay"])],
                           axis=1)
         frames.append(frame)
         paths.append(plot_bound_sweep(frame, param, out / f"bound_{param}.png"))
+    bar.close()
     table = pd.concat(frames, ignore_index=True)
     table.to_csv(out / "bound_sweep.csv", index=False)
     return [*paths, out / "bound_sweep.csv"]

@@ -9,7 +9,10 @@ step instead of 32 (a reduced schedule, stated in the figure's file name).
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
+
+from tqdm import tqdm
 
 from analysis.plots import plot_intervention_rate, plot_learning_curves
 from pvp_hitl.config import RunConfig
@@ -24,11 +27,13 @@ def _runs(out: Path, quick: bool) -> tuple[list[Path], str]:
     else:
         task, steps, seeds, learner, tag = "minigrid-tworoom", 10_000, (0, 1, 2), {}, "full"
     dirs = []
+    bar = tqdm(total=2 * len(seeds), desc="learning curves", unit="run", file=sys.stderr, dynamic_ncols=True)
     for algo in ("pvp", "dqn"):
         for seed in seeds:
             bench_dir = BENCH / f"{task}-{algo}-s{seed}"
             if not quick and (bench_dir / "summary.json").exists():
                 dirs.append(bench_dir)
+                bar.update(1)
                 continue
             run = out / "runs" / f"{task}-{algo}-{tag}-s{seed}"
             if not (run / "summary.json").exists():
@@ -37,6 +42,8 @@ def _runs(out: Path, quick: bool) -> tuple[list[Path], str]:
                                            "run": {"progress": False}})
                 train(cfg, run)
             dirs.append(run)
+            bar.update(1)
+    bar.close()
     return dirs, f"{task}-{tag}"
 
 

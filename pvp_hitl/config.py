@@ -141,6 +141,7 @@ class RunOptions:
         checkpoint_every: write a checkpoint at the first episode end after this many steps.
         tensorboard: also write TensorBoard logs (loss terms, Q values, takeover rate, evaluations,
             hparams; needs the ``tensorboard`` extra; :mod:`pvp_hitl.run.logger`).
+        wandb: also log to Weights & Biases, offline, under ``DIR/wandb`` (the ``wandb`` extra).
         log_every: the loss terms and the takeover rate are logged every this many steps.
         log_observations: also keep every observation (``observations.bin``, :mod:`runlog.obslog`),
             which ``pvp-hitl export`` needs.
@@ -149,6 +150,7 @@ class RunOptions:
 
     checkpoint_every: int = 5000
     tensorboard: bool = False
+    wandb: bool = False
     log_every: int = 100
     log_observations: bool = False
     progress: bool = True

@@ -39,7 +39,7 @@ from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run_state, save_checkpoint
 from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, run_summary, select_best, truncate_eval_log
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
-from pvp_hitl.run.logger import TensorBoardLogger
+from pvp_hitl.run.logger import make_loggers
 from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
@@ -173,8 +173,7 @@ class Trainer:
             write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))  # an extension's new step count
         else:
             write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))
-        if cfg.run.tensorboard:
-            self.tb = TensorBoardLogger(out)
+        self.tb = make_loggers(out, cfg.to_dict(), tensorboard=cfg.run.tensorboard, wandb=cfg.run.wandb)
         log = StepLogWriter(out / "steps.csv", self.action_dim)
         if cfg.run.log_observations:
             space = self.task.observation_space

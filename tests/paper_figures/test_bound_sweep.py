@@ -5,10 +5,11 @@ import pandas as pd
 from paper_figures import bound_sweep
 
 
-def test_bound_sweep_writes_figures_and_shows_delay_breaking_the_nominal_bound(tmp_path, monkeypatch):
+def test_bound_sweep_writes_figures_and_shows_delay_breaking_the_nominal_bound(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(bound_sweep, "GRID", {"delay": [0, 2]})
     paths = bound_sweep.make(tmp_path, quick=True)
-    assert (tmp_path / "bound_delay.png").stat().st_size > 10_000
+    assert "bound sweep" in capsys.readouterr().err  # a progress bar over the figure's work
+    assert (tmp_path / "bound_delay.png").stat().st_size > 10_000 and (tmp_path / "bound_delay.pdf").exists()
     table = pd.read_csv(tmp_path / "bound_sweep.csv")
     assert set(paths) == {tmp_path / "bound_delay.png", tmp_path / "bound_sweep.csv"}
     delayed = table[table.delay == 2]

@@ -227,3 +227,10 @@ def test_tensorboard_gets_loss_terms_q_values_takeover_rate_evaluations_and_hpar
     assert [e.step for e in acc.Scalars("loss/pv")] == [50, 100, 150, 200]
     hparams = list((tmp_path / "run" / "tb").rglob("events.out.tfevents.*"))
     assert len(hparams) >= 2  # add_hparams writes the resolved config into its own event file
+
+
+def test_weights_and_biases_logs_offline_into_the_run_directory(tmp_path, monkeypatch):
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    train(small(steps=120, run={"wandb": True, "log_every": 40}), tmp_path / "run")
+    runs = list((tmp_path / "run" / "wandb").glob("offline-run-*"))
+    assert len(runs) == 1 and list(runs[0].glob("*.wandb")) and list(runs[0].glob("*.wandb"))[0].stat().st_size > 0
