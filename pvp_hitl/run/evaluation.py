@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,22 @@ def select_best(evals: list[dict[str, Any]]) -> dict[str, Any] | None:
     return {"step": best["step"], "selected_on": "val", "scores_of": "test",
             **{k: (test[k] if test else float("nan")) for k in EVAL_KEYS},
             "val": {k: best[k] for k in EVAL_KEYS}}
+
+
+def evaluate_splits(task: Task, learner: Any, episodes: int, step: int, evals: list[dict[str, Any]],
+                    recent: Any | None) -> tuple[list[dict[str, Any]], bool]:
+    """One evaluation of ``learner`` at ``step``: a row per split (:data:`SPLITS`), appended to ``evals``,
+    with the mean proxy Q of the human's and the novice's actions on ``recent`` human transitions (NaN
+    without). Returns the rows and whether validation selected a new best (:func:`select_best`)."""
+    best_before = select_best(evals)
+    q = learner.q_values(recent) if recent is not None else (math.nan, math.nan)
+    rows = []
+    for split in SPLITS:
+        scores = evaluate(task, lambda o: learner.act(o, explore=False, step=0), episodes, split)
+        rows.append({"step": step, "split": split, **scores, "q_behavior": q[0], "q_novice": q[1]})
+        evals.append(rows[-1])
+    best = select_best(evals)
+    return rows, best_before is None or best["step"] != best_before["step"]
 
 
 def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]], steps_per_second: float,

@@ -46,6 +46,13 @@ def check_fresh(out: Path) -> None:
                       f"{', ...' if len(entries) > 5 else ''}); give a new or empty directory")
 
 
+def kept_message(last_checkpoint: int | None, out: Path) -> str:
+    """What is left to resume from, for an error that stopped a run."""
+    if last_checkpoint is None:
+        return f"no checkpoint was written yet in {out}"
+    return f"the last good checkpoint ({last_checkpoint} steps) is kept in {out}"
+
+
 class RunLock:
     """An exclusive lock on ``DIR/.lock`` for as long as the run writes ``DIR``."""
 

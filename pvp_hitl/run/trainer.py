@@ -1,24 +1,14 @@
-"""The training loop of ``pvp-hitl train``: shared control, learning, evaluation, checkpoints
-(docs/design.md, "The data flow of one step" and "Runs").
+"""The training loop of ``pvp-hitl train`` (docs/design.md, "The data flow of one step" and "Runs").
 
-Each environment step: the novice proposes, the human decides (inside :class:`NoviceEnv`), the
-record goes to ``steps.csv`` and the transition to the buffers; then ``gradient_steps`` updates
-(1 for TD3, 32 for DQN per appendix F). Every ``eval.every`` steps the novice is evaluated alone
-on the validation and the test seeds (``eval.csv``, a row per split); the evaluation best on
-validation is ``best_eval`` in the summary (with its test scores) and its weights are ``best.pt``.
-Checkpoints are taken at the first episode end after every ``run.checkpoint_every`` steps — at an
-episode boundary the whole state of a run is the learner, the buffers, the counters and the random
-generators, so a resumed run continues exactly where the killed one was: its per-step log holds
-every step once and its final weights equal an uninterrupted run's.
-
-Run directory: ``config.toml`` (resolved), ``steps.csv``, ``eval.csv``, ``summary.json``,
-``checkpoint.pt``, ``weights.pt``, ``best.pt``.
+Each step: the novice proposes, the human decides inside :class:`NoviceEnv`, the record goes to
+``steps.csv`` and the transition to the buffers, then the learner's gradient steps; evaluations on
+the validation and test seeds every ``eval.every`` steps; checkpoints at episode boundaries, so a
+resumed run continues exactly where the killed one was.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -37,10 +27,10 @@ from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run_state, save_checkpoint
-from pvp_hitl.run.evaluation import EVAL_KEYS, SPLITS, EvalLog, evaluate, run_summary, select_best, truncate_eval_log
+from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate_splits, run_summary, truncate_eval_log
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
-from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
+from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh, kept_message
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
 from runlog.atomic import replace_atomically, write_json, write_text
@@ -135,26 +125,19 @@ class Trainer:
 
     # -- evaluation -------------------------------------------------------------------------------
     def _evaluate(self, log: EvalLog) -> dict[str, float]:
-        """Evaluate on the validation and the test split (a row each); a new best on validation
-        writes ``best.pt``. Returns the test row."""
-        learner = self.learner
-        best_before = select_best(self.evals)
+        """Evaluate on the validation and the test split; a new best on validation writes ``best.pt``."""
         recent = self.sampler.human.recent(1000)
-        q = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
-        for split in SPLITS:
-            scores = evaluate(self.eval_task, lambda o: learner.act(o, explore=False, step=0),
-                              self.cfg.eval.episodes, split)
-            row = {"step": self.counters["step"], "split": split, **scores, "q_behavior": q[0], "q_novice": q[1]}
-            self.evals.append(row)
+        rows, new_best = evaluate_splits(self.eval_task, self.learner, self.cfg.eval.episodes, self.counters["step"],
+                                         self.evals, recent if len(recent) else None)
+        for row in rows:
             log.write(row)
             if self.tb is not None:
                 for k in (*EVAL_KEYS, "q_behavior", "q_novice"):
-                    self.tb.scalar(f"eval_{split}/{k}", row[k], row["step"])
-        best = select_best(self.evals)
-        if best_before is None or best["step"] != best_before["step"]:
-            weights = {k: v.clone() for k, v in learner.weights().items()}
+                    self.tb.scalar(f"eval_{row['split']}/{k}", row[k], row["step"])
+        if new_best:
+            weights = {k: v.clone() for k, v in self.learner.weights().items()}
             replace_atomically(self.out / "best.pt", lambda f: torch.save(weights, f))
-        return row
+        return rows[-1]
 
     # -- the loop ---------------------------------------------------------------------------------
     def run(self, *, resume: bool = False) -> dict[str, Any]:
@@ -241,7 +224,7 @@ class Trainer:
                     in_cost = False
                     if bool(learner.nonfinite):
                         raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
-                                            f"the run stopped; {_kept(last_ckpt, out)}")
+                                            f"the run stopped; {kept_message(last_ckpt, out)}")
                     if c["step"] - (last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
                         c["wall_time"] = time_before + time.perf_counter() - start_time
                         self._save_checkpoint(log)
@@ -260,7 +243,7 @@ class Trainer:
         log_for_checkpoint = log
         if bool(learner.nonfinite):
             eval_log.close()
-            raise NonFiniteLoss(f"a loss became NaN or infinite; {_kept(last_ckpt, out)}")
+            raise NonFiniteLoss(f"a loss became NaN or infinite; {kept_message(last_ckpt, out)}")
         if not stopped:
             self._evaluate(eval_log)
         eval_log.close()
@@ -283,12 +266,6 @@ class Trainer:
         return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped)
 
 
-def _kept(last_ckpt: int | None, out: Path) -> str:
-    if last_ckpt is None:
-        return f"no checkpoint was written yet in {out}"
-    return f"the last good checkpoint ({last_ckpt} steps) is kept in {out}"
-
-
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:
     """Run ``cfg`` into the directory ``out``; returns the summary. SB3's sac and ppo and the expert alone
     run in :mod:`pvp_hitl.run.external` (same run directory)."""
@@ -302,12 +279,9 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
            human: Human | None = None) -> dict[str, Any]:
     """Continue the run in ``out`` from its last checkpoint; with ``steps``, to that many steps in all.
 
-    Extending a finished run to ``steps`` continues from its final checkpoint: the learner, the
-    buffers, the counters and the random streams are those of the finished run, and its unfinished
-    last episode is abandoned (the next step starts a new episode). So an extended run equals a run
-    made to ``steps`` from the start up to the first run's end, and differs after it: that last
-    episode, the buffers' capacity (``min(buffer_size, steps)``) and DQN's ε schedule (a fraction of
-    ``steps``) are the extended run's own.
+    An extension continues from the final checkpoint (learner, buffers, counters, random streams) and
+    abandons the unfinished last episode. It is not a run made to ``steps`` from the start wherever the
+    config depends on the total: buffer capacity ``min(buffer_size, steps)``, DQN's ε schedule, rounds.
     """
     out = Path(out)
     if not (out / "config.toml").exists():
