@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -287,32 +286,3 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         tight=tight, stated=stated, effective=effective, identities=identities,
         discounted=blocks["discounted"], uniform=blocks["uniform"], run=info, notes=notes,
     )
-
-
-def reports_frame(reports: list[BoundReport]) -> pd.DataFrame:
-    """One row per report: context, ``tight_*`` / ``stated_*`` verdict columns, and
-    ``{weighting}_{field}[_low|_high]`` for every estimate."""
-    rows = []
-    for rep in reports:
-        row: dict[str, Any] = {"source": rep.source, "name": Path(rep.source).name, "gamma": rep.gamma,
-                               "epsilon": rep.epsilon, "kappa": rep.kappa, "delay": rep.delay,
-                               "n_episodes": rep.n_episodes, "n_steps": rep.n_steps}
-        row.update({k: v for k, v in rep.run.items() if k not in row})
-        for name in ("tight", "stated"):
-            v: Verdict | None = getattr(rep, name)
-            row[f"{name}_verdict"] = None if v is None else v.verdict
-            for end in ("value", "low", "high"):
-                key = f"{name}_margin" + ("" if end == "value" else f"_{end}")
-                row[key] = np.nan if v is None else getattr(v.margin, end)
-        row["tight_attributed_to"] = None if rep.tight is None else rep.tight.extra["attributed_to"]
-        row["stated_vacuous"] = None if rep.stated is None else rep.stated.extra["vacuous"]
-        for w in WEIGHTINGS:
-            for key, value in rep[w].__dict__.items():
-                if isinstance(value, Estimate):
-                    row[f"{w}_{key}"] = value.value
-                    row[f"{w}_{key}_low"] = value.low
-                    row[f"{w}_{key}_high"] = value.high
-                elif key not in ("weighting", "gamma"):
-                    row[f"{w}_{key}"] = value
-        rows.append(row)
-    return pd.DataFrame(rows)

@@ -16,8 +16,9 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from analysis.bound import BoundReport, check, reports_frame
+from analysis.bound import BoundReport, check
 from analysis.runs import Run, as_run
+from analysis.tables import reports_frame
 
 PathLike = str | os.PathLike[str]
 
@@ -66,7 +67,7 @@ def plot_bound_sweep(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport]
 
     Args:
         data: run directories / Runs / BoundReports (checked with ``check_kwargs``), or a DataFrame as
-            returned by :func:`analysis.bound.reports_frame`.
+            returned by :func:`analysis.tables.reports_frame`.
         x: the swept column: ``"epsilon"``, ``"kappa"``, ``"delay"`` or any column of the frame
             (``human_<key>`` columns hold the rest of the config's ``[human]`` table).
         path: the PNG to write.

@@ -15,8 +15,9 @@ from pathlib import Path
 import pandas as pd
 from tqdm import tqdm
 
-from analysis.bound import check, reports_frame
+from analysis.bound import check
 from analysis.plots import plot_bound_sweep
+from analysis.tables import reports_frame
 from pvp_hitl.envs.rollout import rollout_log
 
 TASK = "minigrid-tworoom"

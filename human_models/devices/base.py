@@ -6,27 +6,14 @@ key map.
 
 from __future__ import annotations
 
-import os
-import signal
-import threading
 from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from human_models.devices.display import check_display, pygame, restore_default_sigterm
 from human_models.protocol import Decision, HumanBase, StopRequested
-
-os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-os.environ.setdefault("SDL_JOYSTICK_ALLOW_BACKGROUND_EVENTS", "1")
-# SDL otherwise turns SIGTERM (and SIGINT, when Python has no handler) into a QUIT event, which the
-# device reads as "the person closed the window" and raises StopRequested: a `kill` of the training
-# process was then recorded as stopped_by_human. A signal is not the human.
-os.environ.setdefault("SDL_NO_SIGNAL_HANDLERS", "1")
-try:
-    import pygame
-except ImportError as err:  # pragma: no cover - depends on the installation
-    raise ImportError("human_models.devices needs pygame: pip install pygame-ce") from err
 
 APPROVE, PAUSE, STOP = "approve", "pause", "stop"
 Command = int | str  # an action index (a discrete take-over), APPROVE, PAUSE or STOP
@@ -34,42 +21,8 @@ Command = int | str  # an action index (a discrete take-over), APPROVE, PAUSE or
 MINIGRID_ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 PAUSE_KEYS = frozenset({pygame.K_F1, pygame.K_PAUSE})
 
-#: SDL video drivers that show nothing to a person (pygame falls back to them without a display).
-HEADLESS_DRIVERS = frozenset({"dummy", "offscreen"})
 _POLL_HZ = 60
 _FRAME_W, _FRAME_H, _LINE_H, _HUD_LINES = 720, 420, 22, 4
-
-
-def _restore_default_sigterm() -> None:
-    """Undo an SDL SIGTERM handler installed before ``SDL_NO_SIGNAL_HANDLERS`` was seen (e.g. by a
-    simulator that initialised pygame first), unless Python code installed its own handler."""
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) in (
-            signal.SIG_DFL, None):
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def video_driver() -> str:
-    """The SDL video driver pygame uses here (initialising the display module, then leaving it as it was)."""
-    was_init = pygame.display.get_init()
-    try:
-        pygame.display.init()
-    except pygame.error:
-        return ""
-    driver = pygame.display.get_driver()
-    if not was_init:
-        pygame.display.quit()
-    return driver
-
-
-def check_display(kind: str, allow_headless: bool) -> None:
-    """Raise RuntimeError when no person could see the window (SDL's dummy or offscreen driver)."""
-    driver = video_driver()
-    if driver in HEADLESS_DRIVERS and not allow_headless:
-        raise RuntimeError(
-            f"{kind} human: no real display (pygame's video driver is {driver!r}), so nobody can see the "
-            "window or answer it and act() would wait forever. Run it where a display is available (check "
-            "DISPLAY / WAYLAND_DISPLAY), or pass allow_headless=True for scripted input (tests)."
-        )
 
 
 class DeviceHuman(HumanBase):
@@ -255,7 +208,7 @@ class DeviceHuman(HumanBase):
             pygame.display.init()
             pygame.font.init()
             self._screen = pygame.display.set_mode((_FRAME_W, _FRAME_H + _LINE_H * _HUD_LINES + 10))
-            _restore_default_sigterm()
+            restore_default_sigterm()
         except pygame.error as err:
             raise RuntimeError(
                 f"{self.kind} human: cannot open a pygame window ({err}); a real human needs a display "

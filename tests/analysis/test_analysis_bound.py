@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from analysis_logs import frame_from_arrays, merged_config, simulate_human, write_run
 
-from analysis.bound import NOTE, check, reports_frame
+from analysis.bound import NOTE, check
+from analysis.tables import reports_frame
 from analysis.verdicts import HOLDS, INCONCLUSIVE, VIOLATED, one_sided
 
 
