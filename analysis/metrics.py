@@ -5,9 +5,11 @@ Training-time columns come from the step log (``steps.csv``):
 * ``human_data_usage``  -- human-involved transitions, sum of ``intervene``;
 * ``total_data_usage``  -- all transitions (rows of the log);
 * ``intervention_rate`` -- their ratio (the paper's "overall intervention rate");
-* ``total_safety_cost`` -- sum of ``cost`` during training.
+* ``total_safety_cost`` -- sum of ``cost`` during training (cost steps);
+* ``crash_events`` -- the onsets of cost within an episode (a step with cost after one without): the
+  paper's "number of crashes".
 
-Test-time columns come from the final row of ``eval.csv`` (the evaluation at the largest training
+Test-time columns come from the final test-split row of ``eval.csv`` (the evaluation at the largest training
 step): ``test_episodic_return``, ``test_episodic_cost``, ``test_success_rate``,
 ``test_route_completion``; they are NaN when the run has no evaluation.
 
@@ -25,13 +27,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.runs import Run, as_run
+from analysis.runs import Run, as_run, test_rows
 
 TABLE_COLUMNS: tuple[str, ...] = (
     "human_data_usage",
     "total_data_usage",
     "intervention_rate",
     "total_safety_cost",
+    "crash_events",
     "test_episodic_return",
     "test_episodic_cost",
     "test_success_rate",
@@ -58,6 +61,9 @@ def training_metrics(run: str | os.PathLike[str] | Run) -> dict[str, Any]:
     human = int(steps["intervene"].sum())
     total = int(len(steps))
     cost = float(pd.to_numeric(steps["cost"], errors="raise").sum())
+    hit = pd.to_numeric(steps["cost"], errors="raise").to_numpy() > 0
+    same_episode = np.r_[False, steps["episode"].to_numpy()[1:] == steps["episode"].to_numpy()[:-1]]
+    crashes = int((hit & ~(np.r_[False, hit[:-1]] & same_episode)).sum())  # onsets of cost within an episode
     out: dict[str, Any] = {
         "run": run.name,
         "task": run.config.get("task"),
@@ -67,11 +73,13 @@ def training_metrics(run: str | os.PathLike[str] | Run) -> dict[str, Any]:
         "total_data_usage": total,
         "intervention_rate": human / total if total else float("nan"),
         "total_safety_cost": cost,
+        "crash_events": crashes,
         "eval_step": None,
     }
     final = None
-    if run.eval is not None and len(run.eval):
-        final = run.eval.iloc[-1]
+    tests = None if run.eval is None else test_rows(run.eval)
+    if tests is not None and len(tests):
+        final = tests.iloc[-1]
         out["eval_step"] = int(final["step"])
     for key, col in _EVAL_MAP.items():
         out[key] = float(final[col]) if final is not None else float("nan")
@@ -79,7 +87,8 @@ def training_metrics(run: str | os.PathLike[str] | Run) -> dict[str, Any]:
     mismatches = []
     if run.summary is not None:
         for key, ours in (("total_steps", total), ("human_steps", human),
-                          ("intervention_rate", out["intervention_rate"]), ("total_safety_cost", cost)):
+                          ("intervention_rate", out["intervention_rate"]), ("total_safety_cost", cost),
+                          ("crash_events", crashes)):
             theirs = run.summary.get(key)
             if isinstance(theirs, int | float) and not _close(theirs, ours):
                 mismatches.append(f"summary.json {key}={theirs} but the step log gives {ours}")

@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from analysis.bound import BoundReport, check
-from analysis.runs import Run, as_run
+from analysis.runs import Run, as_run, test_rows
 from analysis.tables import reports_frame
 
 PathLike = str | os.PathLike[str]
@@ -152,7 +152,7 @@ def plot_learning_curves(runs: Sequence[PathLike | Run], path: PathLike, *, metr
             raise ValueError(f"{run.path}: no eval.csv to plot learning curves from")
         if metric not in run.eval.columns:
             raise ValueError(f"{run.path}: eval.csv has no column {metric!r}")
-        ev = run.eval.dropna(subset=[metric])
+        ev = test_rows(run.eval).dropna(subset=[metric])  # the test split (validation selects, test reports)
         if ev.empty:
             continue
         groups.setdefault(_group_value(run, group_by), []).append(

@@ -184,6 +184,11 @@ def load_run(path: str | os.PathLike[str], *, allow_gaps: bool = False) -> Run:
     return Run(path=path, config=config, steps=steps, eval=evals, summary=summary)
 
 
+def test_rows(evals: pd.DataFrame) -> pd.DataFrame:
+    """The test-split rows of an ``eval.csv`` (all rows of a log written before it had a ``split`` column)."""
+    return evals[evals["split"] == "test"] if "split" in evals.columns else evals
+
+
 def as_run(run: Run | str | os.PathLike[str]) -> Run:
     """``run`` itself if it is a :class:`Run`, else :func:`load_run` of it."""
     return run if isinstance(run, Run) else load_run(run)
@@ -206,4 +211,4 @@ def json_safe(obj: Any) -> Any:
 
 __all__ = ["DEFAULT_GAMMA", "EVAL_COLUMNS", "STEP_COLUMNS", "BOUND_COLUMNS", "Run", "as_run", "check_gamma",
            "check_probability", "drop_incomplete_last", "json_safe", "last_episode_complete", "load_run",
-           "validate_steps"]
+           "test_rows", "validate_steps"]

@@ -171,3 +171,12 @@ def test_a_run_exports_to_minari_and_loads_back(tmp_path, capsys):
     assert np.array_equal(episodes[0].observations[0], obs) and len(episodes[0].observations) == len(first) + 1
     with pytest.raises(SystemExit):
         cli(["export", str(out)])  # --out is required
+
+
+def test_training_metrics_read_the_test_split_and_count_crash_events(run_dir):
+    from analysis.metrics import training_metrics
+
+    metrics = training_metrics(run_dir)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert metrics["test_success_rate"] == summary["final_eval"]["success_rate"]
+    assert metrics["crash_events"] == summary["crash_events"] == 0 and metrics["mismatches"] == []
