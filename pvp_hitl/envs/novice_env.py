@@ -19,7 +19,7 @@ import numpy as np
 from human_models import Human
 from pvp_hitl.envs.humans import HumanSpec, NoHuman, as_human, resolve_human
 from pvp_hitl.envs.shared_control import SharedControl
-from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, task_render_mode
+from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, present, task_render_mode
 from pvp_hitl.tasks import Task, make_task
 
 
@@ -99,11 +99,7 @@ class NoviceEnv(gym.Env):
         return self.core.state
 
     def render(self) -> np.ndarray | None:
-        frame = self.task.render()
-        if self._window is None:
-            return frame
-        self._window.show(frame)
-        return None
+        return present(self.task.render(), self._window)
 
     def close(self) -> None:
         self.human.close()  # a device window goes first: the simulator may quit pygame

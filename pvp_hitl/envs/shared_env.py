@@ -23,7 +23,7 @@ import numpy as np
 from pettingzoo import AECEnv
 
 from pvp_hitl.envs.shared_control import SharedControl
-from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, task_render_mode
+from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, present, task_render_mode
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.tasks.base import EpisodeOver
 
@@ -126,11 +126,7 @@ class SharedControlEnv(AECEnv):
         self._accumulate_rewards()
 
     def render(self) -> np.ndarray | None:
-        frame = self.task.render()
-        if self._window is None:
-            return frame
-        self._window.show(frame)
-        return None
+        return present(self.task.render(), self._window)
 
     def close(self) -> None:
         if self._window is not None:

@@ -21,6 +21,14 @@ def task_render_mode(render_mode: str | None) -> str | None:
     return None if check_render_mode(render_mode) is None else "rgb_array"
 
 
+def present(frame: np.ndarray | None, window: FrameWindow | None) -> np.ndarray | None:
+    """``render()`` of an env: the frame itself ("rgb_array"), or None after showing it in ``window`` ("human")."""
+    if window is None:
+        return frame
+    window.show(frame)
+    return None
+
+
 class FrameWindow:
     """A window that shows RGB frames, scaled to at least ``min_width`` pixels wide."""
 
