@@ -5,7 +5,8 @@ Known ids (see each module for its configuration and seeds):
 * ``minigrid-empty``     MiniGrid-Empty-Random-6x6
 * ``minigrid-tworoom``   MiniGrid-MultiRoom-N2-S4
 * ``minigrid-fourroom``  MiniGrid-MultiRoom-N4-S5-v1 (the fixed four-room version)
-* ``highway``            highway-env, continuous steering + acceleration
+* ``highway``            highway-env: reach a destination through dense mixed-speed traffic (lane changes)
+* ``highway-easy``       highway-env: the first highway task (survive 30 s, 15 vehicles), kept for reproducibility
 * ``metadrive``          MetaDrive safety benchmark (SafeMetaDriveEnv); needs the ``[metadrive]`` extra
 """
 
@@ -23,6 +24,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "minigrid-tworoom": ("pvp_hitl.tasks.minigrid", "TwoRoom"),
     "minigrid-fourroom": ("pvp_hitl.tasks.minigrid", "FourRoom"),
     "highway": ("pvp_hitl.tasks.highway", "Highway"),
+    "highway-easy": ("pvp_hitl.tasks.highway_easy", "HighwayEasy"),
     "metadrive": ("pvp_hitl.tasks.metadrive", "MetaDrive"),
 }
 
