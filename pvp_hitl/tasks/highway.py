@@ -8,7 +8,7 @@ dicts key by key), so a sweep varies the difficulty knobs: ``lanes_count``, ``ve
 uniformly from it, its IDM target speed), ``destination`` (m along the road from the ego's start) and
 ``duration`` (s; the time limit is ``duration x policy_frequency`` steps).
 
-Success: the ego's front... its centre travels ``destination`` metres along the road with no crash
+Success: the ego's centre travels ``destination`` metres along the road with no crash
 and without leaving the road; the episode then terminates. ``route_completion`` is the fraction of
 ``destination`` covered (clipped to [0, 1]). A crash or leaving the road terminates the episode (cost
 1.0); reaching the time limit first is a failure, so a car that stops or crawls fails. The default
@@ -65,7 +65,8 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "prune_behind": 80.0,
     "fast_road": True,
 }
-TASK_KEYS = frozenset({"traffic_speed", "traffic_lane_change", "prune_behind", "traffic_headstart", "fast_road", "destination", "progress_reward", "arrival_reward", "crash_penalty"})
+TASK_KEYS = frozenset({"traffic_speed", "traffic_lane_change", "prune_behind", "traffic_headstart", "fast_road",
+                       "destination", "progress_reward", "arrival_reward", "crash_penalty"})
 
 
 class Highway(HighwayBase):

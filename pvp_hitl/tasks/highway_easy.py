@@ -1,4 +1,4 @@
-"""``highway-easy``: the first highway task (kept for reproducibility), an IDM / lane-keeping expert and a look-ahead oracle.
+"""``highway-easy``: the first highway task (kept as it was), an IDM lane-keeping expert, a look-ahead oracle.
 
 This is the task that was ``highway`` before issue 16, unchanged: same config, success rule, expert,
 oracle and scenes for a seed. The default ``highway`` task is now :mod:`pvp_hitl.tasks.highway`.
@@ -10,8 +10,9 @@ per action), ``duration = 30`` s, i.e. ``max_episode_steps = 300``. Leaving the 
 (``offroad_terminal``, as out-of-road does in MetaDrive); the ego cannot reverse (speed in [0, 40]
 m/s). Keyword overrides are merged into this config (nested dicts key by key). The one change to the
 simulator is speed: highway-env builds the Kinematics observation with pandas (~70 % of a step);
-:class:`~pvp_hitl.tasks.highway_sim._NumpyKinematics` computes the identical array with numpy. Measured on the 2-core dev machine
-(``bench/highway_expert.py``): ~450 ``task.step`` calls/s with the expert driving; ``state()`` ~25-45 us,
+:class:`~pvp_hitl.tasks.highway_sim._NumpyKinematics` computes the identical array with numpy.
+Measured on the 2-core dev machine (``bench/highway_expert.py --task highway-easy``): ~450
+``task.step`` calls/s with the expert driving; ``state()`` ~25-45 us,
 expert ~10-25 us (once per state: it is cached), oracle ~25-70 us per call (loaded machine, 2026-12).
 
 Action: ``[steering, acceleration]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`ACCEL`: the order of

@@ -7,8 +7,11 @@ vehicle a speed and IDM target speed drawn uniformly from that range (from the e
 so a seed fixes the scene) and places them ``traffic_headstart`` m farther ahead (highway-env puts
 the first one ~1/density x 16 m ahead of an ego at 25 m/s: unavoidable at density 2 behind a slow
 car). ``prune_behind`` removes, before each step, the others more than that many metres behind the
-ego (they cannot reach it unless it nearly stops; it sees only ahead). ``fast_road`` replaces the road's neighbour search by a inlined one (:class:`_StraightRoad`). :class:`HighwayBase` is the part of a highway :class:`Task` that does not
-depend on the task's success rule: config merging and validation, spaces, reset, ``state()``.
+ego (they cannot reach it unless it nearly stops; it sees only ahead); ``traffic_lane_change = False``
+makes the others keep their lanes. ``fast_road`` replaces the road's neighbour search by an inlined
+one (:class:`_StraightRoad`, same results). :class:`HighwayBase` is the part of a highway
+:class:`Task` that does not depend on the task's success rule: config merging and validation,
+spaces, reset, ``state()``. Every one of these options is off by default (``highway-easy``).
 """
 
 from __future__ import annotations
@@ -59,8 +62,8 @@ class _NumpyKinematics(KinematicObservation):
 class _StraightRoad(Road):
     """A :class:`Road` whose ``neighbour_vehicles`` is inlined for lanes along +x (the straight
     highway): the same leader and follower as highway-env's loop (ties included) without its
-    per-vehicle ``local_coordinates`` / ``on_lane`` calls (~60 % of a step with 30 vehicles). The others' positions are read
-    once per ``act`` phase (nothing moves between ``act`` and ``step``)."""
+    per-vehicle ``local_coordinates`` / ``on_lane`` calls (~60 % of a step with 30 vehicles). The others'
+    positions are read once per ``act`` phase (nothing moves between ``act`` and ``step``)."""
 
     def act(self) -> None:
         self._xy = None

@@ -1,4 +1,4 @@
-"""The highway task: spaces, info, expert, violation oracle, determinism and input validation."""
+"""The highway-easy task (the first highway task): spaces, info, expert, violation oracle, determinism, validation."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pvp_hitl.tasks import EpisodeOver, make_task
-from pvp_hitl.tasks.highway import Highway
+from pvp_hitl.tasks.highway_easy import HighwayEasy as Highway
 from pvp_hitl.tasks.highway_expert import (
     ACCEL,
     ACCEL_TOL,
@@ -29,7 +29,7 @@ SEED = Highway.test_seeds[0]
 
 @pytest.fixture
 def task():
-    t = make_task("highway")
+    t = make_task("highway-easy")
     yield t
     t.close()
 
@@ -43,7 +43,7 @@ def drive(task: Highway, steps: int) -> HighwayState:
 
 @functools.cache
 def _free_state() -> HighwayState:
-    t = make_task("highway")
+    t = make_task("highway-easy")
     t.reset(seed=SEED)
     return drive(t, 20)
 
@@ -56,7 +56,7 @@ def nearest_edge_sign(state: HighwayState) -> float:
 
 # -- the task's declaration ---------------------------------------------------------------------------
 def test_registry_spaces_and_seeds(task):
-    assert isinstance(task, Highway) and task.id == "highway" and task.discrete is False
+    assert isinstance(task, Highway) and task.id == "highway-easy" and task.discrete is False
     assert task.action_space is task.action_space
     assert task.action_space == gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
     assert task.observation_space.shape == (35,) and task.observation_space.dtype == np.float32

@@ -11,7 +11,7 @@ import numpy as np
 from test_highway import _free_state, _place_lead  # the task's test helpers (same folder)
 
 from pvp_hitl.tasks import highway_expert, make_task
-from pvp_hitl.tasks.highway import Highway
+from pvp_hitl.tasks.highway_easy import HighwayEasy as Highway
 from pvp_hitl.tasks.highway_expert import (
     _REAR_LATERAL,
     _RELEVANT_RANGE,
@@ -114,7 +114,7 @@ def _reference_oracle(s: HighwayState, action) -> bool:
 def _episode_states() -> tuple[HighwayState, ...]:
     """States of real episodes: the expert + Gaussian noise of several sizes driving (some crash or leave
     the road), and the ego put 12 m behind a slower lead and flooring it (a rear-end collision)."""
-    t = make_task("highway")
+    t = make_task("highway-easy")
     rng = np.random.default_rng(7)
     states = []
     for seed, sigma, steps in ((SEED + 2, 0.05, 120), (SEED + 3, 0.15, 120), (SEED + 4, 0.3, 80), (3, 0.5, 60)):
