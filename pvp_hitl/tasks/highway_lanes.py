@@ -118,24 +118,37 @@ class LaneChangeExpert:
         cur = s.lane_index
         n_lanes = len(s.lane_centers)
         lanes = tuple(k for k in (cur, cur - 1, cur + 1) if 0 <= k < n_lanes)
+        centers = [float(s.lane_centers[lane]) for lane in lanes]
         ex, ey, v = float(s.ego_pos[0]), float(s.ego_pos[1]), s.ego_speed
-        dx = s.others_pos[:, 0] - ex
-        gaps = np.abs(dx) - 0.5 * (s.ego_size[0] + s.others_size[:, 0])  # bumper to bumper [m]
-        vx = s.others_vel[:, 0]
-        ahead, behind = dx > 0.0, dx <= 0.0
-        path = np.abs(s.others_pos[:, 1] - ey) < 0.5 * (s.ego_size[1] + s.others_size[:, 1]) + 0.5
+        e_len, e_wid = s.ego_size
+        n = len(lanes)
+        lead, cand, back = [-1] * n, [-1] * n, [-1] * n  # per lane: leader, nearest in lane or path, follower
+        lead_dx, cand_dx, back_dx = [math.inf] * n, [math.inf] * n, [-math.inf] * n
+        xs, ys = s.others_pos[:, 0].tolist(), s.others_pos[:, 1].tolist()
+        lens, wids = s.others_size[:, 0].tolist(), s.others_size[:, 1].tolist()
+        vx = s.others_vel[:, 0].tolist()
+        gaps = []
+        for i, (x, y, ln, w) in enumerate(zip(xs, ys, lens, wids, strict=True)):
+            dx = x - ex
+            gaps.append(abs(dx) - 0.5 * (e_len + ln))  # bumper to bumper [m]
+            in_path = abs(y - ey) < 0.5 * (e_wid + w) + 0.5
+            for k, c in enumerate(centers):  # one pass; strict comparisons keep the first of equals
+                in_lane = abs(y - c) < _IN_LANE
+                if dx > 0.0:
+                    if in_lane and dx < lead_dx[k]:
+                        lead[k], lead_dx[k] = i, dx
+                    if (in_lane or in_path) and dx < cand_dx[k]:
+                        cand[k], cand_dx[k] = i, dx
+                elif in_lane and dx > back_dx[k]:
+                    back[k], back_dx[k] = i, dx
         v0, am = s.speed_limit, s.accel_max
         steer, accel, gain = [], [], []
         a_cur = 0.0
-        for k, lane in enumerate(lanes):
-            in_lane = np.abs(s.others_pos[:, 1] - s.lane_centers[lane]) < _IN_LANE
-            lead = np.flatnonzero(ahead & in_lane)
-            i = lead[np.argmin(dx[lead])] if len(lead) else -1
-            a_lane = _idm(v, v0, float(gaps[i]), v - float(vx[i]), am) if i >= 0 else _idm(v, v0, math.inf, 0.0, am)
+        for k in range(n):
+            i, j = lead[k], cand[k]
+            a_lane = _idm(v, v0, gaps[i], v - vx[i], am) if i >= 0 else _idm(v, v0, math.inf, 0.0, am)
             # the command: the nearest leader in the lane or in the ego's path (both matter while changing)
-            cand = np.flatnonzero(ahead & (in_lane | path))
-            j = cand[np.argmin(dx[cand])] if len(cand) else -1
-            a_cmd = _idm(v, v0, float(gaps[j]), v - float(vx[j]), am) if j >= 0 else _idm(v, v0, math.inf, 0.0, am)
+            a_cmd = _idm(v, v0, gaps[j], v - vx[j], am) if j >= 0 else _idm(v, v0, math.inf, 0.0, am)
             if k == 0:
                 a_cur = a_lane
                 g = 0.0
@@ -144,12 +157,10 @@ class LaneChangeExpert:
                 if i >= 0 and (gaps[i] < GAP_MIN + GAP_HEADWAY * v + GAP_CLOSING * max(v - vx[i], 0.0)
                                or a_lane < -B_SAFE):
                     g = -math.inf
-                back = np.flatnonzero(behind & in_lane)
-                if len(back):
-                    f = back[np.argmax(dx[back])]
-                    if gaps[f] < GAP_MIN + GAP_HEADWAY * vx[f] + GAP_CLOSING * max(vx[f] - v, 0.0):
-                        g = -math.inf
-            steer.append(steer_to(s, float(s.lane_centers[lane])))
+                f = back[k]
+                if f >= 0 and gaps[f] < GAP_MIN + GAP_HEADWAY * vx[f] + GAP_CLOSING * max(vx[f] - v, 0.0):
+                    g = -math.inf
+            steer.append(steer_to(s, centers[k]))
             accel.append(min(max(a_cmd / s.accel_max, -1.0), 1.0))
             gain.append(g)
         best = max(range(len(lanes)), key=lambda k: (gain[k], -k))  # ties: the current lane, then the left

@@ -198,3 +198,22 @@ def test_passes_pettingzoo_api_test():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         api_test(env, num_cycles=100, verbose_progress=False)
+
+
+def test_one_pass_plan_equals_the_first_implementation():
+    from highway_lanes_reference import reference_plan  # same folder
+
+    task = make_task("highway")
+    rng = np.random.default_rng(0)
+    compared = 0
+    for seed, sigma in ((SEED, 0.0), (SEED + 1, 0.1), (7, 0.3)):
+        task.reset(seed=seed)
+        for _ in range(60):
+            s = task.state()
+            assert task.expert.plan(s) == reference_plan(s)
+            compared += 1
+            a = np.clip(task.expert(s) + rng.normal(0.0, sigma, 2), -1.0, 1.0).astype(np.float32)
+            _, _, terminated, truncated, _ = task.step(a)
+            if terminated or truncated:
+                break
+    assert compared >= 100
