@@ -8,12 +8,14 @@ dicts key by key), so a sweep varies the difficulty knobs: ``lanes_count``, ``ve
 uniformly from it, its IDM target speed), ``destination`` (m along the road from the ego's start) and
 ``duration`` (s; the time limit is ``duration x policy_frequency`` steps).
 
-Success: the ego's centre travels ``destination`` metres along the road with no crash
-and without leaving the road; the episode then terminates. ``route_completion`` is the fraction of
+Success: the ego's centre travels ``destination`` metres along the road with no crash and without
+leaving the road; the episode then terminates. ``route_completion`` is the fraction of
 ``destination`` covered (clipped to [0, 1]). A crash or leaving the road terminates the episode (cost
 1.0); reaching the time limit first is a failure, so a car that stops or crawls fails. The default
-destination is set so that the expert arrives in about three quarters of the time limit; a car that
-stays behind the traffic in its lane does not arrive (``bench/highway_expert.py`` measures both).
+destination is set so that the expert arrives in about three quarters of the time limit (50 test
+episodes, ``bench/highway_expert.py``: success 0.98, arrival at 0.71 of the limit (median), 1.6 lane
+changes per episode); a braking car never arrives (0.00) and the lane-keeping IDM expert of
+``highway-easy``, which never overtakes, arrives in 0.50 of them.
 
 Reward (the RL baselines' only signal; the PVP novice never sees it): ``progress_reward x dx /
 destination`` per step (dx: the metres gained along the road; so the route is worth
