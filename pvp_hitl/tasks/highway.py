@@ -6,7 +6,10 @@ continuous ``[steering, acceleration]`` at 10 Hz, the 35-float Kinematics observ
 dicts key by key), so a sweep varies the difficulty knobs: ``lanes_count``, ``vehicles_count``,
 ``vehicles_density``, ``traffic_speed`` (``[lo, hi]`` m/s: each other vehicle drives at a speed drawn
 uniformly from it, its IDM target speed), ``destination`` (m along the road from the ego's start) and
-``duration`` (s; the time limit is ``duration x policy_frequency`` steps).
+``duration`` (s; the time limit is ``duration x policy_frequency`` steps); also ``traffic_lane_change``
+(default False: the others keep their lanes, so slow cars are passed rather than jamming every lane),
+``traffic_headstart`` (40 m of free road ahead of the ego at the start), ``prune_behind`` (others 80 m
+behind the ego are removed) and the reward weights. How the defaults were chosen: ``bench/README.md``.
 
 Success: the ego's centre travels ``destination`` metres along the road with no crash and without
 leaving the road; the episode then terminates. ``route_completion`` is the fraction of
