@@ -1,13 +1,17 @@
-"""Learning benchmark of issues 4 and 15: PVP with a perfect simulated human against the RL baselines.
+"""Learning benchmark of issues 4, 15 and 16: PVP with a perfect simulated human against the RL baselines.
 
-    python bench/learning.py minigrid   # PVP vs DQN (both ε schedules) on minigrid-tworoom, 10K steps, 3 seeds
-    python bench/learning.py highway    # PVP vs TD3 on highway, 30K steps, 3 seeds
+    python bench/learning.py minigrid          # PVP vs DQN (both ε schedules) on minigrid-tworoom, 10K steps, 3 seeds
+    python bench/learning.py highway           # PVP vs TD3 on highway (issue 16), 30K steps, 3 seeds
+    python bench/learning.py highway-td3-300k  # TD3 on highway, 300K steps, seed 0 (long; background)
+    python bench/learning.py highway-easy      # the earlier highway (now highway-easy), 30K steps, 3 seeds
 
-Runs go to ``bench/results/learning/<task>-<row>-s<seed>``; a finished run (with its
-``summary.json``) is not run again and an unfinished one resumes from its checkpoint, so a killed
-benchmark continues where it stopped. Prints, as medians over seeds, the final test success and the
-test success of the checkpoint selected on the validation seeds (``best_eval``: never a maximum over
-test), and the human data usage; writes ``bench/results/learning/<suite>.json``.
+Runs go to ``bench/results/learning/<task>-<row>[-<K>k]-s<seed>`` (the budget is in the name of the
+suites added with issue 16, so that the 30K and 300K TD3 runs do not share a directory); a finished
+run (with its ``summary.json``) is not run again and an unfinished one resumes from its checkpoint, so
+a killed benchmark continues where it stopped. Prints, as medians over seeds, the final test success
+and the test success of the checkpoint selected on the validation seeds (``best_eval``: never a
+maximum over test), the human data usage and the training crash events; writes
+``bench/results/learning/<suite>.json``.
 
 The DQN baseline runs under both ε-greedy schedules of issue 15 (fix 7): ``dqn-appendix``, appendix
 F's table read literally (ε 0 → 0.05 over 30 %), and ``dqn-standard`` (1.0 → 0.05 over 10 %).
@@ -33,21 +37,30 @@ ROWS = {
 }
 SUITES = {
     "minigrid": {"task": "minigrid-tworoom", "rows": ["pvp", "dqn-appendix", "dqn-standard"], "steps": 10_000,
-                 "eval_every": 1000, "eval_episodes": 50},
-    "highway": {"task": "highway", "rows": ["pvp", "td3"], "steps": 30_000, "eval_every": 5000,
-                "eval_episodes": 20},
+                 "eval_every": 1000, "eval_episodes": 50, "seeds": (0, 1, 2), "budget_in_name": False},
+    "highway": {"task": "highway", "rows": ["pvp", "td3"], "steps": 30_000, "eval_every": 15_000,
+                "eval_episodes": 50, "seeds": (0, 1, 2), "budget_in_name": True},
+    "highway-td3-300k": {"task": "highway", "rows": ["td3"], "steps": 300_000, "eval_every": 50_000,
+                         "eval_episodes": 50, "seeds": (0,), "budget_in_name": True},
+    "highway-easy": {"task": "highway-easy", "rows": ["pvp", "td3"], "steps": 30_000, "eval_every": 5000,
+                     "eval_episodes": 20, "seeds": (0, 1, 2), "budget_in_name": False},
 }
-SEEDS = (0, 1, 2)
 OUT = ROOT / "bench" / "results" / "learning"
 
 
-def _run(args: tuple[str, str, int, int, int, int]) -> dict:
+def run_dir(spec: dict, row: str, seed: int) -> Path:
+    """The run directory of one (suite, row, seed)."""
+    budget = f"-{spec['steps'] // 1000}k" if spec["budget_in_name"] else ""
+    return OUT / f"{spec['task']}-{row}{budget}-s{seed}"
+
+
+def _run(args: tuple[str, str, int, int, int, int, str]) -> dict:
     from pvp_hitl.config import RunConfig
     from pvp_hitl.run.trainer import resume, train
 
-    task, row, seed, steps, every, episodes = args
+    task, row, seed, steps, every, episodes, out = args
     algo, learner = ROWS[row]
-    out = OUT / f"{task}-{row}-s{seed}"
+    out = Path(out)
     if (out / "summary.json").exists():
         return json.loads((out / "summary.json").read_text())
     if (out / "config.toml").exists():
@@ -57,10 +70,14 @@ def _run(args: tuple[str, str, int, int, int, int]) -> dict:
     return train(cfg, out)
 
 
-def main(suite: str, workers: int = 2) -> None:
+def main(suite: str, workers: int = 2) -> dict:
+    """Run (or resume) every run of ``suite``, print the medians and write the suite JSON."""
+    if suite not in SUITES:
+        raise ValueError(f"unknown suite {suite!r}; known: {', '.join(SUITES)}")
     spec = SUITES[suite]
-    jobs = [(spec["task"], row, seed, spec["steps"], spec["eval_every"], spec["eval_episodes"])
-            for seed in SEEDS for row in spec["rows"]]
+    seeds = spec["seeds"]
+    jobs = [(spec["task"], row, seed, spec["steps"], spec["eval_every"], spec["eval_episodes"],
+             str(run_dir(spec, row, seed))) for seed in seeds for row in spec["rows"]]
     with ProcessPoolExecutor(workers) as pool:
         summaries = list(pool.map(_run, jobs))
     rows: dict[str, list[dict]] = {}
@@ -68,19 +85,26 @@ def main(suite: str, workers: int = 2) -> None:
         rows.setdefault(row, []).append({
             "seed": seed, "final_test_success": s["final_eval"]["success_rate"],
             "val_selected_test_success": s["best_eval"]["success_rate"], "val_selected_step": s["best_eval"]["step"],
-            "human_rate": s["intervention_rate"], "cost": s["total_safety_cost"],
-            "steps_per_second": s["steps_per_second"]})
-    report = {}
-    print(f"{spec['task']}, {spec['steps']} steps, seeds {SEEDS} (medians; test = {spec['eval_episodes']} test "
+            "final_route_completion": s["final_eval"]["route_completion"], "human_rate": s["intervention_rate"],
+            "crash_events": s.get("crash_events", s["total_safety_cost"]), "cost_steps": s["total_safety_cost"],
+            "train_success": s["train_success_rate"], "steps_per_second": s["steps_per_second"]})
+    report: dict = {}
+    print(f"{spec['task']}, {spec['steps']} steps, seeds {seeds} (medians; test = {spec['eval_episodes']} test "
           f"episodes; 'val-selected' = the test success of the evaluation best on the validation seeds)")
-    print(f"{'row':14s} {'final test':>10s} {'val-selected test':>17s} {'human rate':>10s} {'train cost':>10s}")
+    print(f"{'row':14s} {'final test':>10s} {'val-selected test':>17s} {'human rate':>10s} {'crash events':>12s}")
     for row, runs in rows.items():
         med = {k: statistics.median(r[k] for r in runs) for k in runs[0] if k != "seed"}
         report[row] = {"median": med, "runs": runs}
         print(f"{row:14s} {med['final_test_success']:10.3f} {med['val_selected_test_success']:17.3f} "
-              f"{med['human_rate']:10.3f} {med['cost']:10.1f}")
-    report["spec"] = {**spec, "seeds": list(SEEDS), "rows": {r: ROWS[r] for r in spec["rows"]}}
+              f"{med['human_rate']:10.3f} {med['crash_events']:12.1f}")
+    if "pvp" in report and "td3" in report and report["td3"]["median"]["crash_events"] > 0:
+        ratio = report["pvp"]["median"]["crash_events"] / report["td3"]["median"]["crash_events"]
+        report["pvp_over_td3_crash_events"] = ratio
+        print(f"PVP / TD3 training crash events (medians): {ratio:.3f}")
+    report["spec"] = {**spec, "seeds": list(seeds), "rows": {r: ROWS[r] for r in spec["rows"]}}
+    OUT.mkdir(parents=True, exist_ok=True)
     (OUT / f"{suite}.json").write_text(json.dumps(report, indent=2))
+    return report
 
 
 if __name__ == "__main__":

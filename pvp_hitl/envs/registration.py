@@ -28,6 +28,7 @@ GYM_NAMES: dict[str, str] = {
     "minigrid-tworoom": "MiniGrid-TwoRoom",
     "minigrid-fourroom": "MiniGrid-FourRoom",
     "highway": "Highway",
+    "highway-easy": "Highway-Easy",
     "metadrive": "MetaDrive",
 }
 
