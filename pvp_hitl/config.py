@@ -158,9 +158,12 @@ class RunOptions:
 
 @dataclass
 class RunConfig:
-    """One training run. ``algo`` is one of :data:`pvp_hitl.learners.variants.ALGOS`."""
+    """One training run. ``algo`` is one of :data:`pvp_hitl.learners.variants.ALGOS`; ``task_options``
+    (the ``[task_options]`` table, e.g. highway's ``destination`` or ``vehicles_count``) are keyword
+    arguments of the task's constructor, for training and evaluation alike (None: the task's defaults)."""
 
     task: str = "minigrid-tworoom"
+    task_options: dict[str, Any] | None = None
     algo: str = "pvp"
     steps: int = 10_000
     seed: int = 0
@@ -221,6 +224,8 @@ def _is(value: Any, kind: str) -> bool:
         return isinstance(value, int | float) and not isinstance(value, bool)
     if kind == "str":
         return isinstance(value, str)
+    if kind.startswith("dict["):
+        return isinstance(value, dict) and all(isinstance(k, str) for k in value)
     if kind.startswith("list["):
         return isinstance(value, list) and all(_is(v, kind[5:-1]) for v in value)
     raise TypeError(f"no check for the annotation {kind!r}")

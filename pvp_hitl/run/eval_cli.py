@@ -37,7 +37,7 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
             raise RuntimeError("--video needs the video extra: pip install 'pvp-hitl[video]'") from err
     policy = load_policy(run, which)
     task = make_task(policy.config.task, render_mode="rgb_array" if video or human in ("keyboard", "gamepad")
-                     else None)
+                     else None, **(policy.config.task_options or {}))
     env = NoviceEnv(task, resolve_human(human, task, seed=policy.config.seed), seeds=seeds)
     if video is not None:
         writer = imageio.get_writer(video, fps=10, macro_block_size=1)

@@ -43,7 +43,7 @@ def export_minari(run: str | Path, out: str | Path, *, dataset_id: str | None = 
     cfg = RunConfig.load(run / "config.toml")
     steps = pd.read_csv(run / "steps.csv")
     observations = read_observations(run)
-    task = make_task(cfg.task)
+    task = make_task(cfg.task, **(cfg.task_options or {}))
     expected = len(steps) + steps["episode"].nunique()
     if len(observations) != expected:
         raise ValueError(f"{run}: {len(observations)} logged observations for {len(steps)} steps in "

@@ -52,7 +52,7 @@ class _Run:
         self.action_dim = None if task.discrete else int(np.prod(task.action_space.shape))
         self.log = StepLogWriter(out / "steps.csv", self.action_dim)
         self.eval_log = EvalLog(out / "eval.csv")
-        self.eval_task = make_task(cfg.task)
+        self.eval_task = make_task(cfg.task, **(cfg.task_options or {}))
         self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0}
         self.evals: list[dict[str, Any]] = []
         self.start = time.perf_counter()
@@ -122,7 +122,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
         from stable_baselines3.common.callbacks import BaseCallback
     except ImportError as err:
         raise ValueError("--algo sac|ppo needs the baselines extra: pip install 'pvp-hitl[baselines]'") from err
-    task = make_task(cfg.task)
+    task = make_task(cfg.task, **(cfg.task_options or {}))
     run = _Run(cfg, out, task)
     env = _TaskRewardEnv(task, run)
     kwargs: dict[str, Any] = {"gamma": cfg.learner.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
@@ -149,7 +149,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
 
 def run_expert(cfg: RunConfig, out: Path) -> dict[str, Any]:
     """The expert alone: ``steps`` demonstration steps, then its evaluation (see the module doc)."""
-    task = make_task(cfg.task)
+    task = make_task(cfg.task, **(cfg.task_options or {}))
     run = _Run(cfg, out, task)
     env = NoviceEnv(task, make_demonstrator(human_from_config(cfg.human, task, cfg.seed), cfg.seed))
     idle = 0 if task.discrete else np.zeros(task.action_space.shape, dtype=np.float32)  # overridden at every step

@@ -67,7 +67,7 @@ def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None 
             " (written when the run finishes)"
         raise ValueError(f"{run_dir} has no {path.name}{hint}")
     cfg = RunConfig.load(run_dir / "config.toml")
-    task = task or make_task(cfg.task)
+    task = task or make_task(cfg.task, **(cfg.task_options or {}))
     v = variant(cfg.algo, task.discrete)
     cfg = resolve_run_config(cfg, v)
     torch.set_num_threads(1)

@@ -61,7 +61,8 @@ class Trainer:
         torch.set_num_threads(1)
         self.out = Path(out)
         device = cfg.human.kind in DEVICE_KINDS  # a real person must see the task: it renders frames
-        self.task = task or make_task(cfg.task, render_mode="rgb_array" if device else None)
+        options = cfg.task_options or {}
+        self.task = task or make_task(cfg.task, render_mode="rgb_array" if device else None, **options)
         self.variant = variant(cfg.algo, self.task.discrete)
         self.cfg = cfg = resolve_run_config(cfg, self.variant)
         if not self.variant.human:
@@ -77,7 +78,7 @@ class Trainer:
                                    round_schedule(cfg.learner, cfg.steps)[0])
         self.human = human
         self.env = NoviceEnv(self.task, human)
-        self.eval_task = make_task(cfg.task) if task is None else type(task)()
+        self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         self.learner = build_learner(cfg, self.variant, self.task.observation_space, self.task.action_space)
         capacity = min(cfg.learner.buffer_size, cfg.steps)
         self.sampler = BalancedSampler(

@@ -84,7 +84,9 @@ def config_keys() -> dict[str, Any]:
 
 def _check_key(key: Any, where: str, *, tables: bool = True) -> None:
     known = config_keys()
-    if not isinstance(key, str) or (key not in known and not (tables and key in _NESTED)):
+    if isinstance(key, str) and key.startswith("task_options.") and len(key) > len("task_options."):
+        return  # a keyword of the task's constructor: the task checks it when the run starts
+    if not isinstance(key, str) or (key not in known and not (tables and key in (*_NESTED, "task_options"))):
         raise SpecError(f"{where}: unknown config key {key!r}; known keys: {', '.join(known)}")
 
 

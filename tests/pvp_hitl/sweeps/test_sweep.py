@@ -343,3 +343,20 @@ def test_a_corrupt_sweep_index_is_a_named_error(tmp_path):
         report_mod.report(out)
     with pytest.raises(ValueError, match="is unreadable"):
         driver.run(spec({"seed": [0]}, steps=50), out, workers=1, progress=False)
+
+
+def test_task_options_reach_the_task_in_training_evaluation_and_a_sweep(tmp_path):
+    from pvp_hitl.config import RunConfig
+    from pvp_hitl.run.trainer import Trainer
+
+    cfg = RunConfig.from_dict({"task": "highway", "algo": "pvp", "steps": 60, "task_options": {"destination": 300},
+                               "learner": {"hidden": [16]}, "eval": {"every": 0, "episodes": 1},
+                               "run": {"progress": False}})
+    trainer = Trainer(cfg, tmp_path / "run")
+    assert trainer.task.config["destination"] == 300 and trainer.eval_task.config["destination"] == 300
+    assert "task_options" not in RunConfig().to_dict()  # unset: existing run ids and checkpoints unchanged
+    runs = sweep.expand({"base": {"task": "highway", "algo": "pvp", "steps": 60},
+                         "axes": {"task_options.destination": [300, 400]}, "exclude": []})
+    assert sorted(r.config["task_options"]["destination"] for r in runs) == [300, 400]
+    with pytest.raises(ValueError, match="config key task_options must be dict"):
+        RunConfig.from_dict({"task_options": 5})
