@@ -52,6 +52,7 @@ class DeviceHuman(HumanBase):
         self._frame: Any = None
         self._paused = False
         self._novice_action: Any = None
+        self._state_line = ""
         self._current = np.zeros(2)  # continuous: the device's action in [-1, 1]^2 (steering, throttle)
         self._intervening = False
         self.episode, self.steps, self.takeovers = 0, 0, 0
@@ -86,6 +87,7 @@ class DeviceHuman(HumanBase):
             raise RuntimeError(f"{self.kind} human: call bind(task) first (make_novice_env does it)")
         self._start()
         self._novice_action = novice_action
+        self._state_line = self.task.hud(state)
         self._grab_frame()
         decision = self._act_discrete(novice_action) if self._discrete else self._act_continuous()
         self._intervening = decision.intervene
@@ -257,7 +259,7 @@ class DeviceHuman(HumanBase):
     def _hud_lines(self) -> list[str]:
         ep_rate = self._ep_takeovers / self._ep_steps if self._ep_steps else 0.0
         lines = [f"episode {self.episode}: {self._ep_steps} steps, takeover rate {ep_rate:.0%}   "
-                 f"all: {self.steps} steps, takeover rate {self.takeover_rate:.0%}"]
+                 f"all: {self.steps} steps, takeover rate {self.takeover_rate:.0%}   {self._state_line}"]
         if self._paused:
             lines.append(f"PAUSED - press {'F1/Pause' if self._discrete else 'P/F1'} to resume, Esc to stop")
         elif self._discrete:

@@ -122,6 +122,10 @@ class Task(ABC):
         """An RGB frame when made with ``render_mode='rgb_array'``."""
         return None
 
+    def hud(self, state: Any) -> str:
+        """One line about ``state`` for a real human's heads-up display (e.g. the speed); "" for none."""
+        return ""
+
     def close(self) -> None:  # noqa: B027 - a no-op default, overridden where there is a simulator
         """Release the simulator."""
 

@@ -221,6 +221,10 @@ class HighwayBase(Task):
             accel_max=float(act.acceleration_range[1]), max_speed=float(ego.MAX_SPEED),
         )
 
+    def hud(self, state: HighwayState) -> str:
+        """The ego's speed, for a real human's HUD."""
+        return f"speed {state.ego_speed:.1f} m/s ({state.ego_speed * 3.6:.0f} km/h)"
+
     def state(self) -> HighwayState:
         ego = self.env.vehicle
         others = [v for v in self.env.road.vehicles if v is not ego]

@@ -32,6 +32,9 @@ class FakeDiscreteTask:
     def render(self) -> np.ndarray:
         return np.zeros((64, 64, 3), dtype=np.uint8)
 
+    def hud(self, state) -> str:
+        return ""
+
 
 class FakeContinuousTask:
     """The Task interface the devices use, with highway's Box(-1, 1, (2,)) = [steering, acceleration]."""
@@ -45,6 +48,9 @@ class FakeContinuousTask:
 
     def render(self) -> np.ndarray | None:
         return np.full((50, 200, 3), 120, dtype=np.uint8) if self.frame else None
+
+    def hud(self, state) -> str:
+        return f"speed {state:.1f} m/s" if isinstance(state, float) else ""
 
 
 class FakeJoystick:
@@ -428,3 +434,12 @@ def test_highway_end_to_end_through_the_novice_env(devices):
         assert not record["intervene"] and record["action_human"][0] > 0
     finally:
         env.close()
+
+
+def test_the_hud_shows_the_tasks_line_about_the_state(monkeypatch):
+    task = FakeContinuousTask()
+    human = KeyboardHuman(task, fps=None, allow_headless=True)
+    human.reset()
+    human.act(None, np.zeros(2, dtype=np.float32), 23.5)
+    assert "speed 23.5 m/s" in human._hud_lines()[0]
+    human.close()
