@@ -118,16 +118,38 @@ def run_state(*, config: dict[str, Any], counters: dict[str, Any], evals: list[d
             "learner": learner.state_dict(), "buffers": sampler.state_dict()}
 
 
+def _differing_keys(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> list[str]:
+    keys = []
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            keys += _differing_keys(x, y, f"{prefix}{key}.")
+        elif x != y:
+            keys.append(f"{prefix}{key}")
+    return keys
+
+
 def restore_run_state(state: dict[str, Any], *, where: Path, config: dict[str, Any], counters: dict[str, Any],
                       evals: list[dict[str, float]], env: NoviceEnv, human: Human, learner: Learner,
-                      sampler: BalancedSampler) -> None:
-    """Load :func:`run_state` into the parts of a run (``counters`` and ``evals`` in place)."""
+                      sampler: BalancedSampler, normalize: Any = None) -> None:
+    """Load :func:`run_state` into the parts of a run (``counters`` and ``evals`` in place).
+
+    ``normalize`` maps the checkpoint's config dict to what the running version makes of it (its new
+    fields at their defaults), so a checkpoint of an earlier version resumes when nothing it set changed.
+    """
     missing = RUN_STATE_KEYS - set(state) if isinstance(state, dict) else RUN_STATE_KEYS
     if missing:
         raise CheckpointError(f"checkpoint in {where} is not a run state (missing {', '.join(sorted(missing))})")
     saved = json.loads(state["config"])
-    if {**saved, "steps": None} != {**config, "steps": None}:  # an extension changes only the step count
-        raise ValueError(f"checkpoint in {where} was written by a different configuration")
+    if normalize is not None:  # a checkpoint of an earlier version: its config with the fields added since
+        try:
+            saved = normalize(saved)
+        except (ValueError, TypeError) as err:
+            raise ValueError(f"checkpoint in {where} was written by a different configuration ({err})") from None
+    differ = _differing_keys({**saved, "steps": None}, {**config, "steps": None})  # an extension changes steps
+    if differ:
+        raise ValueError(f"checkpoint in {where} was written by a different configuration "
+                         f"(differs in {', '.join(differ[:5])})")
     if config["steps"] < json.loads(state["counters"])["step"]:
         raise ValueError(f"checkpoint in {where} is at step {json.loads(state['counters'])['step']}, "
                          f"beyond the run's {config['steps']} steps")

@@ -18,6 +18,10 @@ RUN_FILES = frozenset({"config.toml", "steps.csv", "eval.csv", "summary.json", "
 LOCK = ".lock"
 
 
+class NonFiniteLoss(RuntimeError):
+    """A loss became NaN or infinite; the run stops and the last good checkpoint is kept."""
+
+
 class RunDirError(ValueError):
     """A run directory that cannot be used (a file, someone else's files, another writer)."""
 

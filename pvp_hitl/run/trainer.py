@@ -30,7 +30,7 @@ from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run
 from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate_splits, run_summary, truncate_eval_log
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
-from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh, kept_message
+from pvp_hitl.run.rundir import NonFiniteLoss, RunLock, check_directory, check_fresh, kept_message
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
 from runlog.atomic import replace_atomically, write_json, write_text
@@ -38,10 +38,6 @@ from runlog.obslog import ObservationLog, truncate_observations
 from runlog.steplog import StepLogWriter, truncate_log, verify_log
 
 TIMING_KEYS = ("steps_per_second", "wall_time")
-
-
-class NonFiniteLoss(RuntimeError):
-    """A loss became NaN or infinite; the run stops and the last good checkpoint is kept."""
 
 
 class Trainer:
@@ -115,7 +111,8 @@ class Trainer:
             for name in ("steps.csv", "eval.csv"):
                 (out / name).unlink(missing_ok=True)
         else:
-            restore_run_state(state, where=path, **self._parts())
+            normalize = lambda d: resolve_run_config(RunConfig.from_dict(d), self.variant).to_dict()  # noqa: E731
+            restore_run_state(state, where=path, normalize=normalize, **self._parts())
             log = state.get("log", {})  # checkpoints of earlier versions hold no digest
             verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
             if self.cfg.run.log_observations:

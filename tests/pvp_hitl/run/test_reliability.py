@@ -210,3 +210,32 @@ def test_a_resumed_runs_summary_counts_the_time_of_every_segment(tmp_path):
     assert before > 0
     summary = resume(run)
     assert summary["wall_time"] > before
+
+
+def test_a_checkpoint_of_an_earlier_version_resumes_when_only_new_fields_differ(tmp_path):
+    import json
+
+    reference = tmp_path / "reference"
+    train(small(), reference)
+    run, _ = _killed_run(tmp_path)
+    for path in (run / "checkpoint.pt", run / "checkpoint.prev.pt"):  # as an older version wrote them
+        state = load_checkpoint(path)
+        old = json.loads(state["config"])
+        del old["run"]["log_every"], old["learner"]["td_loss"]  # fields added later, at their defaults now
+        save_checkpoint(path, {**state, "config": json.dumps(old)})
+    (run / "checkpoint.prev.pt").unlink()
+    resume(run)
+    a, b = (torch.load(d / "weights.pt", weights_only=True) for d in (reference, run))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_checkpoint_whose_config_differs_names_the_keys(tmp_path):
+    import json
+
+    run, _ = _killed_run(tmp_path)
+    state = load_checkpoint(run / "checkpoint.pt")
+    other = json.loads(state["config"])
+    other["learner"]["lr"] = 0.5
+    save_checkpoint(run / "checkpoint.pt", {**state, "config": json.dumps(other)})
+    with pytest.raises(ValueError, match=r"different configuration \(differs in learner.lr\)"):
+        resume(run)
