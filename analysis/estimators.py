@@ -24,12 +24,10 @@ weighting, on any log. ``epsilon_hat`` is NaN when nobody intervened (its term `
 is then 0); ``kappa_eff`` is NaN when the novice never violated.
 
 Intervals. Steps inside an episode are strongly dependent (a takeover lasts several steps), so the
-default interval of every estimate is an **episode (cluster) bootstrap**: episodes are resampled
-with replacement (seeded), every statistic is recomputed from the resampled per-episode sums, and the
-percentile interval is taken. The binomial alternative (:func:`weighted_rate_interval`) treats steps
-as independent: Clopper-Pearson for uniform weights, Wilson at Kish's effective sample size
-``(sum w)^2 / sum w^2`` for discounted weights; it is narrower than it should be when interventions
-come in runs, and is offered for comparison and for logs with very few episodes.
+default interval of every estimate is an **episode (cluster) bootstrap**: episodes resampled with
+replacement (seeded), every statistic recomputed from the per-episode sums, percentile interval.
+:func:`weighted_rate_interval` treats steps as independent (Clopper-Pearson, or Wilson at Kish's
+effective size for discounted weights): too narrow when interventions come in runs; for comparison.
 """
 
 from __future__ import annotations

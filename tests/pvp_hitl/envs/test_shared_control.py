@@ -86,7 +86,7 @@ def test_records_follow_the_behaviour_takeover_and_oracle_rules(task_id):
             sc.reset(seed=t)
             was_intervening, t_episode = False, 0
     assert seen["intervene"] == seen["c_h"] == {True, False}  # the labels exercised both ways
-    assert True in seen["c_n"]
+    assert any(seen["c_n"]), "the novice never violated, so C(s, a_n) = 1 was not exercised"
 
 
 @pytest.mark.parametrize("task_id", TASKS)
