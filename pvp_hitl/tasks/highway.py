@@ -34,11 +34,20 @@ at constant velocity) predicts a collision or leaving the road, or ``a`` deviate
 intent. Deviation rule: the oracle *accepts* every safe lane whose MOBIL gain is within ``GAIN_SLACK``
 of the expert's chosen lane -- so a safe lane choice the expert would also accept (staying behind a
 car it would barely gain from passing, or passing on the other side) is not flagged -- and ``a``
-deviates iff it is outside the tolerance box (``STEER_TOL``, ``ACCEL_TOL`` of ``highway-easy``) of
-the expert's action for every accepted lane. When the current lane is not accepted (the expert
-insists on leaving it, e.g. closing on a much slower car with a free lane beside), the steering
-tolerance towards staying shrinks to ``INTENT_TOL``: the first steering of a lane change is within
-``STEER_TOL`` of lane keeping at highway speed, so the wider box could not tell the two apart.
+deviates iff it is outside the tolerance box (steering ``STEER_TOL_RAD`` = 0.05 rad, acceleration
+``ACCEL_TOL`` = 0.5 of ``highway-easy``) of the expert's action for every accepted lane. When the
+current lane is not accepted (the expert insists on leaving it, e.g. closing on a much slower car with
+a free lane beside), the steering tolerance towards staying shrinks to ``INTENT_TOL_RAD`` (0.0236 rad):
+the first steering of a lane change is within ``STEER_TOL_RAD`` of lane keeping at highway speed, so
+the wider box could not tell the two apart.
+
+Steering range (``action.steering_range``, default +-``STEERING_RANGE`` = 0.15 rad, 8.6 deg;
+highway-easy keeps highway-env's +-pi/4): at 20-30 m/s the expert steers within about +-0.06 rad (a
+lane change), so with +-pi/4 every useful steering lies within +-0.08 of the normalised range, which a
+critic can hardly resolve and an exploration noise of 0.1 turns into swerves. Measured (issue 16
+probe, PVP 10K steps, seed 0, 30 test episodes): test success 0.13 with +-pi/4, 0.33 with +-0.15 rad.
+The expert is the same in physical terms (its steering is normalised by the range): 20 of 20 test
+episodes arrive at +-0.15 rad and C(s, expert(s)) = 0 on all 4,454 of its steps (6 at full lock).
 """
 
 from __future__ import annotations
@@ -54,8 +63,11 @@ from pvp_hitl.tasks.highway_expert import ACCEL, STEER
 from pvp_hitl.tasks.highway_lanes import LaneChangeExpert, LaneChangeOracle
 from pvp_hitl.tasks.highway_sim import HighwayBase
 
+STEERING_RANGE = 0.15  # [rad] steering at action +-1 (highway-env's default, pi/4, is highway-easy's)
+
 DEFAULT_CONFIG: dict[str, Any] = {
     **copy.deepcopy(EASY_CONFIG),
+    "action": {**EASY_CONFIG["action"], "steering_range": [-STEERING_RANGE, STEERING_RANGE]},
     "lanes_count": 3,
     "vehicles_count": 30,
     "vehicles_density": 0.6,

@@ -130,6 +130,10 @@ class HighwayOracle:
         a = np.asarray(action, dtype=np.float64)
         return self.deviates(state, a) or self.unsafe(state, a)
 
+    def tolerance(self, state: HighwayState) -> np.ndarray:
+        """The tolerance box's half widths (normalised steering, acceleration), indexed by STEER, ACCEL."""
+        return _TOL
+
     def deviates(self, state: HighwayState, action: Any) -> bool:
         """True iff ``action`` is outside the tolerance box around the expert's action."""
         e = self.expert(state)
@@ -190,7 +194,7 @@ class HighwayOracle:
         box and the box ``error_span`` times larger, clipped to the action space (``math.inf``: the whole
         space). A sloppy input rather than full lock, which at 25 m/s throws the car off the road."""
         e = self.expert(state).astype(np.float64)
-        tol = _TOL
+        tol = self.tolerance(state)
         span = np.minimum(self.error_span * tol, 2.0)  # the ring is never empty: span > tol
         low, high = np.maximum(e - span, -1.0), np.minimum(e + span, 1.0)
         for _ in range(64):

@@ -14,8 +14,10 @@ and replaces its deviation rule by one that follows the expert's intent: the *ac
 safe lanes whose gain is within ``GAIN_SLACK`` of the expert's choice (the choice itself, and the
 current lane when changing gains little). An action deviates iff it lies outside every accepted
 lane's tolerance box; when the current lane is *not* accepted (the expert insists on leaving it), a
-box's steering side towards staying is ``INTENT_TOL`` instead of ``STEER_TOL``, because at highway
-speed the first steering of a lane change (~0.05-0.08) is within ``STEER_TOL`` of lane keeping.
+box's steering side towards staying is ``INTENT_TOL_RAD`` instead of ``STEER_TOL_RAD``, because at
+highway speed the first steering of a lane change (~0.04-0.06 rad) is within ``STEER_TOL_RAD`` of lane
+keeping. Both steering tolerances are angles, divided by the state's ``steer_max`` (the task's steering
+range) to give the box in normalised units; the acceleration tolerance is highway-easy's ``ACCEL_TOL``.
 """
 
 from __future__ import annotations
@@ -39,14 +41,16 @@ from pvp_hitl.tasks.highway_expert import (
     LAT_TAU,
     MAX_YAW_RATE,
     STEER,
-    STEER_TOL,
     HighwayOracle,
     HighwayState,
 )
 
 GAIN_MIN = 0.3  # [m/s^2] MOBIL threshold: change lanes only for at least this much acceleration gain
 GAIN_SLACK = 0.5  # [m/s^2] a safe lane within this of the expert's choice is accepted by the oracle
-INTENT_TOL = 0.03  # steering tolerance on the side of staying, when the current lane is not accepted
+# The oracle's steering tolerances are physical (rad of steering angle), so that they mean the same whatever
+# the task's steering range; the box in normalised units is tolerance / steer_max.
+STEER_TOL_RAD = 0.05  # |steering - expert's| above this (2.9 deg) is a deviation
+INTENT_TOL_RAD = 0.0236  # the tolerance on the side of staying when the current lane is not accepted (1.35 deg)
 B_SAFE = 3.0  # [m/s^2] the hardest braking a lane change may need of the ego
 GAP_MIN, GAP_HEADWAY, GAP_CLOSING = 4.0, 0.4, 1.5  # [m], [s], [s]: the minimum gap to a lane's leader/follower
 CHANGE_LAT_SPEED = 2.5  # [m/s] lateral speed cap of the cascade (the lane-keeping expert's is 2.0)
@@ -178,20 +182,25 @@ class LaneChangeOracle(HighwayOracle):
         super().__init__(expert, error_span)  # type: ignore[arg-type]  # only __call__ is used there
         self.lane_expert = expert
 
+    def tolerance(self, state: HighwayState) -> np.ndarray:
+        """The box's half widths in normalised units: :data:`STEER_TOL_RAD` / steer_max and ``ACCEL_TOL``."""
+        return np.array([STEER_TOL_RAD / state.steer_max, ACCEL_TOL])
+
     def deviates(self, state: HighwayState, action: Any) -> bool:
         """True iff ``action`` is outside the tolerance box of every lane the oracle accepts."""
         plan = self.lane_expert.plan(state)
         a_st, a_acc = float(action[STEER]), float(action[ACCEL])
+        steer_tol, intent_tol = STEER_TOL_RAD / state.steer_max, INTENT_TOL_RAD / state.steer_max
         for k in plan.accepted:
             if abs(a_acc - plan.accel[k]) > ACCEL_TOL:
                 continue
             d = a_st - plan.steer[k]
             if k == 0 or not plan.insists:
-                if abs(d) <= STEER_TOL:
+                if abs(d) <= steer_tol:
                     return False
                 continue
             towards = 1.0 if state.lane_centers[plan.lanes[k]] > state.ego_pos[1] else -1.0
-            if -INTENT_TOL <= d * towards <= STEER_TOL:
+            if -intent_tol <= d * towards <= steer_tol:
                 return False
         return True
 

@@ -3,6 +3,7 @@ the intent-following oracle, the API checkers; and that highway-easy is highway-
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -153,7 +154,8 @@ def test_expert_leaves_a_slow_lane_and_the_oracle_insists():
     expert = task.expert(state)
     assert not task.oracle(state, expert)
     keep = np.array([steer_to(state, state.lane_center), expert[ACCEL]], dtype=np.float32)
-    assert abs(keep[STEER] - expert[STEER]) < 0.15  # inside highway-easy's steering box ...
+    # inside highway-easy's steering box (0.15 of pi/4 rad) ...
+    assert abs(keep[STEER] - expert[STEER]) * state.steer_max < 0.15 * math.pi / 4
     assert task.oracle.deviates(state, keep)  # ... yet staying behind the slow car deviates
 
 
@@ -170,6 +172,26 @@ def test_oracle_accepts_a_lane_change_on_a_free_road():
         assert not task.oracle(state, change)
     assert task.oracle(state, np.array([expert[STEER], 1.0], dtype=np.float32)) == (expert[ACCEL] < 0.5)
     assert task.oracle(state, np.array([-0.6, expert[ACCEL]], dtype=np.float32))
+
+
+@pytest.mark.parametrize("steering_range", [0.15, math.pi / 4])
+def test_oracle_steering_tolerance_is_an_angle_whatever_the_steering_range(steering_range):
+    task = Highway(action={"steering_range": [-steering_range, steering_range]})
+    state = _behind_slow_car(task)
+    task.env.road.vehicles = [task.env.vehicle]  # a free road: lane keeping is the one plan within reach
+    state = task.state()
+    assert state.steer_max == steering_range
+    expert, plan = task.expert(state), task.expert.plan(state)
+    lowest, highest = min(plan.steer), max(plan.steer)  # every lane is accepted on a free road
+    for steer, flagged in [(expert[STEER] + 0.04 / state.steer_max, False),
+                           (highest + 0.06 / state.steer_max, True), (lowest - 0.06 / state.steer_max, True)]:
+        a = np.array([steer, expert[ACCEL]], dtype=np.float32)
+        assert task.oracle.deviates(state, a) == flagged, steer
+
+
+def test_highway_steers_within_a_range_fit_for_highway_speed():
+    assert list(make_task("highway").env.action_type.steering_range) == [-0.15, 0.15]
+    assert list(make_task("highway-easy").env.action_type.steering_range) == [-math.pi / 4, math.pi / 4]
 
 
 def test_violating_actions_are_flagged():
