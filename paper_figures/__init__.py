@@ -1,11 +1,18 @@
 """Scripts that regenerate the paper's figures and tables by running the code.
 
-``python -m paper_figures [--quick] [--out DIR] [NAME ...]`` runs them all (or the named ones);
-each module has a ``make(out: Path, quick: bool) -> list[Path]`` that writes its files and returns
-their paths.
+``python -m paper_figures [--quick | --full] [--out DIR] [NAME ...]`` makes them all (or the named ones);
+each module has a ``make(out: Path, quick: bool = False, full: bool = False) -> list[Path]`` that runs what
+it needs through the sweep engine (:mod:`paper_figures._common`), writes its files and returns their paths.
+The committed results, with their commands and verdicts: ``paper_figures/results/README.md``.
 """
 
 FIGURES = {
-    "bound_sweep": "paper_figures.bound_sweep",
-    "learning_curves": "paper_figures.learning_curves",
+    "main_curves": "paper_figures.main_curves",
+    "table_methods": "paper_figures.table_methods",
+    "table_ablations": "paper_figures.table_ablations",
+    "table_devices": "paper_figures.table_devices",
+    "proxy_values": "paper_figures.proxy_values",
+    "trajectories": "paper_figures.trajectories",
+    "bound": "paper_figures.bound_sweep",
+    "minigrid": "paper_figures.minigrid",
 }

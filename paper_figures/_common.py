@@ -1,0 +1,270 @@
+"""What every artefact shares: budget tiers, runs through the sweep engine, statistics, tables, figures.
+
+Tiers: ``quick`` (CI: every artefact in minutes, tiny budgets, MiniGrid with 2 gradient steps per
+environment step instead of appendix F's 32), ``standard`` (the default: the committed results in
+``paper_figures/results/``, small but real budgets on 2 CPU cores) and ``full`` (the paper's budgets:
+hours to days). Every run goes through :func:`pvp_hitl.sweeps.driver.run` into one sweep directory per
+tier, ``RUNS_DIR/<tier>`` (resumable; a run shared by two artefacts, e.g. PVP on highway, runs once).
+
+Statistics: 95 % percentile-bootstrap intervals (``scipy.stats.bootstrap``) over seeds, and the IQM
+(25 % trimmed mean) with its bootstrap interval. ``rliable`` was not used: it installs against our pins,
+but its dependency ``arch`` fails to import with pandas 3 (``deprecate_kwarg`` signature), so it cannot run.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from scipy import stats
+
+from analysis.metrics import training_metrics
+from analysis.runs import load_run, test_rows
+
+RUNS_DIR = Path(__file__).resolve().parent / "runs"
+RESULTS_DIR = Path(__file__).resolve().parent / "results"
+BENCH_DIR = Path(__file__).resolve().parents[1] / "bench" / "results"
+TIERS = ("quick", "standard", "full")
+MINIGRID = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
+#: algos whose paper defaults wait ``learning_starts`` = 10K random steps (TD3 column of appendix F)
+RANDOM_WARMUP = ("td3", "sac-lag")
+
+# task -> (steps, seeds, eval every, eval episodes) per tier
+BUDGETS: dict[str, dict[str, tuple[int, tuple[int, ...], int, int]]] = {
+    "quick": {"minigrid-empty": (120, (0,), 60, 3), "minigrid-tworoom": (120, (0,), 60, 3),
+              "minigrid-fourroom": (120, (0,), 60, 3), "highway": (200, (0,), 100, 2),
+              "metadrive": (60, (0,), 0, 1)},
+    "standard": {"minigrid-empty": (1000, (0, 1, 2, 3, 4), 250, 10),
+                 "minigrid-tworoom": (1000, (0, 1, 2), 250, 10),
+                 "minigrid-fourroom": (1000, (0, 1, 2), 250, 10), "highway": (2000, (0, 1, 2), 1000, 5),
+                 "metadrive": (1000, (0,), 0, 2)},
+    "full": {"minigrid-empty": (10_000, (0, 1, 2, 3, 4), 1000, 50),
+             "minigrid-tworoom": (10_000, (0, 1, 2, 3, 4), 1000, 50),
+             "minigrid-fourroom": (10_000, (0, 1, 2, 3, 4), 1000, 50),
+             "highway": (30_000, (0, 1, 2), 5000, 50), "metadrive": (40_000, (0, 1, 2), 5000, 50)},
+}
+
+
+def tier(quick: bool = False, full: bool = False) -> str:
+    """The tier of the ``--quick`` / ``--full`` flags (neither: ``standard``)."""
+    if quick and full:
+        raise ValueError("--quick and --full exclude each other")
+    return "quick" if quick else "full" if full else "standard"
+
+
+def budget_text(task: str, level: str) -> str:
+    """``"2000 steps x 3 seeds"``: the budget of ``task`` in a tier, for tables and captions."""
+    steps, seeds, _, _ = BUDGETS[level][task]
+    return f"{steps} steps x {len(seeds)} seed{'s' if len(seeds) > 1 else ''}"
+
+
+def _base(task: str, level: str, algo: str) -> dict[str, Any]:
+    steps, _, every, episodes = BUDGETS[level][task]
+    learner: dict[str, Any] = {}
+    if level == "quick" and task in MINIGRID:
+        learner["gradient_steps"] = 2
+    if level != "full" and algo in RANDOM_WARMUP:
+        learner["learning_starts"] = max(steps // 5, 100)  # else they never update below 10K steps
+    return {"task": task, "steps": steps, "learner": learner, "eval": {"every": every, "episodes": episodes},
+            "run": {"checkpoint_every": max(steps // 2, 100)}}
+
+
+def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None = None,
+             axes: dict[str, list[Any]] | None = None, base: dict[str, Any] | None = None) -> pd.DataFrame:
+    """Run (or resume) ``algos`` x the tier's seeds x ``axes`` on ``task``; one row per run.
+
+    Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
+    ``error`` (last line of the traceback of a failed run). Runs go through the sweep engine into
+    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), one worker at a time.
+    """
+    from pvp_hitl.sweeps.driver import run as run_sweep
+
+    out = (runs_dir or RUNS_DIR) / level
+    seeds = list(BUDGETS[level][task][1])
+    groups: dict[str, list[str]] = {}
+    for algo in algos:  # algos with the same overrides share one sweep call
+        groups.setdefault(json.dumps(_base(task, level, algo), sort_keys=True), []).append(algo)
+    frames = []
+    for key, members in groups.items():
+        spec_base = json.loads(key)
+        for k, v in (base or {}).items():
+            spec_base[k] = {**spec_base.get(k, {}), **v} if isinstance(v, dict) else v
+        spec = {"base": spec_base, "axes": {"algo": members, "seed": seeds, **(axes or {})}}
+        frame = run_sweep(spec, out, workers=1, progress=True)
+        frame["dir"] = [str(out / "runs" / i) for i in frame["id"]]
+        frames.append(frame)
+    frame = pd.concat(frames, ignore_index=True)
+    frame["error"] = [str(e).strip().splitlines()[-1] if isinstance(e, str) and e.strip() else ""
+                      for e in frame["error"]]
+    return frame
+
+
+def done_dirs(frame: pd.DataFrame) -> list[Path]:
+    """The directories of the finished runs of a :func:`run_grid` frame."""
+    return [Path(d) for d, s in zip(frame["dir"], frame["status"], strict=True) if s == "done"]
+
+
+# -- statistics -----------------------------------------------------------------------------------
+
+
+def bootstrap_ci(values: Iterable[float], statistic: Any = np.mean, level: float = 0.95) -> tuple[float, float, float]:
+    """(statistic, low, high): the 95 % percentile-bootstrap interval over ``values`` (seeds).
+
+    With fewer than two finite values, or all equal, the interval is the point itself (one seed has no
+    spread to resample); NaN when there is no value."""
+    x = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if len(x) == 0:
+        return (float("nan"),) * 3
+    point = float(statistic(x))
+    if len(x) < 2 or np.ptp(x) == 0:
+        return point, point, point
+    res = stats.bootstrap((x,), statistic, confidence_level=level, n_resamples=2000, method="percentile",
+                          random_state=np.random.default_rng(0))
+    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Interquartile mean: the mean of the middle 50 % (``scipy.stats.trim_mean`` at 25 %)."""
+    return stats.trim_mean(x, 0.25, axis=axis)
+
+
+def fmt_ci(point: float, low: float, high: float, digits: int = 2) -> str:
+    """``0.50 [0.30, 0.70]``; a single value when the interval is the point; ``–`` for NaN."""
+    if not np.isfinite(point):
+        return "–"
+    if low == high == point or not (np.isfinite(low) and np.isfinite(high)):
+        return f"{point:.{digits}f}"
+    return f"{point:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def per_run_metrics(dirs: Iterable[Path]) -> pd.DataFrame:
+    """Table-1 metrics per run (:func:`analysis.metrics.training_metrics`), plus ``best_success`` (the
+    test success of the evaluation chosen on validation) and ``profile``."""
+    rows = []
+    for d in dirs:
+        m = training_metrics(d)
+        summary = json.loads((Path(d) / "summary.json").read_text())
+        best = summary.get("best_eval") or {}
+        cfg = load_run(d).config
+        rows.append({**m, "best_success": best.get("success_rate", float("nan")),
+                     "profile": cfg.get("human", {}).get("profile", ""), "dir": str(d)})
+    return pd.DataFrame(rows)
+
+
+def curves(dirs: Iterable[Path], metric: str = "success_rate") -> pd.DataFrame:
+    """Test-split ``metric`` (and the proxy Qs) against training step, one row per run and evaluation;
+    columns ``algo, seed, task, step, value, q_behavior, q_novice, human_rate`` (the takeover rate of the
+    training steps up to that evaluation)."""
+    rows = []
+    for d in dirs:
+        run = load_run(d)
+        if run.eval is None:
+            continue
+        intervene = run.steps["intervene"].to_numpy()
+        for _, r in test_rows(run.eval).iterrows():
+            step = int(r["step"])
+            rows.append({"algo": run.config["algo"], "seed": run.config["seed"], "task": run.config["task"],
+                         "step": step, "value": float(r[metric]),
+                         "q_behavior": float(r.get("q_behavior", np.nan)), "q_novice": float(r.get("q_novice", np.nan)),
+                         "human_rate": float(intervene[:step].mean()) if step else 0.0})
+    return pd.DataFrame(rows)
+
+
+# -- outputs --------------------------------------------------------------------------------------
+
+
+def new_figure(figsize: tuple[float, float] = (6.0, 4.0)) -> Figure:
+    """A figure on the Agg canvas (nothing shown, no pyplot state)."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig: Figure, path: Path) -> list[Path]:
+    """Save ``fig`` as ``path`` (``.png``) and the PDF beside it; returns both paths."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    fig.savefig(path.with_suffix(".pdf"))
+    return [path, path.with_suffix(".pdf")]
+
+
+def markdown_table(frame: pd.DataFrame) -> str:
+    """``frame`` as a GitHub Markdown table (no ``tabulate`` needed)."""
+    cols = [str(c) for c in frame.columns]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for _, row in frame.iterrows():
+        lines.append("| " + " | ".join("" if pd.isna(v) else str(v) for v in row.tolist()) + " |")
+    return "\n".join(lines)
+
+
+def write_outputs(out: Path, name: str, frame: pd.DataFrame, title: str, notes: Sequence[str]) -> list[Path]:
+    """Write ``name.csv`` and ``name.md`` (a title, the table, then ``notes`` as a list) into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    csv, md = out / f"{name}.csv", out / f"{name}.md"
+    frame.to_csv(csv, index=False)
+    md.write_text(f"# {title}\n\n{markdown_table(frame)}\n\n" + "".join(f"- {n}\n" for n in notes))
+    return [csv, md]
+
+
+def commit() -> str:
+    """The repository's HEAD commit (short), ``+dirty`` when the work tree differs; ``unknown`` outside git."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "pvp_hitl", "paper_figures", "analysis"],
+                               cwd=root, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    lines = [ln for ln in dirty.splitlines() if "paper_figures/results" not in ln and "paper_figures/runs" not in ln]
+    return head + ("+dirty" if lines else "")
+
+
+def compare(ours: Sequence[float], theirs: Sequence[float], higher_is_better: bool = True) -> str:
+    """``"better"`` / ``"worse"`` when the 95 % bootstrap intervals of the two means are disjoint in that
+    direction, ``"tied"`` when they overlap (or either side has no finite value: ``"n/a"``)."""
+    a, b = bootstrap_ci(ours), bootstrap_ci(theirs)
+    if not (np.isfinite(a[0]) and np.isfinite(b[0])):
+        return "n/a"
+    if a[1] > b[2]:
+        return "better" if higher_is_better else "worse"
+    if a[2] < b[1]:
+        return "worse" if higher_is_better else "better"
+    return "tied"
+
+
+#: committed MetaDrive PVP runs of ``bench/metadrive_pvp.py`` (40K steps; run dir -> how it was made)
+BENCH_METADRIVE = {
+    "metadrive-pvp-s0": "python bench/metadrive_pvp.py --seed 0 --out bench/results/metadrive-pvp-s0 (idm-guard "
+                        "teacher, commit f88b2ce)",
+    "metadrive-pvp-s1": "python bench/metadrive_pvp.py --seed 1 --out bench/results/metadrive-pvp-s1 (idm-guard "
+                        "teacher, commit f88b2ce)",
+    "metadrive-pvp-ppo-teacher-s0": "pvp-hitl train --task metadrive --algo pvp --steps 40000 --seed 0, PPO teacher "
+                                    "(commit bfb13dd)",
+}
+
+
+def bench_metadrive_rows() -> pd.DataFrame:
+    """The Table-1 columns of the committed MetaDrive bench runs, from their ``summary.json`` (they keep no
+    step log); ``source`` says where each came from."""
+    rows = []
+    for name, how in BENCH_METADRIVE.items():
+        path = BENCH_DIR / name / "summary.json"
+        if not path.exists():
+            continue
+        s = json.loads(path.read_text())
+        final = s.get("final_eval") or {}
+        rows.append({"run": name, "algo": s["algo"], "seed": s["seed"], "total_data_usage": s["total_steps"],
+                     "human_data_usage": s["human_steps"], "intervention_rate": s["intervention_rate"],
+                     "crash_events": s.get("crash_events", np.nan), "total_safety_cost": s["total_safety_cost"],
+                     "test_episodic_return": final.get("episodic_return"),
+                     "test_episodic_cost": final.get("episodic_cost"), "test_success_rate": final.get("success_rate"),
+                     "teacher": "ppo" if "ppo" in name else "idm-guard", "source": f"bench/results/{name}: {how}"})
+    return pd.DataFrame(rows)

@@ -1,0 +1,119 @@
+"""Fig. ``figure:main-result``: test success against total environment steps, PVP against its RL
+counterpart (TD3; DQN on MiniGrid), with the simulated human's data usage beneath.
+
+Tasks: minigrid-tworoom, minigrid-fourroom, highway, metadrive, each at the tier's budget
+(:data:`paper_figures._common.BUDGETS`); mean and 95 % bootstrap band over seeds. The MetaDrive panel also
+shows the committed 40K-step PVP runs of ``bench/results`` (too expensive to rerun here; no TD3 bench run
+exists). Also the IQM of the final test success over every (task, seed) per algorithm family with its
+bootstrap interval, and a performance profile. Writes ``main_curves.{csv,md,png,pdf}`` and
+``main_curves_profile.{png,pdf}``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.runs import load_run, test_rows
+from paper_figures import _common as c
+from paper_figures.paper_numbers import MAIN_RESULT_CLAIMS, MAIN_RESULT_LABEL
+
+TASKS = {"minigrid-tworoom": "dqn", "minigrid-fourroom": "dqn", "highway": "td3", "metadrive": "td3"}
+COLORS = {"pvp": "tab:red", "td3": "tab:blue", "dqn": "tab:blue", "pvp bench 40K (idm-guard)": "tab:purple",
+          "pvp bench 40K (ppo teacher)": "tab:green"}
+
+
+def _bench_curves() -> pd.DataFrame:
+    rows = []
+    for name in c.BENCH_METADRIVE:
+        d = c.BENCH_DIR / name
+        if not (d / "eval.csv").exists():
+            continue
+        for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows():
+            rows.append({"task": "metadrive", "algo": "pvp bench 40K (ppo teacher)" if "ppo" in name else "pvp bench 40K (idm-guard)", "seed": name, "step": int(r["step"]),
+                         "value": float(r["success_rate"]), "human_rate": np.nan})
+    return pd.DataFrame(rows)
+
+
+def _band(frame: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for (task, algo, step), g in frame.groupby(["task", "algo", "step"]):
+        m, lo, hi = c.bootstrap_ci(g["value"])
+        rows.append({"task": task, "algo": algo, "step": step, "n_seeds": len(g), "success_mean": m,
+                     "success_low": lo, "success_high": hi, "human_rate_mean": g["human_rate"].mean()})
+    return pd.DataFrame(rows)
+
+
+def _plot(band: pd.DataFrame, out: Path, level: str) -> list[Path]:
+    fig = c.new_figure((4.0 * len(TASKS), 5.5))
+    axes = fig.subplots(2, len(TASKS), sharex="col", height_ratios=[2, 1], squeeze=False)
+    for j, task in enumerate(TASKS):
+        top, bottom = axes[0][j], axes[1][j]
+        for algo, g in band[band.task == task].groupby("algo"):
+            g = g.sort_values("step")
+            color = COLORS.get(algo, "gray")
+            top.plot(g.step, g.success_mean, marker="o", ms=3, color=color, label=f"{algo} (n={g.n_seeds.max()})")
+            top.fill_between(g.step, g.success_low, g.success_high, color=color, alpha=0.2, lw=0)
+            if algo == "pvp":
+                bottom.plot(g.step, g.human_rate_mean, marker="o", ms=3, color=color, label="takeover rate")
+        top.set(title=f"{task} ({c.budget_text(task, level)})", ylabel="test success", ylim=(-0.02, 1.02))
+        top.legend(fontsize=7)
+        bottom.set(xlabel="total environment steps", ylabel="human data / total", ylim=(-0.02, 1.02))
+    fig.suptitle(f"{MAIN_RESULT_LABEL}: PVP vs the RL counterpart, simulated human ({level} budget)")
+    return c.save_figure(fig, out / "main_curves.png")
+
+
+def _profile(final: pd.DataFrame, out: Path) -> list[Path]:
+    fig = c.new_figure((5.0, 3.5))
+    ax = fig.subplots()
+    taus = np.linspace(0, 1, 101)
+    for family, g in final.groupby("family"):
+        x = g["value"].to_numpy()
+        ax.plot(taus, [(x > t).mean() for t in taus], label=f"{family} ({len(x)} runs)")
+    ax.set(xlabel="test success τ", ylabel="fraction of runs with success > τ", title="performance profile")
+    ax.legend()
+    return c.save_figure(fig, out / "main_curves_profile.png")
+
+
+def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
+    """Run PVP and the RL counterpart on the four tasks; write the curves, their table and the plots."""
+    level = c.tier(quick, full)
+    dirs: list[Path] = []
+    failed: list[str] = []
+    for task, rl in TASKS.items():
+        frame = c.run_grid(task, ["pvp", rl], level, runs_dir)
+        dirs += c.done_dirs(frame)
+        failed += [f"{a} s{s} on {task}: {e}" for a, s, e, st in
+                   zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
+    curves = c.curves(dirs)
+    bench = _bench_curves()
+    band = _band(pd.concat([curves, bench], ignore_index=True))
+    paths = _plot(band, out, level)
+    final = curves[curves.step == curves.groupby(["task", "algo", "seed"])["step"].transform("max")].copy()
+    final["family"] = np.where(final.algo == "pvp", "PVP", "RL (TD3/DQN)")
+    paths += _profile(final, out)
+    rows, notes = [], []
+    for task, rl in TASKS.items():
+        f = final[final.task == task]
+        pvp, base = f[f.algo == "pvp"]["value"], f[f.algo == rl]["value"]
+        human = [load_run(Path(d)).steps["intervene"].mean() for d in dirs
+                 if load_run(Path(d)).config["task"] == task and load_run(Path(d)).config["algo"] == "pvp"]
+        order = c.compare(pvp, base)
+        rows.append({"task": task, "budget": c.budget_text(task, level), "PVP final test success": c.fmt_ci(
+            *c.bootstrap_ci(pvp)), "RL": rl, "RL final test success": c.fmt_ci(*c.bootstrap_ci(base)),
+            "PVP takeover rate": c.fmt_ci(*c.bootstrap_ci(human)), "PVP vs RL (95 % CIs)": order,
+            "paper's claim": MAIN_RESULT_CLAIMS["metadrive" if task in ("metadrive", "highway") else "minigrid"]})
+    for family in ("PVP", "RL (TD3/DQN)"):
+        x = final[final.family == family]["value"]
+        notes.append(f"IQM of the final test success over all tasks and seeds, {family}: "
+                     f"{c.fmt_ci(*c.bootstrap_ci(x, statistic=c.iqm))} ({len(x)} runs; scipy bootstrap)")
+    for name, how in c.BENCH_METADRIVE.items():
+        notes.append(f"MetaDrive panel, 'pvp bench 40K (idm-guard / ppo teacher)': bench/results/{name}, made by `{how}`")
+    notes += [f"run failed: {f}" for f in failed]
+    band.to_csv(out / "main_curves_band.csv", index=False)
+    notes.append(f"commit {c.commit()}; per-step curve values: main_curves_band.csv")
+    return paths + c.write_outputs(out, "main_curves", pd.DataFrame(rows),
+                                   f"{MAIN_RESULT_LABEL}: final test success, PVP vs the RL counterpart "
+                                   f"({level} budget)", notes) + [out / "main_curves_band.csv"]

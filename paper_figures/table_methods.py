@@ -1,0 +1,134 @@
+"""Table ``tab:comparing-hl-methods``: every method we offer, the paper's columns, beside the paper's
+MetaDrive-Keyboard numbers.
+
+Highway: SAC, PPO, TD3, SAC-Lag (no human), BC, HG-DAgger, IWR, HACO, PVP w/o TD, PVP w/ reward, PVP
+and the expert alone ("Human Demo."). MetaDrive: PVP, TD3, HACO, IWR, HG-DAgger and the expert at the
+tier's budget, plus the committed 40K-step PVP bench runs (read from ``bench/results``). Every row is at
+the same step budget (the paper gives the RL rows 1M steps, 25x the human-in-the-loop ones: not
+affordable here). Columns: human data usage (rate), total data usage, total training safety cost as
+crash events (onsets of cost), test episodic return, test episodic cost, test success, each mean
+[95 % bootstrap CI] over seeds. Writes ``table_methods.{csv,md}`` and ``table_methods.{png,pdf}``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from paper_figures import _common as c
+from paper_figures.paper_numbers import TABLE_METHODS, TABLE_METHODS_LABEL
+
+HIGHWAY = ("sac", "ppo", "td3", "sac-lag", "bc", "hg-dagger", "iwr", "haco", "pvp-no-td", "pvp-reward", "pvp",
+           "expert")
+METADRIVE = ("td3", "hg-dagger", "iwr", "haco", "pvp", "expert")
+HUMAN = ("bc", "hg-dagger", "iwr", "haco", "pvp-no-td", "pvp-reward", "pvp", "expert")
+COLUMNS = ("Human Data Usage (rate)", "Total Data Usage", "Total Safety Cost (crashes)", "Test Episodic Return",
+           "Test Episodic Safety Cost", "Test Success Rate")
+
+
+def _ci(x: Sequence[float], digits: int = 2) -> str:
+    return c.fmt_ci(*c.bootstrap_ci(x), digits=digits)
+
+
+def _k(x: float | None) -> str:
+    return "–" if x is None else f"{x / 1000:.1f}K" if x >= 1000 else f"{x:g}"
+
+
+def _paper(algo: str) -> dict[str, str]:
+    p = TABLE_METHODS.get(algo)
+    if p is None:
+        return {f"paper: {col}": "–" for col in COLUMNS}
+    human = _k(p["human_data"]) + (f" ({p['rate']:.2f})" if p.get("rate") is not None else "")
+    return dict(zip((f"paper: {col}" for col in COLUMNS),
+                    (human, _k(p["total_data"]), _k(p["safety_cost"]), f"{p['return']:g}", f"{p['cost']:g}",
+                     f"{p['success']:g}"), strict=True))
+
+
+def table_rows(metrics: pd.DataFrame, task: str, algos: Sequence[str], budget: str) -> list[dict[str, str]]:
+    """One row per algo of ``metrics`` (per-run Table-1 metrics), ours then the paper's columns."""
+    rows = []
+    for algo in algos:
+        g = metrics[metrics.algo == algo]
+        if g.empty:
+            continue
+        human = "–" if algo not in HUMAN else (f"{_ci(g.human_data_usage, 0)} "
+                                               f"({g.intervention_rate.mean():.2f})")
+        rows.append({"task": task, "method": algo, "budget": budget, "seeds": len(g), COLUMNS[0]: human,
+                     COLUMNS[1]: f"{g.total_data_usage.mean():.0f}", COLUMNS[2]: _ci(g.crash_events, 1),
+                     COLUMNS[3]: _ci(g.test_episodic_return, 1), COLUMNS[4]: _ci(g.test_episodic_cost),
+                     COLUMNS[5]: _ci(g.test_success_rate), **_paper(algo.split(" ")[0])})
+    return rows
+
+
+def verdicts(metrics: pd.DataFrame, task: str) -> list[str]:
+    """PVP's success against each row, its human data against the HL rows, its crashes against the RL rows."""
+    pvp = metrics[metrics.algo == "pvp"]
+    if pvp.empty:
+        return [f"{task}: no finished PVP run"]
+    out = []
+    for algo, g in metrics[metrics.algo != "pvp"].groupby("algo", sort=False):
+        if " " in str(algo):
+            continue
+        parts = [f"success {c.compare(pvp.test_success_rate, g.test_success_rate)}"]
+        if algo in HUMAN and algo != "expert":
+            parts.append(f"human data {c.compare(pvp.human_data_usage, g.human_data_usage, False)}")
+        if algo not in HUMAN:
+            parts.append(f"training crashes {c.compare(pvp.crash_events, g.crash_events, False)}")
+        out.append(f"{task}: PVP vs {algo}: " + ", ".join(parts))
+    return out
+
+
+def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
+    tasks = list(dict.fromkeys(metrics.task))
+    fig = c.new_figure((5.0 * len(tasks), 3.8))
+    axes = np.atleast_1d(fig.subplots(1, len(tasks), squeeze=False)[0])
+    for ax, task in zip(axes, tasks, strict=True):
+        g = metrics[metrics.task == task]
+        algos = list(dict.fromkeys(g.algo))
+        for i, algo in enumerate(algos):
+            y = g[g.algo == algo].test_success_rate.to_numpy()
+            m, lo, hi = c.bootstrap_ci(y)
+            ax.bar(i, m, color="tab:red" if algo.startswith("pvp") else "tab:gray")
+            ax.errorbar(i, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
+            ax.scatter(np.full(len(y), i), y, s=8, color="k", zorder=3)
+        ax.set_xticks(range(len(algos)), algos, rotation=60, ha="right", fontsize=7)
+        ax.set(title=task, ylabel="test success", ylim=(0, 1.05))
+    fig.suptitle(f"{TABLE_METHODS_LABEL}: test success per method (mean, 95 % CI, seeds)")
+    return c.save_figure(fig, out / "table_methods.png")
+
+
+def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
+    """Run every method on highway and MetaDrive; write the table beside the paper's and its plot."""
+    level = c.tier(quick, full)
+    frames, notes = [], []
+    for task, algos in (("highway", HIGHWAY), ("metadrive", METADRIVE if level != "quick" else ("pvp", "expert"))):
+        frame = c.run_grid(task, algos, level, runs_dir)
+        notes += [f"{task} {a} s{s} failed: {e}" for a, s, e, st in
+                  zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
+        frames.append(c.per_run_metrics(c.done_dirs(frame)))
+    metrics = pd.concat(frames, ignore_index=True)
+    bench = c.bench_metadrive_rows()
+    if not bench.empty:
+        bench["task"] = "metadrive"
+        bench["algo"] = [f"pvp (bench 40K, {t} teacher)" for t in bench.teacher]
+        notes += [f"metadrive row '{a}': {s}" for a, s in zip(bench.algo, bench.source, strict=True)]
+    rows = table_rows(metrics[metrics.task == "highway"], "highway", HIGHWAY, c.budget_text("highway", level))
+    rows += table_rows(metrics[metrics.task == "metadrive"], "metadrive", METADRIVE, c.budget_text("metadrive", level))
+    if not bench.empty:
+        for algo in dict.fromkeys(bench.algo):
+            rows += table_rows(bench[bench.algo == algo], "metadrive", [algo], "40000 steps (bench)")
+    if level == "quick":
+        rows.append({"task": "metadrive", "method": "td3, hg-dagger, iwr, haco", "budget": "not run in quick mode"})
+    for task in ("highway", "metadrive"):
+        notes += verdicts(metrics[metrics.task == task], task)
+    notes += ["better/worse: the 95 % bootstrap CIs of the two means are disjoint; tied: they overlap",
+              "every row at the same step budget (the paper: RL rows 1M steps, HL rows ~40K): the RL rows are "
+              "not comparable in budget", "paper columns: MetaDrive-Keyboard, real humans (ours: simulated "
+              "human, perfect: epsilon = kappa = 0)", f"commit {c.commit()}"]
+    table = pd.DataFrame(rows)
+    metrics.drop(columns=["mismatches"], errors="ignore").to_csv(out / "table_methods_runs.csv", index=False)
+    return (c.write_outputs(out, "table_methods", table, f"{TABLE_METHODS_LABEL} ({level} budget)", notes)
+            + _plot(metrics, out) + [out / "table_methods_runs.csv"])
