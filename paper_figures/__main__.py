@@ -31,6 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m paper_figures", description=__doc__)
     p.add_argument("names", nargs="*", help=f"which to make (default all): {', '.join(FIGURES)}")
     p.add_argument("--out", default="paper_figures/out", help="output directory")
+    p.add_argument("--runs-dir", default=None, help="sweep directories (default paper_figures/runs/<tier>)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="tiny budgets (CI: all artefacts in minutes)")
     mode.add_argument("--full", action="store_true", help="the paper's budgets (hours to days)")
@@ -45,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     level = tier(args.quick, args.full)
     for name in args.names or FIGURES:
         start = time.perf_counter()
-        paths = importlib.import_module(FIGURES[name]).make(out, quick=args.quick, full=args.full)
+        paths = importlib.import_module(FIGURES[name]).make(out, quick=args.quick, full=args.full,
+                                                             runs_dir=Path(args.runs_dir) if args.runs_dir else None)
         wall = time.perf_counter() - start
         _record(out, {"name": name, "tier": level, "wall_time_s": round(wall, 1), "commit": commit(),
                       "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} CPUs)",

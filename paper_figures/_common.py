@@ -38,12 +38,12 @@ RANDOM_WARMUP = ("td3", "sac-lag")
 
 # task -> (steps, seeds, eval every, eval episodes) per tier
 BUDGETS: dict[str, dict[str, tuple[int, tuple[int, ...], int, int]]] = {
-    "quick": {"minigrid-empty": (120, (0,), 60, 3), "minigrid-tworoom": (120, (0,), 60, 3),
-              "minigrid-fourroom": (120, (0,), 60, 3), "highway": (200, (0,), 100, 2),
+    "quick": {"minigrid-empty": (100, (0,), 50, 2), "minigrid-tworoom": (100, (0,), 50, 2),
+              "minigrid-fourroom": (100, (0,), 50, 2), "highway": (150, (0,), 0, 1),
               "metadrive": (60, (0,), 0, 1)},
-    "standard": {"minigrid-empty": (1000, (0, 1, 2, 3, 4), 250, 10),
+    "standard": {"minigrid-empty": (500, (0, 1, 2, 3, 4), 125, 10),
                  "minigrid-tworoom": (1000, (0, 1, 2), 250, 10),
-                 "minigrid-fourroom": (1000, (0, 1, 2), 250, 10), "highway": (2000, (0, 1, 2), 1000, 5),
+                 "minigrid-fourroom": (1000, (0, 1, 2), 250, 10), "highway": (1500, (0, 1, 2), 750, 5),
                  "metadrive": (1000, (0,), 0, 2)},
     "full": {"minigrid-empty": (10_000, (0, 1, 2, 3, 4), 1000, 50),
              "minigrid-tworoom": (10_000, (0, 1, 2, 3, 4), 1000, 50),
@@ -77,7 +77,8 @@ def _base(task: str, level: str, algo: str) -> dict[str, Any]:
 
 
 def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None = None,
-             axes: dict[str, list[Any]] | None = None, base: dict[str, Any] | None = None) -> pd.DataFrame:
+             axes: dict[str, list[Any]] | None = None, base: dict[str, Any] | None = None,
+             seeds: Sequence[int] | None = None) -> pd.DataFrame:
     """Run (or resume) ``algos`` x the tier's seeds x ``axes`` on ``task``; one row per run.
 
     Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
@@ -87,7 +88,7 @@ def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None 
     from pvp_hitl.sweeps.driver import run as run_sweep
 
     out = (runs_dir or RUNS_DIR) / level
-    seeds = list(BUDGETS[level][task][1])
+    seeds = list(BUDGETS[level][task][1] if seeds is None else seeds)
     groups: dict[str, list[str]] = {}
     for algo in algos:  # algos with the same overrides share one sweep call
         groups.setdefault(json.dumps(_base(task, level, algo), sort_keys=True), []).append(algo)
@@ -229,10 +230,13 @@ def commit() -> str:
 
 def compare(ours: Sequence[float], theirs: Sequence[float], higher_is_better: bool = True) -> str:
     """``"better"`` / ``"worse"`` when the 95 % bootstrap intervals of the two means are disjoint in that
-    direction, ``"tied"`` when they overlap (or either side has no finite value: ``"n/a"``)."""
+    direction, ``"tied"`` when they overlap; with one seed on a side there is no interval, and the result is
+    ``"higher (1 seed)"`` / ``"lower (1 seed)"`` / ``"equal (1 seed)"``; ``"n/a"`` without a finite value."""
     a, b = bootstrap_ci(ours), bootstrap_ci(theirs)
     if not (np.isfinite(a[0]) and np.isfinite(b[0])):
         return "n/a"
+    if min(np.isfinite(np.asarray(ours, dtype=float)).sum(), np.isfinite(np.asarray(theirs, dtype=float)).sum()) < 2:
+        return ("higher" if a[0] > b[0] else "lower" if a[0] < b[0] else "equal") + " (1 seed)"
     if a[1] > b[2]:
         return "better" if higher_is_better else "worse"
     if a[2] < b[1]:

@@ -32,7 +32,8 @@ def _bench_curves() -> pd.DataFrame:
         if not (d / "eval.csv").exists():
             continue
         for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows():
-            rows.append({"task": "metadrive", "algo": "pvp bench 40K (ppo teacher)" if "ppo" in name else "pvp bench 40K (idm-guard)", "seed": name, "step": int(r["step"]),
+            label = "pvp bench 40K (ppo teacher)" if "ppo" in name else "pvp bench 40K (idm-guard)"
+            rows.append({"task": "metadrive", "algo": label, "seed": name, "step": int(r["step"]),
                          "value": float(r["success_rate"]), "human_rate": np.nan})
     return pd.DataFrame(rows)
 
@@ -110,7 +111,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         notes.append(f"IQM of the final test success over all tasks and seeds, {family}: "
                      f"{c.fmt_ci(*c.bootstrap_ci(x, statistic=c.iqm))} ({len(x)} runs; scipy bootstrap)")
     for name, how in c.BENCH_METADRIVE.items():
-        notes.append(f"MetaDrive panel, 'pvp bench 40K (idm-guard / ppo teacher)': bench/results/{name}, made by `{how}`")
+        notes.append(f"MetaDrive panel, 'pvp bench 40K': bench/results/{name}, made by `{how}`")
     notes += [f"run failed: {f}" for f in failed]
     band.to_csv(out / "main_curves_band.csv", index=False)
     notes.append(f"commit {c.commit()}; per-step curve values: main_curves_band.csv")

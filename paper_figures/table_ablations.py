@@ -16,8 +16,7 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
-from paper_figures.paper_numbers import (ABLATION_FALLBACK, TABLE_ABLATIONS, TABLE_ABLATIONS_LABEL,
-                                         TABLE_METHODS)
+from paper_figures.paper_numbers import ABLATION_FALLBACK, TABLE_ABLATIONS, TABLE_ABLATIONS_LABEL, TABLE_METHODS
 
 ALGOS = ("pvp", "pvp-no-bb", "pvp-no-nb", "pvp-cql", "pvp-no-td", "pvp-reward")
 TASKS = ("highway", "minigrid-fourroom")
@@ -49,7 +48,7 @@ def rows_for(metrics: pd.DataFrame, task: str, budget: str) -> tuple[list[dict[s
             continue
         drop = pvp.mean() - g.test_success_rate.mean()
         order = "–" if algo == "pvp" else c.compare(pvp, g.test_success_rate)
-        rows.append({"task": task, "method": algo, "budget": budget, "seeds": len(g),
+        rows.append({"task": task, "method": algo, "budget": budget, "seeds": str(len(g)),
                      "human data": c.fmt_ci(*c.bootstrap_ci(g.human_data_usage), digits=0),
                      "route completion": c.fmt_ci(*c.bootstrap_ci(g.test_route_completion)),
                      "success": c.fmt_ci(*c.bootstrap_ci(g.test_success_rate)),

@@ -54,9 +54,9 @@ def table_rows(metrics: pd.DataFrame, task: str, algos: Sequence[str], budget: s
         g = metrics[metrics.algo == algo]
         if g.empty:
             continue
-        human = "–" if algo not in HUMAN else (f"{_ci(g.human_data_usage, 0)} "
+        human = "–" if algo.split(" ")[0] not in HUMAN else (f"{_ci(g.human_data_usage, 0)} "
                                                f"({g.intervention_rate.mean():.2f})")
-        rows.append({"task": task, "method": algo, "budget": budget, "seeds": len(g), COLUMNS[0]: human,
+        rows.append({"task": task, "method": algo, "budget": budget, "seeds": str(len(g)), COLUMNS[0]: human,
                      COLUMNS[1]: f"{g.total_data_usage.mean():.0f}", COLUMNS[2]: _ci(g.crash_events, 1),
                      COLUMNS[3]: _ci(g.test_episodic_return, 1), COLUMNS[4]: _ci(g.test_episodic_cost),
                      COLUMNS[5]: _ci(g.test_success_rate), **_paper(algo.split(" ")[0])})

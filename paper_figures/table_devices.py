@@ -1,0 +1,89 @@
+"""Table ``table:input-devices``: PVP (and HACO, the paper's other row) with the keyboard, gamepad and wheel
+profiles of :mod:`human_models.profiles` on highway, beside the paper's MetaDrive numbers.
+
+A profile distorts the simulated expert's action as the device would (appendix E). Columns as in the
+paper (human data usage with rate, total data, training crashes, test return, test cost, test success),
+mean [95 % bootstrap CI] over seeds. Writes ``table_devices.{csv,md,png,pdf}``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from paper_figures import _common as c
+from paper_figures.paper_numbers import TABLE_DEVICES, TABLE_DEVICES_LABEL
+
+TASK = "highway"
+PROFILES = ("wheel", "gamepad", "keyboard")
+ALGOS = ("haco", "pvp")
+
+
+def _paper(profile: str, algo: str) -> dict[str, str]:
+    p = TABLE_DEVICES[(profile, algo)]
+    return {"paper: human data (rate)": f"{p['human_data'] / 1000:.1f}K ({p['rate']:.2f})",
+            "paper: total data": f"{p['total_data'] / 1000:.0f}K", "paper: safety cost": f"{p['safety_cost']:g}",
+            "paper: return": f"{p['return']:g}", "paper: cost": f"{p['cost']:g}", "paper: success": f"{p['success']:g}"}
+
+
+def rows_and_verdicts(metrics: pd.DataFrame, budget: str) -> tuple[list[dict[str, str]], list[str]]:
+    """Table rows per (device, algo) and the per-device ordering of PVP against HACO."""
+    rows, verdicts = [], []
+    for profile in PROFILES:
+        for algo in ALGOS:
+            g = metrics[(metrics.profile == profile) & (metrics.algo == algo)]
+            if g.empty:
+                continue
+            ci = c.bootstrap_ci
+            rows.append({"device": profile, "method": algo, "budget": budget, "seeds": str(len(g)),
+                         "human data (rate)": f"{c.fmt_ci(*ci(g.human_data_usage), 0)} "
+                                              f"({g.intervention_rate.mean():.2f})",
+                         "total data": f"{g.total_data_usage.mean():.0f}",
+                         "training crashes": c.fmt_ci(*ci(g.crash_events), 1),
+                         "test return": c.fmt_ci(*ci(g.test_episodic_return), 1),
+                         "test cost": c.fmt_ci(*ci(g.test_episodic_cost)),
+                         "test success": c.fmt_ci(*ci(g.test_success_rate)), **_paper(profile, algo)})
+        pvp = metrics[(metrics.profile == profile) & (metrics.algo == "pvp")]
+        haco = metrics[(metrics.profile == profile) & (metrics.algo == "haco")]
+        if len(pvp) and len(haco):
+            order = c.compare(pvp.test_success_rate, haco.test_success_rate)
+            human = c.compare(pvp.human_data_usage, haco.human_data_usage, higher_is_better=False)
+            verdicts.append(f"{profile}: PVP success {pvp.test_success_rate.mean():.2f} vs HACO "
+                            f"{haco.test_success_rate.mean():.2f} ({order}); PVP human data {human}; paper: PVP "
+                            f"better on every device -> " + ("reproduces" if order == "better" else "does not"))
+    return rows, verdicts
+
+
+def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
+    fig = c.new_figure((6.0, 3.6))
+    ax = fig.subplots()
+    width = 0.38
+    for k, algo in enumerate(ALGOS):
+        for i, profile in enumerate(PROFILES):
+            y = metrics[(metrics.profile == profile) & (metrics.algo == algo)].test_success_rate.to_numpy()
+            m, lo, hi = c.bootstrap_ci(y)
+            x = i + (k - 0.5) * width
+            ax.bar(x, m, width, color=["tab:gray", "tab:red"][k], label=algo if i == 0 else None)
+            if np.isfinite(m):
+                ax.errorbar(x, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
+    ax.set_xticks(range(len(PROFILES)), PROFILES)
+    ax.set(ylabel="test success", ylim=(0, 1.05), title=f"{TABLE_DEVICES_LABEL}: device profiles on {TASK}")
+    ax.legend()
+    return c.save_figure(fig, out / "table_devices.png")
+
+
+def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
+    """Run HACO and PVP with each device profile on highway; write the table beside the paper's."""
+    level = c.tier(quick, full)
+    frame = c.run_grid(TASK, ALGOS, level, runs_dir, axes={"human.profile": list(PROFILES)})
+    notes = [f"{a} s{s} failed: {e}" for a, s, e, st in
+             zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
+    metrics = c.per_run_metrics(c.done_dirs(frame))
+    rows, verdicts = rows_and_verdicts(metrics, c.budget_text(TASK, level))
+    notes += verdicts + ["better/worse: disjoint 95 % bootstrap CIs; tied: overlapping",
+                         "paper: MetaDrive, real humans on real devices; ours: highway, the simulated expert "
+                         "through each device profile", f"commit {c.commit()}"]
+    return (c.write_outputs(out, "table_devices", pd.DataFrame(rows), f"{TABLE_DEVICES_LABEL} ({level} budget)",
+                            notes) + _plot(metrics, out))

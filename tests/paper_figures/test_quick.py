@@ -1,0 +1,60 @@
+"""``python -m paper_figures --quick`` makes every artefact: its files exist and its tables carry the
+paper's columns beside ours (the CI run of issue 21)."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from paper_figures import FIGURES
+from paper_figures.__main__ import main
+
+FILES = {
+    "main_curves": ["main_curves.csv", "main_curves.md", "main_curves.png", "main_curves.pdf",
+                    "main_curves_profile.png", "main_curves_band.csv"],
+    "table_methods": ["table_methods.csv", "table_methods.md", "table_methods.png", "table_methods.pdf"],
+    "table_ablations": ["table_ablations.csv", "table_ablations.md", "table_ablations.png", "table_ablations.pdf"],
+    "table_devices": ["table_devices.csv", "table_devices.md", "table_devices.png", "table_devices.pdf"],
+    "proxy_values": ["proxy_values.csv", "proxy_values.md", "proxy_values.png", "proxy_values.pdf"],
+    "trajectories": ["trajectories.csv", "trajectories.md", "trajectories.png", "trajectories.pdf"],
+    "bound": ["bound_sweep.csv", "bound_verdicts.csv", "bound_verdicts.md", "bound_delay.png", "bound_delay.pdf"],
+    "minigrid": ["minigrid.csv", "minigrid.md", "minigrid.png", "minigrid.pdf"],
+}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out, runs = tmp_path_factory.mktemp("out"), tmp_path_factory.mktemp("runs")
+    assert main(["--quick", "--out", str(out), "--runs-dir", str(runs)]) == 0
+    return out
+
+
+def test_every_artefact_is_registered_and_made(quick):
+    assert set(FILES) == set(FIGURES)
+    manifest = json.loads((quick / "manifest.json").read_text())
+    assert set(manifest) == set(FIGURES) and all(m["tier"] == "quick" for m in manifest.values())
+    for name, files in FILES.items():
+        for f in files:
+            assert (quick / f).stat().st_size > 0, f"{name}: {f} missing or empty"
+
+
+def test_tables_carry_the_papers_columns_beside_ours(quick):
+    methods = pd.read_csv(quick / "table_methods.csv")
+    for col in ("Human Data Usage (rate)", "Total Data Usage", "Total Safety Cost (crashes)", "Test Episodic Return",
+                "Test Episodic Safety Cost", "Test Success Rate"):
+        assert col in methods.columns and f"paper: {col}" in methods.columns
+    pvp = methods[(methods.task == "highway") & (methods.method == "pvp")].iloc[0]
+    assert pvp["paper: Test Success Rate"] == "0.857"  # the paper's MetaDrive PVP row, beside ours
+    assert set(methods[methods.task == "highway"].method) >= {"sac", "ppo", "td3", "sac-lag", "bc", "hg-dagger", "iwr",
+                                                              "haco", "pvp-no-td", "pvp-reward", "pvp", "expert"}
+    assert methods.budget.str.contains("not run in quick mode").any()  # MetaDrive's other rows, said so
+    ablations = pd.read_csv(quick / "table_ablations.csv")
+    assert {"human data", "route completion", "success", "paper: human data", "paper: route completion",
+            "paper: success"} <= set(ablations.columns)
+    assert set(ablations.method) == {"pvp", "pvp-no-bb", "pvp-no-nb", "pvp-cql", "pvp-no-td", "pvp-reward"}
+    devices = pd.read_csv(quick / "table_devices.csv")
+    assert set(devices.device) == {"wheel", "gamepad", "keyboard"}
+    assert {"test success", "paper: success", "paper: human data (rate)"} <= set(devices.columns)
+    assert "paper's claim" in pd.read_csv(quick / "main_curves.csv").columns
+    assert set(pd.read_csv(quick / "minigrid.csv").task) == {"minigrid-empty", "minigrid-tworoom",
+                                                               "minigrid-fourroom"}
