@@ -1,5 +1,7 @@
-"""Table ``table:input-devices``: PVP (and HACO, the paper's other row) with the keyboard, gamepad and wheel
-profiles of :mod:`human_models.profiles` on highway, beside the paper's MetaDrive numbers.
+"""Table ``table:input-devices``: PVP (and, at the full budget, HACO, the paper's other row) with the
+keyboard, gamepad and wheel profiles of :mod:`human_models.profiles` on highway, beside the paper's
+MetaDrive numbers. Below the full budget HACO runs without a profile only (its row of ``table_methods``,
+the same run), as the reference PVP is compared with: the CPU budget of the committed results.
 
 A profile distorts the simulated expert's action as the device would (appendix E). Columns as in the
 paper (human data usage with rate, total data, training crashes, test return, test cost, test success),
@@ -18,11 +20,15 @@ from paper_figures.paper_numbers import TABLE_DEVICES, TABLE_DEVICES_LABEL
 
 TASK = "highway"
 PROFILES = ("wheel", "gamepad", "keyboard")
+SHOWN = (*PROFILES, "none")  # "none": the expert's action undistorted
 ALGOS = ("haco", "pvp")
 
 
 def _paper(profile: str, algo: str) -> dict[str, str]:
-    p = TABLE_DEVICES[(profile, algo)]
+    p = TABLE_DEVICES.get((profile, algo))
+    if p is None:
+        return {k: "–" for k in ("paper: human data (rate)", "paper: total data", "paper: safety cost",
+                                 "paper: return", "paper: cost", "paper: success")}
     return {"paper: human data (rate)": f"{p['human_data'] / 1000:.1f}K ({p['rate']:.2f})",
             "paper: total data": f"{p['total_data'] / 1000:.0f}K", "paper: safety cost": f"{p['safety_cost']:g}",
             "paper: return": f"{p['return']:g}", "paper: cost": f"{p['cost']:g}", "paper: success": f"{p['success']:g}"}
@@ -31,7 +37,7 @@ def _paper(profile: str, algo: str) -> dict[str, str]:
 def rows_and_verdicts(metrics: pd.DataFrame, budget: str) -> tuple[list[dict[str, str]], list[str]]:
     """Table rows per (device, algo) and the per-device ordering of PVP against HACO."""
     rows, verdicts = [], []
-    for profile in PROFILES:
+    for profile in SHOWN:
         for algo in ALGOS:
             g = metrics[(metrics.profile == profile) & (metrics.algo == algo)]
             if g.empty:
@@ -47,11 +53,14 @@ def rows_and_verdicts(metrics: pd.DataFrame, budget: str) -> tuple[list[dict[str
                          "test success": c.fmt_ci(*ci(g.test_success_rate)), **_paper(profile, algo)})
         pvp = metrics[(metrics.profile == profile) & (metrics.algo == "pvp")]
         haco = metrics[(metrics.profile == profile) & (metrics.algo == "haco")]
+        if haco.empty:
+            haco = metrics[(metrics.profile == "none") & (metrics.algo == "haco")]
         if len(pvp) and len(haco):
             order = c.compare(pvp.test_success_rate, haco.test_success_rate)
             human = c.compare(pvp.human_data_usage, haco.human_data_usage, higher_is_better=False)
+            ref = "" if (metrics[(metrics.profile == profile) & (metrics.algo == "haco")]).size else " (no profile)"
             verdicts.append(f"{profile}: PVP success {pvp.test_success_rate.mean():.2f} vs HACO "
-                            f"{haco.test_success_rate.mean():.2f} ({order}); PVP human data {human}; paper: PVP "
+                            f"{haco.test_success_rate.mean():.2f}{ref} ({order}); PVP human data {human}; paper: PVP "
                             f"better on every device -> " + ("reproduces" if order == "better" else "does not"))
     return rows, verdicts
 
@@ -61,14 +70,14 @@ def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
     ax = fig.subplots()
     width = 0.38
     for k, algo in enumerate(ALGOS):
-        for i, profile in enumerate(PROFILES):
+        for i, profile in enumerate(SHOWN):
             y = metrics[(metrics.profile == profile) & (metrics.algo == algo)].test_success_rate.to_numpy()
             m, lo, hi = c.bootstrap_ci(y)
             x = i + (k - 0.5) * width
             ax.bar(x, m, width, color=["tab:gray", "tab:red"][k], label=algo if i == 0 else None)
             if np.isfinite(m):
                 ax.errorbar(x, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
-    ax.set_xticks(range(len(PROFILES)), PROFILES)
+    ax.set_xticks(range(len(SHOWN)), SHOWN)
     ax.set(ylabel="test success", ylim=(0, 1.05), title=f"{TABLE_DEVICES_LABEL}: device profiles on {TASK}")
     ax.legend()
     return c.save_figure(fig, out / "table_devices.png")
@@ -77,10 +86,14 @@ def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
     """Run HACO and PVP with each device profile on highway; write the table beside the paper's."""
     level = c.tier(quick, full)
-    frame = c.run_grid(TASK, ALGOS, level, runs_dir, axes={"human.profile": list(PROFILES)})
+    algos = ALGOS if level == "full" else ("pvp",)
+    frame = c.run_grid(TASK, algos, level, runs_dir, axes={"human.profile": list(PROFILES)})
+    if level != "full":
+        frame = pd.concat([frame, c.run_grid(TASK, ("haco", "pvp"), level, runs_dir)], ignore_index=True)
     notes = [f"{a} s{s} failed: {e}" for a, s, e, st in
              zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
     metrics = c.per_run_metrics(c.done_dirs(frame))
+    metrics["profile"] = metrics["profile"].replace("", "none")
     rows, verdicts = rows_and_verdicts(metrics, c.budget_text(TASK, level))
     notes += verdicts + ["better/worse: disjoint 95 % bootstrap CIs; tied: overlapping",
                          "paper: MetaDrive, real humans on real devices; ours: highway, the simulated expert "

@@ -53,7 +53,7 @@ def test_tables_carry_the_papers_columns_beside_ours(quick):
             "paper: success"} <= set(ablations.columns)
     assert set(ablations.method) == {"pvp", "pvp-no-bb", "pvp-no-nb", "pvp-cql", "pvp-no-td", "pvp-reward"}
     devices = pd.read_csv(quick / "table_devices.csv")
-    assert set(devices.device) == {"wheel", "gamepad", "keyboard"}
+    assert set(devices.device) == {"wheel", "gamepad", "keyboard", "none"}
     assert {"test success", "paper: success", "paper: human data (rate)"} <= set(devices.columns)
     assert "paper's claim" in pd.read_csv(quick / "main_curves.csv").columns
     assert set(pd.read_csv(quick / "minigrid.csv").task) == {"minigrid-empty", "minigrid-tworoom",
