@@ -105,7 +105,9 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         rows.append({"task": task, "budget": c.budget_text(task, level), "PVP final test success": c.fmt_ci(
             *c.bootstrap_ci(pvp)), "RL": rl, "RL final test success": c.fmt_ci(*c.bootstrap_ci(base)),
             "PVP takeover rate": c.fmt_ci(*c.bootstrap_ci(human)), "PVP vs RL (95 % CIs)": order,
-            "paper's claim": MAIN_RESULT_CLAIMS["metadrive" if task in ("metadrive", "highway") else "minigrid"]})
+            "paper's claim": MAIN_RESULT_CLAIMS["metadrive" if task in ("metadrive", "highway") else "minigrid"],
+            "verdict (PVP above RL)": "reproduces" if order == "better" else "not comparable (1 seed)"
+            if "1 seed" in order else "does not at this budget"})
     for family in ("PVP", "RL (TD3/DQN)"):
         x = final[final.family == family]["value"]
         notes.append(f"IQM of the final test success over all tasks and seeds, {family}: "

@@ -54,7 +54,11 @@ def rows_for(metrics: pd.DataFrame, task: str, budget: str) -> tuple[list[dict[s
                      "success": c.fmt_ci(*c.bootstrap_ci(g.test_success_rate)),
                      "drop from PVP": "–" if algo == "pvp" else f"{drop:+.2f}", "PVP vs it": order,
                      **_paper(algo), "paper: drop from PVP": "–" if algo == "pvp" else f"{_paper_drop(algo):+.2f}"})
-        if algo != "pvp":
+        if algo == "pvp-reward":  # §5.4: the reward brings no significant improvement
+            ok = not (order == "worse" or order.startswith("lower"))
+            verdicts.append(f"{task}: {algo} drop {drop:+.2f} (paper {_paper_drop(algo):+.2f}), PVP {order}; claim "
+                            "'the reward brings no significant gain': " + ("reproduces" if ok else "does not"))
+        elif algo != "pvp":
             same_sign = np.sign(drop) == np.sign(_paper_drop(algo)) and order == "better"
             verdicts.append(f"{task}: {algo} drop {drop:+.2f} (paper {_paper_drop(algo):+.2f}), PVP {order}: "
                             + ("reproduces" if same_sign else "does not reproduce at this budget"))
@@ -92,7 +96,8 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         r, v = rows_for(m, task, c.budget_text(task, level))
         rows += r
         notes += v
-    notes += ["reproduces: the ablation loses test success against PVP with disjoint 95 % CIs, as in the paper",
+    notes += ["reproduces: the ablation loses test success against PVP with disjoint 95 % CIs, as in the paper "
+              "(for w/ reward, the paper's claim is no significant gain: PVP not worse)",
               "paper: CARLA with a wheel and real humans; ours: simulated perfect human", f"commit {c.commit()}"]
     metrics = pd.concat(frames, ignore_index=True)
     return (c.write_outputs(out, "table_ablations", pd.DataFrame(rows), f"{TABLE_ABLATIONS_LABEL} ({level} budget)",

@@ -37,16 +37,15 @@ def ego_path(obs: np.ndarray, lanes: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def episodes(run_dir: Path) -> dict[str, pd.DataFrame]:
-    """The complete training episodes at the early, middle and late stages, each with the ego's path."""
+    """The complete training episodes at the early, middle and late stages, each with the ego's path (a run
+    too short to finish an episode gives its unfinished one)."""
     run = load_run(run_dir)
     steps = run.steps.reset_index(drop=True)
     obs = read_observations(run_dir)
     ordinal = steps["episode"].rank(method="dense").astype(int).to_numpy() - 1
     steps["obs_row"] = np.arange(len(steps)) + ordinal  # each earlier episode adds its final observation
     ends = steps.groupby("episode")[["terminated", "truncated"]].max().sum(axis=1) > 0
-    complete = [e for e in ends.index if ends[e]]
-    if not complete:
-        return {}
+    complete = [e for e in ends.index if ends[e]] or list(ends.index)  # a short run: its unfinished episode
     picks = dict(zip(STAGES, (complete[0], complete[len(complete) // 2], complete[-1]), strict=True))
     lanes = int(run.config.get("task_options", {}).get("lanes_count", 3))
     out = {}
@@ -86,7 +85,8 @@ def _plot(found: dict[str, dict[str, pd.DataFrame]], out: Path) -> list[Path]:
                    f"takeover {human.mean():.2f}, success {int(e.success.max())}", ylim=(-3, 11))
             ax.invert_yaxis()
             ax.title.set_fontsize(8)
-    axes[0].legend(fontsize=7, loc="upper right")
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("x along the road (m)")
     fig.suptitle(f"{LABEL}: shared-control episodes on {TASK} during training")
     return c.save_figure(fig, out / "trajectories.png")
