@@ -47,7 +47,7 @@ def verdict_table(table: pd.DataFrame) -> pd.DataFrame:
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
     """Sweep ε, κ and the delay; write the plots, the per-rollout CSV and the verdict table (``runs_dir``
     is unused: rollouts of a random novice, no training runs)."""
-    steps, seeds = (2000, (0, 1)) if quick else (20_000, (0, 1, 2, 3, 4)) if full else (5000, (0, 1, 2))
+    steps, seeds = (800, (0,)) if quick else (20_000, (0, 1, 2, 3, 4)) if full else (3000, (0, 1, 2))
     frames, paths = [], []
     bar = tqdm(total=sum(len(v) for v in GRID.values()) * len(seeds), desc="bound sweep", unit="log",
                file=sys.stderr, dynamic_ncols=True)
