@@ -96,11 +96,11 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     final["family"] = np.where(final.algo == "pvp", "PVP", "RL (TD3/DQN)")
     paths += _profile(final, out)
     rows, notes = [], []
+    runs = [load_run(d) for d in dirs]
     for task, rl in TASKS.items():
         f = final[final.task == task]
         pvp, base = f[f.algo == "pvp"]["value"], f[f.algo == rl]["value"]
-        human = [load_run(Path(d)).steps["intervene"].mean() for d in dirs
-                 if load_run(Path(d)).config["task"] == task and load_run(Path(d)).config["algo"] == "pvp"]
+        human = [r.steps["intervene"].mean() for r in runs if r.config["task"] == task and r.config["algo"] == "pvp"]
         order = c.compare(pvp, base)
         rows.append({"task": task, "budget": c.budget_text(task, level), "PVP final test success": c.fmt_ci(
             *c.bootstrap_ci(pvp)), "RL": rl, "RL final test success": c.fmt_ci(*c.bootstrap_ci(base)),
