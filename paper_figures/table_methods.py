@@ -83,20 +83,24 @@ def verdicts(metrics: pd.DataFrame, task: str) -> list[str]:
 
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
     tasks = list(dict.fromkeys(metrics.task))
-    fig = c.new_figure((5.0 * len(tasks), 3.8))
-    axes = np.atleast_1d(fig.subplots(1, len(tasks), squeeze=False)[0])
-    for ax, task in zip(axes, tasks, strict=True):
+    fig = c.new_figure((5.0 * len(tasks), 6.0))
+    axes = fig.subplots(2, len(tasks), squeeze=False)
+    for j, task in enumerate(tasks):
         g = metrics[metrics.task == task]
-        algos = list(dict.fromkeys(g.algo))
-        for i, algo in enumerate(algos):
-            y = g[g.algo == algo].test_success_rate.to_numpy()
-            m, lo, hi = c.bootstrap_ci(y)
-            ax.bar(i, m, color="tab:red" if algo.startswith("pvp") else "tab:gray")
-            ax.errorbar(i, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
-            ax.scatter(np.full(len(y), i), y, s=8, color="k", zorder=3)
-        ax.set_xticks(range(len(algos)), algos, rotation=60, ha="right", fontsize=7)
-        ax.set(title=task, ylabel="test success", ylim=(0, 1.05))
-    fig.suptitle(f"{TABLE_METHODS_LABEL}: test success per method (mean, 95 % CI, seeds)")
+        algos = [a for a in (HIGHWAY if task == "highway" else METADRIVE) if a in set(g.algo)]
+        for row, (col, label) in enumerate((("test_success_rate", "test success"),
+                                            ("crash_events", "training crashes"))):
+            ax = axes[row][j]
+            for i, algo in enumerate(algos):
+                y = g[g.algo == algo][col].to_numpy(dtype=float)
+                m, lo, hi = c.bootstrap_ci(y)
+                ax.bar(i, m, color="tab:red" if algo.startswith("pvp") else "tab:gray")
+                ax.errorbar(i, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
+                ax.scatter(np.full(len(y), i), y, s=8, color="k", zorder=3)
+            ax.set_xticks(range(len(algos)), algos, rotation=60, ha="right", fontsize=7)
+            ax.set(title=task, ylabel=label)
+        axes[0][j].set_ylim(0, 1.05)
+    fig.suptitle(f"{TABLE_METHODS_LABEL}: test success and training crashes per method (mean, 95 % CI, seeds)")
     return c.save_figure(fig, out / "table_methods.png")
 
 
