@@ -14,6 +14,7 @@ but its dependency ``arch`` fails to import with pandas 3 (``deprecate_kwarg`` s
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -35,6 +36,8 @@ TIERS = ("quick", "standard", "full")
 MINIGRID = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
 #: algos whose paper defaults wait ``learning_starts`` = 10K random steps (TD3 column of appendix F)
 RANDOM_WARMUP = ("td3", "sac-lag")
+#: the quick tier (CI) runs two runs at a time; the others one (the machine of the committed results is shared)
+QUICK_WORKERS = min(2, os.cpu_count() or 1)
 
 # task -> (steps, seeds, eval every, eval episodes) per tier
 BUDGETS: dict[str, dict[str, tuple[int, tuple[int, ...], int, int]]] = {
@@ -83,7 +86,7 @@ def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None 
 
     Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
     ``error`` (last line of the traceback of a failed run). Runs go through the sweep engine into
-    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), one worker at a time.
+    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), one worker at a time (quick: :data:`QUICK_WORKERS`).
     """
     from pvp_hitl.sweeps.driver import run as run_sweep
 
@@ -98,7 +101,7 @@ def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None 
         for k, v in (base or {}).items():
             spec_base[k] = {**spec_base.get(k, {}), **v} if isinstance(v, dict) else v
         spec = {"base": spec_base, "axes": {"algo": members, "seed": seeds, **(axes or {})}}
-        frame = run_sweep(spec, out, workers=1, progress=True)
+        frame = run_sweep(spec, out, workers=QUICK_WORKERS if level == "quick" else 1, progress=True)
         frame["dir"] = [str(out / "runs" / i) for i in frame["id"]]
         frames.append(frame)
     frame = pd.concat(frames, ignore_index=True)

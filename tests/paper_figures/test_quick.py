@@ -44,7 +44,7 @@ def test_tables_carry_the_papers_columns_beside_ours(quick):
                 "Test Episodic Safety Cost", "Test Success Rate"):
         assert col in methods.columns and f"paper: {col}" in methods.columns
     pvp = methods[(methods.task == "highway") & (methods.method == "pvp")].iloc[0]
-    assert pvp["paper: Test Success Rate"] == "0.857"  # the paper's MetaDrive PVP row, beside ours
+    assert float(pvp["paper: Test Success Rate"]) == 0.857  # the paper's MetaDrive PVP row, beside ours
     assert set(methods[methods.task == "highway"].method) >= {"sac", "ppo", "td3", "sac-lag", "bc", "hg-dagger", "iwr",
                                                               "haco", "pvp-no-td", "pvp-reward", "pvp", "expert"}
     assert methods.budget.str.contains("not run in quick mode").any()  # MetaDrive's other rows, said so
