@@ -143,9 +143,10 @@ def fmt_ci(point: float, low: float, high: float, digits: int = 2) -> str:
     """``0.50 [0.30, 0.70]``; a single value when the interval is the point; ``–`` for NaN."""
     if not np.isfinite(point):
         return "–"
-    if low == high == point or not (np.isfinite(low) and np.isfinite(high)):
-        return f"{point:.{digits}f}"
-    return f"{point:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    p, lo, hi = (f"{v:.{digits}f}" for v in (point, low, high))
+    if lo == hi == p or not (np.isfinite(low) and np.isfinite(high)):
+        return p
+    return f"{p} [{lo}, {hi}]"
 
 
 def per_run_metrics(dirs: Iterable[Path]) -> pd.DataFrame:
