@@ -1,0 +1,14 @@
+"""The ego's path is recovered from the logged Kinematics observations."""
+
+import numpy as np
+
+from paper_figures.trajectories import ego_path
+
+
+def test_ego_path_denormalises_lateral_position_and_integrates_speed():
+    obs = np.zeros((3, 35), dtype=np.float32)
+    obs[:, 2] = [0.0, 1 / 3, 2 / 3]  # y normalised by ±4 m per lane, 3 lanes: 0, 4, 8 m
+    obs[:, 3] = 0.25  # vx normalised by ±80 m/s: 20 m/s
+    x, y = ego_path(obs, lanes=3)
+    np.testing.assert_allclose(y, [0.0, 4.0, 8.0], atol=1e-5)
+    np.testing.assert_allclose(x, [0.0, 2.0, 4.0], atol=1e-5)  # 20 m/s x 0.1 s per step
