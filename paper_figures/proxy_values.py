@@ -70,6 +70,7 @@ def _plot(stats: pd.DataFrame, out: Path) -> list[Path]:
                         label=f"{algo}: Q(s, {who})")
                 ax.fill_between(g.step, g[f"{q}_low"], g[f"{q}_high"], color=color, alpha=0.15, lw=0)
         ax.axhline(0, color="k", lw=0.5)
+        ax.set_yscale("symlog", linthresh=1.0)  # PVP's values lie in [-1, 1]; CQL's can grow by orders
         ax.set(title=task, xlabel="training step", ylabel="proxy Q (mean over recent takeovers)")
         ax.legend(fontsize=7)
     fig.suptitle(f"{LABEL}: proxy values of the human's and the novice's actions")
