@@ -40,12 +40,18 @@ def td_target(next_value: torch.Tensor, done: torch.Tensor, gamma: float,
     return target if reward is None else reward + target
 
 
+def _total(per_critic: torch.Tensor, keep: int) -> torch.Tensor:
+    """The sum over the leading dims after the first ``keep`` (``keep = 1``: one loss per stacked run)."""
+    if keep == 0:
+        return per_critic.sum()
+    return per_critic if per_critic.dim() == keep else per_critic.sum(dim=tuple(range(keep, per_critic.dim())))
 
 
 def td_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = None,
-            scale: float = 1.0, kind: str = "mse") -> torch.Tensor:
+            scale: float = 1.0, kind: str = "mse", keep: int = 0) -> torch.Tensor:
     """``J_TD = scale · mean_i ρ(m_i (Q_i − y_i))`` per critic, summed over the critics (eq:td-learning);
-    ρ(x) = x² (``"mse"``) or the Huber loss with δ = 1 (``"huber"``, SB3 DQN's ``smooth_l1_loss``)."""
+    ρ(x) = x² (``"mse"``) or the Huber loss with δ = 1 (``"huber"``, SB3 DQN's ``smooth_l1_loss``).
+    ``keep`` leading dims are not summed (the batched engine's runs)."""
     error = q - target
     if mask is not None:
         error = mask * error
@@ -55,7 +61,7 @@ def td_loss(q: torch.Tensor, target: torch.Tensor, mask: torch.Tensor | None = N
         per_step = F.huber_loss(error, torch.zeros_like(error), reduction="none", delta=1.0)
     else:
         raise ValueError(f"unknown TD loss {kind!r}; use one of {', '.join(TD_LOSSES)}")
-    loss = per_step.mean(dim=-1).sum()
+    loss = _total(per_step.mean(dim=-1), keep)
     return loss if scale == 1.0 else scale * loss
 
 
@@ -69,27 +75,28 @@ def actions_differ(action_human: torch.Tensor, action_novice: torch.Tensor) -> t
 
 
 def proxy_value_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor, bound: float,
-                     n_batch: int, differ: torch.Tensor) -> torch.Tensor:
+                     n_batch: int, differ: torch.Tensor, keep: int = 0) -> torch.Tensor:
     """PVP's ``J_PV = (1/N) Σ_i I_i [(Q(s, a_h) − B)² + d_i (Q(s, a_n) + B)²]`` (equation:proxy-q-labeling),
     per critic, summed over the critics; ``differ`` is the overlap mask d (:func:`actions_differ`)."""
     per_step = (q_human - bound).pow(2) + differ * (q_novice + bound).pow(2)
-    return (intervene * per_step).sum(dim=-1).div(n_batch).sum()
+    return _total((intervene * per_step).sum(dim=-1).div(n_batch), keep)
 
 
-def cql_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor, n_batch: int) -> torch.Tensor:
+def cql_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor, n_batch: int,
+             keep: int = 0) -> torch.Tensor:
     """``J_CQL = (1/N) Σ_i I_i [Q(s, a_n) − Q(s, a_h)]`` (paper §4.2 "Connection to CQL"; HACO's proxy
     term), per critic, summed over the critics."""
-    return (intervene * (q_novice - q_human)).sum(dim=-1).div(n_batch).sum()
+    return _total((intervene * (q_novice - q_human)).sum(dim=-1).div(n_batch), keep)
 
 
 def proxy_loss(kind: str, q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor,
-               bound: float, n_batch: int, differ: torch.Tensor) -> torch.Tensor:
+               bound: float, n_batch: int, differ: torch.Tensor, keep: int = 0) -> torch.Tensor:
     """The proxy term of a variant: ``"pv"`` (:func:`proxy_value_loss`) or ``"cql"`` (:func:`cql_loss`,
     which is 0 where a_h = a_n by itself)."""
     if kind == "pv":
-        return proxy_value_loss(q_human, q_novice, intervene, bound, n_batch, differ)
+        return proxy_value_loss(q_human, q_novice, intervene, bound, n_batch, differ, keep)
     if kind == "cql":
-        return cql_loss(q_human, q_novice, intervene, n_batch)
+        return cql_loss(q_human, q_novice, intervene, n_batch, keep)
     raise ValueError(f"unknown proxy loss {kind!r}; use 'pv' or 'cql'")
 
 

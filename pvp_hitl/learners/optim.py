@@ -34,7 +34,7 @@ def flatten_(params: Iterable[torch.Tensor], *, grads: bool = True) -> tuple[tor
     if len({p.dtype for p in params}) != 1:
         raise ValueError(f"flatten_: parameters of mixed dtypes {sorted({str(p.dtype) for p in params})}")
     sizes = [p.numel() for p in params]
-    data = torch.empty(sum(sizes), dtype=params[0].dtype)
+    data = torch.empty(sum(sizes), dtype=params[0].dtype, device=params[0].device)
     grad = torch.zeros_like(data) if grads else None
     offset = 0
     for p, n in zip(params, sizes, strict=True):
@@ -44,6 +44,18 @@ def flatten_(params: Iterable[torch.Tensor], *, grads: bool = True) -> tuple[tor
             p.grad = grad[offset:offset + n].view_as(p)
         offset += n
     return data, grad
+
+
+@torch.no_grad()
+def adam_update(params: torch.Tensor, grad: torch.Tensor, m: torch.Tensor, v: torch.Tensor, denom: torch.Tensor,
+                t: int, lr: float, betas: tuple[float, float], eps: float) -> None:
+    """Adam's step number ``t`` on ``params`` in place (:class:`FlatAdam`'s update; ``denom`` is scratch space).
+    Elementwise, so applying it to slices of the tensors gives the same values as applying it to all."""
+    b1, b2 = betas
+    m.lerp_(grad, 1.0 - b1)
+    v.mul_(b2).addcmul_(grad, grad, value=1.0 - b2)
+    torch.add(v, _TINY, out=denom).sqrt_().div_(math.sqrt(1.0 - b2 ** t)).add_(eps)
+    params.addcdiv_(m, denom, value=-lr / (1.0 - b1 ** t))
 
 
 class FlatAdam:
@@ -75,12 +87,8 @@ class FlatAdam:
 
     @torch.no_grad()
     def step(self) -> None:
-        (b1, b2), g = self.betas, self.grad
         self.t += 1
-        self.m.lerp_(g, 1.0 - b1)
-        self.v.mul_(b2).addcmul_(g, g, value=1.0 - b2)
-        torch.add(self.v, _TINY, out=self._denom).sqrt_().div_(math.sqrt(1.0 - b2 ** self.t)).add_(self.eps)
-        self.params.addcdiv_(self.m, self._denom, value=-self.lr / (1.0 - b1 ** self.t))
+        adam_update(self.params, self.grad, self.m, self.v, self._denom, self.t, self.lr, self.betas, self.eps)
 
     def state_dict(self) -> dict:
         return {"t": self.t, "m": self.m.clone(), "v": self.v.clone(), "lr": self.lr, "betas": list(self.betas),

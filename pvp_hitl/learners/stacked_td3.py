@@ -1,0 +1,222 @@
+"""K TD3 learners (PVP-TD3, its variants, the TD3 baseline) updated as one stacked computation
+(docs/design.md, "The batched engine"; the update is :mod:`pvp_hitl.learners.td3`'s).
+
+The actors are stacked along a leading K axis (one ``baddbmm`` per layer), the twin critics along
+2K. Each run keeps its batches, target noise and generator; its proxy rows are laid out as in the
+single learner (``[s; s_h; s_h]``, padded at the end to the group's longest), and the losses are
+:mod:`pvp_hitl.learners.losses` with ``keep = 1`` (one value per run). Appended zero rows change
+neither a matmul's other rows nor its weight gradient, so each run's update is the single run's,
+bit for bit on this CPU (``tests/pvp_hitl/learners/test_stacked.py`` pins it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from contextlib import nullcontext
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+
+from pvp_hitl.learners.buffers import Batch
+from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs
+from pvp_hitl.learners.td3 import TD3Learner
+
+
+def _pad(x: torch.Tensor, rows: int) -> torch.Tensor:
+    """``x`` with zero rows appended up to ``rows`` rows."""
+    return x if len(x) == rows else F.pad(x, (0, 0) * (x.dim() - 1) + (0, rows - len(x)))
+
+
+def autocast(precision: str, device: torch.device) -> Any:
+    """bf16 autocast of the matmuls (``learner.precision = "bf16"``), or nothing."""
+    return torch.autocast(device.type, dtype=torch.bfloat16) if precision == "bf16" else nullcontext()
+
+
+class _RunBiasGrad(torch.autograd.Function):
+    """The identity on ``y = baddbmm(bias, x, W)`` (2K, M, 1) that gives ``bias`` (2K, 1, 1) its gradient,
+    summed over each run's own rows only. A one-output layer's bias gradient is a reduction along
+    contiguous memory, whose rounding depends on its length: zero padding would change it."""
+
+    @staticmethod
+    def forward(ctx: Any, y: torch.Tensor, bias: torch.Tensor, rows: tuple[int, ...]) -> torch.Tensor:
+        ctx.rows = rows
+        return y.clone()
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, None]:
+        parts = [grad[2 * k:2 * k + 2, :m].sum(dim=1, keepdim=True) for k, m in enumerate(ctx.rows)]
+        return grad, torch.cat(parts), None
+
+
+class StackedTD3:
+    """The group of ``learners`` (one per run, built as for a single run); :attr:`views` are the runs."""
+
+    def __init__(self, learners: Sequence[TD3Learner]) -> None:
+        check_same(learners)
+        self.learners, self.k = list(learners), len(learners)
+        self.cfg, self.variant = learners[0].cfg, learners[0].variant
+        self.actor = Stack([list(x.actor.parameters()) for x in learners])
+        self.critic = Stack([list(x.critic.parameters()) for x in learners])
+        self.actor_target = Stack([list(x.actor_target.parameters()) for x in learners], grads=False)
+        self.critic_target = Stack([list(x.critic_target.parameters()) for x in learners], grads=False)
+        self.actor_opt = StackedAdam(self.actor, self.cfg.lr)
+        self.critic_opt = StackedAdam(self.critic, self.cfg.lr)
+        for k, x in enumerate(learners):
+            for name, opt in (("actor_opt", self.actor_opt), ("critic_opt", self.critic_opt)):
+                view = RunAdam(opt, k)
+                view.load_state_dict(getattr(x, name).state_dict())
+                setattr(x, name, view)
+        self.device = self.actor.flat.device
+        self.views = [RunView(x) for x in learners]
+
+    # -- stacked networks -------------------------------------------------------------------------
+    @staticmethod
+    def _actor(stack: Stack, x: torch.Tensor) -> torch.Tensor:
+        """μ of every run: (K, B, obs) -> (K, B, act), as :class:`~pvp_hitl.learners.networks.Actor`."""
+        n = len(stack.blocks) // 2
+        for i in range(n):
+            weight, bias = stack.blocks[2 * i], stack.blocks[2 * i + 1]
+            x = torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+            x = x.relu_() if i < n - 1 else x.tanh_()
+        return x
+
+    def _critic(self, stack: Stack, obs: torch.Tensor, act: torch.Tensor,
+                rows: Sequence[int] | None = None) -> torch.Tensor:
+        """Both critics of every run: (K, M, ·) -> (K, 2, M), as :class:`~pvp_hitl.learners.networks.TwinCritic`;
+        ``rows``: each run's rows before its padding (the last bias's gradient sums over those only)."""
+        x = torch.cat([obs, act], dim=-1)
+        k, m = x.shape[:2]
+        x = x.unsqueeze(1).expand(k, 2, m, x.shape[-1]).reshape(2 * k, m, x.shape[-1])
+        n = len(stack.blocks) // 2
+        for i in range(n):
+            weight, bias = stack.blocks[2 * i], stack.blocks[2 * i + 1]
+            bias = bias.reshape(2 * k, *bias.shape[2:])
+            if i == n - 1 and rows is not None and bias.requires_grad:
+                x = _RunBiasGrad.apply(torch.baddbmm(bias.detach(), x, weight.reshape(2 * k, *weight.shape[2:])),
+                                       bias, tuple(rows))
+            else:
+                x = torch.baddbmm(bias, x, weight.reshape(2 * k, *weight.shape[2:]))
+            if i < n - 1:
+                x = x.relu_()
+        return x.squeeze(-1).view(k, 2, m)
+
+    def _q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """The first critic of every run: (K, B); a one-output layer as the single run's ``addmm``
+        (its matrix-vector kernel rounds differently from the batched one)."""
+        x = torch.cat([obs, act], dim=-1)
+        n = len(self.critic.blocks) // 2
+        for i in range(n):
+            weight, bias = self.critic.blocks[2 * i][:, 0], self.critic.blocks[2 * i + 1][:, 0]
+            if weight.shape[-1] == 1:
+                x = torch.stack([torch.addmm(bias[k], x[k], weight[k]) for k in range(self.k)])
+            else:
+                x = torch.baddbmm(bias, x, weight)
+            if i < n - 1:
+                x = x.relu_()
+        return x.squeeze(-1)
+
+    # -- the update -------------------------------------------------------------------------------
+    def _stack(self, batches: Sequence[Batch | None], get: Any) -> torch.Tensor:
+        ref = get(next(b for b in batches if b is not None))
+        return torch.stack([torch.zeros_like(ref) if b is None else get(b) for b in batches]).to(self.device)
+
+    def _proxy_rows(self, batches: Sequence[Batch | None]) -> tuple[Any, ...]:
+        """Each run's critic inputs as the single learner lays them out, padded; the positions of
+        Q(s, a_h) and Q(s, a_n), I and d on the intervened rows (padding: 0); each run's row count."""
+        v, rows = self.variant, []
+        for b in batches:
+            if b is None:
+                rows.append(None)
+                continue
+            obs, n_batch = b.obs.flatten(1).float(), len(b)
+            human = b.intervene.nonzero().squeeze(1)
+            obs_h, a_h, a_n, n = obs[human], b.action_human[human], b.action_novice[human], len(human)
+            seq = torch.arange(n)
+            if not v.td:
+                parts, pos_h, pos_n = [(obs_h, a_h), (obs_h, a_n)], seq, n + seq
+            elif torch.equal(b.action[human], a_h):
+                parts, pos_h, pos_n = [(obs, b.action), (obs_h, a_n)], human, n_batch + seq
+            else:
+                parts, pos_h, pos_n = [(obs, b.action), (obs_h, a_h), (obs_h, a_n)], n_batch + seq, n_batch + n + seq
+            rows.append((torch.cat([o for o, _ in parts]), torch.cat([a for _, a in parts]), pos_h, pos_n,
+                         b.intervene[human], actions_differ(a_h, a_n)))
+        ref = next(r for r in rows if r is not None)
+        m, n_max = max(len(r[0]) for r in rows if r), max(len(r[2]) for r in rows if r)
+        empty = (ref[0][:0], ref[1][:0], ref[2][:0], ref[3][:0], ref[4][:0], ref[5][:0])
+        rows = [empty if r is None else r for r in rows]
+        out = [torch.stack([_pad(r[0], m) for r in rows]), torch.stack([_pad(r[1], m) for r in rows])]
+        out += [torch.stack([_pad(r[j], n_max) for r in rows]) for j in (2, 3, 4, 5)]
+        return (*(t.to(self.device) for t in out), [len(r[0]) for r in rows])
+
+    def update(self, batches: Sequence[Batch | None]) -> list[dict[str, torch.Tensor] | None]:
+        """One gradient step of every run whose batch is not None (:meth:`TD3Learner.update`, stacked)."""
+        cfg, v, runs = self.cfg, self.variant, [k for k, b in enumerate(batches) if b is not None]
+        if not runs:
+            return [None] * self.k
+        obs = self._stack(batches, lambda b: b.obs.flatten(1).float())
+        next_obs = self._stack(batches, lambda b: b.next_obs.flatten(1).float())
+        done = self._stack(batches, lambda b: b.done)
+        noise = torch.stack([torch.zeros(batches[runs[0]].action.shape) if b is None else
+                             torch.randn(b.action.shape, generator=x.generator) * cfg.target_policy_noise
+                             for b, x in zip(batches, self.learners, strict=True)]).to(self.device)
+        with autocast(getattr(cfg, "precision", "fp32"), self.device):
+            with torch.no_grad():
+                clip = cfg.target_noise_clip
+                next_action = self._actor(self.actor_target, next_obs) + noise.clamp(-clip, clip)
+                next_q = self._critic(self.critic_target, next_obs, next_action.clamp(-1, 1)).amin(dim=1)
+                reward = self._stack(batches, lambda b: b.reward) if v.reward else None
+                target = td_target(next_q.float(), done, cfg.gamma, reward)
+            n_batch = obs.shape[1]
+            if v.proxy is None:
+                q_behavior = self._critic(self.critic, obs, self._stack(batches, lambda b: b.action)).float()
+            else:
+                rows, acts, pos_h, pos_n, intervene, differ, lengths = self._proxy_rows(batches)
+                q = self._critic(self.critic, rows, acts, lengths).float()
+                q_behavior = q[:, :, :n_batch]
+                q_human = q.gather(2, pos_h.unsqueeze(1).expand(self.k, 2, -1))
+                q_novice = q.gather(2, pos_n.unsqueeze(1).expand(self.k, 2, -1))
+        terms: dict[str, torch.Tensor] = {}
+        loss = torch.zeros(self.k, device=self.device)
+        if v.td:
+            mask = (1 - self._stack(batches, lambda b: b.takeover_start)).unsqueeze(1) \
+                if cfg.stop_td_at_takeover_start else None
+            terms["td"] = td_loss(q_behavior, target.unsqueeze(1), mask, scale=0.5, kind=cfg.td_loss, keep=1)
+            loss = loss + terms["td"]
+        if v.proxy is not None:
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, intervene.unsqueeze(1), cfg.q_value_bound,
+                                        n_batch, differ.unsqueeze(1), keep=1)
+            loss = loss + cfg.pv_coefficient * terms[v.proxy]
+        self.critic_opt.zero_grad()
+        (loss.sum() if len(runs) == self.k else loss[runs].sum()).backward()
+        if cfg.max_grad_norm is not None:
+            self.critic_opt.clip(runs, cfg.max_grad_norm)
+        self.critic_opt.step(runs)
+        for k in runs:
+            self.learners[k].n_updates += 1
+            self.learners[k]._flag_nonfinite(loss[k].detach())
+        actors = [k for k in runs if self.learners[k].n_updates % cfg.policy_delay == 0]
+        actor_loss = None
+        if actors:
+            with autocast(getattr(cfg, "precision", "fp32"), self.device):
+                actor_loss = -self._q1(obs, self._actor(self.actor, obs)).float().mean(dim=-1)
+            self.actor_opt.zero_grad()
+            (actor_loss.sum() if len(actors) == self.k else actor_loss[actors].sum()).backward(
+                inputs=self.actor.blocks)
+            self.actor_opt.step(actors)
+            polyak_runs(self.critic, self.critic_target, cfg.tau, actors)
+            polyak_runs(self.actor, self.actor_target, cfg.tau, actors)
+        out: list[dict[str, torch.Tensor] | None] = [None] * self.k
+        for k in runs:
+            out[k] = {name: t[k].detach() for name, t in terms.items()}
+            if actor_loss is not None and k in actors:
+                out[k]["actor"] = actor_loss[k].detach()
+            out[k]["critic"] = loss[k].detach()
+        return out
+
+    def end_of_step(self, runs: Sequence[int]) -> None:
+        """TD3 moves its targets inside :meth:`update`; nothing per environment step."""
+
+
+__all__ = ["StackedTD3", "autocast"]
