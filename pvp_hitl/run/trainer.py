@@ -26,21 +26,21 @@ from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
-from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run_state, save_checkpoint
-from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate_splits, run_summary, truncate_eval_log
+from pvp_hitl.run.evaluation import EvalLog
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
+from pvp_hitl.run.run_files import RunFiles
 from pvp_hitl.run.rundir import NonFiniteLoss, RunLock, check_directory, check_fresh, kept_message
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
 from runlog.atomic import replace_atomically, write_json, write_text
-from runlog.obslog import ObservationLog, truncate_observations
-from runlog.steplog import StepLogWriter, truncate_log, verify_log
+from runlog.obslog import ObservationLog
+from runlog.steplog import StepLogWriter
 
 TIMING_KEYS = ("steps_per_second", "wall_time")
 
 
-class Trainer:
+class Trainer(RunFiles):
     """One run of ``cfg`` into the directory ``out``.
 
     Args:
@@ -89,54 +89,6 @@ class Trainer:
         self.tb = None
         self.obs_log: ObservationLog | None = None
 
-    # -- checkpoints ------------------------------------------------------------------------------
-    def _parts(self) -> dict[str, Any]:
-        return {"config": self.cfg.to_dict(), "counters": self.counters, "evals": self.evals, "env": self.env,
-                "human": self.human, "learner": self.learner, "sampler": self.sampler}
-
-    def _save_checkpoint(self, log: StepLogWriter) -> None:
-        log.flush()
-        log.check_intact()
-        state = run_state(**self._parts())
-        state["log"] = {"rows": log.rows, "sha256": log.digest()}
-        if self.obs_log is not None:
-            self.obs_log.flush()
-            state["log"]["observations"] = self.obs_log.rows
-        save_checkpoint(self.out / "checkpoint.pt", state)
-
-    def _resume_files(self) -> None:
-        out, c = self.out, self.counters
-        state, path = last_good_checkpoint(out / "checkpoint.pt")
-        if state is None:  # killed before its first checkpoint: start over
-            for name in ("steps.csv", "eval.csv"):
-                (out / name).unlink(missing_ok=True)
-        else:
-            normalize = lambda d: resolve_run_config(RunConfig.from_dict(d), self.variant).to_dict()  # noqa: E731
-            restore_run_state(state, where=path, normalize=normalize, **self._parts())
-            log = state.get("log", {})  # checkpoints of earlier versions hold no digest
-            verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
-            if self.cfg.run.log_observations:
-                truncate_observations(out, int(log.get("observations", 0)))
-        if (out / "steps.csv").exists():
-            truncate_log(out / "steps.csv", c["step"])
-        truncate_eval_log(out / "eval.csv", c["step"], self.cfg.steps)
-
-    # -- evaluation -------------------------------------------------------------------------------
-    def _evaluate(self, log: EvalLog) -> dict[str, float]:
-        """Evaluate on the validation and the test split; a new best on validation writes ``best.pt``."""
-        recent = self.sampler.human.recent(1000)
-        rows, new_best = evaluate_splits(self.eval_task, self.learner, self.cfg.eval.episodes, self.counters["step"],
-                                         self.evals, recent if len(recent) else None)
-        for row in rows:
-            log.write(row)
-            if self.tb is not None:
-                for k in (*EVAL_KEYS, "q_behavior", "q_novice"):
-                    self.tb.scalar(f"eval_{row['split']}/{k}", row[k], row["step"])
-        if new_best:
-            weights = {k: v.clone() for k, v in self.learner.weights().items()}
-            replace_atomically(self.out / "best.pt", lambda f: torch.save(weights, f))
-        return rows[-1]
-
     # -- the loop ---------------------------------------------------------------------------------
     def run(self, *, resume: bool = False) -> dict[str, Any]:
         """Train to ``cfg.steps`` (from the last checkpoint with ``resume``); returns the summary."""
@@ -148,110 +100,132 @@ class Trainer:
             return self._run(resume)
 
     def _run(self, resume: bool) -> dict[str, Any]:
+        self._open(resume)
+        try:
+            while self.counters["step"] < self.cfg.steps and self._collect():
+                self._learn()
+                self._after_step()
+            self._end_loop()
+        finally:
+            self._close_logs()
+        return self._finish()
+
+    # One step, in the parts a group of runs interleaves (pvp_hitl.run.batched): collect, learn, after.
+    def _open(self, resume: bool) -> None:
+        """Everything before the first step: the files (truncated to the checkpoint on ``resume``), logs, reset."""
         cfg, out, c = self.cfg, self.out, self.counters
         if resume:
             self._resume_files()
-            write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))  # an extension's new step count
-        else:
-            write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))
+        write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))  # on resume: an extension's new step count
         self.tb = make_loggers(out, cfg.to_dict(), tensorboard=cfg.run.tensorboard, wandb=cfg.run.wandb)
-        log = StepLogWriter(out / "steps.csv", self.action_dim)
+        self._log = StepLogWriter(out / "steps.csv", self.action_dim)
         if cfg.run.log_observations:
             space = self.task.observation_space
             self.obs_log = ObservationLog(out, space.dtype, space.shape)
-        eval_log = EvalLog(out / "eval.csv")
-        lcfg, learner, sampler, env = cfg.learner, self.learner, self.sampler, self.env
-        explore = self.variant.explore
-        batch_size, generator = lcfg.batch_size, learner.generator
-        start_time, time_before = time.perf_counter(), c["wall_time"]
-        last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
-        stopped = in_cost = False  # in_cost: the previous step of this episode had cost (crash events are onsets)
+        self._eval_log = EvalLog(out / "eval.csv")
+        self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
+        self._last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
+        self._stopped = self._in_cost = False  # in_cost: the previous step had cost (crash events are onsets)
         if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one
             c["episode"] += 1
-        obs, _ = env.reset(seed=cfg.seed) if c["step"] == 0 else env.reset()
-        at_boundary = True
-        bar = tqdm(total=cfg.steps, initial=c["step"], unit="step", disable=not cfg.run.progress, dynamic_ncols=True)
+        self._obs, _ = self.env.reset(seed=cfg.seed) if c["step"] == 0 else self.env.reset()
+        self._at_boundary = True
+        self._bar = tqdm(total=cfg.steps, initial=c["step"], unit="step", disable=not cfg.run.progress,
+                         dynamic_ncols=True)
+
+    def _collect(self) -> bool:
+        """Act, step the env with the human, log and store the transition; False if the human stopped."""
+        c, obs = self.counters, self._obs
+        action = self.learner.act(obs, explore=self.variant.explore, step=c["step"])
         try:
-            while c["step"] < cfg.steps:
-                action = learner.act(obs, explore=explore, step=c["step"])
-                try:
-                    next_obs, _, terminated, truncated, rec = env.step(action)
-                except StopRequested:
-                    stopped = True
-                    break
-                log.write(rec, step=c["step"], episode=c["episode"])
-                if self.obs_log is not None:
-                    self.obs_log.write(obs)
-                    if terminated or truncated:
-                        self.obs_log.write(next_obs)
-                sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
-                            action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
-                            done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"],
-                            cost=rec["cost"])
-                c["step"] += 1
-                c["human_steps"] += rec["intervene"]
-                c["cost"] += rec["cost"]
-                c["crash_events"] += rec["cost"] > 0 and not in_cost
-                in_cost = rec["cost"] > 0
-                obs = next_obs
-                n_updates = learner.updates_at(c["step"])
-                if n_updates:
-                    updated = False
-                    for _ in range(n_updates):
-                        batch = sampler.sample(batch_size, generator)
-                        if batch is None:
-                            break
-                        terms = learner.update(batch)
-                        if self.tb is not None:
-                            self.tb.add_terms(terms)
-                        updated = True
-                    if updated:
-                        learner.end_of_step()
-                bar.update(1)
-                if self.tb is not None and c["step"] % cfg.run.log_every == 0:
-                    self.tb.flush_terms(c["step"])
-                    self.tb.scalar("train/takeover_rate", c["human_steps"] / c["step"], c["step"])
-                if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
-                    row = self._evaluate(eval_log)
-                    bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
-                at_boundary = terminated or truncated
-                if at_boundary:
-                    c["episode"] += 1
-                    c["episodes_done"] += 1
-                    c["successes"] += rec["success"]
-                    in_cost = False
-                    if bool(learner.nonfinite):
-                        raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
-                                            f"the run stopped; {kept_message(last_ckpt, out)}")
-                    if c["step"] - (last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
-                        c["wall_time"] = time_before + time.perf_counter() - start_time
-                        self._save_checkpoint(log)
-                        last_ckpt = c["step"]
-                    if c["step"] % 50 == 0 or cfg.eval.every == 0:
-                        bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
-                    obs, _ = env.reset()
-            log.check_intact()
-            if self.obs_log is not None and not at_boundary:  # the episode the run's end cut: its last observation
-                self.obs_log.write(obs)
-        finally:
-            bar.close()
-            log.close()
-            if self.obs_log is not None:
-                self.obs_log.close()
-        log_for_checkpoint = log
+            next_obs, _, terminated, truncated, rec = self.env.step(action)
+        except StopRequested:
+            self._stopped = True
+            return False
+        self._log.write(rec, step=c["step"], episode=c["episode"])
+        if self.obs_log is not None:
+            self.obs_log.write(obs)
+            if terminated or truncated:
+                self.obs_log.write(next_obs)
+        self.sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
+                         action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
+                         done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"],
+                         cost=rec["cost"])
+        c["step"] += 1
+        c["human_steps"] += rec["intervene"]
+        c["cost"] += rec["cost"]
+        c["crash_events"] += rec["cost"] > 0 and not self._in_cost
+        self._in_cost = rec["cost"] > 0
+        self._obs, self._rec, self._at_boundary = next_obs, rec, terminated or truncated
+        return True
+
+    def _learn(self) -> None:
+        """Up to ``updates_at(step)`` gradient steps, each on a fresh batch; then ``end_of_step``."""
+        learner, n_updates = self.learner, self.learner.updates_at(self.counters["step"])
+        updated = False
+        for _ in range(n_updates):
+            batch = self.sampler.sample(self.cfg.learner.batch_size, learner.generator)
+            if batch is None:
+                break
+            terms = learner.update(batch)
+            if self.tb is not None:
+                self.tb.add_terms(terms)
+            updated = True
+        if updated:
+            learner.end_of_step()
+
+    def _after_step(self) -> None:
+        """Progress, loggers, the evaluation if due and, at an episode end, counters, checkpoint and reset."""
+        cfg, c, bar = self.cfg, self.counters, self._bar
+        bar.update(1)
+        if self.tb is not None and c["step"] % cfg.run.log_every == 0:
+            self.tb.flush_terms(c["step"])
+            self.tb.scalar("train/takeover_rate", c["human_steps"] / c["step"], c["step"])
+        if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
+            row = self._evaluate(self._eval_log)
+            bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
+        if self._at_boundary:
+            c["episode"] += 1
+            c["episodes_done"] += 1
+            c["successes"] += self._rec["success"]
+            self._in_cost = False
+            if bool(self.learner.nonfinite):
+                raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
+                                    f"the run stopped; {kept_message(self._last_ckpt, self.out)}")
+            if c["step"] - (self._last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
+                c["wall_time"] = self._time_before + time.perf_counter() - self._start_time
+                self._save_checkpoint(self._log)
+                self._last_ckpt = c["step"]
+            if c["step"] % 50 == 0 or cfg.eval.every == 0:
+                bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
+            self._obs, _ = self.env.reset()
+
+    def _end_loop(self) -> None:
+        self._log.check_intact()
+        if self.obs_log is not None and not self._at_boundary:  # the episode the run's end cut: its last obs
+            self.obs_log.write(self._obs)
+
+    def _close_logs(self) -> None:
+        self._bar.close()
+        self._log.close()
+        if self.obs_log is not None:
+            self.obs_log.close()
+
+    def _finish(self) -> dict[str, Any]:
+        """The final evaluation, ``weights.pt``, the final checkpoint and ``summary.json``; returns the summary."""
+        cfg, out, c, learner, eval_log = self.cfg, self.out, self.counters, self.learner, self._eval_log
         if bool(learner.nonfinite):
             eval_log.close()
-            raise NonFiniteLoss(f"a loss became NaN or infinite; {kept_message(last_ckpt, out)}")
-        if not stopped:
+            raise NonFiniteLoss(f"a loss became NaN or infinite; {kept_message(self._last_ckpt, out)}")
+        if not self._stopped:
             self._evaluate(eval_log)
         eval_log.close()
-        elapsed = time.perf_counter() - start_time
-        total = time_before + elapsed  # every segment of a resumed run (up to its checkpoints) counts
-        summary = self._summary(c["step"] / max(total, 1e-9), total, stopped)
+        total = self._time_before + time.perf_counter() - self._start_time  # every segment of a resumed run
+        summary = self._summary(c["step"] / max(total, 1e-9), total, self._stopped)
         weights = {k: v.clone() for k, v in learner.weights().items()}
         replace_atomically(out / "weights.pt", lambda f: torch.save(weights, f))
-        c["wall_time"], c["mid_episode"] = total, not at_boundary
-        self._save_checkpoint(log_for_checkpoint)
+        c["wall_time"], c["mid_episode"] = total, not self._at_boundary
+        self._save_checkpoint(self._log)
         c.pop("mid_episode")  # the final state: `--resume DIR --steps N` extends from it
         write_json(out / "summary.json", summary)
         if self.tb is not None:
@@ -259,9 +233,6 @@ class Trainer:
             self.tb.hparams(cfg.to_dict(), {"intervention_rate": summary["intervention_rate"], **final})
             self.tb.close()
         return summary
-
-    def _summary(self, steps_per_second: float, elapsed: float, stopped: bool) -> dict[str, Any]:
-        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped)
 
 
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:
