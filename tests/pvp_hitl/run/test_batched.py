@@ -1,0 +1,77 @@
+"""The batched engine (docs/design.md, "The batched engine"): K runs in one process, each run's files
+exactly those of its single run."""
+
+import json
+
+import pandas as pd
+import pytest
+import torch
+
+from pvp_hitl.config import RunConfig
+from pvp_hitl.run.batched import Group, train_group
+from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, train
+from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+
+
+def _cfg(task, algo, seed, steps, **human):
+    learner = {"batch_size": 32, "learning_starts": 20, "gradient_steps": 2, "buffer_size": 5000}
+    if task == "highway":
+        learner = {"learning_starts": 60, "buffer_size": 5000}
+    return RunConfig.from_dict({
+        "task": task, "algo": algo, "steps": steps, "seed": seed, "human": {"epsilon": 0.0, "kappa": 0.0, **human},
+        "learner": learner, "eval": {"every": steps // 2, "episodes": 2},
+        "run": {"checkpoint_every": steps // 3, "progress": False}})
+
+
+def _same_run(a, b):
+    """The files of two runs agree exactly (timings aside)."""
+    for name in ("steps.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(a / name), pd.read_csv(b / name))
+    for name in ("weights.pt", "best.pt"):
+        wa, wb = (torch.load(d / name, weights_only=True) for d in (a, b))
+        assert wa.keys() == wb.keys() and all(torch.equal(wa[k], wb[k]) for k in wa), name
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    untimed = lambda s: {k: v for k, v in s.items() if k not in TIMING_KEYS}  # noqa: E731
+    assert untimed(sa) == untimed(sb)
+
+
+@pytest.mark.parametrize(("task", "algo", "steps"), [("highway", "pvp", 160), ("minigrid-empty", "pvp", 300),
+                                                      ("minigrid-empty", "dqn", 200)])
+def test_each_run_of_a_group_is_bit_identical_to_its_single_run(tmp_path, task, algo, steps):
+    cfgs = [_cfg(task, algo, 0, steps), _cfg(task, algo, 1, steps, kappa=0.3), _cfg(task, algo, 2, steps, epsilon=0.2)]
+    results = train_group(cfgs, [tmp_path / f"g{k}" for k in range(3)])
+    assert all(isinstance(r, dict) for r in results), results
+    for k, cfg in enumerate(cfgs):
+        train(cfg, tmp_path / f"s{k}")
+        _same_run(tmp_path / f"g{k}", tmp_path / f"s{k}")
+
+
+class NaNRewardLater(EmptyRandom6x6):
+    """minigrid-empty whose task reward turns NaN after 120 steps (poisons the DQN baseline's loss)."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.steps = 0
+
+    def _step(self, action):
+        obs, reward, terminated, truncated, info = super()._step(action)
+        self.steps += 1
+        return obs, float("nan") if self.steps > 120 else reward, terminated, truncated, info
+
+
+def test_a_run_that_fails_in_a_group_leaves_its_siblings_running(tmp_path):
+    cfgs = [_cfg("minigrid-empty", "dqn", k, 300) for k in range(3)]
+    tasks = [None, NaNRewardLater(), None]
+    results = Group(cfgs, [tmp_path / f"g{k}" for k in range(3)], tasks=tasks).run()
+    assert isinstance(results[1], NonFiniteLoss)
+    assert not (tmp_path / "g1" / "summary.json").exists()
+    for k in (0, 2):
+        assert isinstance(results[k], dict)
+        train(cfgs[k], tmp_path / f"s{k}")
+        _same_run(tmp_path / f"g{k}", tmp_path / f"s{k}")
+
+
+def test_a_group_refuses_runs_of_different_algorithms(tmp_path):
+    with pytest.raises(ValueError, match="share task and algorithm"):
+        Group([_cfg("minigrid-empty", "dqn", 0, 100), _cfg("minigrid-empty", "pvp", 0, 100)],
+              [tmp_path / "a", tmp_path / "b"])
