@@ -205,6 +205,8 @@ def _sweep(argv: list[str]) -> int:
     p.add_argument("--workers", type=int, help="parallel runs (default: the CPUs)")
     p.add_argument("--address", help="a Ray cluster to join (host:port, ray://host:port, auto)")
     p.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+    p.add_argument("--batch", type=int, metavar="K", help="train up to K compatible runs (seeds, human parameters) "
+                   "together in one process, their networks stacked (default: the spec's batch, else 1)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     args = p.parse_args(argv)
@@ -214,7 +216,7 @@ def _sweep(argv: list[str]) -> int:
                 print(r.id)
             return 0
         df = run(args.spec, args.out, backend=args.backend, workers=args.workers, address=args.address,
-                 retry_failed=args.retry_failed, progress=not args.no_progress)
+                 retry_failed=args.retry_failed, progress=not args.no_progress, batch=args.batch)
     except (ValueError, RuntimeError) as err:
         print(f"pvp-hitl sweep: error: {err}", file=sys.stderr)
         return 2

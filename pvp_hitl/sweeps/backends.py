@@ -1,10 +1,11 @@
-"""Where the runs of a sweep execute: a local process pool or Ray, :func:`execute` for one run (their
-results go to :class:`pvp_hitl.sweeps.index.Index`).
+"""Where the runs of a sweep execute: a local process pool or Ray (their results go to
+:class:`pvp_hitl.sweeps.index.Index`).
 
-Both backends call :func:`execute` with a task dict (``id``, ``config``, ``dir``, ``lock``, ``fresh``)
-and get back a result dict (``status`` done/failed, ``summary``, ``error``, times, ``worker``, ``mode``);
-:func:`execute` never raises for a failing run, so one failure does not stop the others. A backend
-turns a dead worker (killed, out of memory) into a result with ``crashed = True``.
+Both backends call :func:`pvp_hitl.sweeps.worker.execute_group` with a list of task dicts (``id``,
+``config``, ``dir``, ``lock``, ``fresh``): one run, or a group of compatible runs that the batched
+engine trains together (``--batch K``). They get back one result dict per run (``status``
+done/failed, ``summary``, ``error``, times, ``worker``, ``mode``); a failing run never stops the
+others. A backend turns a dead worker (killed, out of memory) into results with ``crashed = True``.
 
 * ``local``: :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` context
   (``spawn`` where there is none), the training modules preloaded in the fork server (:data:`PRELOAD`); each worker
@@ -18,26 +19,21 @@ turns a dead worker (killed, out of memory) into a result with ``crashed = True`
 from __future__ import annotations
 
 import concurrent.futures as cf
-import fcntl
-import json
 import multiprocessing as mp
 import os
-import shutil
 import socket
-import time
-import traceback
-from pathlib import Path
 from typing import Any
 
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.sweeps.orphans import die_with_parent, watch_driver
+from pvp_hitl.sweeps.worker import _crashed, execute, execute_group
 
 CONNECT_TIMEOUT = 3.0
 DEFAULT_RAY_PORT = 6379
 RAY_CLIENT_PORT = 10001
 # imported once in the fork server, so a new worker does not pay for them (torch._dynamo: first optimizer step)
-PRELOAD = ["pvp_hitl.run.trainer", "pvp_hitl.tasks.minigrid", "pvp_hitl.tasks.highway", "torch._dynamo",
-           "pvp_hitl.sweeps.backends", "pvp_hitl.sweeps.forkserver_guard"]
+PRELOAD = ["pvp_hitl.run.trainer", "pvp_hitl.run.batched", "pvp_hitl.sweeps.worker", "pvp_hitl.tasks.minigrid",
+           "pvp_hitl.tasks.highway", "torch._dynamo", "pvp_hitl.sweeps.backends", "pvp_hitl.sweeps.forkserver_guard"]
 
 
 
@@ -50,65 +46,6 @@ def _init_worker(driver: int) -> None:
     torch.set_num_threads(1)
     die_with_parent()
     watch_driver(driver)
-
-
-def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> list[str]:
-    """Keys of ``wanted`` whose value differs in ``saved`` (config.toml is the resolved config)."""
-    diff = []
-    for key, value in wanted.items():
-        if isinstance(value, dict):
-            diff += _same_config(saved.get(key, {}), value, f"{prefix}{key}.")
-        elif saved.get(key) != value:
-            diff.append(f"{prefix}{key}: {saved.get(key)!r} != {value!r}")
-    return diff
-
-
-def execute(task: dict[str, Any]) -> dict[str, Any]:
-    """Train, resume or pick up one run of a sweep; returns its result (never raises for the run)."""
-    start = time.time()
-    result: dict[str, Any] = {"id": task["id"], "started_at": start, "worker": f"{socket.gethostname()}:{os.getpid()}",
-                              "summary": None, "error": None, "mode": None}
-    try:
-        import torch
-
-        from pvp_hitl.config import RunConfig
-        from pvp_hitl.run.trainer import resume, train
-
-        torch.set_num_threads(1)
-        out = Path(task["dir"])
-        Path(task["lock"]).parent.mkdir(parents=True, exist_ok=True)
-        with open(task["lock"], "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)  # waits for a worker orphaned by a killed driver
-            if (out / "summary.json").exists() and not task["fresh"]:
-                result["summary"], result["mode"] = json.loads((out / "summary.json").read_text()), "existing"
-            else:
-                if task["fresh"] and out.exists():
-                    shutil.rmtree(out)
-                if (out / "config.toml").exists():
-                    diff = _same_config(RunConfig.load(out / "config.toml").to_dict(), task["config"])
-                    if diff:
-                        raise ValueError(f"{out} holds a run of another configuration ({'; '.join(diff)})")
-                    evals = out / "eval.csv"
-                    if evals.exists() and evals.stat().st_size == 0:  # killed before its header was flushed;
-                        evals.unlink()  # train's resume would fail on it, and it holds nothing
-                    result["summary"], result["mode"] = resume(out), "resumed"
-                else:
-                    if out.exists():  # no config.toml: nothing of a run was written yet
-                        shutil.rmtree(out)
-                    result["summary"], result["mode"] = train(RunConfig.from_dict(task["config"]), out), "trained"
-        result["status"] = "done"
-    except Exception:
-        result["status"], result["error"] = "failed", traceback.format_exc()
-    result["ended_at"] = time.time()
-    result["duration"] = result["ended_at"] - start
-    return result
-
-
-def _crashed(task_id: str, err: BaseException) -> dict[str, Any]:
-    now = time.time()
-    tb = "".join(traceback.format_exception(err))
-    return {"id": task_id, "status": "failed", "crashed": True, "ended_at": now, "summary": None,
-            "error": f"the worker running {task_id} died or could not run it:\n{tb}"}
 
 
 class LocalBackend:
@@ -124,23 +61,23 @@ class LocalBackend:
             self.ctx.set_forkserver_preload(PRELOAD)
         self.pool: cf.ProcessPoolExecutor | None = None
 
-    def submit(self, task: dict[str, Any]) -> cf.Future:
+    def submit(self, task: list[dict[str, Any]]) -> cf.Future:
         if self.pool is None or getattr(self.pool, "_broken", False):
             if self.pool is not None:
                 self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=self.ctx, initializer=_init_worker,
                                                initargs=(os.getpid(),))
-        return self.pool.submit(execute, task)
+        return self.pool.submit(execute_group, task)
 
     def wait(self, handles: list[cf.Future], timeout: float) -> list[cf.Future]:
         done, _ = cf.wait(handles, timeout=timeout, return_when=cf.FIRST_COMPLETED)
         return list(done)
 
-    def result(self, handle: cf.Future, task_id: str) -> dict[str, Any]:
+    def result(self, handle: cf.Future, task_ids: list[str]) -> list[dict[str, Any]]:
         try:
             return handle.result()
         except Exception as err:  # BrokenProcessPool: a worker died
-            return _crashed(task_id, err)
+            return [_crashed(task_id, err) for task_id in task_ids]
 
     def shutdown(self, abort: bool = False) -> None:
         """Stop the pool; ``abort`` (the driver was interrupted) also terminates the running runs."""
@@ -203,10 +140,10 @@ class RayBackend:
             ray.init(**kwargs)
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = workers or max(cpus, 1)
-        self.remote = ray.remote(num_cpus=1, max_retries=1)(execute)
+        self.remote = ray.remote(num_cpus=1, max_retries=1)(execute_group)
         self.outstanding: set[Any] = set()
 
-    def submit(self, task: dict[str, Any]) -> Any:
+    def submit(self, task: list[dict[str, Any]]) -> Any:
         ref = self.remote.remote(task)
         self.outstanding.add(ref)
         return ref
@@ -218,14 +155,12 @@ class RayBackend:
             ready += more
         return ready
 
-    def result(self, handle: Any, task_id: str) -> dict[str, Any]:
+    def result(self, handle: Any, task_ids: list[str]) -> list[dict[str, Any]]:
         self.outstanding.discard(handle)
         try:
             return self.ray.get(handle)
         except Exception as err:  # a worker or node died (Ray already retried once)
-            res = _crashed(task_id, err)
-            res["crashed"] = False
-            return res
+            return [{**_crashed(task_id, err), "crashed": False} for task_id in task_ids]
 
     def shutdown(self, abort: bool = False) -> None:
         if abort:

@@ -16,6 +16,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
+from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.backends import make_backend
 from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
 from pvp_hitl.sweeps.spec import SpecError, expand, load_spec
@@ -57,7 +58,8 @@ def _reconcile(index: Index, runs: list[Run], out: Path, retry_failed: bool) -> 
 
 
 def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "local", workers: int | None = None,
-        address: str | None = None, retry_failed: bool = False, progress: bool = True) -> pd.DataFrame:
+        address: str | None = None, retry_failed: bool = False, progress: bool = True,
+        batch: int | None = None) -> pd.DataFrame:
     """Run (or resume) the sweep ``spec`` into ``out``; returns the index rows of its runs.
 
     Args:
@@ -69,9 +71,14 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
             local Ray instance.
         retry_failed: run failed runs again, from scratch.
         progress: show a progress bar over runs.
+        batch: train up to this many compatible runs together in one process (:func:`group_runs`); None =
+            the spec's ``batch`` (default 1: one run per process).
     """
     raw = load_spec(spec)
     runs = expand(raw)
+    batch = raw["batch"] if batch is None else batch
+    if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
+        raise SpecError(f"batch must be a positive integer, got {batch!r}")
     out = Path(out).resolve()
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise SpecError(f"workers must be a positive integer, got {workers!r}")
@@ -88,7 +95,7 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
             try:
                 index.add(runs, raw)
                 todo = _reconcile(index, runs, out, retry_failed)
-                _execute(index, be, todo, out, [r.id for r in runs], progress)
+                _execute(index, be, group_runs(todo, batch), out, [r.id for r in runs], progress)
                 aborted = False
                 return index.frame([r.id for r in runs])
             finally:
@@ -99,43 +106,69 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
         be.shutdown(abort=aborted)
 
 
-def _execute(index: Index, be: Any, todo: list[tuple[Run, bool]], out: Path, ids: list[str], progress: bool) -> None:
+def group_runs(todo: list[tuple[Run, bool]], batch: int) -> list[list[tuple[Run, bool]]]:
+    """The runs to execute in groups of at most ``batch`` that the batched engine can train together:
+    TD3- or DQN-based algorithms whose configurations differ only in ``seed`` and ``[human]`` (docs/design.md,
+    "The batched engine"). Any other run is a group of one. Groups keep the order of their first run."""
+    if batch <= 1:
+        return [[item] for item in todo]
+    buckets: dict[str, list[tuple[Run, bool]]] = {}
+    for item in todo:
+        config = item[0].config
+        algo = ALGOS.get(config.get("algo"))
+        if algo is not None and algo.base in (None, "td3", "dqn"):
+            key = json.dumps({k: v for k, v in config.items() if k not in ("seed", "human")}, sort_keys=True)
+        else:
+            key = item[0].id
+        buckets.setdefault(key, []).append(item)
+    return [items[i:i + batch] for items in buckets.values() for i in range(0, len(items), batch)]
+
+
+def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: Path, ids: list[str],
+             progress: bool) -> None:
     counts = dict.fromkeys(STATUSES, 0)
     for row in index.rows(ids).values():
         counts[row["status"]] += 1
     finished_before = counts["done"] + counts["failed"]
-    pending, inflight, crashes = deque(todo), {}, set()
+    pending, inflight, crashes = deque(groups), {}, set()
     bar = tqdm(total=len(ids), initial=finished_before, unit="run", disable=not progress, dynamic_ncols=True,
                desc="sweep", file=sys.stderr)
     try:
         while pending or inflight:
             while pending and len(inflight) < be.workers:
-                run, fresh = pending.popleft()
-                index.start(run.id)
-                task = {"id": run.id, "config": run.config, "dir": str(out / "runs" / run.id),
-                        "lock": str(out / "locks" / f"{run.id}.lock"), "fresh": fresh}
-                inflight[be.submit(task)] = (run, fresh)
+                group = pending.popleft()
+                tasks = []
+                for run, fresh in group:
+                    index.start(run.id)
+                    tasks.append({"id": run.id, "config": run.config, "dir": str(out / "runs" / run.id),
+                                  "lock": str(out / "locks" / f"{run.id}.lock"), "fresh": fresh})
+                inflight[be.submit(tasks)] = group
             for handle in be.wait(list(inflight), timeout=0.5):
-                run, fresh = inflight.pop(handle)
-                res = be.result(handle, run.id)
-                if res.get("crashed") and run.id not in crashes:  # the worker process died: try once more
-                    crashes.add(run.id)
-                    pending.appendleft((run, fresh))
-                    continue
-                index.update(run.id, status=res["status"], started_at=iso_time(res.get("started_at")),
-                             ended_at=iso_time(res["ended_at"]), duration=res.get("duration"), worker=res.get("worker"),
-                             mode=res.get("mode"), error=res.get("error"),
-                             summary=json.dumps(res["summary"]) if res.get("summary") is not None else None)
-                counts[res["status"]] += 1
-                bar.update(1)
-            bar.set_postfix(done=counts["done"], failed=counts["failed"], running=len(inflight), refresh=False)
+                group = inflight.pop(handle)
+                retry = []
+                for (run, fresh), res in zip(group, be.result(handle, [r.id for r, _ in group]), strict=True):
+                    if res.get("crashed") and run.id not in crashes:  # the worker process died: try once more
+                        crashes.add(run.id)
+                        retry.append((run, fresh))
+                        continue
+                    index.update(run.id, status=res["status"], started_at=iso_time(res.get("started_at")),
+                                 ended_at=iso_time(res["ended_at"]), duration=res.get("duration"),
+                                 worker=res.get("worker"), mode=res.get("mode"), error=res.get("error"),
+                                 summary=json.dumps(res["summary"]) if res.get("summary") is not None else None)
+                    counts[res["status"]] += 1
+                    bar.update(1)
+                if retry:
+                    pending.appendleft(retry)
+            bar.set_postfix(done=counts["done"], failed=counts["failed"], running=sum(map(len, inflight.values())),
+                            refresh=False)
             bar.refresh()
     except BaseException:
-        for run, _ in inflight.values():  # interrupted: these will be resumed by the next invocation
-            index.update(run.id, status="pending")
+        for group in inflight.values():  # interrupted: these will be resumed by the next invocation
+            for run, _ in group:
+                index.update(run.id, status="pending")
         raise
     finally:
         bar.close()
 
 
-__all__ = ["run"]
+__all__ = ["group_runs", "run"]

@@ -2,6 +2,8 @@
 
 Spec (TOML file or the same structure as a dict)::
 
+    batch = 4               # optional, before the tables: up to 4 compatible runs trained together in one
+                            # process (the batched engine, docs/design.md); default 1
     [base]                  # a partial RunConfig, the tables of config.toml ("human.epsilon" = ... also works)
     task = "minigrid-empty"
     steps = 300
@@ -57,7 +59,7 @@ from pvp_hitl.config import _NESTED, RunConfig, set_key
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.validation import check_values, validate_config
 
-SPEC_KEYS = ("base", "axes", "exclude")
+SPEC_KEYS = ("base", "axes", "exclude", "batch")
 _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay", "human.release_after": "rel",
            "human.profile": "prof", "human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr"}
 _FIXED_IN_ID = ("algo", "task", "seed")
@@ -148,7 +150,10 @@ def load_spec(spec: str | Path | dict[str, Any]) -> dict[str, Any]:
         exclude = [exclude]
     if not isinstance(exclude, list) or not all(isinstance(rule, dict) and rule for rule in exclude):
         raise SpecError("exclude must be a list of non-empty tables ([[exclude]])")
-    return {"base": base, "axes": axes, "exclude": exclude}
+    batch = spec.get("batch", 1)
+    if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
+        raise SpecError(f"batch must be a positive integer (runs trained together in one process), got {batch!r}")
+    return {"base": base, "axes": axes, "exclude": exclude, "batch": batch}
 
 
 def _matches(rule: dict[str, Any], flat: dict[str, Any]) -> bool:
