@@ -88,6 +88,9 @@ class LearnerConfig:
             round's steps).
         round_epochs: passes over the aggregate data set at the end of the warm start and of each
             round (None = 20, bc's offline budget).
+        precision: "fp32" (default) or "bf16": the updates' matrix products under bf16 autocast (CPUs
+            with bf16 units, e.g. AMX; GPUs), parameters, optimiser and losses in fp32.
+        device: "cpu" (default) or "cuda" / "cuda:N": where the networks, optimiser and batches live.
     """
 
     gamma: float = 0.99
@@ -120,6 +123,11 @@ class LearnerConfig:
     round_steps: int | None = None
     warmup_steps: int | None = None
     round_epochs: int | None = None
+    precision: str = "fp32"
+    device: str = "cpu"
+
+
+PRECISIONS = ("fp32", "bf16")  # learner.precision
 
 
 @dataclass

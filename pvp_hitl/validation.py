@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from human_models.params import HumanParams
-from pvp_hitl.config import EvalConfig, HumanConfig, LearnerConfig, RunConfig, RunOptions, check_types
+from pvp_hitl.config import PRECISIONS, EvalConfig, HumanConfig, LearnerConfig, RunConfig, RunOptions, check_types
 from pvp_hitl.learners.variants import variant
 from pvp_hitl.tasks import task_class
 
@@ -43,6 +43,9 @@ _RANGES: list[tuple[str, Any, str]] = [
     ("learner.bc_demo_steps", lambda v: v >= 1, ">= 1"),
     ("learner.bc_epochs", lambda v: v >= 1, ">= 1"),
     ("learner.haco_cost", lambda v: v in ("unit", "cosine"), "'unit' or 'cosine'"),
+    ("learner.precision", lambda v: v in PRECISIONS, " or ".join(repr(p) for p in PRECISIONS)),
+    ("learner.device", lambda v: v == "cpu" or v == "cuda" or (v.startswith("cuda:") and v[5:].isdigit()),
+     "'cpu', 'cuda' or 'cuda:N'"),
     ("eval.every", lambda v: v >= 0, ">= 0 (0: only at the end)"),
     ("eval.episodes", lambda v: v >= 1, ">= 1"),
     ("run.checkpoint_every", lambda v: v >= 1, ">= 1"),

@@ -25,7 +25,7 @@ from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
-from pvp_hitl.learners.networks import MiniGridCNN
+from pvp_hitl.learners.networks import MiniGridCNN, autocast
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
 
@@ -96,7 +96,8 @@ class DQNLearner(LearnerBase):
         return loss, terms
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
-        loss, terms = self.loss(b)
+        with autocast(self.cfg.precision):
+            loss, terms = self.loss(b)
         self._gradient_step(self.opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
         self._flag_nonfinite(loss)

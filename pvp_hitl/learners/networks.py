@@ -4,9 +4,19 @@ and a batched critic ensemble so that TD3's twin critics run as one module."""
 from __future__ import annotations
 
 import math
+from contextlib import nullcontext
+from typing import Any
 
 import torch
 from torch import nn
+
+
+def autocast(precision: str, device: torch.device | str = "cpu") -> Any:
+    """bf16 autocast of the matrix products for ``learner.precision = "bf16"`` (parameters, optimiser
+    and the losses' reductions stay fp32), else nothing."""
+    if precision == "bf16":
+        return torch.autocast(torch.device(device).type, dtype=torch.bfloat16)
+    return nullcontext()
 
 
 def mlp(sizes: list[int], out_act: type[nn.Module] | None = None) -> nn.Sequential:

@@ -16,9 +16,8 @@ import torch
 from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.dqn import DQNLearner
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
-from pvp_hitl.learners.networks import _MaxPool2x2
+from pvp_hitl.learners.networks import _MaxPool2x2, autocast
 from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs
-from pvp_hitl.learners.stacked_td3 import autocast
 
 
 class _RunMatmul(torch.autograd.Function):
@@ -35,6 +34,7 @@ class _RunMatmul(torch.autograd.Function):
     def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
         x, weight = ctx.saved_tensors
         need_bias, need_x, need_weight = ctx.needs_input_grad
+        x, weight = x.to(grad.dtype), weight.to(grad.dtype)  # bf16 autocast: the backward's products in bf16 too
         grad_bias = grad.sum(dim=1, keepdim=True) if need_bias else None
         grad_x = torch.bmm(grad, weight) if need_x else None
         grad_weight = torch.stack([g.t().mm(xk) for g, xk in zip(grad, x, strict=True)]) if need_weight else None
@@ -45,7 +45,7 @@ def _conv(x: torch.Tensor, patches: torch.Tensor | None, weight: torch.Tensor, b
           relu: bool = True) -> torch.Tensor:
     """Every run's 2×2 convolution at the patches of its flat maps ``x`` (K, n, ·): (K, n, cells, out)."""
     k, n = x.shape[:2]
-    p = x if patches is None else x.index_select(2, patches)
+    p = x if patches is None else x.reshape(k * n, -1).index_select(1, patches)  # as the single run's gather
     w = weight.permute(0, 1, 3, 4, 2).reshape(k, weight.shape[1], -1)  # (K, out, dy·dx·channel)
     y = _RunMatmul.apply(bias.unsqueeze(1), p.reshape(k, -1, w.shape[2]), w)
     if relu:
@@ -97,7 +97,7 @@ class StackedDQN:
         if not runs:
             return [None] * self.k
         s = lambda get: self._stack(batches, get)  # noqa: E731
-        with autocast(getattr(cfg, "precision", "fp32"), self.device):
+        with autocast(cfg.precision, self.device):
             q_all = self._forward(self.q, s(lambda b: b.obs)).float()
             terms: dict[str, torch.Tensor] = {}
             loss = torch.zeros(self.k, device=self.device)

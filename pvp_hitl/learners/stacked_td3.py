@@ -12,7 +12,6 @@ bit for bit on this CPU (``tests/pvp_hitl/learners/test_stacked.py`` pins it).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from contextlib import nullcontext
 from typing import Any
 
 import torch
@@ -20,6 +19,7 @@ import torch.nn.functional as F
 
 from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.networks import autocast
 from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs
 from pvp_hitl.learners.td3 import TD3Learner
 
@@ -27,11 +27,6 @@ from pvp_hitl.learners.td3 import TD3Learner
 def _pad(x: torch.Tensor, rows: int) -> torch.Tensor:
     """``x`` with zero rows appended up to ``rows`` rows."""
     return x if len(x) == rows else F.pad(x, (0, 0) * (x.dim() - 1) + (0, rows - len(x)))
-
-
-def autocast(precision: str, device: torch.device) -> Any:
-    """bf16 autocast of the matmuls (``learner.precision = "bf16"``), or nothing."""
-    return torch.autocast(device.type, dtype=torch.bfloat16) if precision == "bf16" else nullcontext()
 
 
 class _RunBiasGrad(torch.autograd.Function):
@@ -161,7 +156,7 @@ class StackedTD3:
         noise = torch.stack([torch.zeros(batches[runs[0]].action.shape) if b is None else
                              torch.randn(b.action.shape, generator=x.generator) * cfg.target_policy_noise
                              for b, x in zip(batches, self.learners, strict=True)]).to(self.device)
-        with autocast(getattr(cfg, "precision", "fp32"), self.device):
+        with autocast(cfg.precision, self.device):
             with torch.no_grad():
                 clip = cfg.target_noise_clip
                 next_action = self._actor(self.actor_target, next_obs) + noise.clamp(-clip, clip)
@@ -199,7 +194,7 @@ class StackedTD3:
         actors = [k for k in runs if self.learners[k].n_updates % cfg.policy_delay == 0]
         actor_loss = None
         if actors:
-            with autocast(getattr(cfg, "precision", "fp32"), self.device):
+            with autocast(cfg.precision, self.device):
                 actor_loss = -self._q1(obs, self._actor(self.actor, obs)).float().mean(dim=-1)
             self.actor_opt.zero_grad()
             (actor_loss.sum() if len(actors) == self.k else actor_loss[actors].sum()).backward(
@@ -219,4 +214,4 @@ class StackedTD3:
         """TD3 moves its targets inside :meth:`update`; nothing per environment step."""
 
 
-__all__ = ["StackedTD3", "autocast"]
+__all__ = ["StackedTD3"]

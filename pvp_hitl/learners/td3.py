@@ -22,7 +22,7 @@ from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
-from pvp_hitl.learners.networks import Actor, TwinCritic
+from pvp_hitl.learners.networks import Actor, TwinCritic, autocast
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
 
@@ -110,13 +110,15 @@ class TD3Learner(LearnerBase):
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics (and, every ``policy_delay``, of the actor)."""
-        loss, terms = self.critic_loss(b)
+        with autocast(self.cfg.precision):
+            loss, terms = self.critic_loss(b)
         self._gradient_step(self.critic_opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
         self._flag_nonfinite(loss)
         if self.n_updates % self.cfg.policy_delay == 0:
             obs = b.obs.flatten(1).float()
-            actor_loss = -self.critic.q1(obs, self.actor(obs)).mean()
+            with autocast(self.cfg.precision):
+                actor_loss = -self.critic.q1(obs, self.actor(obs)).float().mean()
             self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
             terms["actor"] = actor_loss.detach()
             polyak(self.critic_opt.params, self._critic_target_flat, self.cfg.tau)

@@ -27,7 +27,8 @@ run). Learner fields left unset stay unset in the hash, so ``batch_size = 256`` 
 different id from the DQN default. The run's directory is ``DIR/runs/<id>``, the layout of
 ``pvp-hitl train``; the same id in a later, larger sweep into the same DIR is reused, not re-run.
 A default of ``RunConfig`` that changes between versions changes the ids of the runs that rely on it,
-so an old spec then runs them again (a different configuration is a different run).
+so an old spec then runs them again (a different configuration is a different run). Fields added since
+(``learner.precision``, ``learner.device``) stay out of the config and the id while at their defaults.
 
 Index: ``DIR/index.sqlite`` (WAL; only the driver process writes). Table ``runs``: ``id`` (primary key),
 ``config`` (canonical JSON), ``axes`` (JSON of this run's axis values), ``status``
@@ -63,6 +64,8 @@ SPEC_KEYS = ("base", "axes", "exclude", "batch")
 _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay", "human.release_after": "rel",
            "human.profile": "prof", "human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr"}
 _FIXED_IN_ID = ("algo", "task", "seed")
+# fields added after sweeps had ids: left out of a run's config (and so of its id) while at their default
+_NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu"}
 
 
 class SpecError(ValueError):
@@ -216,6 +219,9 @@ def expand(spec: str | Path | dict[str, Any]) -> list[Run]:
         if any(_matches(rule, _flat(cfg)) for rule in spec["exclude"]):
             continue
         config = cfg.to_dict()
+        for (table, key), default in _NEW_DEFAULTS.items():
+            if config[table].get(key) == default:
+                del config[table][key]
         run = Run(run_id(config, values), config, values)
         if run.id in runs:
             if runs[run.id].config != config:
