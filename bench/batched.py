@@ -216,7 +216,8 @@ def main() -> None:
     results = {}
     for part in args.parts:
         results[part] = {"updates": part_updates, "e2e": part_e2e, "memory": part_memory}[part](args)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip() or \
+        ((ROOT / ".commit").read_text().strip() if (ROOT / ".commit").exists() else "")  # a `git archive` copy
     path = write_json(args.name, {"commit": commit, "args": vars(args), "results": results}, info)
     print(f"\nwrote {path}")
 
