@@ -28,6 +28,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -55,11 +56,13 @@ from pvp_hitl.learners.variants import resolve_learner_config, variant  # noqa: 
 from pvp_hitl.run.batched import Group  # noqa: E402
 
 
-def stacked(algo: str, discrete: bool, k: int, updates: int, fill: int, precision: str = "fp32"):
-    """K learners of ``algo`` as one stacked group on pre-filled buffers; returns a timed function."""
+def stacked(algo: str, discrete: bool, k: int, updates: int, fill: int, precision: str = "fp32",
+            device: str = "cpu", sync: Any = None):
+    """K learners of ``algo`` as one stacked group on pre-filled buffers; returns a timed function
+    (K = 1 on the CPU in fp32: the single learner itself). ``sync`` is called at the end (CUDA timing)."""
     v = variant(algo, discrete)
-    cfg = resolve_learner_config(LearnerConfig(precision=precision), v)
-    if k == 1 and precision == "fp32":
+    cfg = resolve_learner_config(LearnerConfig(precision=precision, device=device), v)
+    if k == 1 and precision == "fp32" and device == "cpu":
         return ours(algo, discrete, updates)
     learners, samplers = [], []
     for seed in range(k):
@@ -80,6 +83,8 @@ def stacked(algo: str, discrete: bool, k: int, updates: int, fill: int, precisio
             group.update([s.sample(cfg.batch_size, x.generator) for s, x in zip(samplers, learners, strict=True)])
             if discrete and (i + 1) % DQN_STEP == 0:
                 group.end_of_step(list(range(k)))
+        if sync is not None:
+            sync()
         return k * updates
 
     run()

@@ -57,6 +57,13 @@ class Batch:
     def __len__(self) -> int:
         return self.obs.shape[0]
 
+    def to(self, device: torch.device) -> Batch:
+        """The batch on ``device`` (itself when it is there already: buffers live on the CPU)."""
+        if self.obs.device == device:
+            return self
+        return Batch(*(None if x is None else x.to(device, non_blocking=True) for x in
+                       (getattr(self, f.name) for f in fields(Batch))))
+
 
 class ReplayBuffer:
     """A ring buffer of transitions in preallocated tensors.

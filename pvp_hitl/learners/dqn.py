@@ -47,8 +47,8 @@ class DQNLearner(LearnerBase):
         total_steps: int,
     ) -> None:
         torch.manual_seed(seed)
-        self.cfg, self.variant = cfg, variant
-        self.q = MiniGridCNN(n_actions, tuple(obs_shape))
+        self.cfg, self.variant, self.device = cfg, variant, torch.device(cfg.device)
+        self.q = MiniGridCNN(n_actions, tuple(obs_shape)).to(self.device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         self.opt = FlatAdam(self.q.parameters(), cfg.lr)
         self._q_target_flat = flat_target(self.opt, self.q_target)
@@ -57,7 +57,7 @@ class DQNLearner(LearnerBase):
         self.n_actions = n_actions
         self.total_steps = total_steps
         self.n_updates = 0
-        self.nonfinite = torch.zeros((), dtype=torch.bool)
+        self.nonfinite = torch.zeros((), dtype=torch.bool, device=self.device)
 
     # -- acting -----------------------------------------------------------------------------------
     def epsilon(self, step: int) -> float:
@@ -70,7 +70,7 @@ class DQNLearner(LearnerBase):
     def act(self, obs: np.ndarray, *, explore: bool, step: int) -> int:
         if explore and self.rng.random() < self.epsilon(step):
             return int(self.rng.integers(self.n_actions))
-        return int(self.q(torch.from_numpy(np.ascontiguousarray(obs))[None]).argmax(dim=1)[0])
+        return int(self.q(torch.from_numpy(np.ascontiguousarray(obs))[None].to(self.device)).argmax(dim=1)[0])
 
     # -- learning ---------------------------------------------------------------------------------
     def loss(self, b: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -96,7 +96,8 @@ class DQNLearner(LearnerBase):
         return loss, terms
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
-        with autocast(self.cfg.precision):
+        b = b.to(self.device)
+        with autocast(self.cfg.precision, self.device):
             loss, terms = self.loss(b)
         self._gradient_step(self.opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
@@ -111,6 +112,7 @@ class DQNLearner(LearnerBase):
     @torch.no_grad()
     def q_values(self, b: Batch) -> tuple[float, float]:
         """Mean proxy Q of the behaviour and of the novice actions on a batch."""
+        b = b.to(self.device)
         q_all = self.q(b.obs)
         return (float(q_all.gather(1, b.action[:, None]).mean()),
                 float(q_all.gather(1, b.action_novice[:, None]).mean()))

@@ -39,9 +39,9 @@ class TD3Learner(LearnerBase):
 
     def __init__(self, obs_dim: int, act_dim: int, cfg: LearnerConfig, variant: Variant, seed: int) -> None:
         torch.manual_seed(seed)
-        self.cfg, self.variant = cfg, variant
-        self.actor = Actor(obs_dim, act_dim, tuple(cfg.hidden))
-        self.critic = TwinCritic(obs_dim, act_dim, 2, tuple(cfg.hidden))
+        self.cfg, self.variant, self.device = cfg, variant, torch.device(cfg.device)
+        self.actor = Actor(obs_dim, act_dim, tuple(cfg.hidden)).to(self.device)
+        self.critic = TwinCritic(obs_dim, act_dim, 2, tuple(cfg.hidden)).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = FlatAdam(self.actor.parameters(), cfg.lr)
@@ -53,7 +53,7 @@ class TD3Learner(LearnerBase):
         self.act_dim = act_dim
         self._actor_params = list(self.actor.parameters())
         self.n_updates = 0
-        self.nonfinite = torch.zeros((), dtype=torch.bool)
+        self.nonfinite = torch.zeros((), dtype=torch.bool, device=self.device)
 
     # -- acting -----------------------------------------------------------------------------------
     @torch.inference_mode()
@@ -62,7 +62,8 @@ class TD3Learner(LearnerBase):
         random before ``learning_starts``."""
         if explore and step < self.cfg.learning_starts:
             return self.rng.uniform(-1, 1, self.act_dim).astype(np.float32)
-        action = self.actor(torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1))[0].numpy()
+        obs = torch.as_tensor(obs, dtype=torch.float32, device=self.device).reshape(1, -1)
+        action = self.actor(obs)[0].cpu().numpy()
         if explore:
             action = np.clip(action + self.rng.normal(0, self.cfg.exploration_noise, self.act_dim), -1, 1)
         return action.astype(np.float32)
@@ -73,7 +74,7 @@ class TD3Learner(LearnerBase):
         cfg, v = self.cfg, self.variant
         obs, next_obs = b.obs.flatten(1).float(), b.next_obs.flatten(1).float()
         with torch.no_grad():
-            noise = torch.randn(b.action.shape, generator=self.generator) * cfg.target_policy_noise
+            noise = (torch.randn(b.action.shape, generator=self.generator) * cfg.target_policy_noise).to(self.device)
             next_action = (self.actor_target(next_obs) + noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip))
             next_q = self.critic_target(next_obs, next_action.clamp(-1, 1)).amin(dim=0)
             target = td_target(next_q, b.done, cfg.gamma, b.reward if v.reward else None)
@@ -110,14 +111,15 @@ class TD3Learner(LearnerBase):
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics (and, every ``policy_delay``, of the actor)."""
-        with autocast(self.cfg.precision):
+        b = b.to(self.device)
+        with autocast(self.cfg.precision, self.device):
             loss, terms = self.critic_loss(b)
         self._gradient_step(self.critic_opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
         self._flag_nonfinite(loss)
         if self.n_updates % self.cfg.policy_delay == 0:
             obs = b.obs.flatten(1).float()
-            with autocast(self.cfg.precision):
+            with autocast(self.cfg.precision, self.device):
                 actor_loss = -self.critic.q1(obs, self.actor(obs)).float().mean()
             self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
             terms["actor"] = actor_loss.detach()
@@ -129,6 +131,7 @@ class TD3Learner(LearnerBase):
     @torch.no_grad()
     def q_values(self, b: Batch) -> tuple[float, float]:
         """Mean proxy Q_1 of the behaviour and of the novice actions on a batch."""
+        b = b.to(self.device)
         obs = b.obs.flatten(1).float()
         return float(self.critic.q1(obs, b.action).mean()), float(self.critic.q1(obs, b.action_novice).mean())
 

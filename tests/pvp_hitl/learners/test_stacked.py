@@ -112,3 +112,21 @@ def test_a_grouped_runs_state_loads_into_a_single_learner_and_back():
     group.views[0].load_state_dict(other.state_dict())
     assert _same(group.views[0].weights(), other.weights())
     assert _same(group.views[1].weights(), single.weights())  # its neighbour in the stack is untouched
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_a_bf16_update_moves_the_weights_as_the_fp32_update_does(discrete):
+    def step(precision):
+        make = (lambda s: _dqn("pvp", s, learning_starts=0, precision=precision)) if discrete else \
+            (lambda s: _td3("pvp", s, learning_starts=0, precision=precision))
+        learners = [make(s) for s in range(2)]
+        before = [x.weights() for x in learners]
+        before = [{k: v.clone() for k, v in w.items()} for w in before]
+        group = (StackedDQN if discrete else StackedTD3)(learners)
+        gen = torch.Generator().manual_seed(3)
+        group.update([_batch(gen, discrete, True) for _ in range(2)])
+        return [torch.cat([(v.weights()[k] - w0[k]).flatten() for k in w0]) for v, w0 in zip(group.views, before,
+                                                                                              strict=True)]
+    for full, half in zip(step("fp32"), step("bf16"), strict=True):
+        assert not torch.equal(full, half)  # the matmuls did run in bf16
+        assert torch.nn.functional.cosine_similarity(full, half, dim=0) > 0.9
