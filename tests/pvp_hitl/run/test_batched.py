@@ -9,7 +9,7 @@ import torch
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.batched import Group, train_group
-from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, train
+from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
 
 
@@ -75,3 +75,12 @@ def test_a_group_refuses_runs_of_different_algorithms(tmp_path):
     with pytest.raises(ValueError, match="share task and algorithm"):
         Group([_cfg("minigrid-empty", "dqn", 0, 100), _cfg("minigrid-empty", "pvp", 0, 100)],
               [tmp_path / "a", tmp_path / "b"])
+
+
+def test_a_grouped_run_extends_as_a_single_run_from_its_checkpoint(tmp_path):
+    cfgs = [_cfg("minigrid-empty", "pvp", k, 150) for k in range(2)]
+    train_group(cfgs, [tmp_path / "g0", tmp_path / "g1"])
+    train(cfgs[0], tmp_path / "s0")
+    for name in ("g0", "s0"):
+        resume(tmp_path / name, steps=240)  # the single run's --resume DIR --steps N on a grouped run
+    _same_run(tmp_path / "g0", tmp_path / "s0")
