@@ -19,7 +19,6 @@ import torch.nn.functional as F
 
 from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
-from pvp_hitl.learners.networks import autocast
 from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs
 from pvp_hitl.learners.td3 import TD3Learner
 
@@ -64,29 +63,34 @@ class StackedTD3:
                 view.load_state_dict(getattr(x, name).state_dict())
                 setattr(x, name, view)
         self.device = self.actor.flat.device
+        self.dtype = torch.bfloat16 if self.cfg.precision == "bf16" else torch.float32
         self.views = [RunView(x) for x in learners]
 
     # -- stacked networks -------------------------------------------------------------------------
-    @staticmethod
-    def _actor(stack: Stack, x: torch.Tensor) -> torch.Tensor:
+    def _w(self, stack: Stack) -> list[torch.Tensor]:
+        """The blocks to compute with: the parameters, or (bf16) one bf16 copy of each for this use,
+        so that every weight is cast once per update, not at every product as under autocast."""
+        return stack.blocks if self.dtype == torch.float32 else [b.to(self.dtype) for b in stack.blocks]
+
+    def _actor(self, blocks: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
         """μ of every run: (K, B, obs) -> (K, B, act), as :class:`~pvp_hitl.learners.networks.Actor`."""
-        n = len(stack.blocks) // 2
+        n, x = len(blocks) // 2, x.to(self.dtype)
         for i in range(n):
-            weight, bias = stack.blocks[2 * i], stack.blocks[2 * i + 1]
+            weight, bias = blocks[2 * i], blocks[2 * i + 1]
             x = torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
             x = x.relu_() if i < n - 1 else x.tanh_()
         return x
 
-    def _critic(self, stack: Stack, obs: torch.Tensor, act: torch.Tensor,
+    def _critic(self, blocks: list[torch.Tensor], obs: torch.Tensor, act: torch.Tensor,
                 rows: Sequence[int] | None = None) -> torch.Tensor:
         """Both critics of every run: (K, M, ·) -> (K, 2, M), as :class:`~pvp_hitl.learners.networks.TwinCritic`;
         ``rows``: each run's rows before its padding (the last bias's gradient sums over those only)."""
-        x = torch.cat([obs, act], dim=-1)
+        x = torch.cat([obs.to(self.dtype), act.to(self.dtype)], dim=-1)
         k, m = x.shape[:2]
         x = x.unsqueeze(1).expand(k, 2, m, x.shape[-1]).reshape(2 * k, m, x.shape[-1])
-        n = len(stack.blocks) // 2
+        n = len(blocks) // 2
         for i in range(n):
-            weight, bias = stack.blocks[2 * i], stack.blocks[2 * i + 1]
+            weight, bias = blocks[2 * i], blocks[2 * i + 1]
             bias = bias.reshape(2 * k, *bias.shape[2:])
             if i == n - 1 and rows is not None and bias.requires_grad:
                 x = _RunBiasGrad.apply(torch.baddbmm(bias.detach(), x, weight.reshape(2 * k, *weight.shape[2:])),
@@ -97,13 +101,13 @@ class StackedTD3:
                 x = x.relu_()
         return x.squeeze(-1).view(k, 2, m)
 
-    def _q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+    def _q1(self, blocks: list[torch.Tensor], obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         """The first critic of every run: (K, B); a one-output layer as the single run's ``addmm``
         (its matrix-vector kernel rounds differently from the batched one)."""
-        x = torch.cat([obs, act], dim=-1)
-        n = len(self.critic.blocks) // 2
+        x = torch.cat([obs.to(self.dtype), act.to(self.dtype)], dim=-1)
+        n = len(blocks) // 2
         for i in range(n):
-            weight, bias = self.critic.blocks[2 * i][:, 0], self.critic.blocks[2 * i + 1][:, 0]
+            weight, bias = blocks[2 * i][:, 0], blocks[2 * i + 1][:, 0]
             if weight.shape[-1] == 1:
                 x = torch.stack([torch.addmm(bias[k], x[k], weight[k]) for k in range(self.k)])
             else:
@@ -156,22 +160,21 @@ class StackedTD3:
         noise = torch.stack([torch.zeros(batches[runs[0]].action.shape) if b is None else
                              torch.randn(b.action.shape, generator=x.generator) * cfg.target_policy_noise
                              for b, x in zip(batches, self.learners, strict=True)]).to(self.device)
-        with autocast(cfg.precision, self.device):
-            with torch.no_grad():
-                clip = cfg.target_noise_clip
-                next_action = self._actor(self.actor_target, next_obs) + noise.clamp(-clip, clip)
-                next_q = self._critic(self.critic_target, next_obs, next_action.clamp(-1, 1)).amin(dim=1)
-                reward = self._stack(batches, lambda b: b.reward) if v.reward else None
-                target = td_target(next_q.float(), done, cfg.gamma, reward)
-            n_batch = obs.shape[1]
-            if v.proxy is None:
-                q_behavior = self._critic(self.critic, obs, self._stack(batches, lambda b: b.action)).float()
-            else:
-                rows, acts, pos_h, pos_n, intervene, differ, lengths = self._proxy_rows(batches)
-                q = self._critic(self.critic, rows, acts, lengths).float()
-                q_behavior = q[:, :, :n_batch]
-                q_human = q.gather(2, pos_h.unsqueeze(1).expand(self.k, 2, -1))
-                q_novice = q.gather(2, pos_n.unsqueeze(1).expand(self.k, 2, -1))
+        with torch.no_grad():
+            clip = cfg.target_noise_clip
+            next_action = self._actor(self._w(self.actor_target), next_obs).float() + noise.clamp(-clip, clip)
+            next_q = self._critic(self._w(self.critic_target), next_obs, next_action.clamp(-1, 1)).amin(dim=1)
+            reward = self._stack(batches, lambda b: b.reward) if v.reward else None
+            target = td_target(next_q.float(), done, cfg.gamma, reward)
+        n_batch, critic = obs.shape[1], self._w(self.critic)
+        if v.proxy is None:
+            q_behavior = self._critic(critic, obs, self._stack(batches, lambda b: b.action)).float()
+        else:
+            rows, acts, pos_h, pos_n, intervene, differ, lengths = self._proxy_rows(batches)
+            q = self._critic(critic, rows, acts, lengths).float()
+            q_behavior = q[:, :, :n_batch]
+            q_human = q.gather(2, pos_h.unsqueeze(1).expand(self.k, 2, -1))
+            q_novice = q.gather(2, pos_n.unsqueeze(1).expand(self.k, 2, -1))
         terms: dict[str, torch.Tensor] = {}
         loss = torch.zeros(self.k, device=self.device)
         if v.td:
@@ -194,8 +197,8 @@ class StackedTD3:
         actors = [k for k in runs if self.learners[k].n_updates % cfg.policy_delay == 0]
         actor_loss = None
         if actors:
-            with autocast(cfg.precision, self.device):
-                actor_loss = -self._q1(obs, self._actor(self.actor, obs)).float().mean(dim=-1)
+            action = self._actor(self._w(self.actor), obs)
+            actor_loss = -self._q1(self._w(self.critic), obs, action).float().mean(dim=-1)
             self.actor_opt.zero_grad()
             (actor_loss.sum() if len(actors) == self.k else actor_loss[actors].sum()).backward(
                 inputs=self.actor.blocks)
