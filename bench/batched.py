@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -99,12 +100,19 @@ def part_updates(args: argparse.Namespace) -> dict:
             continue
         base = f"SB3 {family.upper()}"
         contenders = {base: sb3(discrete, n)}
-        for algo in algos:
-            for k in args.ks:
-                contenders[f"{algo} K={k} {args.precision}"] = stacked(algo, discrete, k, n, args.fill, args.precision)
+        for precision in args.precision:
+            for algo in algos:
+                for k in args.ks:
+                    contenders[f"{algo} K={k} {precision}"] = stacked(algo, discrete, k, n, args.fill, precision)
         runs = interleave(contenders, args.rounds)
         out[family] = summarize(runs, {name: base for name in runs if name != base})
         print_table(f"{family}: aggregate gradient updates/s", out[family], "updates/s")
+        if len(args.precision) > 1:  # bf16 against fp32 at the same K, paired per round
+            for name in [n for n in runs if n.endswith(" bf16")]:
+                full = runs[name.replace(" bf16", " fp32")]
+                ratios = [b["cpu_rate"] / f["cpu_rate"] for b, f in zip(runs[name], full, strict=True)]
+                out[family][name]["cpu_ratio_vs_fp32"] = statistics.median(ratios)
+                print(f"  {name}: {statistics.median(ratios):.2f}x its fp32 (cpu, median of per-round ratios)")
     return out
 
 
@@ -212,7 +220,7 @@ def main() -> None:
     p.add_argument("--dqn-updates", type=int, default=64, help="updates per contender and round (multiple of 32)")
     p.add_argument("--fill", type=int, default=5000, help="synthetic transitions per run's buffers (updates)")
     p.add_argument("--steps", type=int, default=600, help="env steps per run after learning starts (e2e)")
-    p.add_argument("--precision", choices=["fp32", "bf16"], default="fp32")
+    p.add_argument("--precision", nargs="+", choices=["fp32", "bf16"], default=["fp32"])
     p.add_argument("--memory-transitions", type=int, default=100_000)
     p.add_argument("--name", default="batched")
     args = p.parse_args()
