@@ -38,7 +38,7 @@ SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCh
 
 def log_of(task_id, human, *, novice="random", seed=0, steps=None):
     """A rollout log; highway runs 3-second episodes (30 steps) to get enough episodes quickly."""
-    task = make_task("highway", duration=3) if task_id == "highway" else task_id
+    task = make_task(task_id, duration=3) if task_id.startswith("highway") else task_id
     df = rollout_log(task, human=human, novice=novice, steps=steps or STEPS[task_id], seed=seed)
     return validate_steps(df, required=STEP_COLUMNS, source="rollout_log")
 
@@ -121,9 +121,13 @@ def test_mutation_a_human_missing_or_erring_twice_as_often_is_violated(monkeypat
 
 
 def test_keyboard_profile_on_highway_is_an_epsilon_violation_at_epsilon_0():
-    """The profile's quantised, rate-limited action is labelled by the oracle: eps_eff > 0 = eps."""
+    """The profile's quantised, rate-limited action is labelled by the oracle: eps_eff > 0 = eps.
+
+    On highway-easy, whose steering range is highway-env's +-pi/4: there the keyboard's 0.25 steering
+    quanta (11 deg) exceed the oracle's steering tolerance. On highway (+-0.15 rad) a quantum is
+    2.1 deg, inside its 2.9 deg tolerance, and the same check there comes out inconclusive."""
     human = {"epsilon": 0.0, "kappa": 0.0, "delay": 0, "profile": "keyboard"}
-    rep = tight(log_of("highway", human, seed=0, steps=1500), 0.99, 0.0, 0.0, profile="keyboard")
+    rep = tight(log_of("highway-easy", human, seed=0, steps=1500), 0.99, 0.0, 0.0, profile="keyboard")
     assert rep.effective["epsilon_eff"].value > 0
     assert rep.verdict == VIOLATED
     assert rep.tight.extra["attributed_to"] == "epsilon"
