@@ -4,7 +4,6 @@ group runs in one worker, and every run ends exactly as in a sweep without batch
 import json
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -12,6 +11,7 @@ import time
 import pandas as pd
 import pytest
 import torch
+from sweep_index import index_rows
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.trainer import TIMING_KEYS, train
@@ -30,15 +30,6 @@ TINY = {
 def _spec(axes, batch=None, **base):
     spec = {"base": {**TINY, **base}, "axes": axes}
     return spec if batch is None else {**spec, "batch": batch}
-
-
-def _rows(out):
-    db = sqlite3.connect(f"file:{out / 'index.sqlite'}?mode=ro", uri=True)
-    db.row_factory = sqlite3.Row
-    try:
-        return {r["id"]: dict(r) for r in db.execute("SELECT * FROM runs")}
-    finally:
-        db.close()
 
 
 def _same_files(a, b):
@@ -110,7 +101,7 @@ def test_sigkill_mid_group_then_rerun_resumes_every_run_exactly(tmp_path):
         proc.wait()
     assert caught, "the sweep was not caught with a group mid-way"
     subprocess.run(cmd, check=True, capture_output=True, timeout=300)
-    index = _rows(out)
+    index = index_rows(out)
     assert len(index) == 6 and all(r["status"] == "done" for r in index.values())
     for run_id, row in index.items():
         run = out / "runs" / run_id

@@ -11,6 +11,7 @@ import time
 
 import pandas as pd
 import pytest
+from sweep_index import index_rows
 
 from pvp_hitl import cli
 from pvp_hitl.run.trainer import TIMING_KEYS
@@ -40,15 +41,6 @@ def toml_spec(path, axes, **base):
     lines += ["[axes]"] + [f'"{k}" = {json.dumps(v)}' for k, v in axes.items()]
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-def rows(out):
-    db = sqlite3.connect(f"file:{out / 'index.sqlite'}?mode=ro", uri=True)
-    db.row_factory = sqlite3.Row
-    try:
-        return {r["id"]: dict(r) for r in db.execute("SELECT * FROM runs")}
-    finally:
-        db.close()
 
 
 def steps_logged(run_dir):
@@ -134,7 +126,7 @@ def test_cli_reports_a_bad_spec_with_exit_code_2(tmp_path, capsys):
 def test_a_2x2x2_sweep_completes_with_8_distinct_done_runs(grid):
     out, df = grid
     assert len(df) == 8 and df["id"].nunique() == 8 and set(df["status"]) == {"done"}
-    index = rows(out)
+    index = index_rows(out)
     assert len(index) == 8 and all(r["status"] == "done" and r["attempts"] == 1 for r in index.values())
     for run_id, r in index.items():
         run_dir = out / "runs" / run_id
@@ -205,7 +197,7 @@ def test_an_unrecorded_finish_is_marked_done_and_a_partial_run_is_resumed(tmp_pa
     out = tmp_path / "out"
     s = spec({"seed": [0, 1]}, steps=200)
     driver.run(s, out, workers=2, progress=False)
-    (first, second), db = sorted(rows(out)), sqlite3.connect(out / "index.sqlite")
+    (first, second), db = sorted(index_rows(out)), sqlite3.connect(out / "index.sqlite")
     # first: finished but the driver died before recording it; second: killed after a checkpoint
     db.execute("UPDATE runs SET status = 'running', summary = NULL")
     db.commit()
@@ -214,7 +206,7 @@ def test_an_unrecorded_finish_is_marked_done_and_a_partial_run_is_resumed(tmp_pa
     assert (out / "runs" / second / "checkpoint.pt").exists()
     df = driver.run(s, out, workers=2, progress=False).set_index("id")
     assert set(df["status"]) == {"done"}
-    assert df.loc[first, "attempts"] == 1 and json.loads(rows(out)[first]["summary"])["total_steps"] == 200
+    assert df.loc[first, "attempts"] == 1 and json.loads(index_rows(out)[first]["summary"])["total_steps"] == 200
     assert df.loc[second, "attempts"] == 2 and df.loc[second, "mode"] == "resumed"
     assert steps_logged(out / "runs" / second) == list(range(200))
 
@@ -230,7 +222,7 @@ def test_sigkill_of_the_driver_then_rerun_completes_every_run_exactly_once(tmp_p
         while time.time() < deadline and proc.poll() is None:
             time.sleep(0.2)
             try:
-                index = rows(out)
+                index = index_rows(out)
             except sqlite3.Error:
                 continue
             done = {i for i, r in index.items() if r["status"] == "done"}
@@ -243,9 +235,9 @@ def test_sigkill_of_the_driver_then_rerun_completes_every_run_exactly_once(tmp_p
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     assert done_at_kill, "the sweep was not caught mid-way (between 1 and 7 runs done)"
-    assert any(r["status"] != "done" for r in rows(out).values())
+    assert any(r["status"] != "done" for r in index_rows(out).values())
     subprocess.run(cmd, check=True, capture_output=True, timeout=300)
-    index = rows(out)
+    index = index_rows(out)
     assert len(index) == 8 and all(r["status"] == "done" for r in index.values())
     for run_id in index:
         assert steps_logged(out / "runs" / run_id) == list(range(200))  # each step once
