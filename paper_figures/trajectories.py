@@ -2,9 +2,11 @@
 several training stages, the human's takeover segments coloured (the paper marks the human's actions in
 yellow), with arrows whose angle is the applied steering and whose length grows with the acceleration.
 
-The ego's path comes from the logged observations (``run.log_observations``): the Kinematics ego row holds
-the lateral position y (normalised by ±4 m per lane) and the speed vx (normalised by ±80 m/s), so the
-longitudinal position is the running sum of vx · 0.1 s. The paper's claim: PVP's actions are smoother than
+The ego's path comes from the logged observations (``run.log_observations``): the lane observation of
+``highway`` holds the ego's position across the road (-1 to +1 over its 4 m lanes, from 2 m outside the
+first lane's centre) and its speed (/ 20 m/s - 1); a Kinematics ego row (``observation_kind =
+"kinematics"``, highway-easy) holds y normalised by ±4 m per lane and vx by ±80 m/s. The longitudinal
+position is the running sum of the speed · 0.1 s. The paper's claim: PVP's actions are smoother than
 HACO's; measured as the mean |Δ steering| of the novice's proposals between consecutive steps.
 Writes ``trajectories.{csv,md,png,pdf}``.
 """
@@ -18,6 +20,8 @@ import pandas as pd
 
 from analysis.runs import load_run
 from paper_figures import _common as c
+from pvp_hitl.tasks.highway import STEERING_RANGE
+from pvp_hitl.tasks.highway_obs import LANE_OBS_SIZE
 from runlog.obslog import read_observations
 
 LABEL = "figure:trajectory-main"
@@ -28,10 +32,16 @@ LANE_WIDTH, MAX_SPEED, DT = 4.0, 40.0, 0.1
 
 
 def ego_path(obs: np.ndarray, lanes: int) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) in metres of the ego over one episode's observations (rows of the 35-float Kinematics)."""
-    ego = obs.reshape(len(obs), -1, 7)[:, 0]
-    y = ego[:, 2] * LANE_WIDTH * lanes
-    vx = ego[:, 3] * 2 * MAX_SPEED
+    """(x, y) in metres of the ego over one episode's observations: lane observations (22 floats) or
+    Kinematics rows (7 floats per vehicle)."""
+    obs = obs.reshape(len(obs), -1)
+    if obs.shape[1] == LANE_OBS_SIZE:
+        y = (obs[:, 3] + 1.0) / 2.0 * LANE_WIDTH * lanes - LANE_WIDTH / 2
+        vx = (obs[:, 2] + 1.0) * 20.0
+    else:
+        ego = obs.reshape(len(obs), -1, 7)[:, 0]
+        y = ego[:, 2] * LANE_WIDTH * lanes
+        vx = ego[:, 3] * 2 * MAX_SPEED
     x = np.concatenate([[0.0], np.cumsum(vx[:-1] * DT)])
     return x, y
 
@@ -77,7 +87,7 @@ def _plot(found: dict[str, dict[str, pd.DataFrame]], out: Path) -> list[Path]:
             ax.scatter(e.x[~human], e.y[~human], s=4, color="tab:blue", label="novice")
             ax.scatter(e.x[human], e.y[human], s=6, color="gold", label="human takeover")
             every = slice(None, None, 5)
-            angle = e["action_behavior_0"].to_numpy()[every] * np.pi / 4
+            angle = e["action_behavior_0"].to_numpy()[every] * STEERING_RANGE
             length = 1.0 + e["action_behavior_1"].to_numpy()[every]
             ax.quiver(e.x.to_numpy()[every], e.y.to_numpy()[every], length * np.cos(angle), length * np.sin(angle),
                       angles="xy", scale_units="xy", scale=0.25, width=0.002, color="k", alpha=0.6)

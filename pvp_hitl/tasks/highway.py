@@ -1,15 +1,22 @@
 """``highway``: reach a destination through dense mixed-speed traffic (issue 16), a lane-changing expert.
 
 Environment: the simulator of :mod:`pvp_hitl.tasks.highway_sim` (highway-env's ``highway-fast-v0``,
-continuous ``[steering, acceleration]`` at 10 Hz, the 35-float Kinematics observation of
-``highway-easy``), configured by :data:`DEFAULT_CONFIG`; keyword overrides are merged into it (nested
-dicts key by key), so a sweep varies the difficulty knobs: ``lanes_count``, ``vehicles_count``,
-``vehicles_density``, ``traffic_speed`` (``[lo, hi]`` m/s: each other vehicle drives at a speed drawn
-uniformly from it, its IDM target speed), ``destination`` (m along the road from the ego's start) and
-``duration`` (s; the time limit is ``duration x policy_frequency`` steps); also ``traffic_lane_change``
-(default False: the others keep their lanes, so slow cars are passed rather than jamming every lane),
-``traffic_headstart`` (40 m of free road ahead of the ego at the start), ``prune_behind`` (others 80 m
-behind the ego are removed) and the reward weights. How the defaults were chosen: ``bench/README.md``.
+continuous ``[steering, acceleration]`` at 10 Hz), configured by :data:`DEFAULT_CONFIG`; keyword
+overrides are merged into it (nested dicts key by key), so a sweep varies the difficulty knobs:
+``lanes_count``, ``vehicles_count``, ``vehicles_density``, ``traffic_speed`` (``[lo, hi]`` m/s: each
+other vehicle drives at a speed drawn uniformly from it, its IDM target speed), ``destination`` (m
+along the road from the ego's start) and ``duration`` (s; the time limit is ``duration x
+policy_frequency`` steps); also ``traffic_lane_change`` (default False: the others keep their lanes,
+so slow cars are passed rather than jamming every lane), ``traffic_headstart`` (40 m of free road
+ahead of the ego at the start), ``prune_behind`` (others 80 m behind the ego are removed), the
+reward weights and ``observation_kind``.
+
+Observation (``observation_kind``): ``"lanes"`` (default), the 22-float lane-structured observation of
+:mod:`pvp_hitl.tasks.highway_obs` -- the ego's lane offset, heading, speed and road position, and for the
+lanes left of, at and right of the ego's the gap, speed difference and inverse time to collision of
+its leader and follower -- or ``"kinematics"``, highway-env's 35-float Kinematics rows of
+``highway-easy`` (the observation of this task until the lane observation was measured to make the
+expert learnable: see that module). How the defaults were chosen: ``bench/README.md``.
 
 Success: the ego's centre travels ``destination`` metres along the road with no crash and without
 leaving the road; the episode then terminates. ``route_completion`` is the fraction of
@@ -55,12 +62,13 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from pvp_hitl.tasks.highway_easy import DEFAULT_CONFIG as EASY_CONFIG
 from pvp_hitl.tasks.highway_easy import HighwayEasy
-from pvp_hitl.tasks.highway_expert import ACCEL, STEER
 from pvp_hitl.tasks.highway_lanes import LaneChangeExpert, LaneChangeOracle
+from pvp_hitl.tasks.highway_obs import LANE_OBS_SIZE, lane_observation
 from pvp_hitl.tasks.highway_sim import HighwayBase
 
 STEERING_RANGE = 0.15  # [rad] steering at action +-1 (highway-env's default, pi/4, is highway-easy's)
@@ -81,9 +89,10 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "traffic_headstart": 40.0,
     "prune_behind": 80.0,
     "fast_road": True,
+    "observation_kind": "lanes",
 }
 TASK_KEYS = frozenset({"traffic_speed", "traffic_lane_change", "prune_behind", "traffic_headstart", "fast_road",
-                       "destination", "progress_reward", "arrival_reward", "crash_penalty"})
+                       "destination", "progress_reward", "arrival_reward", "crash_penalty", "observation_kind"})
 
 
 class Highway(HighwayBase):
@@ -107,6 +116,9 @@ class Highway(HighwayBase):
             raise ValueError(f"highway: traffic_speed must be [lo, hi] in m/s, got {speeds!r}") from None
         if not 0.0 <= lo <= hi:
             raise ValueError(f"highway: traffic_speed must satisfy 0 <= lo <= hi, got {speeds!r}")
+        kind = config["observation_kind"]
+        if kind not in ("lanes", "kinematics"):
+            raise ValueError(f"highway: observation_kind must be 'lanes' or 'kinematics', got {kind!r}")
         for key in ("lanes_count", "vehicles_count"):
             if not isinstance(config[key], int) or config[key] < (1 if key == "lanes_count" else 0):
                 raise ValueError(f"highway: {key} must be a {'positive' if key == 'lanes_count' else 'non-negative'}"
@@ -122,25 +134,26 @@ class Highway(HighwayBase):
         self.oracle = LaneChangeOracle(self.expert)
         self.destination = float(self.config["destination"])
         self._x0 = self._x = 0.0
+        self._lanes = self.config["observation_kind"] == "lanes"
+        if self._lanes:
+            self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(LANE_OBS_SIZE,), dtype=np.float32)
 
     def _reset(self, seed: int | None) -> tuple[np.ndarray, dict]:
         obs, info = super()._reset(seed)
         self._x0 = self._x = float(self.env.vehicle.position[0])
-        return obs, info
+        return self._observe(obs), info
+
+    def _observe(self, kinematics: np.ndarray) -> np.ndarray:
+        """The observation of ``observation_kind``: the lane observation, or highway-env's Kinematics."""
+        return lane_observation(self.state()) if self._lanes else self._flat(kinematics)
 
     def _step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        env_action = np.array([action[ACCEL], action[STEER]], dtype=np.float32)  # highway-env order
-        obs, _, terminated, _, env_info = self.env.step(env_action)
-        self._t += 1
-        ego = self.env.vehicle
-        crashed, offroad = bool(ego.crashed), not ego.on_road
-        cost = float(crashed or offroad)
-        self._had_cost |= cost > 0.0
-        x = float(ego.position[0])
+        obs, _, terminated, env_info, crashed, offroad, cost = self._advance(action)
+        x = float(self.env.vehicle.position[0])
         dx, self._x = x - self._x, x
         covered = (x - self._x0) / self.destination
         arrived = covered >= 1.0 and not self._had_cost
-        terminated = bool(terminated) or arrived
+        terminated = terminated or arrived
         truncated = not terminated and self._t >= self.max_episode_steps
         cfg = self.config
         reward = cfg["progress_reward"] * dx / self.destination + cfg["arrival_reward"] * arrived
@@ -153,7 +166,7 @@ class Highway(HighwayBase):
             "offroad": offroad,
             "speed": float(env_info["speed"]),
         }
-        return self._flat(obs), float(reward), terminated, truncated, info
+        return self._observe(obs), float(reward), terminated, truncated, info
 
 
 __all__ = ["DEFAULT_CONFIG", "TASK_KEYS", "Highway", "HighwayEasy"]

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayExpert, HighwayOracle
+from pvp_hitl.tasks.highway_expert import HighwayExpert, HighwayOracle
 from pvp_hitl.tasks.highway_sim import HighwayBase
 
 DEFAULT_CONFIG: dict[str, Any] = {
@@ -84,14 +84,7 @@ class HighwayEasy(HighwayBase):
         self.oracle = HighwayOracle(self.expert)
 
     def _step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        env_action = np.array([action[ACCEL], action[STEER]], dtype=np.float32)  # highway-env order
-        obs, reward, terminated, _, env_info = self.env.step(env_action)
-        self._t += 1
-        ego = self.env.vehicle
-        crashed, offroad = bool(ego.crashed), not ego.on_road
-        cost = float(crashed or offroad)
-        self._had_cost |= cost > 0.0
-        terminated = bool(terminated)
+        obs, reward, terminated, env_info, crashed, offroad, cost = self._advance(action)
         truncated = not terminated and self._t >= self.max_episode_steps
         info = {
             "cost": cost,

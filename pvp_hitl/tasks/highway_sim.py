@@ -26,7 +26,7 @@ from highway_env.road.lane import StraightLane
 from highway_env.road.road import Road, RoadNetwork
 
 from pvp_hitl.tasks.base import Task
-from pvp_hitl.tasks.highway_expert import HighwayState
+from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayState
 
 _FAST_FEATURES = {"presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h"}
 
@@ -224,6 +224,18 @@ class HighwayBase(Task):
     def hud(self, state: HighwayState) -> str:
         """The ego's speed, for a real human's HUD."""
         return f"speed {state.ego_speed:.1f} m/s ({state.ego_speed * 3.6:.0f} km/h)"
+
+    def _advance(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, dict, bool, bool, float]:
+        """Step highway-env with a task action ``[steering, acceleration]``: (observation, reward,
+        terminated, info of highway-env, crashed, off-road, cost); counts the step and the cost."""
+        env_action = np.array([action[ACCEL], action[STEER]], dtype=np.float32)  # highway-env order
+        obs, reward, terminated, _, env_info = self.env.step(env_action)
+        self._t += 1
+        ego = self.env.vehicle
+        crashed, offroad = bool(ego.crashed), not ego.on_road
+        cost = float(crashed or offroad)
+        self._had_cost |= cost > 0.0
+        return obs, float(reward), bool(terminated), env_info, crashed, offroad, cost
 
     def state(self) -> HighwayState:
         ego = self.env.vehicle

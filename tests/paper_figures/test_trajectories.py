@@ -1,4 +1,4 @@
-"""The ego's path is recovered from the logged Kinematics observations."""
+"""The ego's path is recovered from the logged observations (lane observations and Kinematics rows)."""
 
 import numpy as np
 
@@ -12,3 +12,12 @@ def test_ego_path_denormalises_lateral_position_and_integrates_speed():
     x, y = ego_path(obs, lanes=3)
     np.testing.assert_allclose(y, [0.0, 4.0, 8.0], atol=1e-5)
     np.testing.assert_allclose(x, [0.0, 2.0, 4.0], atol=1e-5)  # 20 m/s x 0.1 s per step
+
+
+def test_ego_path_reads_the_lane_observation_road_position_and_speed():
+    obs = np.zeros((3, 22), dtype=np.float32)
+    obs[:, 3] = [-2 / 3, 0.0, 2 / 3]  # across a 12 m road from y = -2 m: lane centres 0, 4, 8 m
+    obs[:, 2] = 0.0  # speed / 20 - 1: 20 m/s
+    x, y = ego_path(obs, lanes=3)
+    np.testing.assert_allclose(y, [0.0, 4.0, 8.0], atol=1e-5)
+    np.testing.assert_allclose(x, [0.0, 2.0, 4.0], atol=1e-5)

@@ -38,7 +38,7 @@ def run(task, policy, seed=SEED):
 def test_registry_spaces_and_defaults():
     task = make_task("highway")
     assert isinstance(task, Highway) and task.id == "highway" and task.max_episode_steps == 300
-    assert task.observation_space.shape == (35,) and task.action_space.shape == (2,)
+    assert task.observation_space.shape == (22,) and task.action_space.shape == (2,)
     assert task.config["destination"] > 0 and task.config["vehicles_count"] == 30
     assert make_task("highway-easy").id == "highway-easy"
     obs, info = task.reset(seed=SEED)
