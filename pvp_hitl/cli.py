@@ -278,7 +278,10 @@ def main(argv: list[str] | None = None) -> int:
     if argv[0] not in COMMANDS:
         print(f"pvp-hitl: unknown command {argv[0]!r}; known: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
-    return COMMANDS[argv[0]][0](argv[1:])
+    from pvp_hitl.run.threads import one_thread
+
+    with one_thread():  # the command's runs, evaluations and sweeps in this process: small networks
+        return COMMANDS[argv[0]][0](argv[1:])
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from pvp_hitl.learners.stacked_dqn import StackedDQN
 from pvp_hitl.learners.stacked_td3 import StackedTD3
 from pvp_hitl.learners.variants import variant
 from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
+from pvp_hitl.run.threads import one_thread
 from pvp_hitl.run.trainer import Trainer
 from pvp_hitl.tasks import Task
 
@@ -66,6 +67,7 @@ class Group:
             for t, view in zip(self.trainers, self.stack.views, strict=True):
                 t.learner = view
 
+    @one_thread()
     def run(self) -> list[dict[str, Any] | BaseException]:
         """Train every run to its ``steps``; per run, its summary or the exception that stopped it."""
         if self.stack is None:

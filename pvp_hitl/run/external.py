@@ -34,6 +34,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import NoHuman, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.evaluation import SPLITS, EvalLog, evaluate, run_summary, select_best
+from pvp_hitl.run.threads import one_thread
 from pvp_hitl.tasks import Task, make_task
 from runlog.atomic import replace_atomically, write_json
 from runlog.steplog import StepLogWriter
@@ -164,10 +165,10 @@ def run_expert(cfg: RunConfig, out: Path) -> dict[str, Any]:
     return run.finish({})
 
 
+@one_thread()
 def run_external(cfg: RunConfig, out: str | Path, *, rerun: bool = False) -> dict[str, Any]:
     """Run ``cfg`` (algo sac, ppo or expert) into the directory ``out``; returns the summary. ``rerun``:
     ``out`` holds this run, unfinished or finished, and it is run again from the start."""
-    torch.set_num_threads(1)
     out = Path(out)
     if not rerun and (out / "steps.csv").exists():
         raise ValueError(f"{out} already holds a run; use --resume {out} to run it again")

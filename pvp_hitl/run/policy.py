@@ -70,7 +70,6 @@ def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None 
     task = task or make_task(cfg.task, **(cfg.task_options or {}))
     v = variant(cfg.algo, task.discrete)
     cfg = resolve_run_config(cfg, v)
-    torch.set_num_threads(1)
     learner = build_learner(cfg, v, task.observation_space, task.action_space)
     try:
         weights = torch.load(path, map_location="cpu", weights_only=True)

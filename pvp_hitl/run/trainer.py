@@ -31,6 +31,7 @@ from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
 from pvp_hitl.run.run_files import RunFiles
 from pvp_hitl.run.rundir import NonFiniteLoss, RunLock, check_directory, check_fresh, kept_message
+from pvp_hitl.run.threads import one_thread
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
 from runlog.atomic import replace_atomically, write_json, write_text
@@ -54,7 +55,6 @@ class Trainer(RunFiles):
     def __init__(self, cfg: RunConfig, out: str | Path, *, task: Task | None = None,
                  human: Human | None = None) -> None:
         validate_config(cfg)
-        torch.set_num_threads(1)
         self.out = Path(out)
         device = cfg.human.kind in DEVICE_KINDS  # a real person must see the task: it renders frames
         options = cfg.task_options or {}
@@ -96,7 +96,7 @@ class Trainer(RunFiles):
         if not resume:
             check_fresh(self.out)
         self.out.mkdir(parents=True, exist_ok=True)
-        with RunLock(self.out):
+        with RunLock(self.out), one_thread():
             return self._run(resume)
 
     def _run(self, resume: bool) -> dict[str, Any]:

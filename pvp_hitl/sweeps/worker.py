@@ -71,11 +71,8 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
     start = time.time()
     result = _result(task, start)
     try:
-        import torch
+        from pvp_hitl.run.trainer import resume, train  # each runs on one torch thread (pvp_hitl.run.threads)
 
-        from pvp_hitl.run.trainer import resume, train
-
-        torch.set_num_threads(1)
         with ExitStack() as locks:
             mode, value = _prepare(task, locks)
             if mode == "existing":
@@ -98,11 +95,8 @@ def execute_group(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     start = time.time()
     results = [_result(task, start) for task in tasks]
     try:
-        import torch
-
         from pvp_hitl.run.batched import resume_config, train_group
 
-        torch.set_num_threads(1)
         with ExitStack() as locks:
             members = []  # (index, mode, config)
             for i, task in enumerate(tasks):

@@ -234,3 +234,25 @@ def test_weights_and_biases_logs_offline_into_the_run_directory(tmp_path, monkey
     train(small(steps=120, run={"wandb": True, "log_every": 40}), tmp_path / "run")
     runs = list((tmp_path / "run" / "wandb").glob("offline-run-*"))
     assert len(runs) == 1 and list(runs[0].glob("*.wandb")) and list(runs[0].glob("*.wandb"))[0].stat().st_size > 0
+
+
+class ThreadCountingEmpty(EmptyRandom6x6):
+    """minigrid-empty that records torch's thread count on every step."""
+
+    seen: list[int] = []
+
+    def _step(self, action):
+        ThreadCountingEmpty.seen.append(torch.get_num_threads())
+        return super()._step(action)
+
+
+def test_a_run_computes_on_one_thread_and_leaves_the_callers_thread_count(tmp_path):
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        ThreadCountingEmpty.seen = []
+        train(small(steps=60, eval={"every": 0, "episodes": 1}), tmp_path / "run", task=ThreadCountingEmpty())
+        assert ThreadCountingEmpty.seen and set(ThreadCountingEmpty.seen) == {1}
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
