@@ -58,9 +58,10 @@ class LearnerConfig:
         policy_delay, target_policy_noise, target_noise_clip: TD3's 2, 0.2, 0.5.
         exploration_noise: Gaussian action noise of the TD3 baseline = 0.1.
         exploration_schedule: the DQN baseline's ε-greedy schedule, filling the three fields below
-            when they are None: "standard" (the default: ε from 1.0 to 0.05 over the first 10 % of the
-            run, SB3's DQN defaults; the stronger of the two on minigrid-tworoom, bench/learning.py) or
-            "appendix" (appendix F's DQN (MiniGrid) table read literally: 0 to 0.05 over 30 %).
+            when they are None: "appendix" (the default: appendix F's DQN (MiniGrid) table read
+            literally, ε from 0 to 0.05 over the first 30 % of the run; the stronger of the two on
+            minigrid-tworoom, 3 seeds: bench/README.md) or "standard" (SB3's DQN defaults: 1.0 to 0.05
+            over the first 10 %).
         exploration_fraction, exploration_initial_eps, exploration_final_eps: the schedule's fraction
             of the run, initial and final ε (None = from ``exploration_schedule``).
         hidden: MLP hidden sizes (256, 256).
@@ -107,7 +108,7 @@ class LearnerConfig:
     target_policy_noise: float = 0.2
     target_noise_clip: float = 0.5
     exploration_noise: float = 0.1
-    exploration_schedule: str = "standard"
+    exploration_schedule: str = "appendix"
     exploration_fraction: float | None = None
     exploration_initial_eps: float | None = None
     exploration_final_eps: float | None = None

@@ -13,7 +13,7 @@ from pvp_hitl.config import EvalConfig, HumanConfig, LearnerConfig, RunConfig, R
 APPENDIX_F = {
     "gamma": 0.99, "tau": 0.005, "q_value_bound": 1.0, "pv_coefficient": 1.0, "policy_delay": 2,
     "target_policy_noise": 0.2, "target_noise_clip": 0.5, "exploration_noise": 0.1,
-    "exploration_schedule": "standard", "exploration_fraction": None, "exploration_initial_eps": None,
+    "exploration_schedule": "appendix", "exploration_fraction": None, "exploration_initial_eps": None,
     "exploration_final_eps": None, "hidden": [256, 256],
     "lr": None, "batch_size": None, "learning_starts": None, "gradient_steps": None,
     "stop_td_at_takeover_start": None, "bc_demo_steps": None, "bc_epochs": None,

@@ -63,5 +63,6 @@ def test_dqn_exploration_schedules(schedule, at_start, at_10pct, at_30pct):
     assert [learner.epsilon(s) for s in (0, 100, 300)] == pytest.approx([at_start, at_10pct, at_30pct])
 
 
-def test_dqn_baseline_explores_from_eps_one_by_default():
-    assert _dqn("dqn").epsilon(0) == 1.0
+def test_dqn_baseline_follows_the_appendix_schedule_by_default():
+    # the stronger of the two schedules on minigrid-tworoom over 3 seeds (bench/README.md)
+    assert _dqn("dqn").epsilon(0) == 0.0 and _dqn("dqn").epsilon(300) == pytest.approx(0.05)
