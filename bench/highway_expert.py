@@ -2,6 +2,7 @@
 
     python bench/highway_expert.py                       # the default highway task (issue 16)
     python bench/highway_expert.py --task highway-easy   # the earlier task
+    python bench/highway_expert.py --set vehicles_density=0.8   # a difficulty knob (task option, JSON value)
 
 Prints, for the expert: success rate (target >= 95 %), crash-free rate, the fraction of its steps with
 ``C(s, expert(s)) = 0`` (target >= 99.5 %), lane changes per episode, arrival step over the time limit
@@ -15,6 +16,7 @@ fail: a braking car (always full brake; target 0 successes) and the lane-keeping
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import sys
 import time
@@ -86,9 +88,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="highway", help="highway or highway-easy")
     parser.add_argument("--episodes", type=int, default=50, help="test episodes (at most 50)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a task option (JSON value), e.g. --set vehicles_density=0.8; repeatable")
     args = parser.parse_args(argv)
+    options = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--set wants KEY=VALUE, got {item!r}")
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            parser.error(f"--set {key}: {value!r} is not a JSON value")
     info = machine()
-    task = make_task(args.task)
+    task = make_task(args.task, **options)
     seeds = task.test_seeds[: args.episodes]
     wall = time.perf_counter()
     res = {"expert": drive(task, task.expert, seeds, timed=True)}
@@ -122,7 +135,9 @@ def main(argv: list[str] | None = None) -> int:
         targets.append(("braking car 0 successes", res["brake"]["success"] == 0.0))
     missed = [name for name, ok in targets if not ok]
     print("targets:", "all met" if not missed else "MISSED " + ", ".join(missed))
-    write_json(f"highway_expert-{args.task}", {"task": args.task, "results": res, "missed": missed}, info)
+    suffix = "".join(f"-{k}={v}" for k, v in sorted(options.items()))
+    write_json(f"highway_expert-{args.task}{suffix}", {"task": args.task, "options": options, "results": res,
+                                                       "missed": missed}, info)
     return 1 if missed else 0
 
 

@@ -54,7 +54,9 @@ class _Run:
         self.log = StepLogWriter(out / "steps.csv", self.action_dim)
         self.eval_log = EvalLog(out / "eval.csv")
         self.eval_task = make_task(cfg.task, **(cfg.task_options or {}))
-        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "successes": 0, "episodes_done": 0}
+        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "crash_events": 0, "successes": 0,
+                         "episodes_done": 0}
+        self._in_cost = False  # the previous step of this episode had cost (crash events are onsets)
         self.evals: list[dict[str, Any]] = []
         self.start = time.perf_counter()
 
@@ -64,6 +66,8 @@ class _Run:
         c["step"] += 1
         c["human_steps"] += rec["intervene"]
         c["cost"] += rec["cost"]
+        c["crash_events"] += rec["cost"] > 0 and not self._in_cost
+        self._in_cost = rec["cost"] > 0 and not (terminated or truncated)
         if terminated or truncated:
             c["episode"] += 1
             c["episodes_done"] += 1

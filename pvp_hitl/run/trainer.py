@@ -155,7 +155,7 @@ class Trainer(RunFiles):
         c["human_steps"] += rec["intervene"]
         c["cost"] += rec["cost"]
         c["crash_events"] += rec["cost"] > 0 and not self._in_cost
-        self._in_cost = rec["cost"] > 0
+        self._in_cost = rec["cost"] > 0 and not (terminated or truncated)  # a new episode starts fresh
         self._obs, self._rec, self._at_boundary = next_obs, rec, terminated or truncated
         return True
 

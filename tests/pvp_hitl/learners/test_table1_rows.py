@@ -86,3 +86,16 @@ def test_ppo_through_sb3_writes_an_ordinary_run_and_reruns_on_resume(tmp_path):
 def test_sb3_sac_on_a_discrete_task_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="needs a continuous action space"):
         train(_cfg("sac"), tmp_path / "run")
+
+
+def test_sb3_runs_count_training_crash_events_as_onsets_of_cost(tmp_path):
+    cfg = RunConfig.from_dict({"task": "highway", "algo": "sac", "steps": 150, "seed": 0,
+                               "task_options": {"vehicles_count": 10},
+                               "eval": {"every": 0, "episodes": 1}, "run": {"progress": False}})
+    out = tmp_path / "run"
+    summary = train(cfg, out)
+    steps = pd.read_csv(out / "steps.csv")
+    hit = steps["cost"] > 0
+    onsets = hit & ~(hit.shift(1, fill_value=False) & (steps["episode"] == steps["episode"].shift(1)))
+    assert summary["crash_events"] == int(onsets.sum()) > 0  # random actions before learning_starts crash
+    assert summary["total_safety_cost"] == float(steps["cost"].sum())
