@@ -36,6 +36,23 @@ def timed(fn: Callable[[], int]) -> tuple[float, float, int]:
     return time.perf_counter() - w, time.process_time() - c, n
 
 
+def time_evaluations(trainer) -> list[float]:
+    """Wrap ``trainer._evaluate`` so that its wall and CPU seconds add up in the returned ``[wall, cpu]``
+    (an evaluation is not part of the training loop a bench times)."""
+    spent = [0.0, 0.0]
+    evaluate = trainer._evaluate
+
+    def timed_evaluate(writer):
+        w, c = time.perf_counter(), time.process_time()
+        row = evaluate(writer)
+        spent[0] += time.perf_counter() - w
+        spent[1] += time.process_time() - c
+        return row
+
+    trainer._evaluate = timed_evaluate
+    return spent
+
+
 def interleave(contenders: dict[str, Callable[[], int]], rounds: int, log: bool = True) -> dict[str, list[dict]]:
     """Run each contender once per round, rotating the order; per round and contender: rates."""
     names = list(contenders)

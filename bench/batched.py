@@ -41,6 +41,7 @@ from _common import (  # noqa: E402
     setup_torch,
     summarize,
     synthetic_transitions,
+    time_evaluations,
     write_json,
 )
 from end_to_end import SETUPS  # noqa: E402
@@ -125,18 +126,7 @@ def group_e2e(name: str, k: int, steps: int):
                                  "run": {"progress": False, "checkpoint_every": 10 * total}}) for seed in range(k)]
     root = Path(tempfile.mkdtemp(prefix="bench-batched-"))
     group = Group(cfgs, [root / f"run{i}" for i in range(k)])
-    spent = [0.0, 0.0]
-    for t in group.trainers:  # the final evaluation is not part of the training loop
-        evaluate = t._evaluate
-
-        def timed_evaluate(writer, evaluate=evaluate):
-            w, c = time.perf_counter(), time.process_time()
-            row = evaluate(writer)
-            spent[0] += time.perf_counter() - w
-            spent[1] += time.process_time() - c
-            return row
-
-        t._evaluate = timed_evaluate
+    evals = [time_evaluations(t) for t in group.trainers]  # the final evaluation is not part of the loop
 
     def run():
         w, c = time.perf_counter(), time.process_time()
@@ -144,8 +134,9 @@ def group_e2e(name: str, k: int, steps: int):
         bad = [r for r in results if not isinstance(r, dict)]
         if bad:
             raise bad[0]
-        return sum(r["total_steps"] for r in results), time.perf_counter() - w - spent[0], \
-            time.process_time() - c - spent[1]
+        eval_wall, eval_cpu = sum(e[0] for e in evals), sum(e[1] for e in evals)
+        return sum(r["total_steps"] for r in results), time.perf_counter() - w - eval_wall, \
+            time.process_time() - c - eval_cpu
 
     return run
 

@@ -31,7 +31,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from _common import machine, setup_torch, write_json  # noqa: E402
+from _common import machine, setup_torch, time_evaluations, write_json  # noqa: E402
 from update_throughput import sb3_dqn_kwargs, sb3_td3_kwargs  # noqa: E402
 
 from pvp_hitl.config import RunConfig  # noqa: E402
@@ -66,16 +66,7 @@ def ours(name: str, steps: int, seed: int):
                                "run": {"progress": False, "checkpoint_every": 10 * total}})
     out = Path(tempfile.mkdtemp(prefix="bench-e2e-")) / "run"
     trainer = Trainer(cfg, out)
-    evaluate, spent = trainer._evaluate, [0.0, 0.0]
-
-    def timed_evaluate(writer):  # the final evaluation is not part of the training loop
-        w, c = time.perf_counter(), time.process_time()
-        row = evaluate(writer)
-        spent[0] += time.perf_counter() - w
-        spent[1] += time.process_time() - c
-        return row
-
-    trainer._evaluate = timed_evaluate
+    spent = time_evaluations(trainer)  # the final evaluation is not part of the training loop
     parts: dict[str, float] = {}
     _timed(trainer.task, "_apply", parts, "simulator_s")  # the raw task step inside the shared-control step
     _timed(trainer.env, "step", parts, "env_step_s")  # shared control + human + simulator

@@ -83,6 +83,18 @@ class StackedAdam:
     def zero_grad(self) -> None:
         self.grad.zero_()
 
+    def minimize(self, loss: torch.Tensor, runs: Sequence[int], max_grad_norm: float | None, *,
+                 only_self: bool = False) -> None:
+        """One gradient step of the runs ``runs`` on their losses ``loss`` (K,): backward of their sum (into
+        this stack's blocks alone if ``only_self``), each run's gradient clipped to ``max_grad_norm`` (None: no
+        clipping), then :meth:`step`."""
+        self.zero_grad()
+        total = loss.sum() if len(runs) == self.stack.k else loss[list(runs)].sum()
+        total.backward(inputs=self.stack.blocks if only_self else None)
+        if max_grad_norm is not None:
+            self.clip(runs, max_grad_norm)
+        self.step(runs)
+
     @torch.no_grad()
     def clip(self, runs: Sequence[int], max_norm: float) -> None:
         """Clip each run's gradient to global norm ``max_norm`` (as ``LearnerBase._gradient_step``)."""

@@ -118,11 +118,7 @@ class StackedDQN:
                 terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, s(lambda b: b.intervene), cfg.q_value_bound,
                                             q_all.shape[1], differ, keep=1)
                 loss = loss + cfg.pv_coefficient * terms[v.proxy]
-        self.opt.zero_grad()
-        (loss.sum() if len(runs) == self.k else loss[runs].sum()).backward()
-        if cfg.max_grad_norm is not None:
-            self.opt.clip(runs, cfg.max_grad_norm)
-        self.opt.step(runs)
+        self.opt.minimize(loss, runs, cfg.max_grad_norm)
         out: list[dict[str, torch.Tensor] | None] = [None] * self.k
         for k in runs:
             x = self.learners[k]

@@ -186,11 +186,7 @@ class StackedTD3:
             terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, intervene.unsqueeze(1), cfg.q_value_bound,
                                         n_batch, differ.unsqueeze(1), keep=1)
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
-        self.critic_opt.zero_grad()
-        (loss.sum() if len(runs) == self.k else loss[runs].sum()).backward()
-        if cfg.max_grad_norm is not None:
-            self.critic_opt.clip(runs, cfg.max_grad_norm)
-        self.critic_opt.step(runs)
+        self.critic_opt.minimize(loss, runs, cfg.max_grad_norm)
         for k in runs:
             self.learners[k].n_updates += 1
             self.learners[k]._flag_nonfinite(loss[k].detach())
@@ -199,10 +195,7 @@ class StackedTD3:
         if actors:
             action = self._actor(self._w(self.actor), obs)
             actor_loss = -self._q1(self._w(self.critic), obs, action).float().mean(dim=-1)
-            self.actor_opt.zero_grad()
-            (actor_loss.sum() if len(actors) == self.k else actor_loss[actors].sum()).backward(
-                inputs=self.actor.blocks)
-            self.actor_opt.step(actors)
+            self.actor_opt.minimize(actor_loss, actors, None, only_self=True)
             polyak_runs(self.critic, self.critic_target, cfg.tau, actors)
             polyak_runs(self.actor, self.actor_target, cfg.tau, actors)
         out: list[dict[str, torch.Tensor] | None] = [None] * self.k
