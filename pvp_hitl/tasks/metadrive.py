@@ -17,10 +17,20 @@ config (nested dicts merged key by key), e.g. ``traffic_density=0.1`` or ``crash
 
 Action: ``[steering, throttle]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`THROTTLE`; MetaDrive's own
 order, as highway's). Observation: MetaDrive's 259-dim state vector (ego state, navigation, 240 lidar
-points; in [0, 1]). Internally the lidar also reports the 4 nearest vehicles (``num_others = 4``), which
-the PPO expert reads; the task observation leaves them out (the 259 floats are exactly MetaDrive's default
-observation). ``info``: ``cost`` (MetaDrive's ``info["cost"]``: 1 on a step with a crash into a vehicle
-or an object, or out of the road), ``success`` (``arrive_dest``), ``route_completion`` (MetaDrive's),
+points; in [0, 1]) without the two entries that repeat the previous action (:data:`LAST_ACTION`, MetaDrive's
+"normalized actions at last steps"): 257 floats. ``last_action=True`` keeps them (259 floats, exactly
+MetaDrive's default observation, as the paper's novice saw it). Why they are left out by default: a novice
+that sees its previous action learns to repeat it (the "copycat" shortcut of imitation, de Haan et al. 2019),
+and the teacher's actions are smooth enough for that to fit nearly every step; at the start of an episode the
+previous action is 0, so the copy is "stand still", a fixed point no teacher step ever follows (the teacher
+takes over at t = 0). Measured (issue 17, PVP 40K, idm-guard teacher, seed 0, ``bench/README.md``): with the
+entries the trained novice proposes throttle -0.02 on the first step of every test scene against the
+teacher's +1.00 and never moves (route completion 0.014). The current steering (entry 4, the wheel's angle,
+which follows the action at a bounded rate) stays. Internally the lidar also reports the 4 nearest vehicles
+(``num_others = 4``), which the PPO expert reads; the task observation leaves them out.
+
+``info``: ``cost`` (MetaDrive's ``info["cost"]``: 1 on a step with a crash into a vehicle or an object, or
+out of the road), ``success`` (``arrive_dest``), ``route_completion`` (MetaDrive's),
 ``crash``, ``crash_vehicle``, ``crash_object``, ``out_of_road``, ``velocity``.
 
 Expert (the teacher) and oracle: ``teacher="idm-guard"`` (the default) is MetaDrive's own rule-based
@@ -49,6 +59,7 @@ offline mode.
 
 from __future__ import annotations
 
+import dataclasses
 import weakref
 from typing import Any
 
@@ -78,7 +89,9 @@ from pvp_hitl.tasks.metadrive_sim import (
     offline_requested,
 )
 
-OBS_DIM, EXPERT_OBS_DIM = 259, 275
+OBS_DIM, EXPERT_OBS_DIM = 259, 275  # MetaDrive's default observation; the PPO expert's input
+LAST_ACTION = (5, 6)  # the entries of MetaDrive's observation that hold the previous [steering, throttle], in [0, 1]
+_KEEP = np.setdiff1d(np.arange(OBS_DIM), LAST_ACTION)
 DEFAULT_CONFIG: dict[str, Any] = {
     "start_seed": 100,
     "num_scenarios": 1000,  # seeds 100..1099: the training scenes 100-149 and the test scenes 1000-1049
@@ -102,7 +115,7 @@ def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
 
 
 class MetaDrive(Task):
-    """SafeMetaDriveEnv, continuous ``[steering, throttle]``, 259-dim state (see the module doc)."""
+    """SafeMetaDriveEnv, continuous ``[steering, throttle]``, 257-dim state (259 with ``last_action``; module doc)."""
 
     id = "metadrive"
     discrete = False
@@ -111,7 +124,8 @@ class MetaDrive(Task):
     val_seeds = range(1050, 1100)
 
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
-                 std_floor: Any = DEFAULT_STD_FLOOR, teacher: str = "idm-guard", **config_overrides: Any) -> None:
+                 std_floor: Any = DEFAULT_STD_FLOOR, teacher: str = "idm-guard", last_action: bool = False,
+                 **config_overrides: Any) -> None:
         global _local_owner
         self._finalizer = weakref.finalize(self, lambda: None)
         super().__init__(render_mode)
@@ -125,7 +139,11 @@ class MetaDrive(Task):
         if self.config["vehicle_config"]["lidar"].get("num_others") != NUM_OTHERS:
             raise ValueError("metadrive: the expert needs vehicle_config.lidar.num_others = 4")
         self.max_episode_steps = int(self.config["horizon"])
-        self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(OBS_DIM,), dtype=np.float32)
+        if not isinstance(last_action, bool):
+            raise ValueError(f"metadrive: last_action must be True or False, got {last_action!r}")
+        self.last_action = last_action
+        dim = OBS_DIM if last_action else len(_KEEP)
+        self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(dim,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         if teacher not in TEACHERS:
             raise ValueError(f"metadrive: teacher must be one of {TEACHERS}, got {teacher!r}")
@@ -148,7 +166,8 @@ class MetaDrive(Task):
 
     def _reset(self, seed: int | None) -> tuple[np.ndarray, dict]:
         self._state = None
-        return self._sim.reset(self.scene(seed, self._rng))
+        obs, info = self._sim.reset(self.scene(seed, self._rng))
+        return self._novice_obs(obs), info
 
     @classmethod
     def scene(cls, seed: int | None, rng: np.random.Generator | None = None) -> int:
@@ -163,11 +182,17 @@ class MetaDrive(Task):
 
     def _step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         self._state = None
-        return self._sim.step(np.asarray(action, dtype=np.float32))
+        obs, *rest = self._sim.step(np.asarray(action, dtype=np.float32))
+        return (self._novice_obs(obs), *rest)
+
+    def _novice_obs(self, obs: np.ndarray) -> np.ndarray:
+        """The task observation: MetaDrive's, without the previous action unless ``last_action``."""
+        return obs if self.last_action else obs[_KEEP]
 
     def state(self) -> MetaDriveState:
         if self._state is None:
-            self._state = self._sim.state()
+            state = self._sim.state()
+            self._state = state if self.last_action else dataclasses.replace(state, obs=state.obs[_KEEP])
         return self._state
 
     def render(self) -> np.ndarray | None:
@@ -184,4 +209,5 @@ def _shutdown(sim: Any) -> None:
         _local_owner = None
 
 
-__all__ = ["OFFLINE_ENV", "STEER", "THROTTLE", "MetaDrive", "MetaDriveState", "assets_present", "enable_offline"]
+__all__ = ["LAST_ACTION", "OFFLINE_ENV", "STEER", "THROTTLE", "MetaDrive", "MetaDriveState", "assets_present",
+           "enable_offline"]

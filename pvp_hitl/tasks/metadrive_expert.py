@@ -8,7 +8,7 @@ Expert (:class:`MetaDriveExpert`): the PPO policy MetaDrive ships in
 activations whose 4 outputs are the mean and the log standard deviation of a diagonal Gaussian over
 ``[steering, throttle]``. Our own loader reads the three policy layers of the ``.npz``; the forward pass
 is the one of MetaDrive's ``numpy_expert.py``. The network reads the expert observation
-``MetaDriveState.expert_obs`` (the 259-dim task observation plus the 4 nearest vehicles, 16 floats, with
+``MetaDriveState.expert_obs`` (MetaDrive's 259-dim default observation plus the 4 nearest vehicles, 16 floats, with
 the two navigation entries MetaDrive's own loader flips for its change of coordinates). The expert's
 action is the deterministic mean, clipped to [-1, 1]^2 as MetaDrive clips every action.
 
@@ -81,7 +81,7 @@ class MetaDriveState:
     half width); ``prior_action``: what MetaDrive's ``IDMPolicy`` driving the ego would do (the teacher's prior).
     """
 
-    obs: np.ndarray  # (259,) the task observation
+    obs: np.ndarray  # (257,) the task observation (259 with the task's last_action)
     expert_obs: np.ndarray  # (275,) the PPO expert's input
     position: np.ndarray  # (2,)
     heading: float

@@ -14,7 +14,14 @@ computed by the simulator) with a guard: if holding the IDM action for :data:`GU
 contact, the teacher keeps IDM's steering and picks, among the throttles :data:`GUARD_THROTTLES`, the one
 whose first contact comes latest (no contact at all is best; ties go to the earlier, gentler entry). IDM
 alone does not yield to vehicles cutting into its lane or crossing at intersections; the guard brakes for
-them. ``bench/metadrive_teacher.py`` measures both (and the PPO expert) on the 50 test scenes.
+them. *Pinned* -- nearly stopped (below :data:`PINNED_SPEED`), IDM wanting to drive on and even full
+throttle on IDM's steering blocked -- the guard alone would wait in front of a broken-down car until the
+time limit (the teacher's one failure on the test scenes before, and ~1,000 standing steps that flooded a
+PVP run's buffers late in training: ``bench/README.md``); the teacher then steers around: the smallest
+offset from IDM's steering in :data:`ESCAPE_STEERS` (left first) that, at :data:`ESCAPE_THROTTLE`, neither
+touches an object nor leaves the road over the look-ahead. It creeps round in short stop-and-go steps
+(IDM steers back towards its lane and the guard brakes again). ``bench/metadrive_expert.py`` measures the
+teacher (and IDM alone, and the PPO expert) on the 50 test scenes.
 """
 
 from __future__ import annotations
@@ -32,6 +39,9 @@ DT = 0.1  # look-ahead step [s] (one env step)
 GUARD_HORIZON_S = 1.5  # the teacher's look-ahead [s]
 GUARD_MARGIN = 0.2  # added to the ego's half length / width for the teacher's contact test [m]
 GUARD_THROTTLES = (0.0, -0.3, -0.6, -1.0, 1.0)  # the guard's alternatives to IDM's throttle, in order of preference
+PINNED_SPEED = 1.0  # below this speed [m/s] a blocked teacher steers around instead of standing still
+ESCAPE_STEERS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)  # offsets from IDM's steering tried when pinned, each on both sides
+ESCAPE_THROTTLE = 0.5  # the throttle of an escape
 # The oracle's ellipse around the teacher's action: the authors' simulated-human steering std and the shipped
 # PPO expert's typical throttle std (its median over its own test-scene steps; see metadrive_expert).
 TEACHER_STD = (0.1365, 0.23)
@@ -102,11 +112,11 @@ class GuardedTeacher:
     """
 
     def __init__(self, horizon_s: float = GUARD_HORIZON_S, throttles: tuple[float, ...] = GUARD_THROTTLES,
-                 guard: bool = True, std: tuple[float, float] = TEACHER_STD) -> None:
+                 guard: bool = True, std: tuple[float, float] = TEACHER_STD, escape: bool = True) -> None:
         self.std = np.asarray(std, dtype=np.float64)
         self.std.flags.writeable = False
         self.steps = max(1, round(horizon_s / DT))
-        self.throttles, self.guard = tuple(float(t) for t in throttles), bool(guard)
+        self.throttles, self.guard, self.escape = tuple(float(t) for t in throttles), bool(guard), bool(escape)
         self._last: tuple[Any, np.ndarray, bool] | None = None
 
     def plan(self, state: Any) -> tuple[np.ndarray, bool]:
@@ -116,19 +126,38 @@ class GuardedTeacher:
         prior = np.clip(np.asarray(state.prior_action, dtype=np.float64), -1.0, 1.0)
         action, guarded = prior, False
         if self.guard and first_contact(state, prior, self.steps) < self.steps:
-            best = -1
-            for thr in (prior[THROTTLE], *self.throttles):
-                cand = np.array([prior[STEER], thr])
-                k = first_contact(state, cand, self.steps)
-                if k > best:
-                    best, action = k, cand
-                if k >= self.steps:
-                    break
-            guarded = action[THROTTLE] != prior[THROTTLE]
+            escape = self._escape(state, prior) if self.escape and state.speed < PINNED_SPEED else None
+            if escape is not None:
+                action = escape
+            else:
+                best = -1
+                for thr in (prior[THROTTLE], *self.throttles):
+                    cand = np.array([prior[STEER], thr])
+                    k = first_contact(state, cand, self.steps)
+                    if k > best:
+                        best, action = k, cand
+                    if k >= self.steps:
+                        break
+            guarded = bool(np.any(action != prior))
         out = action.astype(np.float32)
         out.flags.writeable = False
         self._last = (state, out, guarded)
         return out, guarded
+
+    def _escape(self, state: Any, prior: np.ndarray) -> np.ndarray | None:
+        """Pinned (nearly stopped, IDM's way blocked): the forward action closest to IDM's steering whose
+        look-ahead neither touches an object nor leaves the road; None if there is none (then it waits)."""
+        if prior[THROTTLE] <= 0.0:  # IDM itself wants to wait (a red light, a queue): not pinned
+            return None
+        if first_contact(state, (prior[STEER], 1.0), self.steps) >= self.steps:
+            return None  # going straight on is free: the ordinary guard handles it
+        for offset in ESCAPE_STEERS:
+            for sign in (1.0, -1.0):
+                cand = np.array([min(max(prior[STEER] + sign * offset, -1.0), 1.0), ESCAPE_THROTTLE])
+                poses = rollout(state, cand, self.steps)
+                if not (contacts(state, poses, GUARD_MARGIN).any() or off_road(state, poses).any()):
+                    return cand
+        return None
 
     def __call__(self, state: Any) -> np.ndarray:
         return self.plan(state)[0]

@@ -73,7 +73,7 @@ def test_spaces_seeds_and_info(task):
     assert task.id == "metadrive" and task.discrete is False and task.max_episode_steps == 1500
     assert task.action_space is task.action_space and task.observation_space is task.observation_space
     assert task.action_space == gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-    assert task.observation_space.shape == (259,) and task.observation_space.dtype == np.float32
+    assert task.observation_space.shape == (257,) and task.observation_space.dtype == np.float32
     assert len(task.train_seeds) == len(task.test_seeds) == 50 and task.train_seeds[0] == 100
     assert not set(task.train_seeds) & set(task.test_seeds)
     obs, info = task.reset(seed=task.test_seeds[1])
@@ -91,6 +91,25 @@ def test_spaces_seeds_and_info(task):
     if not assets_present():
         with pytest.raises(ValueError, match="assets"):
             MetaDrive(render_mode="rgb_array")
+
+
+def test_the_novice_does_not_see_its_previous_action_unless_asked(task):
+    from pvp_hitl.tasks.metadrive import LAST_ACTION
+
+    full = make_task("metadrive", last_action=True)  # a second simulator: runs in a child process
+    try:
+        assert full.observation_space.shape == (259,)
+        action = np.array([0.3, 0.7], dtype=np.float32)
+        for t in (task, full):
+            t.reset(seed=task.test_seeds[0])
+        obs, full_obs = task.step(action)[0], full.step(action)[0]
+        np.testing.assert_allclose(full_obs[list(LAST_ACTION)], (action + 1) / 2, atol=1e-6)  # what is left out
+        np.testing.assert_array_equal(obs, np.delete(full_obs, LAST_ACTION))
+        np.testing.assert_array_equal(task.state().obs, obs)
+    finally:
+        full.close()
+    with pytest.raises(ValueError, match="last_action must be True or False, got 'yes'"):
+        make_task("metadrive", last_action="yes")
 
 
 def test_expert_drives_mostly_without_violations(task):
@@ -317,6 +336,25 @@ def test_the_guard_brakes_for_a_stopped_car_ahead_and_keeps_idm_otherwise():
         assert not guarded
     unguarded = GuardedTeacher(guard=False)
     np.testing.assert_allclose(unguarded(snapshot([stopped])), [0.0, 0.5], atol=1e-6)
+
+
+def test_a_pinned_teacher_steers_around_the_stopped_car_instead_of_waiting_forever():
+    from pvp_hitl.tasks.metadrive_planner import ESCAPE_THROTTLE, GUARD_MARGIN, GuardedTeacher, contacts, rollout
+
+    teacher = GuardedTeacher()
+    close = [7.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]  # a broken-down car 2.4 m ahead of the stopped ego's nose
+    pinned = snapshot([close], prior=(0.0, 1.0), speed=0.0)
+    action, guarded = teacher.plan(pinned)
+    assert guarded and action[1] == ESCAPE_THROTTLE and abs(action[0]) > 0.0
+    assert not contacts(pinned, rollout(pinned, action, teacher.steps), GUARD_MARGIN).any()
+    waits, _ = GuardedTeacher(escape=False).plan(pinned)  # the guard alone stands still in front of it
+    assert waits[1] <= 0.0
+    queue = snapshot([close], prior=(0.0, -0.2), speed=0.0)  # IDM itself waits (a queue): no escape
+    assert teacher.plan(queue)[0][1] <= 0.0
+    moving = snapshot([[12.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]], prior=(0.0, 0.5), speed=8.0)
+    np.testing.assert_allclose(teacher.plan(moving)[0], [0.0, -0.6], atol=1e-6)  # at speed it brakes, as before
+    barrier = [4.2, 0.0, 0.0, 0.0, 0.0, 0.5, 10.0]  # across the whole road 1.4 m ahead: no way round, it waits
+    assert teacher.plan(snapshot([barrier], prior=(0.0, 1.0), speed=0.0))[0][1] <= 0.0
 
 
 def test_the_oracle_flags_driving_on_into_the_stopped_car_but_never_the_teacher():
