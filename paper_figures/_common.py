@@ -259,6 +259,43 @@ BENCH_METADRIVE = {
 }
 
 
+#: the committed runs of ``bench/learning.py`` at the learning benchmark's budgets (10K MiniGrid, 30K and 300K
+#: highway; 3 seeds except TD3 at 300K): task -> curve label -> (run directories under bench/results/learning, how)
+BENCH_LEARNING = {
+    "minigrid-tworoom": {
+        "pvp bench 10K": ([f"minigrid-tworoom-pvp-s{s}" for s in range(3)], "python bench/learning.py minigrid"),
+        "dqn bench 10K": ([f"minigrid-tworoom-dqn-appendix-s{s}" for s in range(3)],
+                          "python bench/learning.py minigrid (DQN, appendix schedule)"),
+    },
+    "highway": {
+        "pvp bench 30K": ([f"highway-pvp-30k-s{s}" for s in range(3)], "python bench/learning.py highway"),
+        "td3 bench 30K": ([f"highway-td3-30k-s{s}" for s in range(3)], "python bench/learning.py highway"),
+        "td3 bench 300K": (["highway-td3-300k-s0"], "python bench/learning.py highway-td3-300k"),
+    },
+}
+
+
+def bench_learning_curves() -> pd.DataFrame:
+    """Test success per evaluation of the committed learning-benchmark runs (their ``eval.csv``), one row per
+    (task, label, run, step); ``human_rate`` from ``summary.json`` (the whole run's)."""
+    from analysis.runs import test_rows
+
+    rows = []
+    for task, groups in BENCH_LEARNING.items():
+        for label, (names, _) in groups.items():
+            for name in names:
+                d = BENCH_DIR / "learning" / name
+                if not (d / "eval.csv").exists():
+                    continue
+                rate = json.loads((d / "summary.json").read_text()).get("intervention_rate", np.nan) \
+                    if (d / "summary.json").exists() else np.nan
+                for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows():
+                    rows.append({"task": task, "algo": label, "seed": name, "step": int(r["step"]),
+                                 "value": float(r["success_rate"]),
+                                 "human_rate": rate if label.startswith("pvp") else np.nan})
+    return pd.DataFrame(rows, columns=["task", "algo", "seed", "step", "value", "human_rate"])
+
+
 def bench_metadrive_rows() -> pd.DataFrame:
     """The Table-1 columns of the committed MetaDrive bench runs, from their ``summary.json`` (they keep no
     step log); ``source`` says where each came from."""

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import FuncFormatter
 
 from analysis.runs import load_run, test_rows
 from paper_figures import _common as c
@@ -22,7 +23,11 @@ from paper_figures.paper_numbers import MAIN_RESULT_CLAIMS, MAIN_RESULT_LABEL
 
 TASKS = {"minigrid-tworoom": "dqn", "minigrid-fourroom": "dqn", "highway": "td3", "metadrive": "td3"}
 COLORS = {"pvp": "tab:red", "td3": "tab:blue", "dqn": "tab:blue", "pvp bench 40K (idm-guard)": "tab:purple",
-          "pvp bench 40K (ppo teacher)": "tab:green"}
+          "pvp bench 40K (ppo teacher)": "tab:green", "pvp bench 10K": "darkred", "dqn bench 10K": "navy",
+          "pvp bench 30K": "darkred", "td3 bench 30K": "navy", "td3 bench 300K": "tab:cyan"}
+# (task, PVP's bench label, the RL bench label) compared at the learning benchmark's budgets
+BENCH_PAIRS = [("minigrid-tworoom", "pvp bench 10K", "dqn bench 10K"), ("highway", "pvp bench 30K", "td3 bench 30K"),
+               ("highway", "pvp bench 30K", "td3 bench 300K")]
 
 
 def _bench_curves() -> pd.DataFrame:
@@ -62,6 +67,7 @@ def _plot(band: pd.DataFrame, out: Path, level: str) -> list[Path]:
         top.set(title=f"{task} ({c.budget_text(task, level)})", ylabel="test success", ylim=(-0.02, 1.02))
         top.legend(fontsize=7)
         bottom.set(xlabel="total environment steps", ylabel="human data / total", ylim=(-0.02, 1.02))
+        bottom.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}K" if x >= 1000 else f"{x:g}"))
     fig.suptitle(f"{MAIN_RESULT_LABEL}: PVP vs the RL counterpart, simulated human ({level} budget)")
     return c.save_figure(fig, out / "main_curves.png")
 
@@ -78,6 +84,29 @@ def _profile(final: pd.DataFrame, out: Path) -> list[Path]:
     return c.save_figure(fig, out / "main_curves_profile.png")
 
 
+def _bench_rows(learning: pd.DataFrame) -> list[dict]:
+    """The table's rows at the learning benchmark's budgets: final test success of the committed bench runs."""
+    rows = []
+    if learning.empty:
+        return rows
+    final = learning[learning.step == learning.groupby(["task", "algo", "seed"])["step"].transform("max")]
+    for task, ours, theirs in BENCH_PAIRS:
+        f = final[final.task == task]
+        pvp, base = f[f.algo == ours], f[f.algo == theirs]
+        if pvp.empty or base.empty:
+            continue
+        order = c.compare(pvp["value"], base["value"])
+        budget = f"bench: PVP {ours.split()[-1]} x {len(pvp)} seeds, RL {theirs.split()[-1]} x {len(base)}"
+        verdict = "reproduces" if order == "better" else "does not" if order in ("worse", "tied") or \
+            order.startswith(("lower", "equal")) else "reproduces (1 seed)"
+        rows.append({"task": task, "budget": budget, "PVP final test success": c.fmt_ci(*c.bootstrap_ci(pvp["value"])),
+                     "RL": theirs.split()[0], "RL final test success": c.fmt_ci(*c.bootstrap_ci(base["value"])),
+                     "PVP takeover rate": c.fmt_ci(*c.bootstrap_ci(pvp["human_rate"])), "PVP vs RL (95 % CIs)": order,
+                     "paper's claim": MAIN_RESULT_CLAIMS["minigrid" if task.startswith("minigrid") else "metadrive"],
+                     "verdict (PVP above RL)": verdict})
+    return rows
+
+
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
     """Run PVP and the RL counterpart on the four tasks; write the curves, their table and the plots."""
     level = c.tier(quick, full)
@@ -89,7 +118,8 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         failed += [f"{a} s{s} on {task}: {e}" for a, s, e, st in
                    zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
     curves = c.curves(dirs)
-    bench = _bench_curves()
+    learning = c.bench_learning_curves()
+    bench = pd.concat([_bench_curves(), learning], ignore_index=True)
     band = _band(pd.concat([curves, bench], ignore_index=True))
     paths = _plot(band, out, level)
     final = curves[curves.step == curves.groupby(["task", "algo", "seed"])["step"].transform("max")].copy()
@@ -108,12 +138,16 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
             "paper's claim": MAIN_RESULT_CLAIMS["metadrive" if task in ("metadrive", "highway") else "minigrid"],
             "verdict (PVP above RL)": "reproduces" if order == "better" else "not comparable (1 seed)"
             if "1 seed" in order else "does not at this budget"})
+    rows += _bench_rows(learning)
     for family in ("PVP", "RL (TD3/DQN)"):
         x = final[final.family == family]["value"]
         notes.append(f"IQM of the final test success over all tasks and seeds, {family}: "
                      f"{c.fmt_ci(*c.bootstrap_ci(x, statistic=c.iqm))} ({len(x)} runs; scipy bootstrap)")
     for name, how in c.BENCH_METADRIVE.items():
         notes.append(f"MetaDrive panel, 'pvp bench 40K': bench/results/{name}, made by `{how}`")
+    for task, groups in c.BENCH_LEARNING.items():
+        for label, (names, how) in groups.items():
+            notes.append(f"{task} panel, '{label}': bench/results/learning/{{{', '.join(names)}}}, made by `{how}`")
     notes += [f"run failed: {f}" for f in failed]
     band.to_csv(out / "main_curves_band.csv", index=False)
     notes.append(f"commit {c.commit()}; per-step curve values: main_curves_band.csv")
