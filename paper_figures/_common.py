@@ -256,7 +256,21 @@ BENCH_METADRIVE = {
                         "teacher, commit f88b2ce)",
     "metadrive-pvp-ppo-teacher-s0": "pvp-hitl train --task metadrive --algo pvp --steps 40000 --seed 0, PPO teacher "
                                     "(commit bfb13dd)",
+    "metadrive-pvp-v2-s0": "python bench/metadrive_pvp.py --seed 0 --eval-every 0 (idm-guard teacher with the pinned "
+                           "escape, the novice without its previous action; commit 442636e)",
+    "metadrive-pvp-v2-s1": "python bench/metadrive_pvp.py --seed 1 --eval-every 0 (idm-guard teacher with the pinned "
+                           "escape, the novice without its previous action; commit 442636e)",
 }
+
+
+def _teacher(name: str) -> str:
+    return "ppo" if "ppo" in name else "idm-guard v2" if "-v2-" in name else "idm-guard"
+
+
+def bench_metadrive_label(name: str) -> str:
+    """The curve label of a committed MetaDrive bench run: its teacher (v2: the pinned escape, and the novice
+    without its previous action)."""
+    return f"pvp bench 40K ({_teacher(name)}{' teacher' if 'ppo' in name else ''})"
 
 
 #: the committed runs of ``bench/learning.py`` at the learning benchmark's budgets (10K MiniGrid, 30K and 300K
@@ -311,5 +325,6 @@ def bench_metadrive_rows() -> pd.DataFrame:
                      "crash_events": s.get("crash_events", np.nan), "total_safety_cost": s["total_safety_cost"],
                      "test_episodic_return": final.get("episodic_return"),
                      "test_episodic_cost": final.get("episodic_cost"), "test_success_rate": final.get("success_rate"),
-                     "teacher": "ppo" if "ppo" in name else "idm-guard", "source": f"bench/results/{name}: {how}"})
+                     "teacher": _teacher(name),
+                     "source": f"bench/results/{name}: {how}"})
     return pd.DataFrame(rows)

@@ -23,8 +23,9 @@ from paper_figures.paper_numbers import MAIN_RESULT_CLAIMS, MAIN_RESULT_LABEL
 
 TASKS = {"minigrid-tworoom": "dqn", "minigrid-fourroom": "dqn", "highway": "td3", "metadrive": "td3"}
 COLORS = {"pvp": "tab:red", "td3": "tab:blue", "dqn": "tab:blue", "pvp bench 40K (idm-guard)": "tab:purple",
-          "pvp bench 40K (ppo teacher)": "tab:green", "pvp bench 10K": "darkred", "dqn bench 10K": "navy",
-          "pvp bench 30K": "darkred", "td3 bench 30K": "navy", "td3 bench 300K": "tab:cyan"}
+          "pvp bench 40K (ppo teacher)": "tab:green", "pvp bench 40K (idm-guard v2)": "tab:orange",
+          "pvp bench 10K": "darkred", "dqn bench 10K": "navy", "pvp bench 30K": "darkred", "td3 bench 30K": "navy",
+          "td3 bench 300K": "tab:cyan"}
 # (task, PVP's bench label, the RL bench label) compared at the learning benchmark's budgets
 BENCH_PAIRS = [("minigrid-tworoom", "pvp bench 10K", "dqn bench 10K"), ("highway", "pvp bench 30K", "td3 bench 30K"),
                ("highway", "pvp bench 30K", "td3 bench 300K")]
@@ -37,7 +38,7 @@ def _bench_curves() -> pd.DataFrame:
         if not (d / "eval.csv").exists():
             continue
         for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows():
-            label = "pvp bench 40K (ppo teacher)" if "ppo" in name else "pvp bench 40K (idm-guard)"
+            label = c.bench_metadrive_label(name)
             rows.append({"task": "metadrive", "algo": label, "seed": name, "step": int(r["step"]),
                          "value": float(r["success_rate"]), "human_rate": np.nan})
     return pd.DataFrame(rows)
