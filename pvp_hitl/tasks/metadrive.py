@@ -26,7 +26,7 @@ previous action is 0, so the copy is "stand still", a fixed point no teacher ste
 takes over at t = 0). Measured (issue 17, PVP 40K, idm-guard teacher, seed 0, ``bench/README.md``): with the
 entries the trained novice proposes throttle -0.02 on the first step of every test scene against the
 teacher's +1.00 and never moves (route completion 0.014); without them (and with the teacher's escape when
-pinned) two seeds reach 0.02 and 0.56. The current steering (entry 4, the wheel's angle,
+pinned) three seeds reach 0.02, 0.56 and 0.24. The current steering (entry 4, the wheel's angle,
 which follows the action at a bounded rate) stays. Internally the lidar also reports the 4 nearest vehicles
 (``num_others = 4``), which the PPO expert reads; the task observation leaves them out.
 
