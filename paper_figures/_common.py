@@ -261,7 +261,7 @@ BENCH_METADRIVE = {
     "metadrive-pvp-v2-s1": "python bench/metadrive_pvp.py --seed 1 --eval-every 0 (idm-guard teacher with the pinned "
                            "escape, the novice without its previous action; commit 442636e)",
     "metadrive-pvp-v2-s2": "python bench/metadrive_pvp.py --seed 2 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 0f6bfbe, same task code)",
+                           "escape, the novice without its previous action; commit 879ec7f, the task code of 442636e)",
 }
 
 
