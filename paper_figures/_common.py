@@ -31,7 +31,6 @@ from analysis.runs import load_run, test_rows
 
 RUNS_DIR = Path(__file__).resolve().parent / "runs"
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
-BENCH_DIR = Path(__file__).resolve().parents[1] / "bench" / "results"
 TIERS = ("quick", "standard", "full")
 MINIGRID = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
 #: algos whose paper defaults wait ``learning_starts`` = 10K random steps (TD3 column of appendix F)
@@ -246,87 +245,3 @@ def compare(ours: Sequence[float], theirs: Sequence[float], higher_is_better: bo
     if a[2] < b[1]:
         return "worse" if higher_is_better else "better"
     return "tied"
-
-
-#: committed MetaDrive PVP runs of ``bench/metadrive_pvp.py`` (40K steps; run dir -> how it was made)
-BENCH_METADRIVE = {
-    "metadrive-pvp-s0": "python bench/metadrive_pvp.py --seed 0 --out bench/results/metadrive-pvp-s0 (idm-guard "
-                        "teacher, commit f88b2ce)",
-    "metadrive-pvp-s1": "python bench/metadrive_pvp.py --seed 1 --out bench/results/metadrive-pvp-s1 (idm-guard "
-                        "teacher, commit f88b2ce)",
-    "metadrive-pvp-ppo-teacher-s0": "pvp-hitl train --task metadrive --algo pvp --steps 40000 --seed 0, PPO teacher "
-                                    "(commit bfb13dd)",
-    "metadrive-pvp-v2-s0": "python bench/metadrive_pvp.py --seed 0 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 442636e)",
-    "metadrive-pvp-v2-s1": "python bench/metadrive_pvp.py --seed 1 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 442636e)",
-    "metadrive-pvp-v2-s2": "python bench/metadrive_pvp.py --seed 2 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 879ec7f, the task code of 442636e)",
-}
-
-
-def _teacher(name: str) -> str:
-    return "ppo" if "ppo" in name else "idm-guard v2" if "-v2-" in name else "idm-guard"
-
-
-def bench_metadrive_label(name: str) -> str:
-    """The curve label of a committed MetaDrive bench run: its teacher (v2: the pinned escape, and the novice
-    without its previous action)."""
-    return f"pvp bench 40K ({_teacher(name)}{' teacher' if 'ppo' in name else ''})"
-
-
-#: the committed runs of ``bench/learning.py`` at the learning benchmark's budgets (10K MiniGrid, 30K and 300K
-#: highway; 3 seeds except TD3 at 300K): task -> curve label -> (run directories under bench/results/learning, how)
-BENCH_LEARNING = {
-    "minigrid-tworoom": {
-        "pvp bench 10K": ([f"minigrid-tworoom-pvp-s{s}" for s in range(3)], "python bench/learning.py minigrid"),
-        "dqn bench 10K": ([f"minigrid-tworoom-dqn-appendix-s{s}" for s in range(3)],
-                          "python bench/learning.py minigrid (DQN, appendix schedule)"),
-    },
-    "highway": {
-        "pvp bench 30K": ([f"highway-pvp-30k-s{s}" for s in range(3)], "python bench/learning.py highway"),
-        "td3 bench 30K": ([f"highway-td3-30k-s{s}" for s in range(3)], "python bench/learning.py highway"),
-        "td3 bench 300K": (["highway-td3-300k-s0"], "python bench/learning.py highway-td3-300k"),
-    },
-}
-
-
-def bench_learning_curves() -> pd.DataFrame:
-    """Test success per evaluation of the committed learning-benchmark runs (their ``eval.csv``), one row per
-    (task, label, run, step); ``human_rate`` from ``summary.json`` (the whole run's)."""
-    from analysis.runs import test_rows
-
-    rows = []
-    for task, groups in BENCH_LEARNING.items():
-        for label, (names, _) in groups.items():
-            for name in names:
-                d = BENCH_DIR / "learning" / name
-                if not (d / "eval.csv").exists():
-                    continue
-                rate = json.loads((d / "summary.json").read_text()).get("intervention_rate", np.nan) \
-                    if (d / "summary.json").exists() else np.nan
-                for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows():
-                    rows.append({"task": task, "algo": label, "seed": name, "step": int(r["step"]),
-                                 "value": float(r["success_rate"]),
-                                 "human_rate": rate if label.startswith("pvp") else np.nan})
-    return pd.DataFrame(rows, columns=["task", "algo", "seed", "step", "value", "human_rate"])
-
-
-def bench_metadrive_rows() -> pd.DataFrame:
-    """The Table-1 columns of the committed MetaDrive bench runs, from their ``summary.json`` (they keep no
-    step log); ``source`` says where each came from."""
-    rows = []
-    for name, how in BENCH_METADRIVE.items():
-        path = BENCH_DIR / name / "summary.json"
-        if not path.exists():
-            continue
-        s = json.loads(path.read_text())
-        final = s.get("final_eval") or {}
-        rows.append({"run": name, "algo": s["algo"], "seed": s["seed"], "total_data_usage": s["total_steps"],
-                     "human_data_usage": s["human_steps"], "intervention_rate": s["intervention_rate"],
-                     "crash_events": s.get("crash_events", np.nan), "total_safety_cost": s["total_safety_cost"],
-                     "test_episodic_return": final.get("episodic_return"),
-                     "test_episodic_cost": final.get("episodic_cost"), "test_success_rate": final.get("success_rate"),
-                     "teacher": _teacher(name),
-                     "source": f"bench/results/{name}: {how}"})
-    return pd.DataFrame(rows)

@@ -17,8 +17,9 @@ import numpy as np
 import pandas as pd
 from matplotlib.ticker import FuncFormatter
 
-from analysis.runs import load_run, test_rows
+from analysis.runs import load_run
 from paper_figures import _common as c
+from paper_figures import bench_runs
 from paper_figures.paper_numbers import MAIN_RESULT_CLAIMS, MAIN_RESULT_LABEL
 
 TASKS = {"minigrid-tworoom": "dqn", "minigrid-fourroom": "dqn", "highway": "td3", "metadrive": "td3"}
@@ -29,19 +30,6 @@ COLORS = {"pvp": "tab:red", "td3": "tab:blue", "dqn": "tab:blue", "pvp bench 40K
 # (task, PVP's bench label, the RL bench label) compared at the learning benchmark's budgets
 BENCH_PAIRS = [("minigrid-tworoom", "pvp bench 10K", "dqn bench 10K"), ("highway", "pvp bench 30K", "td3 bench 30K"),
                ("highway", "pvp bench 30K", "td3 bench 300K")]
-
-
-def _bench_curves() -> pd.DataFrame:
-    rows = []
-    for name in c.BENCH_METADRIVE:
-        d = c.BENCH_DIR / name
-        if not (d / "eval.csv").exists():
-            continue
-        for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows():
-            label = c.bench_metadrive_label(name)
-            rows.append({"task": "metadrive", "algo": label, "seed": name, "step": int(r["step"]),
-                         "value": float(r["success_rate"]), "human_rate": np.nan})
-    return pd.DataFrame(rows)
 
 
 def _band(frame: pd.DataFrame) -> pd.DataFrame:
@@ -119,8 +107,8 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         failed += [f"{a} s{s} on {task}: {e}" for a, s, e, st in
                    zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
     curves = c.curves(dirs)
-    learning = c.bench_learning_curves()
-    bench = pd.concat([_bench_curves(), learning], ignore_index=True)
+    learning = bench_runs.bench_learning_curves()
+    bench = pd.concat([bench_runs.bench_metadrive_curves(), learning], ignore_index=True)
     band = _band(pd.concat([curves, bench], ignore_index=True))
     paths = _plot(band, out, level)
     final = curves[curves.step == curves.groupby(["task", "algo", "seed"])["step"].transform("max")].copy()
@@ -144,9 +132,9 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         x = final[final.family == family]["value"]
         notes.append(f"IQM of the final test success over all tasks and seeds, {family}: "
                      f"{c.fmt_ci(*c.bootstrap_ci(x, statistic=c.iqm))} ({len(x)} runs; scipy bootstrap)")
-    for name, how in c.BENCH_METADRIVE.items():
+    for name, how in bench_runs.BENCH_METADRIVE.items():
         notes.append(f"MetaDrive panel, 'pvp bench 40K': bench/results/{name}, made by `{how}`")
-    for task, groups in c.BENCH_LEARNING.items():
+    for task, groups in bench_runs.BENCH_LEARNING.items():
         for label, (names, how) in groups.items():
             notes.append(f"{task} panel, '{label}': bench/results/learning/{{{', '.join(names)}}}, made by `{how}`")
     notes += [f"run failed: {f}" for f in failed]

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
+from paper_figures import bench_runs
 from paper_figures.paper_numbers import TABLE_METHODS, TABLE_METHODS_LABEL
 
 HIGHWAY = ("sac", "ppo", "td3", "sac-lag", "bc", "hg-dagger", "iwr", "haco", "pvp-no-td", "pvp-reward", "pvp",
@@ -114,7 +115,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
                   zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
         frames.append(c.per_run_metrics(c.done_dirs(frame)))
     metrics = pd.concat(frames, ignore_index=True)
-    bench = c.bench_metadrive_rows()
+    bench = bench_runs.bench_metadrive_rows()
     if not bench.empty:
         bench["task"] = "metadrive"
         bench["algo"] = [f"pvp (bench 40K, {t} teacher)" for t in bench.teacher]

@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from paper_figures import _common as c
+from paper_figures import bench_runs
 from paper_figures.main_curves import _bench_rows
 
 
@@ -24,8 +24,8 @@ def test_bench_rows_compare_final_success_and_can_say_no():
 
 
 def test_the_committed_learning_runs_are_read():
-    frame = c.bench_learning_curves()
-    for task, groups in c.BENCH_LEARNING.items():
+    frame = bench_runs.bench_learning_curves()
+    for task, groups in bench_runs.BENCH_LEARNING.items():
         for label, (names, _) in groups.items():
             got = frame[(frame.task == task) & (frame.algo == label)]
             assert set(got.seed) == set(names), (task, label)
