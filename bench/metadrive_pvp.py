@@ -13,7 +13,7 @@ cost is shown both as cost steps and as crash events (onsets). Also reports the 
 Runs offline (``PVP_HITL_METADRIVE_OFFLINE=1`` is set unless already set). Slow; run it under ``nice`` in the
 background. Running it again on the same ``--out`` resumes a killed run from its last checkpoint.
 
-    python bench/metadrive_pvp.py [--steps 40000] [--out bench/results/metadrive-pvp] [--seed 0]
+    python bench/metadrive_pvp.py [--steps 40000] [--out bench/results/metadrive-pvp] [--seed 0] [--profile keyboard]
 """
 
 from __future__ import annotations
@@ -42,6 +42,14 @@ def crash_events(out: Path) -> int:
     return int(onset.sum())
 
 
+def cfg_profile(out: Path) -> str:
+    """``", keyboard"``: the run's device profile as read from its ``config.toml`` (empty without one)."""
+    import tomllib
+
+    profile = tomllib.loads((out / "config.toml").read_text()).get("human", {}).get("profile", "")
+    return f", {profile}" if profile else ""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=40_000)
@@ -49,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(ROOT / "bench" / "results" / "metadrive-pvp"))
     parser.add_argument("--eval-every", type=int, default=20_000, help="evaluate every N steps (0: only at the end)")
     parser.add_argument("--eval-episodes", type=int, default=50)
+    parser.add_argument("--profile", default="", choices=("", "keyboard", "gamepad", "wheel"),
+                        help="the simulated human's input device (the paper's MetaDrive row: keyboard)")
     args = parser.parse_args(argv)
     os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
     sys.path.insert(0, str(ROOT))
@@ -64,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         cfg = RunConfig.from_dict({
             "task": "metadrive", "algo": "pvp", "steps": args.steps, "seed": args.seed,
-            "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0, "release_after": 1},
+            "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0, "release_after": 1,
+                      "profile": args.profile},
             "eval": {"every": args.eval_every, "episodes": args.eval_episodes},
             "run": {"progress": False, "checkpoint_every": 2000},
         })
@@ -81,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         ("test episodic return", f"{final.get('episodic_return', float('nan')):.1f}", "353.6"),
         ("test route completion", f"{final.get('route_completion', float('nan')):.3f}", "-"),
     ]
-    print(f"PVP on metadrive, perfect simulated human, {summary['total_steps']} steps, seed {summary['seed']} "
+    device = cfg_profile(out)
+    print(f"PVP on metadrive, perfect simulated human{device}, {summary['total_steps']} steps, seed {summary['seed']} "
           f"({summary['wall_time'] / 60:.0f} min, {summary['steps_per_second']:.1f} steps/s)")
     print(f"  {'':24s}{'this run':>16s}{'paper (Table 1)':>18s}")
     for name, ours, paper in rows:

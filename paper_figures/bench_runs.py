@@ -27,6 +27,9 @@ BENCH_METADRIVE = {
                            "escape, the novice without its previous action; commit 442636e)",
     "metadrive-pvp-v2-s2": "python bench/metadrive_pvp.py --seed 2 --eval-every 0 (idm-guard teacher with the pinned "
                            "escape, the novice without its previous action; commit 879ec7f, the task code of 442636e)",
+    "metadrive-pvp-v2-s3": "python bench/metadrive_pvp.py --seed 3 --eval-every 0 (idm-guard teacher with the pinned "
+                           "escape, the novice without its previous action; commit 12575f3, the task code of 442636e; "
+                           "alone on the quiet machine: 15 min 50 s)",
 }
 
 
