@@ -38,18 +38,19 @@ RANDOM_WARMUP = ("td3", "sac-lag")
 #: the quick tier (CI) runs two runs at a time; the others one (the machine of the committed results is shared)
 QUICK_WORKERS = min(2, os.cpu_count() or 1)
 
+FIVE = (0, 1, 2, 3, 4)  # the cheap tasks (MiniGrid) run 5 seeds outside the quick tier, the others 3
 # task -> (steps, seeds, eval every, eval episodes) per tier
 BUDGETS: dict[str, dict[str, tuple[int, tuple[int, ...], int, int]]] = {
     "quick": {"minigrid-empty": (100, (0,), 50, 2), "minigrid-tworoom": (100, (0,), 50, 2),
               "minigrid-fourroom": (100, (0,), 50, 2), "highway": (150, (0,), 0, 1),
               "metadrive": (60, (0,), 0, 1)},
-    "standard": {"minigrid-empty": (500, (0, 1, 2), 125, 10),
-                 "minigrid-tworoom": (1000, (0, 1, 2), 250, 10),
-                 "minigrid-fourroom": (1000, (0, 1, 2), 250, 10), "highway": (1000, (0, 1, 2), 500, 5),
+    "standard": {"minigrid-empty": (500, FIVE, 125, 10),
+                 "minigrid-tworoom": (1000, FIVE, 250, 10),
+                 "minigrid-fourroom": (1000, FIVE, 250, 10), "highway": (1000, (0, 1, 2), 500, 5),
                  "metadrive": (1000, (0,), 0, 2)},
-    "full": {"minigrid-empty": (10_000, (0, 1, 2, 3, 4), 1000, 50),
-             "minigrid-tworoom": (10_000, (0, 1, 2, 3, 4), 1000, 50),
-             "minigrid-fourroom": (10_000, (0, 1, 2, 3, 4), 1000, 50),
+    "full": {"minigrid-empty": (10_000, FIVE, 1000, 50),
+             "minigrid-tworoom": (10_000, FIVE, 1000, 50),
+             "minigrid-fourroom": (10_000, FIVE, 1000, 50),
              "highway": (30_000, (0, 1, 2), 5000, 50), "metadrive": (40_000, (0, 1, 2), 5000, 50)},
 }
 
