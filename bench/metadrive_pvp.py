@@ -14,6 +14,7 @@ Runs offline (``PVP_HITL_METADRIVE_OFFLINE=1`` is set unless already set). Slow;
 background. Running it again on the same ``--out`` resumes a killed run from its last checkpoint.
 
     python bench/metadrive_pvp.py [--steps 40000] [--out bench/results/metadrive-pvp] [--seed 0] [--profile keyboard]
+        [--release-after 1]
 """
 
 from __future__ import annotations
@@ -42,12 +43,16 @@ def crash_events(out: Path) -> int:
     return int(onset.sum())
 
 
-def cfg_profile(out: Path) -> str:
-    """``", keyboard"``: the run's device profile as read from its ``config.toml`` (empty without one)."""
+def human_text(out: Path) -> str:
+    """``", keyboard, release after 5"``: the run's device profile and release rule where not the defaults,
+    as read from its ``config.toml``."""
     import tomllib
 
-    profile = tomllib.loads((out / "config.toml").read_text()).get("human", {}).get("profile", "")
-    return f", {profile}" if profile else ""
+    human = tomllib.loads((out / "config.toml").read_text()).get("human", {})
+    parts = [human["profile"]] if human.get("profile") else []
+    if human.get("release_after", 1) != 1:
+        parts.append(f"release after {human['release_after']}")
+    return "".join(f", {p}" for p in parts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--profile", default="", choices=("", "keyboard", "gamepad", "wheel"),
                         help="the simulated human's input device (the paper's MetaDrive row: keyboard)")
+    parser.add_argument("--release-after", type=int, default=1,
+                        help="acceptable novice proposals in a row before the human hands back control")
     args = parser.parse_args(argv)
     os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
     sys.path.insert(0, str(ROOT))
@@ -74,8 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         cfg = RunConfig.from_dict({
             "task": "metadrive", "algo": "pvp", "steps": args.steps, "seed": args.seed,
-            "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0, "release_after": 1,
-                      "profile": args.profile},
+            "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0,
+                      "release_after": args.release_after, "profile": args.profile},
             "eval": {"every": args.eval_every, "episodes": args.eval_episodes},
             "run": {"progress": False, "checkpoint_every": 2000},
         })
@@ -92,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         ("test episodic return", f"{final.get('episodic_return', float('nan')):.1f}", "353.6"),
         ("test route completion", f"{final.get('route_completion', float('nan')):.3f}", "-"),
     ]
-    device = cfg_profile(out)
+    device = human_text(out)
     print(f"PVP on metadrive, perfect simulated human{device}, {summary['total_steps']} steps, seed {summary['seed']} "
           f"({summary['wall_time'] / 60:.0f} min, {summary['steps_per_second']:.1f} steps/s)")
     print(f"  {'':24s}{'this run':>16s}{'paper (Table 1)':>18s}")
