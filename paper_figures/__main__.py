@@ -1,4 +1,4 @@
-"""Regenerate the figures and tables: ``python -m paper_figures [--quick | --full] [--out DIR] [NAME ...]``.
+"""Regenerate the figures and tables: ``python -m paper_figures [--quick | --full] [--out DIR] [--workers N] NAME…``.
 
 Without ``--quick`` or ``--full`` the budget is the ``standard`` tier, that of the committed results
 (``paper_figures/results``). Each artefact's wall time, tier, commit and machine are appended to
@@ -32,6 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("names", nargs="*", help=f"which to make (default all): {', '.join(FIGURES)}")
     p.add_argument("--out", default="paper_figures/out", help="output directory")
     p.add_argument("--runs-dir", default=None, help="sweep directories (default paper_figures/runs/<tier>)")
+    p.add_argument("--workers", type=int, default=1, help="runs at once in the standard and full tiers (default 1)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="tiny budgets (CI: all artefacts in minutes)")
     mode.add_argument("--full", action="store_true", help="the paper's budgets (hours to days)")
@@ -39,7 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(args.names) - set(FIGURES)
     if unknown:
         p.error(f"unknown figure(s) {', '.join(sorted(unknown))}; known: {', '.join(FIGURES)}")
-    from paper_figures._common import commit, tier
+    from paper_figures._common import commit, set_workers, tier
+
+    try:
+        set_workers(args.workers)
+    except ValueError as err:
+        p.error(str(err))
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -37,6 +37,8 @@ MINIGRID = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
 RANDOM_WARMUP = ("td3", "sac-lag")
 #: the quick tier (CI) runs two runs at a time; the others one (the machine of the committed results is shared)
 QUICK_WORKERS = min(2, os.cpu_count() or 1)
+#: runs at once in the standard and full tiers (``python -m paper_figures --workers N``; :func:`set_workers`)
+WORKERS = 1
 
 FIVE = (0, 1, 2, 3, 4)  # the cheap tasks (MiniGrid) run 5 seeds outside the quick tier, the others 3
 # task -> (steps, seeds, eval every, eval episodes) per tier
@@ -79,6 +81,15 @@ def _base(task: str, level: str, algo: str) -> dict[str, Any]:
             "run": {"checkpoint_every": max(steps // 2, 100)}}
 
 
+def set_workers(n: int) -> None:
+    """Run ``n`` runs at once outside the quick tier (each run is seeded and single-threaded: the results do
+    not depend on ``n``)."""
+    global WORKERS
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"workers must be a positive integer, got {n!r}")
+    WORKERS = n
+
+
 def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None = None,
              axes: dict[str, list[Any]] | None = None, base: dict[str, Any] | None = None,
              seeds: Sequence[int] | None = None) -> pd.DataFrame:
@@ -86,7 +97,7 @@ def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None 
 
     Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
     ``error`` (last line of the traceback of a failed run). Runs go through the sweep engine into
-    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), one worker at a time (quick: :data:`QUICK_WORKERS`).
+    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), :data:`WORKERS` at a time (quick: :data:`QUICK_WORKERS`).
     """
     from pvp_hitl.sweeps.driver import run as run_sweep
 
@@ -101,7 +112,7 @@ def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None 
         for k, v in (base or {}).items():
             spec_base[k] = {**spec_base.get(k, {}), **v} if isinstance(v, dict) else v
         spec = {"base": spec_base, "axes": {"algo": members, "seed": seeds, **(axes or {})}}
-        frame = run_sweep(spec, out, workers=QUICK_WORKERS if level == "quick" else 1, progress=True)
+        frame = run_sweep(spec, out, workers=QUICK_WORKERS if level == "quick" else WORKERS, progress=True)
         frame["dir"] = [str(out / "runs" / i) for i in frame["id"]]
         frames.append(frame)
     frame = pd.concat(frames, ignore_index=True)
