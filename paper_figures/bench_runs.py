@@ -58,6 +58,14 @@ BENCH_LEARNING = {
     },
 }
 
+#: the committed imitation-baseline runs of ``bench/learning.py highway-hl`` (table_methods only: the paper's
+#: main figure compares PVP with RL)
+BENCH_HL = {
+    "highway": {
+        f"{algo} bench 30K": ([f"highway-{algo}-30k-s{s}" for s in range(3)], "python bench/learning.py highway-hl")
+        for algo in ("hg-dagger", "iwr")
+    },
+}
 
 COLUMNS = ["task", "algo", "seed", "step", "value", "human_rate"]
 
@@ -90,21 +98,31 @@ def bench_metadrive_curves() -> pd.DataFrame:
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
+def _summary_row(d: Path, name: str, how: str) -> dict | None:
+    """The Table-1 columns of one committed run, from its ``summary.json`` (committed runs keep no step log)."""
+    if not (d / "summary.json").exists():
+        return None
+    s = json.loads((d / "summary.json").read_text())
+    final = s.get("final_eval") or {}
+    return {"run": name, "algo": s["algo"], "seed": s["seed"], "total_data_usage": s["total_steps"],
+            "human_data_usage": s["human_steps"], "intervention_rate": s["intervention_rate"],
+            "crash_events": s.get("crash_events", np.nan), "total_safety_cost": s["total_safety_cost"],
+            "test_episodic_return": final.get("episodic_return"), "test_episodic_cost": final.get("episodic_cost"),
+            "test_success_rate": final.get("success_rate"), "source": f"{d.relative_to(BENCH_DIR.parents[1])}: {how}"}
+
+
 def bench_metadrive_rows() -> pd.DataFrame:
-    """The Table-1 columns of the committed MetaDrive bench runs, from their ``summary.json`` (they keep no
-    step log); ``source`` says where each came from."""
-    rows = []
-    for name, how in BENCH_METADRIVE.items():
-        path = BENCH_DIR / name / "summary.json"
-        if not path.exists():
-            continue
-        s = json.loads(path.read_text())
-        final = s.get("final_eval") or {}
-        rows.append({"run": name, "algo": s["algo"], "seed": s["seed"], "total_data_usage": s["total_steps"],
-                     "human_data_usage": s["human_steps"], "intervention_rate": s["intervention_rate"],
-                     "crash_events": s.get("crash_events", np.nan), "total_safety_cost": s["total_safety_cost"],
-                     "test_episodic_return": final.get("episodic_return"),
-                     "test_episodic_cost": final.get("episodic_cost"), "test_success_rate": final.get("success_rate"),
-                     "teacher": _teacher(name),
-                     "source": f"bench/results/{name}: {how}"})
+    """The Table-1 columns of the committed MetaDrive bench runs; ``teacher`` and ``source`` say how each was made."""
+    rows = [{**row, "teacher": _teacher(name)} for name, how in BENCH_METADRIVE.items()
+            if (row := _summary_row(BENCH_DIR / name, name, how)) is not None]
+    return pd.DataFrame(rows)
+
+
+def bench_highway_rows() -> pd.DataFrame:
+    """The Table-1 columns of the committed highway learning-benchmark runs (PVP and TD3 of
+    :data:`BENCH_LEARNING`, the imitation baselines of :data:`BENCH_HL`); ``label`` is the curve label, e.g.
+    ``"hg-dagger bench 30K"``."""
+    groups = {**BENCH_LEARNING["highway"], **BENCH_HL["highway"]}
+    rows = [{**row, "label": label} for label, (names, how) in groups.items() for name in names
+            if (row := _summary_row(BENCH_DIR / "learning" / name, name, how)) is not None]
     return pd.DataFrame(rows)

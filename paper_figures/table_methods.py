@@ -3,11 +3,13 @@ MetaDrive-Keyboard numbers.
 
 Highway: SAC, PPO, TD3, SAC-Lag (no human), BC, HG-DAgger, IWR, HACO, PVP w/o TD, PVP w/ reward, PVP
 and the expert alone ("Human Demo."). MetaDrive: PVP, TD3, HACO, IWR, HG-DAgger and the expert at the
-tier's budget, plus the committed 40K-step PVP bench runs (read from ``bench/results``). Every row is at
-the same step budget (the paper gives the RL rows 1M steps, 25x the human-in-the-loop ones: not
-affordable here). Columns: human data usage (rate), total data usage, total training safety cost as
-crash events (onsets of cost), test episodic return, test episodic cost, test success, each mean
-[95 % bootstrap CI] over seeds. Writes ``table_methods.{csv,md}`` and ``table_methods.{png,pdf}``.
+tier's budget, plus the committed 40K-step PVP bench runs (read from ``bench/results``). Every row of the
+tier is at the same step budget (the paper gives the RL rows 1M steps, 25x the human-in-the-loop ones: not
+affordable here). Below them, the committed highway learning-benchmark runs at highway's real budget
+(``bench/results/learning``: PVP, TD3, HG-DAgger and IWR at 30K, TD3 at 300K), with their own verdicts.
+Columns: human data usage (rate), total data usage, total training safety cost as crash events (onsets of
+cost), test episodic return, test episodic cost, test success, each mean [95 % bootstrap CI] over seeds.
+Writes ``table_methods.{csv,md}`` and ``table_methods.{png,pdf}``.
 """
 
 from __future__ import annotations
@@ -82,6 +84,23 @@ def verdicts(metrics: pd.DataFrame, task: str) -> list[str]:
     return out
 
 
+def bench_verdicts(bench: pd.DataFrame, task: str, pvp_label: str) -> list[str]:
+    """PVP's committed bench runs against every other bench row of ``task``: success, and human data (imitation
+    rows) or training crashes (RL rows)."""
+    pvp = bench[bench.algo == pvp_label]
+    if pvp.empty:
+        return []
+    out = []
+    for label, g in bench[bench.algo != pvp_label].groupby("algo", sort=False):
+        parts = [f"success {c.compare(pvp.test_success_rate, g.test_success_rate)}"]
+        if str(label).split()[0] in HUMAN:
+            parts.append(f"human data {c.compare(pvp.human_data_usage, g.human_data_usage, False)}")
+        else:
+            parts.append(f"training crashes {c.compare(pvp.crash_events, g.crash_events, False)}")
+        out.append(f"{task} (bench): {pvp_label} vs {label}: " + ", ".join(parts))
+    return out
+
+
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
     tasks = list(dict.fromkeys(metrics.task))
     fig = c.new_figure((5.0 * len(tasks), 6.0))
@@ -115,12 +134,21 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
                   zip(frame.algo, frame.seed, frame.error, frame.status, strict=True) if st != "done"]
         frames.append(c.per_run_metrics(c.done_dirs(frame)))
     metrics = pd.concat(frames, ignore_index=True)
+    bench_hw = bench_runs.bench_highway_rows()
     bench = bench_runs.bench_metadrive_rows()
     if not bench.empty:
         bench["task"] = "metadrive"
         bench["algo"] = [f"pvp (bench 40K, {t} teacher)" for t in bench.teacher]
         notes += [f"metadrive row '{a}': {s}" for a, s in zip(bench.algo, bench.source, strict=True)]
     rows = table_rows(metrics[metrics.task == "highway"], "highway", HIGHWAY, c.budget_text("highway", level))
+    if not bench_hw.empty:
+        bench_hw["algo"] = bench_hw["label"]
+        for label in dict.fromkeys(bench_hw.label):
+            budget = f"{label.split()[-1]} steps (bench)"
+            rows += table_rows(bench_hw[bench_hw.algo == label], "highway", [label], budget)
+        notes += [f"highway row '{a}' s{s}: {src}" for a, s, src in
+                  zip(bench_hw.algo, bench_hw.seed, bench_hw.source, strict=True)]
+        notes += bench_verdicts(bench_hw, "highway", "pvp bench 30K")
     rows += table_rows(metrics[metrics.task == "metadrive"], "metadrive", METADRIVE, c.budget_text("metadrive", level))
     if not bench.empty:
         for algo in dict.fromkeys(bench.algo):

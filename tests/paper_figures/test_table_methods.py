@@ -1,0 +1,41 @@
+"""``table_methods`` beside the learning benchmark: the committed highway runs as rows, and their verdicts."""
+
+import pandas as pd
+
+from paper_figures import bench_runs
+from paper_figures.table_methods import bench_verdicts, table_rows
+
+
+def _bench(values: dict[str, list[tuple[float, float, float]]]) -> pd.DataFrame:
+    """(test success, human steps, crash events) per seed and label."""
+    return pd.DataFrame([{"algo": label, "seed": i, "test_success_rate": s, "human_data_usage": h,
+                          "intervention_rate": h / 30_000, "crash_events": e, "total_data_usage": 30_000,
+                          "test_episodic_return": 10.0, "test_episodic_cost": 0.0}
+                         for label, runs in values.items() for i, (s, h, e) in enumerate(runs)])
+
+
+def test_bench_verdicts_compare_success_human_data_and_crashes_and_can_say_no():
+    bench = _bench({"pvp bench 30K": [(0.86, 5000, 0), (0.90, 4800, 0), (0.92, 5100, 0)],
+                    "td3 bench 30K": [(0.28, 0, 369), (0.46, 0, 372), (0.64, 0, 370)],
+                    "hg-dagger bench 30K": [(0.97, 9000, 0), (0.98, 9100, 0), (0.99, 8900, 0)]})
+    got = bench_verdicts(bench, "highway", "pvp bench 30K")
+    assert "highway (bench): pvp bench 30K vs td3 bench 30K: success better, training crashes better" in got
+    assert "highway (bench): pvp bench 30K vs hg-dagger bench 30K: success worse, human data better" in got
+    assert bench_verdicts(bench[bench.algo != "pvp bench 30K"], "highway", "pvp bench 30K") == []
+
+
+def test_a_bench_row_carries_the_papers_numbers_of_its_method():
+    bench = _bench({"iwr bench 30K": [(0.5, 9000, 0), (0.6, 9500, 0)]})
+    (row,) = table_rows(bench, "highway", ["iwr bench 30K"], "30K steps (bench)")
+    assert row["method"] == "iwr bench 30K" and row["seeds"] == "2"
+    assert row["paper: Test Success Rate"] == "0.465"  # IWR's row of the paper's table
+    assert row["Human Data Usage (rate)"].endswith("(0.31)")
+
+
+def test_every_committed_highway_bench_run_is_read():
+    frame = bench_runs.bench_highway_rows()
+    groups = {**bench_runs.BENCH_LEARNING["highway"], **bench_runs.BENCH_HL["highway"]}
+    for label, (names, _) in groups.items():
+        present = {n for n in names if (bench_runs.BENCH_DIR / "learning" / n / "summary.json").exists()}
+        assert set(frame[frame.label == label].run) == present, label
+    assert {"pvp bench 30K", "td3 bench 30K"} <= set(frame.label)  # committed since session 5
