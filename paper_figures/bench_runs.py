@@ -30,11 +30,22 @@ BENCH_METADRIVE = {
     "metadrive-pvp-v2-s3": "python bench/metadrive_pvp.py --seed 3 --eval-every 0 (idm-guard teacher with the pinned "
                            "escape, the novice without its previous action; commit 12575f3, the task code of 442636e; "
                            "alone on the quiet machine: 15 min 50 s)",
+    **{f"metadrive-pvp-kb-s{s}": f"python bench/metadrive_pvp.py --seed {s} --eval-every 0 --profile keyboard (v2 "
+                                 "teacher; the simulated human on the keyboard profile; commit 96a6b08)" for s in (0, 1)},
+    **{f"metadrive-pvp-rel5-s{s}": f"python bench/metadrive_pvp.py --seed {s} --eval-every 0 --release-after 5 (v2 "
+                                   "teacher; the human releases after 5 acceptable proposals; commit ce6287f)"
+       for s in (0, 1)},
 }
 
 
 def _teacher(name: str) -> str:
-    return "ppo" if "ppo" in name else "idm-guard v2" if "-v2-" in name else "idm-guard"
+    if "ppo" in name:
+        return "ppo"
+    if "-kb-" in name:
+        return "idm-guard v2, keyboard"
+    if "-rel5-" in name:
+        return "idm-guard v2, release after 5"
+    return "idm-guard v2" if "-v2-" in name else "idm-guard"
 
 
 def bench_metadrive_label(name: str) -> str:
