@@ -31,7 +31,8 @@ BENCH_METADRIVE = {
                            "escape, the novice without its previous action; commit 12575f3, the task code of 442636e; "
                            "alone on the quiet machine: 15 min 50 s)",
     **{f"metadrive-pvp-kb-s{s}": f"python bench/metadrive_pvp.py --seed {s} --eval-every 0 --profile keyboard (v2 "
-                                 "teacher; the simulated human on the keyboard profile; commit 96a6b08)" for s in (0, 1)},
+                                 "teacher; the simulated human on the keyboard profile; commit 96a6b08)"
+       for s in (0, 1)},
     **{f"metadrive-pvp-rel5-s{s}": f"python bench/metadrive_pvp.py --seed {s} --eval-every 0 --release-after 5 (v2 "
                                    "teacher; the human releases after 5 acceptable proposals; commit ce6287f)"
        for s in (0, 1)},
