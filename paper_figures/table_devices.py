@@ -5,7 +5,9 @@ the same run), as the reference PVP is compared with: the CPU budget of the comm
 
 A profile distorts the simulated expert's action as the device would (appendix E). Columns as in the
 paper (human data usage with rate, total data, training crashes, test return, test cost, test success),
-mean [95 % bootstrap CI] over seeds. Writes ``table_devices.{csv,md,png,pdf}``.
+mean [95 % bootstrap CI] over seeds. Below them, the committed 40K-step MetaDrive PVP bench runs with the
+simulated human undistorted and through the keyboard profile (the paper's task and budget; PVP only).
+Writes ``table_devices.{csv,md,png,pdf}``.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
+from paper_figures import bench_runs
 from paper_figures.paper_numbers import TABLE_DEVICES, TABLE_DEVICES_LABEL
 
 TASK = "highway"
@@ -65,6 +68,29 @@ def rows_and_verdicts(metrics: pd.DataFrame, budget: str) -> tuple[list[dict[str
     return rows, verdicts
 
 
+#: the committed MetaDrive PVP bench runs shown per device: the v2 teacher undistorted and through the keyboard
+BENCH_DEVICES = {"none": "idm-guard v2", "keyboard": "idm-guard v2, keyboard"}
+
+
+def bench_rows() -> tuple[list[dict[str, str]], list[str]]:
+    """Rows of the committed 40K MetaDrive PVP bench runs per device (the paper's task and budget; no HACO run
+    there, so no ordering), and a note naming their runs."""
+    bench = bench_runs.bench_metadrive_rows()
+    if bench.empty:
+        return [], []
+    rows, notes = [], []
+    for profile, teacher in BENCH_DEVICES.items():
+        g = bench[bench.teacher == teacher].rename(columns={"algo": "method"})
+        if g.empty:
+            continue
+        g = g.assign(profile=profile, algo="pvp")
+        (row,), _ = rows_and_verdicts(g, "40000 steps (bench, metadrive)")
+        rows.append({**row, "method": "pvp (metadrive bench)"})
+        notes.append(f"metadrive bench, {profile}: {', '.join(g.run)} (test success "
+                     f"{', '.join(f'{v:.2f}' for v in g.test_success_rate)}); no HACO at 40K, so no ordering")
+    return rows, notes
+
+
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
     fig = c.new_figure((6.0, 3.6))
     ax = fig.subplots()
@@ -95,8 +121,9 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     metrics = c.per_run_metrics(c.done_dirs(frame))
     metrics["profile"] = metrics["profile"].replace("", "none")
     rows, verdicts = rows_and_verdicts(metrics, c.budget_text(TASK, level))
-    notes += verdicts + ["better/worse: disjoint 95 % bootstrap CIs; tied: overlapping",
+    extra, bench_notes = bench_rows()
+    notes += verdicts + bench_notes + ["better/worse: disjoint 95 % bootstrap CIs; tied: overlapping",
                          "paper: MetaDrive, real humans on real devices; ours: highway, the simulated expert "
                          "through each device profile", f"commit {c.commit()}"]
-    return (c.write_outputs(out, "table_devices", pd.DataFrame(rows), f"{TABLE_DEVICES_LABEL} ({level} budget)",
+    return (c.write_outputs(out, "table_devices", pd.DataFrame(rows + extra), f"{TABLE_DEVICES_LABEL} ({level} budget)",
                             notes) + _plot(metrics, out))
