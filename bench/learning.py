@@ -2,7 +2,7 @@
 
     python bench/learning.py minigrid          # PVP vs DQN (both ε schedules) on minigrid-tworoom, 10K steps, 3 seeds
     python bench/learning.py highway           # PVP vs TD3 on highway (issue 16), 30K steps, 3 seeds
-    python bench/learning.py highway-hl        # HG-DAgger and IWR on highway (issue 21), 30K steps, 3 seeds
+    python bench/learning.py highway-hl        # HG-DAgger, IWR, HACO on highway (issue 21), 30K, 3 seeds
     python bench/learning.py highway-td3-300k  # TD3 on highway, 300K steps, seed 0 (long; background)
     python bench/learning.py highway-easy      # the earlier highway (now highway-easy), 30K steps, 3 seeds
 
@@ -37,13 +37,14 @@ ROWS = {
     "td3": ("td3", {}),
     "hg-dagger": ("hg-dagger", {}),
     "iwr": ("iwr", {}),
+    "haco": ("haco", {}),
 }
 SUITES = {
     "minigrid": {"task": "minigrid-tworoom", "rows": ["pvp", "dqn-appendix", "dqn-standard"], "steps": 10_000,
                  "eval_every": 1000, "eval_episodes": 50, "seeds": (0, 1, 2), "budget_in_name": False},
     "highway": {"task": "highway", "rows": ["pvp", "td3"], "steps": 30_000, "eval_every": 15_000,
                 "eval_episodes": 50, "seeds": (0, 1, 2), "budget_in_name": True},
-    "highway-hl": {"task": "highway", "rows": ["hg-dagger", "iwr"], "steps": 30_000, "eval_every": 15_000,
+    "highway-hl": {"task": "highway", "rows": ["hg-dagger", "iwr", "haco"], "steps": 30_000, "eval_every": 15_000,
                    "eval_episodes": 50, "seeds": (0, 1, 2), "budget_in_name": True},
     "highway-td3-300k": {"task": "highway", "rows": ["td3"], "steps": 300_000, "eval_every": 50_000,
                          "eval_episodes": 50, "seeds": (0,), "budget_in_name": True},

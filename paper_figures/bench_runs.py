@@ -75,7 +75,7 @@ BENCH_LEARNING = {
 BENCH_HL = {
     "highway": {
         f"{algo} bench 30K": ([f"highway-{algo}-30k-s{s}" for s in range(3)], "python bench/learning.py highway-hl")
-        for algo in ("hg-dagger", "iwr")
+        for algo in ("hg-dagger", "iwr", "haco")
     },
 }
 

@@ -6,7 +6,7 @@ and the expert alone ("Human Demo."). MetaDrive: PVP, TD3, HACO, IWR, HG-DAgger 
 tier's budget, plus the committed 40K-step PVP bench runs (read from ``bench/results``). Every row of the
 tier is at the same step budget (the paper gives the RL rows 1M steps, 25x the human-in-the-loop ones: not
 affordable here). Below them, the committed highway learning-benchmark runs at highway's real budget
-(``bench/results/learning``: PVP, TD3, HG-DAgger and IWR at 30K, TD3 at 300K), with their own verdicts.
+(``bench/results/learning``: PVP, TD3, HG-DAgger, IWR and HACO at 30K, TD3 at 300K), with their own verdicts.
 Columns: human data usage (rate), total data usage, total training safety cost as crash events (onsets of
 cost), test episodic return, test episodic cost, test success, each mean [95 % bootstrap CI] over seeds.
 Writes ``table_methods.{csv,md}`` and ``table_methods.{png,pdf}``.
