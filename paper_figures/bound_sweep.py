@@ -21,7 +21,7 @@ from tqdm import tqdm
 from analysis.bound import check
 from analysis.plots import plot_bound_sweep
 from analysis.tables import reports_frame
-from paper_figures._common import commit, write_outputs
+from paper_figures._common import FIVE, commit, write_outputs
 from pvp_hitl.envs.rollout import rollout_log
 
 TASK = "minigrid-tworoom"
@@ -47,7 +47,7 @@ def verdict_table(table: pd.DataFrame) -> pd.DataFrame:
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
     """Sweep ε, κ and the delay; write the plots, the per-rollout CSV and the verdict table (``runs_dir``
     is unused: rollouts of a random novice, no training runs)."""
-    steps, seeds = (800, (0,)) if quick else (20_000, (0, 1, 2, 3, 4)) if full else (3000, (0, 1, 2))
+    steps, seeds = (800, (0,)) if quick else (20_000, FIVE) if full else (3000, FIVE)  # a cheap task: 5 seeds
     frames, paths = [], []
     bar = tqdm(total=sum(len(v) for v in GRID.values()) * len(seeds), desc="bound sweep", unit="log",
                file=sys.stderr, dynamic_ncols=True)
