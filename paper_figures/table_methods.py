@@ -138,7 +138,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     bench = bench_runs.bench_metadrive_rows()
     if not bench.empty:
         bench["task"] = "metadrive"
-        bench["algo"] = [f"pvp (bench 40K, {t} teacher)" for t in bench.teacher]
+        bench["algo"] = [f"pvp (bench 40K, teacher {t})" for t in bench.teacher]
         notes += [f"metadrive row '{a}': {s}" for a, s in zip(bench.algo, bench.source, strict=True)]
     rows = table_rows(metrics[metrics.task == "highway"], "highway", HIGHWAY, c.budget_text("highway", level))
     if not bench_hw.empty:
