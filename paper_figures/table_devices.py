@@ -80,7 +80,7 @@ def bench_rows() -> tuple[list[dict[str, str]], list[str]]:
         return [], []
     rows, notes = [], []
     for profile, teacher in BENCH_DEVICES.items():
-        g = bench[bench.teacher == teacher].rename(columns={"algo": "method"})
+        g = bench[bench.teacher == teacher]
         if g.empty:
             continue
         g = g.assign(profile=profile, algo="pvp")

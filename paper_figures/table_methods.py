@@ -66,39 +66,28 @@ def table_rows(metrics: pd.DataFrame, task: str, algos: Sequence[str], budget: s
     return rows
 
 
-def verdicts(metrics: pd.DataFrame, task: str) -> list[str]:
-    """PVP's success against each row, its human data against the HL rows, its crashes against the RL rows."""
-    pvp = metrics[metrics.algo == "pvp"]
-    if pvp.empty:
+def verdicts(metrics: pd.DataFrame, task: str, pvp: str = "pvp", shown: str = "PVP") -> list[str]:
+    """PVP's (the rows ``algo == pvp``) success against each other row, its human data against the HL rows
+    (the expert aside), its crashes against the RL rows; a row's method is its label's first word."""
+    ours = metrics[metrics.algo == pvp]
+    if ours.empty:
         return [f"{task}: no finished PVP run"]
     out = []
-    for algo, g in metrics[metrics.algo != "pvp"].groupby("algo", sort=False):
-        if " " in str(algo):
-            continue
-        parts = [f"success {c.compare(pvp.test_success_rate, g.test_success_rate)}"]
-        if algo in HUMAN and algo != "expert":
-            parts.append(f"human data {c.compare(pvp.human_data_usage, g.human_data_usage, False)}")
-        if algo not in HUMAN:
-            parts.append(f"training crashes {c.compare(pvp.crash_events, g.crash_events, False)}")
-        out.append(f"{task}: PVP vs {algo}: " + ", ".join(parts))
+    for algo, g in metrics[metrics.algo != pvp].groupby("algo", sort=False):
+        method = str(algo).split()[0]
+        parts = [f"success {c.compare(ours.test_success_rate, g.test_success_rate)}"]
+        if method in HUMAN and method != "expert":
+            parts.append(f"human data {c.compare(ours.human_data_usage, g.human_data_usage, False)}")
+        if method not in HUMAN:
+            parts.append(f"training crashes {c.compare(ours.crash_events, g.crash_events, False)}")
+        out.append(f"{task}: {shown} vs {algo}: " + ", ".join(parts))
     return out
 
 
 def bench_verdicts(bench: pd.DataFrame, task: str, pvp_label: str) -> list[str]:
-    """PVP's committed bench runs against every other bench row of ``task``: success, and human data (imitation
-    rows) or training crashes (RL rows)."""
-    pvp = bench[bench.algo == pvp_label]
-    if pvp.empty:
-        return []
-    out = []
-    for label, g in bench[bench.algo != pvp_label].groupby("algo", sort=False):
-        parts = [f"success {c.compare(pvp.test_success_rate, g.test_success_rate)}"]
-        if str(label).split()[0] in HUMAN:
-            parts.append(f"human data {c.compare(pvp.human_data_usage, g.human_data_usage, False)}")
-        else:
-            parts.append(f"training crashes {c.compare(pvp.crash_events, g.crash_events, False)}")
-        out.append(f"{task} (bench): {pvp_label} vs {label}: " + ", ".join(parts))
-    return out
+    """:func:`verdicts` of PVP's committed bench runs against every other bench row of ``task`` (none without
+    PVP's)."""
+    return verdicts(bench, f"{task} (bench)", pvp_label, pvp_label) if (bench.algo == pvp_label).any() else []
 
 
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
