@@ -66,6 +66,35 @@ class Stack:
                 piece.copy_(part)
 
 
+class _RunLinear(torch.autograd.Function):
+    """``baddbmm(bias, x, weightᵀ)`` for (K, N, in) inputs and (K, out, in) weights, whose weight gradient
+    is taken per run as the single learner's ``addmm`` takes it: ``gradᵀ @ x``, one ``mm`` per run with
+    the single run's shapes and orientation. The batched kernel computes ``(xᵀ @ grad)ᵀ`` instead, and
+    that rounds differently on some CPUs: on the CNN's long reductions (N = batch × cells ≥ 1024), and on
+    an AMD EPYC (Zen 4) even for a 6-input actor layer over 40 rows (docs/design.md, "Bit for bit")."""
+
+    @staticmethod
+    def forward(ctx: Any, bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(x, weight)
+        return torch.baddbmm(bias, x, weight.transpose(1, 2))
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        x, weight = ctx.saved_tensors
+        need_bias, need_x, need_weight = ctx.needs_input_grad
+        x, weight = x.to(grad.dtype), weight.to(grad.dtype)  # bf16 autocast: the backward's products in bf16 too
+        grad_bias = grad.sum(dim=1, keepdim=True) if need_bias else None
+        grad_x = torch.bmm(grad, weight) if need_x else None
+        grad_weight = torch.stack([g.t().mm(xk) for g, xk in zip(grad, x, strict=True)]) if need_weight else None
+        return grad_bias, grad_x, grad_weight
+
+
+def run_linear(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """Every run's ``nn.Linear``: (K, N, in) inputs, (K, out, in) weights, (K, 1, out) biases -> (K, N, out),
+    with each run's gradients computed by the single learner's kernels (:class:`_RunLinear`)."""
+    return _RunLinear.apply(bias, x, weight)
+
+
 def _uniform(runs: Sequence[int], counts: Sequence[int], k: int) -> bool:
     return len(runs) == k and len(set(counts)) == 1
 

@@ -9,7 +9,6 @@ keeps its batches; the losses are :mod:`pvp_hitl.learners.losses` with ``keep = 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import torch
 
@@ -17,28 +16,7 @@ from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.dqn import DQNLearner
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
 from pvp_hitl.learners.networks import _MaxPool2x2, autocast
-from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs
-
-
-class _RunMatmul(torch.autograd.Function):
-    """``baddbmm(bias, x, weightᵀ)`` for (K, N, in) inputs and (K, out, in) weights, whose weight gradient is
-    taken per run as the single learner's ``addmm`` takes it, ``gradᵀ @ x``: over the long reductions of
-    the CNN's first layers (N = batch × cells ≥ 1024) the batched kernel rounds differently."""
-
-    @staticmethod
-    def forward(ctx: Any, bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-        ctx.save_for_backward(x, weight)
-        return torch.baddbmm(bias, x, weight.transpose(1, 2))
-
-    @staticmethod
-    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
-        x, weight = ctx.saved_tensors
-        need_bias, need_x, need_weight = ctx.needs_input_grad
-        x, weight = x.to(grad.dtype), weight.to(grad.dtype)  # bf16 autocast: the backward's products in bf16 too
-        grad_bias = grad.sum(dim=1, keepdim=True) if need_bias else None
-        grad_x = torch.bmm(grad, weight) if need_x else None
-        grad_weight = torch.stack([g.t().mm(xk) for g, xk in zip(grad, x, strict=True)]) if need_weight else None
-        return grad_bias, grad_x, grad_weight
+from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs, run_linear
 
 
 def _conv(x: torch.Tensor, patches: torch.Tensor | None, weight: torch.Tensor, bias: torch.Tensor,
@@ -47,7 +25,7 @@ def _conv(x: torch.Tensor, patches: torch.Tensor | None, weight: torch.Tensor, b
     k, n = x.shape[:2]
     p = x if patches is None else x.reshape(k * n, -1).index_select(1, patches)  # as the single run's gather
     w = weight.permute(0, 1, 3, 4, 2).reshape(k, weight.shape[1], -1)  # (K, out, dy·dx·channel)
-    y = _RunMatmul.apply(bias.unsqueeze(1), p.reshape(k, -1, w.shape[2]), w)
+    y = run_linear(bias.unsqueeze(1), p.reshape(k, -1, w.shape[2]), w)
     if relu:
         y = y.relu_()
     return y.view(k, n, -1, weight.shape[1])
@@ -85,7 +63,7 @@ class StackedDQN:
         x = _conv(x.reshape(k, n, -1), net._patches2, b[2], b[3])
         x = _conv(x.reshape(k, n, -1), net._patches3, b[4], b[5])
         x = x.transpose(2, 3).reshape(k, n, -1)
-        return _RunMatmul.apply(b[7].unsqueeze(1), x, b[6])
+        return run_linear(b[7].unsqueeze(1), x, b[6])
 
     def _stack(self, batches: Sequence[Batch | None], get) -> torch.Tensor:
         ref = get(next(b for b in batches if b is not None))

@@ -19,7 +19,7 @@ import torch.nn.functional as F
 
 from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
-from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs
+from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs, run_linear
 from pvp_hitl.learners.td3 import TD3Learner
 
 
@@ -77,7 +77,7 @@ class StackedTD3:
         n, x = len(blocks) // 2, x.to(self.dtype)
         for i in range(n):
             weight, bias = blocks[2 * i], blocks[2 * i + 1]
-            x = torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+            x = run_linear(bias.unsqueeze(1), x, weight)
             x = x.relu_() if i < n - 1 else x.tanh_()
         return x
 
