@@ -24,7 +24,7 @@ import torch
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import actions_differ, proxy_loss, takeover_label, td_loss, td_target
 from pvp_hitl.learners.networks import MiniGridCNN, autocast
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
@@ -85,12 +85,16 @@ class DQNLearner(LearnerBase):
                                    b.reward if v.reward else None)
             q_behavior = q_all.gather(1, b.action[:, None]).squeeze(1)
             mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
-            terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
+            if v.released:  # the release's DQN: F.smooth_l1_loss, no ½ (metadriverse/pvp, pvp/pvp_dqn.py)
+                terms["td"] = td_loss(q_behavior, target, mask, scale=1.0, kind="huber")
+            else:
+                terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
             loss = loss + terms["td"]
         if v.proxy is not None:
             q_human = q_all.gather(1, b.action_human[:, None]).squeeze(1)
             q_novice = q_all.gather(1, b.action_novice[:, None]).squeeze(1)
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene, cfg.q_value_bound, len(b),
+            label = takeover_label(b.intervene, b.takeover_start) if v.released else b.intervene
+            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, label, cfg.q_value_bound, len(b),
                                         actions_differ(b.action_human, b.action_novice))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]
         return loss, terms

@@ -82,6 +82,32 @@ def proxy_value_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: t
     return _total((intervene * per_step).sum(dim=-1).div(n_batch), keep)
 
 
+def takeover_label(intervene: torch.Tensor, takeover_start: torch.Tensor) -> torch.Tensor:
+    """The NeurIPS release's proxy label I' = I · (1 − takeover_start): its environments report
+    ``takeover = takeover and not takeover_start`` (metadriverse/pvp, ``human_in_the_loop_env.py`` and
+    ``minigrid_env.py``), so the first step of a takeover is stored with the human data but carries no label."""
+    return intervene * (1 - takeover_start)
+
+
+def released_proxy_value_loss(q_behavior: torch.Tensor, q_novice: torch.Tensor, label: torch.Tensor, bound: float,
+                              keep: int = 0) -> torch.Tensor:
+    """The proxy-value term as the NeurIPS release computes it (metadriverse/pvp, ``pvp/pvp_td3.py``)::
+
+        th.mean(I' * F.mse_loss(Q(s, a), B)) + th.mean(I' * F.mse_loss(Q(s, a_n), −B))
+
+    ``F.mse_loss`` keeps its default mean reduction, so each squared error is averaged over *every* row of
+    the batch and then scaled by the batch's label fraction ψ' = mean_i I'_i::
+
+        J_PV' = ψ' · (1/N) Σ_i [(Q(s_i, a_i) − B)² + (Q(s_i, a_n,i) + B)²]
+
+    with a the behaviour action (a_h on labelled rows, a_n on novice rows) and no overlap mask. Against
+    equation:proxy-q-labeling (:func:`proxy_value_loss`): on a novice row (a = a_n) the two terms pull
+    Q(s, a_n) towards 0, and a labelled row's terms weigh ψ' / N instead of 1 / N. Per critic, summed over
+    the critics; ``label`` is :func:`takeover_label` (rows of the last axis)."""
+    per_row = (q_behavior - bound).pow(2) + (q_novice + bound).pow(2)
+    return _total(label.mean(dim=-1, keepdim=True) * per_row.mean(dim=-1, keepdim=True), keep)
+
+
 def cql_loss(q_human: torch.Tensor, q_novice: torch.Tensor, intervene: torch.Tensor, n_batch: int,
              keep: int = 0) -> torch.Tensor:
     """``J_CQL = (1/N) Σ_i I_i [Q(s, a_n) − Q(s, a_h)]`` (paper §4.2 "Connection to CQL"; HACO's proxy

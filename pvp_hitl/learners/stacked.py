@@ -267,6 +267,8 @@ class RunView:
 def check_same(learners: Sequence[Any]) -> None:
     """Refuse a group whose learners differ in hyper-parameters or algorithm (their shapes and schedules)."""
     first = learners[0]
+    if first.variant.released:
+        raise ValueError("pvp-released is not batched: train its runs one per process (batch = 1)")
     for other in learners[1:]:
         if other.cfg != first.cfg or other.variant != first.variant or type(other) is not type(first):
             raise ValueError("a group's runs must share the learner configuration and algorithm")

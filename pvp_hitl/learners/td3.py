@@ -21,7 +21,14 @@ import torch
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import (
+    actions_differ,
+    proxy_loss,
+    released_proxy_value_loss,
+    takeover_label,
+    td_loss,
+    td_target,
+)
 from pvp_hitl.learners.networks import Actor, TwinCritic, autocast
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
@@ -80,6 +87,8 @@ class TD3Learner(LearnerBase):
             target = td_target(next_q, b.done, cfg.gamma, b.reward if v.reward else None)
         if v.proxy is None:
             (q_behavior,) = self._q((obs, b.action))
+        elif v.released:  # the release's proxy term is on every row: Q(s, a) and Q(s, a_n) for all
+            q_behavior, q_novice = self._q((obs, b.action), (obs, b.action_novice))
         else:  # the proxy term needs Q(s, a_h), Q(s, a_n) only where I = 1 (it is 0 elsewhere)
             human = b.intervene.nonzero().squeeze(1)
             obs_h, a_h, a_n = obs[human], b.action_human[human], b.action_novice[human]
@@ -96,7 +105,11 @@ class TD3Learner(LearnerBase):
             mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
             terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
             loss = loss + terms["td"]
-        if v.proxy is not None:  # on the intervened rows only, averaged over the whole batch
+        if v.released:
+            terms["pv"] = released_proxy_value_loss(q_behavior, q_novice, takeover_label(b.intervene, b.takeover_start),
+                                                    cfg.q_value_bound)
+            loss = loss + cfg.pv_coefficient * terms["pv"]
+        elif v.proxy is not None:  # on the intervened rows only, averaged over the whole batch
             terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene[human], cfg.q_value_bound, len(b),
                                         actions_differ(a_h, a_n))
             loss = loss + cfg.pv_coefficient * terms[v.proxy]

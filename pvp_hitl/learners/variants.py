@@ -8,6 +8,9 @@ the one TD3 learner and the one DQN learner (paper §4, §5.4 and Table 3), neve
 ``pvp-no-bb``   one buffer, uniform sampling (no balanced buffers)
 ``pvp-no-nb``   the human buffer only (novice transitions discarded)
 ``pvp-cql``     the CQL objective of §4.2, ``I·(Q(s,a_n) − Q(s,a_h))``, instead of PV
+``pvp-released``  PVP as the NeurIPS release (metadriverse/pvp) computes it: no label on the takeover
+                start (``losses.takeover_label``); TD3: the proxy term's mean reduction over every row
+                (``losses.released_proxy_value_loss``); DQN: its Huber TD loss without the ½
 ``td3``         TD3 with the task reward, no human, Gaussian exploration (continuous)
 ``dqn``         DQN with the task reward, no human, ε-greedy exploration (discrete)
 ``pvp-sp``      PVP on a SAC-style stochastic novice ("PVP w/ SP", §5.4; continuous)
@@ -76,6 +79,8 @@ class Variant:
         rounds: HG-DAgger / IWR's round protocol (BC warm start, rounds of collection, retraining on
             the aggregate at each round end; no updates within a round).
         discrete: the task's action space, set by :func:`variant` (picks the imitation defaults).
+        released: the NeurIPS release's PVP objective (``pvp-released``): the takeover-start step
+            unlabelled; TD3 with the release's loss reduction, DQN with its Huber TD loss at scale 1.
     """
 
     base: str | None = None
@@ -96,6 +101,7 @@ class Variant:
     offline: bool = False
     rounds: bool = False
     discrete: bool | None = None
+    released: bool = False
 
 
 _PVP = Variant()
@@ -108,6 +114,7 @@ ALGOS: dict[str, Variant] = {
     "pvp-no-bb": replace(_PVP, balanced=False),
     "pvp-no-nb": replace(_PVP, novice_data=False),
     "pvp-cql": replace(_PVP, proxy="cql"),
+    "pvp-released": replace(_PVP, released=True),
     "td3": Variant(base="td3", proxy=None, reward=True, balanced=False, human=False, explore=True),
     "dqn": Variant(base="dqn", proxy=None, reward=True, balanced=False, human=False, explore=True),
     "pvp-sp": replace(_PVP, base="sac", explore=True, stochastic=True),

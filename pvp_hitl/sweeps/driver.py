@@ -116,7 +116,7 @@ def group_runs(todo: list[tuple[Run, bool]], batch: int) -> list[list[tuple[Run,
     for item in todo:
         config = item[0].config
         algo = ALGOS.get(config.get("algo"))
-        if algo is not None and algo.base in (None, "td3", "dqn"):
+        if algo is not None and algo.base in (None, "td3", "dqn") and not algo.released:
             key = json.dumps({k: v for k, v in config.items() if k not in ("seed", "human")}, sort_keys=True)
         else:
             key = item[0].id

@@ -129,3 +129,55 @@ def test_dqn_baseline_uses_the_task_reward_and_no_proxy_term():
     y = np.array([1.0 + GAMMA * 3.0, 2.0])
     assert set(terms) == {"td"}
     assert terms["td"].item() == pytest.approx(0.5 * np.mean((q[[0, 1]] - y) ** 2))
+
+
+def _three_row_batch():
+    """Row 0: a takeover start (a = a_h); row 1: a takeover's second step (a = a_h); row 2: the novice (a = a_n)."""
+    return Batch(
+        obs=torch.tensor([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
+        next_obs=torch.zeros(3, 2),
+        action_novice=torch.tensor([[0.5], [-0.5], [0.25]]),
+        action_human=torch.tensor([[-0.5], [0.25], [0.0]]),
+        action=torch.tensor([[-0.5], [0.25], [0.25]]),
+        reward=torch.zeros(3), done=torch.zeros(3),
+        intervene=torch.tensor([1.0, 1.0, 0.0]),
+        takeover_start=torch.tensor([1.0, 0.0, 0.0]),
+    )
+
+
+def test_released_pv_loss_averages_every_row_scaled_by_the_label_fraction_unlike_the_paper():
+    """pvp-released (metadriverse/pvp, pvp/pvp_td3.py): mean(I') · mean_i[(Q(s,a) − B)² + (Q(s,a_n) + B)²]
+    over all rows, I' = I·(1 − takeover_start); the paper's J_PV:
+    (1/N) Σ_i I_i[(Q(s,a_h) − B)² + d_i (Q(s,a_n) + B)²]."""
+    b = _three_row_batch()
+    s, a, ah, an = b.obs.numpy(), b.action.numpy()[:, 0], b.action_human.numpy()[:, 0], b.action_novice.numpy()[:, 0]
+    label = np.array([0.0, 1.0, 0.0])  # the takeover start carries no label
+    released = sum(label.mean() * np.mean([(_q(s[i], a[i])[k] - 1) ** 2 + (_q(s[i], an[i])[k] + 1) ** 2
+                                           for i in range(3)]) for k in range(2))
+    paper = sum(np.mean([[1.0, 1.0, 0.0][i] * ((_q(s[i], ah[i])[k] - 1) ** 2 + (_q(s[i], an[i])[k] + 1) ** 2)
+                         for i in range(3)]) for k in range(2))
+    assert _td3("pvp-released").critic_loss(b)[1]["pv"].item() == pytest.approx(released, rel=1e-6)
+    assert _td3("pvp").critic_loss(b)[1]["pv"].item() == pytest.approx(paper, rel=1e-6)
+    assert released != pytest.approx(paper, rel=1e-3)
+
+
+def test_released_pv_loss_pulls_a_novice_rows_value_towards_zero():
+    """On a novice row (a = a_n) the release's two terms are (Q − B)² + (Q + B)², minimised at Q(s, a_n) = 0;
+    the paper's J_PV has no term there."""
+    from pvp_hitl.learners.losses import released_proxy_value_loss
+
+    q = torch.tensor([0.7, -0.4], requires_grad=True)  # two novice rows, Q(s, a) = Q(s, a_n)
+    label = torch.tensor([1.0, 0.0])  # ψ' = 1/2 from some labelled row elsewhere in the batch
+    released_proxy_value_loss(q, q, label, 1.0).backward()
+    # d/dq of ψ'/N · [(q − 1)² + (q + 1)²] = ψ'/N · 4q
+    assert q.grad.tolist() == pytest.approx([0.5 / 2 * 4 * 0.7, 0.5 / 2 * 4 * -0.4])
+
+
+def test_released_dqn_uses_huber_td_without_the_half_and_no_label_at_the_takeover_start():
+    q = np.array([0.5, -1.0, 2.0])
+    terms = _dqn("pvp-released").loss(_discrete_batch())[1]
+    y = np.array([GAMMA * 3.0, 0.0])
+    err = q[[0, 1]] - y
+    huber = np.where(np.abs(err) < 1, 0.5 * err ** 2, np.abs(err) - 0.5)
+    assert terms["td"].item() == pytest.approx(np.mean(huber))
+    assert terms["pv"].item() == 0.0  # the one intervened row is a takeover start: unlabelled

@@ -52,6 +52,11 @@ def test_runs_group_by_everything_but_seed_and_human_and_unstackable_algos_stay_
     assert len(driver.group_runs([(runs[0], False), (other, False)], 4)) == 2  # a different schedule
 
 
+def test_pvp_released_runs_are_never_grouped():
+    runs = expand(_spec({"algo": ["pvp-released"], "seed": [0, 1, 2]}))
+    assert [len(g) for g in driver.group_runs([(r, False) for r in runs], 3)] == [1, 1, 1]
+
+
 def test_a_batched_sweep_ends_every_run_as_the_unbatched_sweep(tmp_path):
     axes = {"human.epsilon": [0.0, 0.2], "seed": [0, 1]}
     plain = driver.run(_spec(axes), tmp_path / "plain", workers=1, progress=False)
