@@ -137,11 +137,15 @@ class EvalConfig:
 
     Attributes:
         every: evaluate every this many training steps (0 = only at the end).
-        episodes: test episodes per evaluation (the first ones of the task's test seeds).
+        episodes: episodes per split and evaluation (the first seeds of the validation and of the test split).
+        workers: evaluate in this many worker processes while training goes on (0 = in the training
+            process, pausing it). The rows are the same either way (:mod:`pvp_hitl.run.eval_pool`); a run
+            waits for its evaluations before each checkpoint and at the end.
     """
 
     every: int = 2000
     episodes: int = 20
+    workers: int = 0
 
 
 @dataclass

@@ -48,6 +48,7 @@ _RANGES: list[tuple[str, Any, str]] = [
      "'cpu', 'cuda' or 'cuda:N'"),
     ("eval.every", lambda v: v >= 0, ">= 0 (0: only at the end)"),
     ("eval.episodes", lambda v: v >= 1, ">= 1"),
+    ("eval.workers", lambda v: 0 <= v <= 64, "between 0 (in the training process) and 64"),
     ("run.checkpoint_every", lambda v: v >= 1, ">= 1"),
     ("run.log_every", lambda v: v >= 1, ">= 1"),
 ]

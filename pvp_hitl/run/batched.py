@@ -51,6 +51,8 @@ class Group:
         self.resume = [resume] * len(cfgs) if isinstance(resume, bool) else list(resume)
         tasks = list(tasks) if tasks is not None else [None] * len(cfgs)
         self.trainers = [Trainer(cfg, out, task=task) for cfg, out, task in zip(cfgs, outs, tasks, strict=True)]
+        for trainer in self.trainers:
+            trainer.grouped = True  # one process for K runs: evaluations stay in it (eval.workers ignored)
         first = self.trainers[0]
         for t in self.trainers[1:]:
             if (t.cfg.task, t.cfg.algo) != (first.cfg.task, first.cfg.algo) or \

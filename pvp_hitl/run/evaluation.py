@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -81,26 +80,22 @@ def select_best(evals: list[dict[str, Any]]) -> dict[str, Any] | None:
             "val": {k: best[k] for k in EVAL_KEYS}}
 
 
-def evaluate_splits(task: Task, learner: Any, episodes: int, step: int, evals: list[dict[str, Any]],
-                    recent: Any | None) -> tuple[list[dict[str, Any]], bool]:
-    """One evaluation of ``learner`` at ``step``: a row per split (:data:`SPLITS`), appended to ``evals``,
-    with the mean proxy Q of the human's and the novice's actions on ``recent`` human transitions (NaN
-    without). Returns the rows and whether validation selected a new best (:func:`select_best`)."""
-    best_before = select_best(evals)
-    q = learner.q_values(recent) if recent is not None else (math.nan, math.nan)
-    rows = []
-    for split in SPLITS:
-        scores = evaluate(task, lambda o: learner.act(o, explore=False, step=0), episodes, split)
-        rows.append({"step": step, "split": split, **scores, "q_behavior": q[0], "q_novice": q[1]})
-        evals.append(rows[-1])
-    best = select_best(evals)
-    return rows, best_before is None or best["step"] != best_before["step"]
+def best_on_test(evals: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The paper's statistic, "the performance of the best checkpoint" (§5): the highest (success rate,
+    return) of the *test* rows, the earliest on ties. It selects on the scores it reports, so it is
+    optimistic, and marked so; the fair number is :func:`select_best`'s."""
+    test = [r for r in evals if r.get("split") == "test"]
+    if not test:
+        return None
+    best = max(test, key=lambda r: (r["success_rate"], r["episodic_return"]))
+    return {"step": best["step"], "selected_on": "test", "optimistic": True, **{k: best[k] for k in EVAL_KEYS}}
 
 
 def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]], steps_per_second: float,
                 elapsed: float, stopped: bool) -> dict[str, Any]:
-    """``summary.json`` of a run: its counters, ``final_eval`` (the last test evaluation) and
-    ``best_eval`` (:func:`select_best`: chosen on validation, with its test scores)."""
+    """``summary.json`` of a run: its counters, ``final_eval`` (the last test evaluation), ``best_eval``
+    (:func:`select_best`: chosen on validation, with its test scores) and ``best_on_test``
+    (:func:`best_on_test`: the paper's optimistic statistic)."""
     c = counters
     tests = [r for r in evals if r.get("split") == "test"]
     return {
@@ -111,6 +106,7 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
         "episodes": c["episodes_done"],
         "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
         "final_eval": {k: tests[-1][k] for k in EVAL_KEYS} if tests else None, "best_eval": select_best(evals),
+        "best_on_test": best_on_test(evals),
         "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
     }
 

@@ -4,6 +4,7 @@ evaluations and ``best.pt``, its summary. :class:`RunFiles` is a part of
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import torch
@@ -11,7 +12,16 @@ import torch
 from pvp_hitl.config import RunConfig
 from pvp_hitl.learners.variants import resolve_run_config
 from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run_state, save_checkpoint
-from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate_splits, run_summary, truncate_eval_log
+from pvp_hitl.run.eval_pool import EvalPool
+from pvp_hitl.run.evaluation import (
+    EVAL_KEYS,
+    SPLITS,
+    EvalLog,
+    evaluate,
+    run_summary,
+    select_best,
+    truncate_eval_log,
+)
 from runlog.atomic import replace_atomically
 from runlog.obslog import truncate_observations
 from runlog.steplog import StepLogWriter, truncate_log, verify_log
@@ -57,20 +67,46 @@ class RunFiles:
         truncate_eval_log(out / "eval.csv", c["step"], self.cfg.steps)
 
     # -- evaluation -------------------------------------------------------------------------------
-    def _evaluate(self, log: EvalLog) -> dict[str, float]:
-        """Evaluate on the validation and the test split; a new best on validation writes ``best.pt``."""
+    eval_pool: EvalPool | None = None
+
+    def _evaluate(self, log: EvalLog) -> dict[str, float] | None:
+        """Evaluate on the validation and the test split: here, or handed to :attr:`eval_pool` (then the rows
+        arrive through :meth:`_collect_evals`); returns the test row of an evaluation made here."""
         recent = self.sampler.human.recent(1000)
-        rows, new_best = evaluate_splits(self.eval_task, self.learner, self.cfg.eval.episodes, self.counters["step"],
-                                         self.evals, recent if len(recent) else None)
+        q = self.learner.q_values(recent) if len(recent) else (math.nan, math.nan)
+        extra = {"q_behavior": q[0], "q_novice": q[1]}
+        step, episodes = self.counters["step"], self.cfg.eval.episodes
+        if self.eval_pool is not None:
+            self.eval_pool.submit(step, self.learner.weights(), extra, episodes)
+            return None
+        policy = lambda o: self.learner.act(o, explore=False, step=0)  # noqa: E731
+        rows = [{"step": step, "split": split, **evaluate(self.eval_task, policy, episodes, split), **extra}
+                for split in SPLITS]
+        self._record_eval(log, rows, None)
+        return rows[-1]
+
+    def _collect_evals(self, log: EvalLog, wait: bool = False) -> None:
+        """Record the pool's finished evaluations in order (all of them with ``wait``)."""
+        if self.eval_pool is not None:
+            for rows, blob in self.eval_pool.ready(wait):
+                self._record_eval(log, rows, blob)
+
+    def _record_eval(self, log: EvalLog, rows: list[dict[str, Any]], weights: bytes | None) -> None:
+        """Append an evaluation's rows to ``eval.csv`` and the loggers; a new best on validation writes
+        ``best.pt`` (the evaluated ``weights``, a ``torch.save`` image; None: the learner's weights now)."""
+        best_before = select_best(self.evals)
+        self.evals.extend(rows)
         for row in rows:
             log.write(row)
             if self.tb is not None:
                 for k in (*EVAL_KEYS, "q_behavior", "q_novice"):
                     self.tb.scalar(f"eval_{row['split']}/{k}", row[k], row["step"])
-        if new_best:
-            weights = {k: v.clone() for k, v in self.learner.weights().items()}
-            replace_atomically(self.out / "best.pt", lambda f: torch.save(weights, f))
-        return rows[-1]
+        if best_before is None or select_best(self.evals)["step"] != best_before["step"]:
+            if weights is None:
+                state = {k: v.clone() for k, v in self.learner.weights().items()}
+                replace_atomically(self.out / "best.pt", lambda f: torch.save(state, f))
+            else:
+                replace_atomically(self.out / "best.pt", lambda f: f.write(weights))
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped: bool) -> dict[str, Any]:
         return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped)

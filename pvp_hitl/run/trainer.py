@@ -26,6 +26,7 @@ from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
+from pvp_hitl.run.eval_pool import EvalPool
 from pvp_hitl.run.evaluation import EvalLog
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
@@ -75,6 +76,7 @@ class Trainer(RunFiles):
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
+        self._task_given, self.grouped = task, False  # a group's runs evaluate in-process (run/batched.py)
         self.learner = build_learner(cfg, self.variant, self.task.observation_space, self.task.action_space)
         capacity = min(cfg.learner.buffer_size, cfg.steps)
         self.sampler = BalancedSampler(
@@ -106,6 +108,9 @@ class Trainer(RunFiles):
                 self._learn()
                 self._after_step()
             self._end_loop()
+        except BaseException:
+            self._close_pool()
+            raise
         finally:
             self._close_logs()
         return self._finish()
@@ -123,6 +128,9 @@ class Trainer(RunFiles):
             space = self.task.observation_space
             self.obs_log = ObservationLog(out, space.dtype, space.shape)
         self._eval_log = EvalLog(out / "eval.csv")
+        if cfg.eval.workers and self.eval_pool is None and not self.grouped:
+            self.eval_pool = EvalPool(cfg.to_dict(), cfg.eval.workers, None if self._task_given is None else
+                                      type(self._task_given))
         self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
         self._last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
         self._stopped = self._in_cost = False  # in_cost: the previous step had cost (crash events are onsets)
@@ -183,7 +191,9 @@ class Trainer(RunFiles):
             self.tb.scalar("train/takeover_rate", c["human_steps"] / c["step"], c["step"])
         if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
             row = self._evaluate(self._eval_log)
-            bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
+            if row is not None:
+                bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
+        self._collect_evals(self._eval_log)
         if self._at_boundary:
             c["episode"] += 1
             c["episodes_done"] += 1
@@ -193,6 +203,7 @@ class Trainer(RunFiles):
                 raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
                                     f"the run stopped; {kept_message(self._last_ckpt, self.out)}")
             if c["step"] - (self._last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
+                self._collect_evals(self._eval_log, wait=True)  # a checkpoint holds every evaluation up to it
                 c["wall_time"] = self._time_before + time.perf_counter() - self._start_time
                 self._save_checkpoint(self._log)
                 self._last_ckpt = c["step"]
@@ -204,6 +215,11 @@ class Trainer(RunFiles):
         self._log.check_intact()
         if self.obs_log is not None and not self._at_boundary:  # the episode the run's end cut: its last obs
             self.obs_log.write(self._obs)
+
+    def _close_pool(self) -> None:
+        if self.eval_pool is not None:
+            self.eval_pool.close()
+            self.eval_pool = None
 
     def _close_logs(self) -> None:
         self._bar.close()
@@ -219,6 +235,8 @@ class Trainer(RunFiles):
             raise NonFiniteLoss(f"a loss became NaN or infinite; {kept_message(self._last_ckpt, out)}")
         if not self._stopped:
             self._evaluate(eval_log)
+        self._collect_evals(eval_log, wait=True)
+        self._close_pool()
         eval_log.close()
         total = self._time_before + time.perf_counter() - self._start_time  # every segment of a resumed run
         summary = self._summary(c["step"] / max(total, 1e-9), total, self._stopped)

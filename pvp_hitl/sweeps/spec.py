@@ -65,7 +65,7 @@ _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay
            "human.profile": "prof", "human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr"}
 _FIXED_IN_ID = ("algo", "task", "seed")
 # fields added after sweeps had ids: left out of a run's config (and so of its id) while at their default
-_NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu"}
+_NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu", ("eval", "workers"): 0}
 
 
 class SpecError(ValueError):
