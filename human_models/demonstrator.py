@@ -2,7 +2,8 @@
 
 ``bc`` collects N demonstration steps with the human driving alone, then trains offline
 (:mod:`pvp_hitl.learners.imitation`). A simulated human's demonstrations are its own actions in
-control: the (profiled) expert's, violating with probability ε.
+control: the (profiled, noisy, no-brake) expert's, violating with probability ε (at the step's
+fatigue level: the demonstrator ticks the human's clock).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from human_models.profiles import make_profile
+from human_models.actions import ActionModel
 from human_models.protocol import Decision, Human, HumanBase
 from human_models.simulated import SimulatedHuman
 
@@ -19,33 +20,37 @@ from human_models.simulated import SimulatedHuman
 class SimulatedDemonstrator(HumanBase):
     """A simulated human driving alone (bc's demonstrations): in control at every step, each action
     a violating one with probability ε (when one exists), otherwise the expert's action through the
-    device profile — the simulated human's own action model while it is in control."""
+    noise, the device profile and no-brake — the simulated human's own action model in control
+    (:class:`~human_models.actions.ActionModel`). It shares the human's clock, so ε follows the human's
+    fatigue over the demonstrations and a human-gated phase after them continues the same ramp."""
 
     def __init__(self, human: SimulatedHuman, seed: int | None) -> None:
-        self.expert, self.oracle, self.epsilon = human.expert, human.oracle, human.epsilon
-        self._profile = make_profile(human.profile_name)
+        self.human, self.expert, self.oracle, self.epsilon = human, human.expert, human.oracle, human.epsilon
+        self._actions = ActionModel(human.expert, human.oracle, human.params, bounds=human.actions.bounds,
+                                    throttle_axis=human.actions.throttle_axis)
         self._seed = seed
         self._rng = np.random.default_rng(seed)
 
     def reset(self, *, seed: int | None = None) -> None:
         if seed is not None:
             self._rng = np.random.default_rng([seed, 0 if self._seed is None else self._seed])
-        if self._profile is not None:
-            self._profile.reset()
+        self._actions.reset()
 
     def get_rng_state(self) -> dict:
-        return self._rng.bit_generator.state
+        if not self.human.params.fatigued:
+            return self._rng.bit_generator.state
+        return {"rng": self._rng.bit_generator.state, "clock": self.human.clock.step}
 
     def set_rng_state(self, state: dict) -> None:
-        self._rng.bit_generator.state = state
+        if "rng" not in state:
+            self._rng.bit_generator.state = state
+            return
+        self._rng.bit_generator.state = state["rng"]
+        self.human.clock.step = int(state["clock"])
 
     def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
-        if self.epsilon > 0 and self._rng.random() < self.epsilon:
-            bad = self.oracle.violating_action(state, self._rng)
-            if bad is not None:
-                return Decision(True, bad)
-        action = self.expert(state)
-        return Decision(True, action if self._profile is None else self._profile(action, self._rng))
+        epsilon = self.human.epsilon_at(self.human.clock.tick())
+        return Decision(True, self._actions(state, self._rng, epsilon))
 
 
 class AlwaysIntervene(HumanBase):

@@ -2,7 +2,8 @@
 
 A human knows a task only through two objects (docs/design.md, "Architecture"):
 
-* an :class:`Expert` — the competent human's policy, ``expert(state) -> action``;
+* an :class:`Expert` — the competent human's policy, ``expert(state) -> action``; a
+  :class:`StochasticExpert` also gives the Gaussian it acts from, ``distribution(state) -> (mean, std)``;
 * a :class:`ViolationOracle` — ``C(s, a) in {0, 1}`` for *any* action, evaluated without stepping a
   copy of the simulator, plus a way to draw a violating action for the error model.
 
@@ -24,6 +25,19 @@ class Expert(Protocol):
     """The competent human's policy: ``expert(state) -> action``."""
 
     def __call__(self, state: Any) -> Any: ...
+
+
+@runtime_checkable
+class StochasticExpert(Expert, Protocol):
+    """An :class:`Expert` whose action comes from a diagonal Gaussian (the optional part of the protocol).
+
+    ``distribution(state)`` returns ``(mean, std)``, two arrays of the action's shape: the *unclipped*
+    mean and the per-axis standard deviation (> 0) of the expert's policy at ``state``. MetaDrive's PPO
+    expert is one. A simulated human draws "teacher" actions from it and evaluates the "density"
+    takeover rule with it; an expert without it is deterministic, and the human declares its std.
+    """
+
+    def distribution(self, state: Any) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @runtime_checkable

@@ -82,16 +82,16 @@ def validate_config(cfg: Any) -> RunConfig:
     """Check ``cfg`` (see the module docstring); returns it unchanged. Errors name the key and the value."""
     check_values(cfg)
     try:
-        discrete = task_class(cfg.task).discrete
+        cls = task_class(cfg.task)
     except ValueError as err:
         raise ValueError(f"config key task: {err}") from None
+    discrete = cls.discrete
     try:
         v = variant(cfg.algo, discrete)
     except ValueError as err:
         raise ValueError(f"config key algo: {err}") from None
-    if v.human and cfg.human.kind == "simulated" and cfg.human.profile and discrete:
-        raise ValueError(f"config key human.profile: profile {cfg.human.profile!r} applies to continuous actions; "
-                         f"task {cfg.task!r} is discrete")
+    if v.human and cfg.human.kind == "simulated":
+        cfg.human.params().check_task(cfg.task, discrete, getattr(cls, "throttle_axis", None), "config key human.")
     return cfg
 
 

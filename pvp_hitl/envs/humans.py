@@ -54,10 +54,11 @@ def as_human(human: Human | MinimalHuman) -> Human:
     raise TypeError(f"{human!r} is not a human: it needs reset(*, seed) and act(observation, novice_action, state)")
 
 
-def human_from_config(cfg: HumanConfig, task: Task, seed: int | None) -> Human:
-    """The human of a run's ``[human]`` table: a simulated human with its parameters, or a device."""
+def human_from_config(cfg: HumanConfig, task: Task, seed: int | None, horizon: int | None = None) -> Human:
+    """The human of a run's ``[human]`` table: a simulated human with its parameters (``horizon``: the
+    run's steps, over which a fatigued one's parameters move), or a device."""
     if cfg.kind == "simulated":
-        return make_simulated_human(task, seed=seed, **cfg.params().simulated_kwargs())
+        return make_simulated_human(task, seed=seed, horizon=horizon, **cfg.params().simulated_kwargs())
     return resolve_human(cfg.kind, task)
 
 

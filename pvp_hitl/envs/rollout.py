@@ -44,6 +44,14 @@ def novice_policy(novice: str | NovicePolicy, space: gym.Space, env: Any) -> Nov
     raise ValueError(f"unknown novice {novice!r}; use 'random', 'biased', 'expert' or a callable")
 
 
+def with_horizon(human: Mapping[str, Any] | Any, steps: int) -> Mapping[str, Any] | Any:
+    """A simulated human's parameters with the rollout's ``steps`` as its horizon (a fatigued human's ramp
+    spans the rollout); any other human specification as given."""
+    if isinstance(human, Mapping) and human.get("kind", "simulated") == "simulated" and "horizon" not in human:
+        return {**human, "horizon": steps}
+    return human
+
+
 def rollout_log(
     task_id: str,
     *,
@@ -64,7 +72,7 @@ def rollout_log(
     """
     if steps <= 0:
         raise ValueError(f"steps must be positive, got {steps}")
-    env = make_novice_env(task_id, human, seed=seed)
+    env = make_novice_env(task_id, with_horizon(human, steps), seed=seed)
     space = env.action_space
     action_dim = None if isinstance(space, gym.spaces.Discrete) else int(np.prod(space.shape))
     policy = novice_policy(novice, space, env)
@@ -88,7 +96,7 @@ def rollout_totals(task_id: str, *, human: Mapping[str, Any] | Any, novice: str 
     steps, behaviour violations, cost, the intervention and success rates, and steps per second."""
     if steps <= 0:
         raise ValueError(f"steps must be positive, got {steps}")
-    env = make_novice_env(task_id, human, seed=seed)
+    env = make_novice_env(task_id, with_horizon(human, steps), seed=seed)
     policy = novice_policy(novice, env.action_space, env)
     rng = np.random.default_rng(seed + 1)
     obs, _ = env.reset(seed=seed)

@@ -64,7 +64,7 @@ class Trainer(RunFiles):
         if not self.variant.human:
             human = NoHuman()
         elif human is None:
-            human = human_from_config(cfg.human, self.task, cfg.seed)
+            human = human_from_config(cfg.human, self.task, cfg.seed, horizon=cfg.steps)
         else:
             human = as_human(human)
         if self.variant.offline:  # bc: the human takes over at every step
@@ -261,6 +261,9 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
     if steps is not None and steps != cfg.steps:
         if steps < cfg.steps:
             raise ValueError(f"--steps {steps} is below the run's {cfg.steps} steps; a run cannot be shortened")
+        if cfg.human.kind == "simulated" and cfg.human.params().fatigued:
+            raise ValueError(f"{out / 'config.toml'}: the human's fatigue (human.kappa_end, epsilon_end, delay_end) "
+                             f"ramps over the run's {cfg.steps} steps; --steps {steps} would change the ramp")
         cfg = dataclasses.replace(cfg, steps=steps)
     return Trainer(cfg, out, task=task, human=human).run(resume=True)
 

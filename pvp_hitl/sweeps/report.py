@@ -31,13 +31,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from human_models.params import PARAM_NAMES
+from human_models.params import NUMERIC_PARAM_NAMES
 from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.index import Index
 
 BOUND_COLUMNS = ("S", "bound_params", "tight_margin")
 VERDICTS = ("holds", "violated", "inconclusive")
-HUMAN_PARAMS = tuple(f"human.{name}" for name in PARAM_NAMES if name != "profile")  # the numeric ones
+HUMAN_PARAMS = tuple(f"human.{name}" for name in NUMERIC_PARAM_NAMES)
 
 
 def _key(value: Any) -> Any:

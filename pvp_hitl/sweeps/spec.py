@@ -28,7 +28,9 @@ different id from the DQN default. The run's directory is ``DIR/runs/<id>``, the
 ``pvp-hitl train``; the same id in a later, larger sweep into the same DIR is reused, not re-run.
 A default of ``RunConfig`` that changes between versions changes the ids of the runs that rely on it,
 so an old spec then runs them again (a different configuration is a different run). Fields added since
-(``learner.precision``, ``learner.device``) stay out of the config and the id while at their defaults.
+(``learner.precision``, ``learner.device``, the human's ``action_noise``, ``action_sigma``,
+``lapse_length``, ``no_brake``, ``takeover_rule``, ``density_threshold``; the fatigue fields default
+to None and are left out anyway) stay out of the config and the id while at their defaults.
 
 Index: ``DIR/index.sqlite`` (WAL; only the driver process writes). Table ``runs``: ``id`` (primary key),
 ``config`` (canonical JSON), ``axes`` (JSON of this run's axis values), ``status``
@@ -56,16 +58,22 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from human_models.params import HumanParams
 from pvp_hitl.config import _NESTED, RunConfig, set_key
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.validation import check_values, validate_config
 
 SPEC_KEYS = ("base", "axes", "exclude", "batch")
 _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay", "human.release_after": "rel",
-           "human.profile": "prof", "human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr"}
+           "human.profile": "prof", "human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr",
+           "human.action_noise": "noise", "human.action_sigma": "sig", "human.lapse_length": "lapse",
+           "human.kappa_end": "kapend", "human.epsilon_end": "epsend", "human.delay_end": "delend",
+           "human.no_brake": "nobrake", "human.takeover_rule": "rule", "human.density_threshold": "dens"}
 _FIXED_IN_ID = ("algo", "task", "seed")
 # fields added after sweeps had ids: left out of a run's config (and so of its id) while at their default
-_NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu"}
+_NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu",
+                 **{("human", name): getattr(HumanParams(), name) for name in
+                    ("action_noise", "action_sigma", "lapse_length", "no_brake", "takeover_rule", "density_threshold")}}
 
 
 class SpecError(ValueError):

@@ -165,6 +165,7 @@ class HighwayBase(Task):
     :meth:`_setup`, and implement ``_step``."""
 
     discrete = False
+    throttle_axis = ACCEL  # [steering, acceleration]: a no-brake human keeps acceleration >= 0
     DEFAULT_CONFIG: ClassVar[dict[str, Any]]
     TASK_KEYS: ClassVar[frozenset[str]] = frozenset()
 

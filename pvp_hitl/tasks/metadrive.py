@@ -120,6 +120,7 @@ class MetaDrive(Task):
 
     id = "metadrive"
     discrete = False
+    throttle_axis = THROTTLE  # [steering, throttle]: a no-brake human keeps throttle >= 0
     train_seeds = range(100, 150)
     test_seeds = range(1000, 1050)
     val_seeds = range(1050, 1100)
