@@ -20,7 +20,11 @@
   S ≤ (κ̂_u + ε̂_u ψ_u)/(1 − γ) (``uniform.bound_measured``) can fail, its gap is reported as a number.
 
 The verdicts use the human's configured κ and ε (or the ones passed in); a real human's must be
-passed. Without them ``tight`` and ``stated`` are None.
+passed. Without them ``tight`` and ``stated`` are None. A simulated human whose actions are sampled
+(``action_noise`` "gaussian" or "teacher") has no nominal ε: the noise, not ε, decides how often its
+actions violate, so its ε is the measured ε̂ (discounted) unless one is passed. A fatigued, lapsing,
+no-brake or density-rule human is outside the theorem's i.i.d. assumptions: its configured κ and ε are
+the start values, and the report says so in ``notes`` (such a log can come out ``violated``).
 """
 
 from __future__ import annotations
@@ -207,6 +211,26 @@ def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: flo
             human.get("profile") or None, info)
 
 
+def _imperfection_notes(info: dict[str, Any]) -> list[str]:
+    """What the report says of a human outside the theorem's i.i.d. assumptions (``info``: the run's human_*)."""
+    notes = []
+    ends = [f"{k} -> {info[f'human_{k}_end']}" for k in ("kappa", "epsilon", "delay")
+            if info.get(f"human_{k}_end") is not None]
+    if ends:
+        notes.append(f"fatigue ({', '.join(ends)}): the human's parameters change over the run; the verdict tests "
+                     "the start values (outside the theorem's i.i.d. assumptions)")
+    if info.get("human_lapse_length", 1) > 1:
+        notes.append(f"lapse_length {info['human_lapse_length']}: misses come in lapses (not i.i.d.); steps, and "
+                     "episodes a lapse spans, are dependent, so the intervals are optimistic")
+    if info.get("human_no_brake"):
+        notes.append("no_brake: the human's throttle is max(0, .); the oracle labels that action, so its effect is "
+                     "in epsilon_eff")
+    if info.get("human_takeover_rule", "oracle") != "oracle":
+        notes.append(f"takeover_rule {info['human_takeover_rule']!r}: the human takes over on the expert's density, "
+                     "not on C(s, a_n), so kappa does not describe its misses (see effective.kappa_eff)")
+    return notes
+
+
 def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float | None = None,
           epsilon: float | None = None, kappa: float | None = None, confidence: float = 0.99,
           interval: str = "bootstrap", n_resamples: int = 2000, seed: int = 0,
@@ -218,7 +242,8 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         gamma: the discount; default: ``[learner].gamma`` of the config (0.99 if absent). Required for
             a DataFrame. Must lie in (0, 1).
         epsilon, kappa: the human's parameters the verdicts test; default: ``[human]`` of the config
-            when the human is simulated. Without them ``tight`` and ``stated`` are None.
+            when the human is simulated (ε: the measured ε̂ for a human with ``action_noise``). Without
+            them ``tight`` and ``stated`` are None.
         confidence: the level of every one-sided test and of each end of every interval.
         interval: ``"bootstrap"`` (episode bootstrap, default) or ``"binomial"`` for the rates'
             intervals (see :mod:`analysis.estimators`); the verdicts always use the episode bootstrap.
@@ -233,8 +258,11 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
     if incomplete not in ("drop", "keep"):
         raise ValueError(f"incomplete must be 'drop' or 'keep', got {incomplete!r}")
     notes: list[str] = []
+    epsilon_given = epsilon is not None
     steps, name, gamma, epsilon, kappa, cfg_delay, cfg_profile, info = _resolve(source, gamma, epsilon, kappa,
                                                                                 notes)
+    epsilon_measured = not epsilon_given and info.get("human_action_noise", "none") != "none" and \
+        info.get("human_kind", "simulated") == "simulated"
     delay = cfg_delay if delay is None else delay
     profile = cfg_profile if profile is None else (profile or None)
     epsilon = None if epsilon is None else check_probability(epsilon, "epsilon")
@@ -256,6 +284,11 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         notes.append("fewer than 2 episodes: no interval, the verdicts are inconclusive")
     if 2 <= n_episodes < FEW_EPISODES:
         notes.append(f"only {n_episodes} episodes: the bootstrap intervals are rough")
+    if epsilon_measured:
+        eps_hat = points["discounted"]["epsilon_hat"]
+        epsilon = float(eps_hat) if math.isfinite(eps_hat) else 0.0
+        notes.append(f"action_noise {info['human_action_noise']!r}: the human's actions are sampled, so epsilon is "
+                     f"the measured epsilon_hat = {epsilon:.4g} (discounted), not a parameter")
     binoms = {w: binomial_intervals(steps, gamma=gamma, weighting=w, confidence=confidence)
               if interval == "binomial" else None for w in WEIGHTINGS}
     d_boot = boots["discounted"]
@@ -273,6 +306,7 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
                                          delay=delay, profile=profile)
         stated.extra["horizon"] = horizon
     effective, identities = effective_and_identities(blocks, gamma, kappa, epsilon)
+    notes += _imperfection_notes(info)
     if delay:
         notes.append(f"delay = {delay} > 0: a reaction delay adds misses that kappa does not count "
                      "(see effective.kappa_eff)")

@@ -132,3 +132,41 @@ def test_keyboard_profile_on_highway_is_an_epsilon_violation_at_epsilon_0():
     assert rep.verdict == VIOLATED
     assert rep.tight.extra["attributed_to"] == "epsilon"
     assert rep.tight.extra["likely_cause"] == "device profile keyboard"
+
+
+def _run_dir(path, df, human):
+    """A run directory of a rollout log: config.toml with the human's [human] table, steps.csv."""
+    import tomli_w
+
+    path.mkdir()
+    config = {"task": "rollout", "algo": "pvp", "steps": len(df), "seed": 0, "learner": {"gamma": 0.99},
+              "human": {"kind": "simulated", **human}}
+    (path / "config.toml").write_text(tomli_w.dumps(config))
+    df.to_csv(path / "steps.csv", index=False)
+    return path
+
+
+def test_a_fatiguing_human_is_violated_under_its_start_kappa_and_the_report_says_why(tmp_path):
+    """kappa rises from 0.05 to 0.6 over the run: the i.i.d. assumption fails, and the verdict can say no."""
+    human = {"epsilon": 0.0, "kappa": 0.05, "kappa_end": 0.6}
+    run = _run_dir(tmp_path / "run", log_of("minigrid-tworoom", human, seed=3), human)
+    rep = check(run, confidence=CONFIDENCE, n_resamples=RESAMPLES)
+    assert rep.kappa == 0.05 and rep.verdict == VIOLATED
+    assert "kappa" in rep.tight.extra["attributed_to"]
+    assert any(n.startswith("fatigue (kappa -> 0.6)") for n in rep.notes)
+    # the same human without fatigue holds its kappa
+    steady = {"epsilon": 0.0, "kappa": 0.05}
+    steady = _run_dir(tmp_path / "steady", log_of("minigrid-tworoom", steady, seed=3), steady)
+    assert check(steady, confidence=CONFIDENCE, n_resamples=RESAMPLES).verdict != VIOLATED
+
+
+def test_a_noisy_humans_epsilon_is_measured_not_read_from_its_config(tmp_path):
+    """Gaussian noise makes the human's own actions violate: with its configured epsilon (0) the check is
+    violated on epsilon; by default it tests the measured epsilon_hat, which is what its actions do."""
+    human = {"epsilon": 0.0, "kappa": 0.0, "action_noise": "gaussian", "action_sigma": 0.4}
+    run = _run_dir(tmp_path / "run", log_of("highway", human, novice="biased", seed=1), human)
+    nominal = check(run, epsilon=0.0, confidence=CONFIDENCE, n_resamples=RESAMPLES)
+    assert nominal.verdict == VIOLATED and nominal.tight.extra["attributed_to"] == "epsilon"
+    rep = check(run, confidence=CONFIDENCE, n_resamples=RESAMPLES)
+    assert rep.epsilon == pytest.approx(rep.discounted.epsilon_hat.value) and rep.epsilon > 0
+    assert rep.verdict != VIOLATED and any("epsilon is the measured epsilon_hat" in n for n in rep.notes)

@@ -256,3 +256,57 @@ def test_a_run_computes_on_one_thread_and_leaves_the_callers_thread_count(tmp_pa
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+# -- the simulated human's imperfections in a run -----------------------------------------------------------------
+TIRED = {"epsilon": 0.05, "epsilon_end": 0.3, "kappa": 0.1, "kappa_end": 0.5, "lapse_length": 3, "delay_end": 2}
+
+
+class FailsAfter(EmptyRandom6x6):
+    """minigrid-empty whose simulator fails at its 260th step (the run dies after its checkpoints)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.count = 0
+
+    def _step(self, action):
+        self.count += 1
+        if self.count == 260:
+            raise RuntimeError("simulator crashed")
+        return super()._step(action)
+
+
+def test_a_fatigued_lapsing_human_resumes_to_the_uninterrupted_run(tmp_path):
+    cfg = small(steps=300, human=TIRED, eval={"every": 0, "episodes": 1}, run={"checkpoint_every": 50})
+    train(cfg, tmp_path / "full")
+    with pytest.raises(RuntimeError, match="simulator crashed"):
+        train(cfg, tmp_path / "cut", task=FailsAfter())
+    assert 0 < json.loads(load_checkpoint(tmp_path / "cut" / "checkpoint.pt")["counters"])["step"] < 260
+    resume(tmp_path / "cut", task=EmptyRandom6x6())
+    full, cut = pd.read_csv(tmp_path / "full" / "steps.csv"), pd.read_csv(tmp_path / "cut" / "steps.csv")
+    pd.testing.assert_frame_equal(cut, full)
+    # the ramp is over the run's 300 steps: the second half misses more than the first
+    viol = full[full.violation_novice == 1]
+    assert (viol.intervene[viol.step >= 150] == 0).mean() > (viol.intervene[viol.step < 150] == 0).mean()
+    with pytest.raises(ValueError, match="fatigue .* ramps over the run's 300 steps; --steps 400 would change"):
+        resume(tmp_path / "full", steps=400)
+
+
+def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, capsys):
+    from pvp_hitl.cli import _train_parser, config_from_args
+
+    flags = ["--task", "highway", "--out", "X", "--kappa", "0.2", "--lapse-length", "5", "--kappa-end", "0.4",
+             "--epsilon-end", "0.1", "--delay-end", "3", "--no-brake", "--action-noise", "teacher", "--action-sigma",
+             "0.1", "--takeover-rule", "density", "--density-threshold", "0.02"]
+    human = config_from_args(_train_parser().parse_args(flags)).human
+    assert (human.lapse_length, human.kappa_end, human.epsilon_end, human.delay_end, human.no_brake,
+            human.action_noise, human.action_sigma, human.takeover_rule, human.density_threshold) == \
+        (5, 0.4, 0.1, 3, True, "teacher", 0.1, "density", 0.02)
+    for argv, message in [(["--task", "minigrid-empty", "--no-brake"], "config key human.no_brake: no_brake True "
+                            "applies to continuous actions; task 'minigrid-empty' is discrete"),
+                          (["--task", "highway", "--kappa", "0.5", "--lapse-length", "1.5"],
+                           "config key human.lapse_length 1.5 is shorter than 1/(1 - kappa) = 2")]:
+        assert cli_main(["train", *argv, "--out", str(tmp_path / "run")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err
+        assert not (tmp_path / "run").exists()

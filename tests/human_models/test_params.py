@@ -1,0 +1,84 @@
+"""HumanParams: the new fields' checks, the combinations that cannot be, and what a task's action space refuses."""
+
+import numpy as np
+import pytest
+
+from human_models import HumanParams, make_simulated_human
+from human_models.attention import Lapses, Ramp, lapse_transitions
+from pvp_hitl import make_task
+
+
+@pytest.mark.parametrize(
+    "params, match",
+    [({"action_noise": "uniform"}, "action_noise must be one of 'none', 'gaussian', 'teacher'"),
+     ({"action_sigma": -0.1}, "action_sigma must be a finite number >= 0.0"),
+     ({"lapse_length": 0.5}, "lapse_length must be a finite number >= 1.0"),
+     ({"kappa_end": 1.5}, "kappa_end must be a probability"),
+     ({"epsilon_end": "0.1"}, "epsilon_end must be a probability"),
+     ({"delay_end": -1}, "delay_end must be an integer >= 0"),
+     ({"no_brake": 1}, "no_brake must be true or false"),
+     ({"takeover_rule": "always"}, "takeover_rule must be one of 'oracle', 'density'"),
+     ({"takeover_rule": "density", "density_threshold": 0}, "density_threshold must be a finite number > 0.0"),
+     ({"kappa": 0.5, "lapse_length": 1.5}, r"lapse_length 1.5 is shorter than 1/\(1 - kappa\) = 2 at kappa 0.5"),
+     ({"kappa": 0.1, "kappa_end": 0.8, "lapse_length": 3}, "shorter than 1/.* = 5 at kappa 0.8"),
+     ({"kappa": 0.2, "kappa_end": 1.0, "lapse_length": 3}, "with kappa moving to 1"),
+     ({"takeover_rule": "density", "delay": 2}, "delay 2: takeover_rule 'density' decides afresh every step"),
+     ({"takeover_rule": "density", "release_after": 3}, "release_after 3: takeover_rule 'density'"),
+     ({"density_threshold": 0.1}, "density_threshold 0.1 applies to takeover_rule 'density' only"),
+     ({"action_sigma": 0.1}, "action_sigma 0.1 applies to action_noise 'gaussian' or 'teacher'")],
+)
+def test_bad_values_and_impossible_combinations_are_refused_naming_the_field(params, match):
+    with pytest.raises(ValueError, match=match):
+        HumanParams(**params).check("config key human.")
+
+
+@pytest.mark.parametrize("params", [{"kappa": 1.0, "lapse_length": 4}, {"kappa": 0.5, "lapse_length": 2},
+                                    {"kappa": 0.0, "kappa_end": 0.5, "lapse_length": 2},
+                                    {"kappa": 0.9, "lapse_length": 1}])
+def test_lapses_accept_kappa_0_or_1_throughout_and_lengths_from_the_iid_run_length(params):
+    assert HumanParams(**params).check() is not None
+
+
+def test_the_lapse_chain_has_stationary_miss_rate_kappa_and_mean_lapse_length_L():
+    p, q = lapse_transitions(0.3, 5.0)
+    assert p / (p + q) == pytest.approx(0.3) and 1 / q == pytest.approx(5.0)
+    assert lapse_transitions(0.3, 1 / 0.7) == pytest.approx((0.3, 0.7))  # L = 1/(1 - kappa): the i.i.d. human
+    rng, chain = np.random.default_rng(0), Lapses(5.0)
+    assert all(chain.step(rng, 1.0) for _ in range(50)) and not any(chain.step(rng, 0.0) for _ in range(50))
+
+
+def test_a_fatigue_ramp_runs_from_start_at_step_0_to_end_at_the_last_step():
+    r = Ramp(0.0, 4.0, horizon=101)
+    assert (r.at(0), r.at(50), r.at(100), r.at(500)) == (0.0, 2.0, 4.0, 4.0)
+    assert [r.steps_at(g) for g in (0, 12, 13, 100)] == [0, 0, 1, 4]  # rounded half up
+    with pytest.raises(ValueError, match="needs the run's step budget"):
+        Ramp(0.1, 0.5, horizon=None)
+
+
+@pytest.mark.parametrize("params", [{"action_noise": "gaussian", "action_sigma": 0.1}, {"no_brake": True},
+                                    {"takeover_rule": "density", "action_sigma": 0.1}, {"profile": "keyboard"}])
+def test_discrete_tasks_refuse_the_continuous_imperfections(params):
+    name = next(iter(params))
+    message = f"{name}: .* applies to continuous actions; task 'minigrid-empty' is discrete"
+    with pytest.raises(ValueError, match=message):
+        make_simulated_human(make_task("minigrid-empty"), **params)
+
+
+def test_a_deterministic_expert_needs_a_declared_std_for_teacher_noise_and_the_density_rule():
+    task = make_task("highway")
+    for params in ({"action_noise": "teacher"}, {"takeover_rule": "density"}):
+        with pytest.raises(ValueError, match="action_sigma must be > 0 for .* the expert is deterministic"):
+            make_simulated_human(task, **params)
+    with pytest.raises(ValueError, match="needs the run's step budget"):
+        make_simulated_human(task, kappa_end=0.5)  # fatigue without a horizon
+    task.close()
+
+
+def test_no_brake_needs_a_task_that_declares_its_throttle_axis():
+    from pvp_hitl.tasks.highway import Highway
+
+    class NoThrottle(Highway):
+        throttle_axis = None
+
+    with pytest.raises(ValueError, match="no_brake: task 'highway' declares no throttle axis"):
+        make_simulated_human(NoThrottle(), no_brake=True)
