@@ -114,12 +114,12 @@ class HumanParams:
             raise ValueError(f"{prefix}no_brake must be true or false, got {self.no_brake!r}")
         check_choice(f"{prefix}takeover_rule", self.takeover_rule, TAKEOVER_RULES)
         check_real(f"{prefix}density_threshold", self.density_threshold, 0.0, strict=True)
-        self._check_combinations(prefix)
         return self
 
-    def _check_combinations(self, prefix: str) -> None:
-        """The combinations that cannot be (lapses too short for κ, the density rule with a delay or a
-        release count, parameters that would have no effect)."""
+    def check_combinations(self, prefix: str = "") -> HumanParams:
+        """Refuse the combinations that cannot be (lapses too short for κ, the density rule with a delay or
+        a release count, parameters that would have no effect); after :meth:`check`. Returns ``self``.
+        A sweep checks them on whole combinations only, so that its axes may vary them one at a time."""
         kappas = (self.kappa, self.kappa if self.kappa_end is None else self.kappa_end)
         top = max(kappas)
         if self.lapse_length > 1 and 0 < top and not (min(kappas) == 1):
@@ -141,6 +141,7 @@ class HumanParams:
         if self.action_sigma and self.action_noise == "none" and self.takeover_rule == "oracle":
             raise ValueError(f"{prefix}action_sigma {self.action_sigma!r} applies to action_noise 'gaussian' or "
                              "'teacher' or to takeover_rule 'density' only")
+        return self
 
     def check_task(self, task_id: str, discrete: bool, throttle_axis: int | None, prefix: str = "") -> None:
         """Refuse what the task's action space cannot take (``task_id`` is named in the error)."""

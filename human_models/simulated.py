@@ -97,7 +97,7 @@ class SimulatedHuman(HumanBase):
         if unknown:
             raise TypeError(f"unknown simulated-human parameter(s): {', '.join(sorted(unknown))}")
         params = HumanParams(delay=delay, epsilon=epsilon, kappa=kappa, release_after=release_after,
-                             profile=profile or "", **imperfections).check()
+                             profile=profile or "", **imperfections).check().check_combinations()
         self.expert = expert
         self.oracle = oracle
         self.delay, self.epsilon, self.kappa, self.release_after = delay, float(epsilon), float(kappa), release_after

@@ -91,7 +91,8 @@ def validate_config(cfg: Any) -> RunConfig:
     except ValueError as err:
         raise ValueError(f"config key algo: {err}") from None
     if v.human and cfg.human.kind == "simulated":
-        cfg.human.params().check_task(cfg.task, discrete, getattr(cls, "throttle_axis", None), "config key human.")
+        params = cfg.human.params().check_combinations("config key human.")
+        params.check_task(cfg.task, discrete, getattr(cls, "throttle_axis", None), "config key human.")
     return cfg
 
 

@@ -29,14 +29,14 @@ from pvp_hitl import make_task
 )
 def test_bad_values_and_impossible_combinations_are_refused_naming_the_field(params, match):
     with pytest.raises(ValueError, match=match):
-        HumanParams(**params).check("config key human.")
+        HumanParams(**params).check("config key human.").check_combinations("config key human.")
 
 
 @pytest.mark.parametrize("params", [{"kappa": 1.0, "lapse_length": 4}, {"kappa": 0.5, "lapse_length": 2},
                                     {"kappa": 0.0, "kappa_end": 0.5, "lapse_length": 2},
                                     {"kappa": 0.9, "lapse_length": 1}])
 def test_lapses_accept_kappa_0_or_1_throughout_and_lengths_from_the_iid_run_length(params):
-    assert HumanParams(**params).check() is not None
+    assert HumanParams(**params).check().check_combinations() is not None
 
 
 def test_the_lapse_chain_has_stationary_miss_rate_kappa_and_mean_lapse_length_L():

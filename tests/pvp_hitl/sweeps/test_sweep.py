@@ -352,3 +352,19 @@ def test_task_options_reach_the_task_in_training_evaluation_and_a_sweep(tmp_path
     assert sorted(r.config["task_options"]["destination"] for r in runs) == [300, 400]
     with pytest.raises(ValueError, match="config key task_options must be dict"):
         RunConfig.from_dict({"task_options": 5})
+
+
+def test_the_humans_new_parameters_keep_old_ids_at_their_defaults_and_are_abbreviated_otherwise():
+    old = {"base": {"task": "minigrid-empty", "steps": 300},
+           "axes": {"human.epsilon": [0.1], "human.kappa": [0.2], "human.release_after": [2], "seed": [0]}}
+    pinned = "pvp-minigrid-empty-eps0.1-kappa0.2-rel2-s0-99d35ba3"  # the id on c5f2a0f
+    defaults = {"action_noise": "none", "action_sigma": 0, "lapse_length": 1, "no_brake": False,
+                "takeover_rule": "oracle", "density_threshold": 0.05}
+    explicit = {**old, "base": {**old["base"], "human": defaults}}
+    assert sweep.expand(old)[0].id == sweep.expand(explicit)[0].id == pinned
+    assert not set(defaults) & set(sweep.expand(explicit)[0].config["human"])
+    axes = {"human.kappa": [0.2], "human.lapse_length": [5], "human.kappa_end": [0.4], "human.no_brake": [True],
+            "human.action_noise": ["gaussian"], "human.action_sigma": [0.1]}
+    run = sweep.expand({"base": {"task": "highway", "steps": 300}, "axes": axes})[0]
+    assert run.id.startswith("pvp-highway-kappa0.2-lapse5-kapend0.4-nobraketrue-noisegaussian-sig0.1-s0-")
+    assert run.config["human"]["lapse_length"] == 5.0 and run.config["human"]["no_brake"] is True
