@@ -369,3 +369,29 @@ def test_the_oracle_flags_driving_on_into_the_stopped_car_but_never_the_teacher(
     assert not oracle.unlikely(state, on) and oracle.unsafe(state, on) and oracle(state, on)
     free = snapshot()
     assert not oracle.unsafe(free, np.array([0.0, 1.0]))
+
+
+def test_the_authors_simulated_human_on_the_ppo_teacher_takes_over_by_density_and_samples_the_teacher(md):
+    """takeover_rule density + action_noise teacher (pvp4real's FakeHumanEnv) with the shipped PPO expert: each
+    step's takeover is the expert's Gaussian density at a_n, unclipped mean and raw std, below 0.05; a_h is a draw
+    of that Gaussian."""
+    from human_models.actions import log_density
+    from pvp_hitl.envs.novice_env import make_novice_env
+
+    env = make_novice_env("metadrive", {"takeover_rule": "density", "action_noise": "teacher"}, seed=0,
+                          teacher="ppo")
+    env.reset(seed=0)
+    rng, z, took = np.random.default_rng(0), [], 0
+    for _ in range(40):
+        mean, std = env.task.expert.distribution(env.state)
+        a_n = np.clip(mean + rng.normal(0, 1, 2) * np.array([0.03, 0.5]), -1, 1).astype(np.float32)
+        expected = log_density(a_n, np.asarray(mean, float), np.asarray(std, float)) < math.log(0.05)
+        _, _, terminated, truncated, rec = env.step(a_n)
+        assert rec["intervene"] == expected
+        took += expected
+        inside = np.abs(rec["action_human"]) < 1
+        z += list(((rec["action_human"] - mean) / std)[inside])
+        if terminated or truncated:
+            env.reset()
+    env.close()
+    assert 0 < took < 40 and abs(np.mean(z)) < 0.6 and 0.6 < np.std(z) < 1.5
