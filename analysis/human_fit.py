@@ -9,7 +9,7 @@ over a log of N steps; docs/design.md, "The human model"):
   (at delay 0 a violating step is missed iff the human is lapsed); Clopper-Pearson interval, mapped. For
   i.i.d. misses L̂ estimates 1/(1 − κ), the mean run of i.i.d. misses.
 * :func:`ramp` — a linear ramp start + (end − start)·x of an indicator by least squares, with normal
-  intervals from the heteroskedasticity-robust (HC0) covariance: κ's fatigue on the violating steps
+  intervals from the cluster-robust covariance over contiguous blocks of the run: κ's fatigue on the violating steps
   (y = miss), ε's on the steps in control (y = Ch), the delay's on :func:`delays`.
 * :func:`delays` — each takeover's delay (κ = 0): takeover start − the violating step that triggered it.
 * :func:`noise_sigma` — σ̂ of Gaussian action noise around a reference action (``action_novice`` when the
@@ -40,7 +40,7 @@ def _misses(steps: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return viol, miss, np.r_[np.diff(step) == 1, False]
 
 
-def _transitions(steps: pd.DataFrame) -> tuple[int, int, int, int]:
+def transitions(steps: pd.DataFrame) -> tuple[int, int, int, int]:
     """``(n_stay, n_from_miss, n_enter, n_from_notice)`` over consecutive pairs of violating steps."""
     viol, miss, next_ok = _misses(steps)
     pair = viol & np.r_[viol[1:], False] & next_ok
@@ -51,7 +51,7 @@ def _transitions(steps: pd.DataFrame) -> tuple[int, int, int, int]:
 
 def lapse_length(steps: pd.DataFrame, confidence: float = 0.99) -> Estimate:
     """L̂ (module docstring); NaN without a missed violating step followed by another violating step."""
-    n_stay, n_from, _, _ = _transitions(steps)
+    n_stay, n_from, _, _ = transitions(steps)
     if n_from == 0:
         return Estimate.nan()
     low, high = clopper_pearson(n_stay, n_from, check_confidence(confidence))
@@ -68,26 +68,56 @@ def miss_rate(steps: pd.DataFrame, confidence: float = 0.99) -> Estimate:
     if n == 0:
         return Estimate.nan()
     k = float(miss[viol].mean())
-    n_stay, n_from, n_enter, n_notice = _transitions(steps)
+    n_stay, n_from, n_enter, n_notice = transitions(steps)
     lam = (n_stay / n_from if n_from else 0.0) - (n_enter / n_notice if n_notice else 0.0)
     lam = min(max(lam, 0.0), 0.99)
     low, high = wilson(k, n * (1 - lam) / (1 + lam), check_confidence(confidence))
     return Estimate(k, min(low, k), max(high, k))
 
 
-def ramp(x: np.ndarray, y: np.ndarray, confidence: float = 0.99) -> tuple[Estimate, Estimate]:
-    """``(start, end)`` of the least-squares line y ≈ start + (end − start)·x, HC0 normal intervals."""
+BLOCKS = 40  # ramp: the rows fall into this many contiguous blocks of x, the clusters of its covariance
+
+
+def _ols(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Coefficients (the values at x = 0 and x = 1) and their cluster-robust covariance, clusters the
+    :data:`BLOCKS` contiguous blocks of x (rows near in time are dependent: lapses, takeovers); None if x is
+    constant."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if len(x) < 3 or np.ptp(x) == 0:
-        return Estimate.nan(), Estimate.nan()
-    design = np.column_stack([1 - x, x])  # coefficients: the values at x = 0 and x = 1
+        return None
+    design = np.column_stack([1 - x, x])
     coef, *_ = np.linalg.lstsq(design, y, rcond=None)
-    resid = y - design @ coef
+    scores = design * (y - design @ coef)[:, None]
+    cluster = np.minimum((x - x.min()) / np.ptp(x) * BLOCKS, BLOCKS - 1).astype(int)
+    meat = np.zeros((2, 2))
+    for c in np.unique(cluster):
+        v = scores[cluster == c].sum(axis=0)
+        meat += np.outer(v, v)
     bread = np.linalg.inv(design.T @ design)
-    cov = bread @ (design.T * resid**2) @ design @ bread
-    z = float(stats.norm.ppf(1 - (1 - check_confidence(confidence)) / 2))
-    return tuple(Estimate(float(c), float(c - z * math.sqrt(v)), float(c + z * math.sqrt(v)))
-                 for c, v in zip(coef, np.diag(cov), strict=True))
+    return coef, bread @ meat @ bread
+
+
+def _normal(value: float, var: float, confidence: float) -> Estimate:
+    half = float(stats.norm.ppf(1 - (1 - check_confidence(confidence)) / 2)) * math.sqrt(max(var, 0.0))
+    return Estimate(float(value), float(value - half), float(value + half))
+
+
+def ramp(x: np.ndarray, y: np.ndarray, confidence: float = 0.99) -> tuple[Estimate, Estimate]:
+    """``(start, end)`` of the least-squares line y ≈ start + (end − start)·x, normal intervals."""
+    fit = _ols(x, y)
+    if fit is None:
+        return Estimate.nan(), Estimate.nan()
+    coef, cov = fit
+    return _normal(coef[0], cov[0, 0], confidence), _normal(coef[1], cov[1, 1], confidence)
+
+
+def ramp_change(x: np.ndarray, y: np.ndarray, confidence: float = 0.99) -> Estimate:
+    """end − start of :func:`ramp`, with its interval (0 inside it: no evidence of a ramp)."""
+    fit = _ols(x, y)
+    if fit is None:
+        return Estimate.nan()
+    coef, cov = fit
+    return _normal(coef[1] - coef[0], cov[0, 0] + cov[1, 1] - 2 * cov[0, 1], confidence)
 
 
 def progress(steps: pd.DataFrame, horizon: int | None = None) -> np.ndarray:

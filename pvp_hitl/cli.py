@@ -1,4 +1,4 @@
-"""The ``pvp-hitl`` command line: ``rollout``, ``train``, ``bound``, ``sweep``, ``report``.
+"""The ``pvp-hitl`` command line: ``rollout``, ``train``, ``bound``, ``fit-human``, ``sweep``, ``report``.
 
 Every subcommand's arguments are declared here; the work is done by the library functions they call
 (``bound`` is :mod:`analysis.cli`, whose package does not import pvp_hitl).
@@ -275,12 +275,19 @@ def _bound(argv: list[str]) -> int:
     return bound_main(argv)
 
 
+def _fit_human(argv: list[str]) -> int:
+    from analysis.fit_human import fit_human_main
+
+    return fit_human_main(argv)
+
+
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "rollout": (_rollout, "roll out a fixed novice with a simulated human"),
     "train": (_train, "train a learner with a human in the loop"),
     "eval": (_eval, "evaluate a saved policy (metrics, optionally with a human and a video)"),
     "export": (_export, "export a run as a Minari dataset"),
     "bound": (_bound, "check the intent-violation bound on run directories"),
+    "fit-human": (_fit_human, "fit the simulated human's [human] table to run logs (TOML for train --config)"),
     "sweep": (_sweep, "run a grid of runs from a TOML spec (local pool or Ray), resumable"),
     "report": (_report, "aggregate a sweep over seeds: report.csv, report.md, plots"),
 }
