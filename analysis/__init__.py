@@ -9,6 +9,8 @@ pandas DataFrames; never imports torch or :mod:`pvp_hitl`.
 * :mod:`analysis.verdicts`   -- the one-sided tests: ``tight`` (the verdict) and ``stated``
 * :mod:`analysis.metrics`    -- :func:`training_metrics` (the paper's Table-1 columns)
 * :mod:`analysis.plots`      -- PNG figures (Agg canvas)
+* :mod:`analysis.human_fit`  -- estimators of the simulated human's parameters from a log
+* :mod:`analysis.fit_human`  -- :func:`fit_human_main` (``pvp-hitl fit-human RUN ...``)
 * :mod:`analysis.cli`        -- :func:`bound_main` (``pvp-hitl bound DIR ...``)
 """
 
