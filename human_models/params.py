@@ -20,6 +20,7 @@ from human_models.profiles import PROFILES
 PROFILE_NAMES: tuple[str, ...] = tuple(PROFILES)
 ACTION_NOISES: tuple[str, ...] = ("none", "gaussian", "teacher")
 TAKEOVER_RULES: tuple[str, ...] = ("oracle", "density")
+DENSITY_THRESHOLD = 0.05  # the authors' FakeHumanEnv: takeover when the density is below 1 - free_level (0.95)
 
 
 def check_probability(name: str, value: Any) -> float:
@@ -91,7 +92,7 @@ class HumanParams:
     delay_end: int | None = None
     no_brake: bool = False
     takeover_rule: str = "oracle"
-    density_threshold: float = 0.05
+    density_threshold: float = DENSITY_THRESHOLD
 
     def check(self, prefix: str = "") -> HumanParams:
         """Validate every field (errors name ``prefix + field`` and the value); returns ``self``."""
@@ -135,7 +136,7 @@ class HumanParams:
                 if getattr(self, name) not in (default, 0):
                     raise ValueError(f"{prefix}{name} {getattr(self, name)!r}: takeover_rule 'density' decides "
                                      f"afresh every step (no delay, release_after 1)")
-        elif self.density_threshold != 0.05:
+        elif self.density_threshold != DENSITY_THRESHOLD:
             raise ValueError(f"{prefix}density_threshold {self.density_threshold!r} applies to takeover_rule "
                              "'density' only")
         if self.action_sigma and self.action_noise == "none" and self.takeover_rule == "oracle":
