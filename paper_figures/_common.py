@@ -76,7 +76,7 @@ def _base(task: str, level: str, algo: str) -> dict[str, Any]:
     if level == "quick" and task in MINIGRID:
         learner["gradient_steps"] = 2
     if level != "full" and algo in RANDOM_WARMUP:
-        learner["learning_starts"] = max(steps // 5, 100)  # else they never update below 10K steps
+        learner["learning_starts"] = min(max(steps // 5, 100), steps)  # else they never update below 10K steps
     return {"task": task, "steps": steps, "learner": learner, "eval": {"every": every, "episodes": episodes},
             "run": {"checkpoint_every": max(steps // 2, 100)}}
 

@@ -59,7 +59,7 @@ def _train_parser() -> argparse.ArgumentParser:
         description="Train a learner with a human in the loop into a run directory (config.toml, steps.csv, "
                     "eval.csv, summary.json, checkpoint.pt, weights.pt). Flags override --config, which overrides "
                     "the defaults of pvp_hitl/config.py (the paper's appendix).")
-    p.add_argument("--task", help=f"task id ({', '.join(task_ids())}, a registered one, or module:Class)",
+    p.add_argument("--task", help=f"task id ({', '.join(task_ids())}, or one your package registers: docs/tasks.md)",
                    default=None, metavar="ID")
     p.add_argument("--algo", choices=list(ALGOS), default=None, help=f"algorithm (default {d.algo})")
     p.add_argument("--steps", type=int, help=f"environment steps in all (default {d.steps}); with --resume: "
@@ -285,4 +285,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    # `python -m pvp_hitl.cli` puts the current directory first on sys.path: drop it (unless it is the source
+    # checkout holding pvp_hitl), so that no file of a run directory (a `minigrid.py`) can be imported
+    if sys.path and Path(sys.path[0] or ".").resolve() != Path(__file__).resolve().parents[1]:
+        del sys.path[0]
     sys.exit(main())

@@ -20,6 +20,7 @@ import tomli_w
 from human_models.params import PARAM_NAMES, HumanParams
 
 TD_LOSSES = ("mse", "huber")  # learner.td_loss: the squared TD error or the Huber loss
+HACO_COSTS = ("cosine-start", "unit", "cosine")  # learner.haco_cost: HACO's intervention costs
 
 
 @dataclass
@@ -198,7 +199,10 @@ class RunConfig:
             data = tomllib.loads(path.read_text())
         except (OSError, tomllib.TOMLDecodeError) as err:
             raise ValueError(f"cannot read config {path}: {err}") from err
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except ValueError as err:
+            raise ValueError(f"config {path}: {err}") from None
 
 
 def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
@@ -262,8 +266,18 @@ _NESTED = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "
 
 
 def set_key(data: dict[str, Any], dotted: str, value: Any) -> None:
-    """Set ``a.b = value`` in a nested dict (used by sweeps and CLI overrides)."""
-    *parents, leaf = dotted.split(".")
-    for p in parents:
-        data = data.setdefault(p, {})
+    """Set ``a.b = value`` in a nested dict (used by sweeps and CLI overrides); a ValueError names the key
+    when a part is empty or a parent holds a value, not a table (``human.epsilon.x``)."""
+    parts = dotted.split(".")
+    if not all(parts):
+        raise ValueError(f"config key {dotted!r} has an empty part")
+    *parents, leaf = parts
+    for i, p in enumerate(parents):
+        child = data.get(p)
+        if child is None:
+            child = data[p] = {}
+        elif not isinstance(child, dict):
+            raise ValueError(f"config key {dotted}: {'.'.join(parts[:i + 1])} is a value ({child!r}), not a table "
+                             f"with keys")
+        data = child
     data[leaf] = value

@@ -30,7 +30,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from pvp_hitl.config import TD_LOSSES
+from pvp_hitl.config import HACO_COSTS, TD_LOSSES
 
 
 def td_target(next_value: torch.Tensor, done: torch.Tensor, gamma: float,
@@ -100,7 +100,7 @@ def proxy_loss(kind: str, q_human: torch.Tensor, q_novice: torch.Tensor, interve
     raise ValueError(f"unknown proxy loss {kind!r}; use 'pv' or 'cql'")
 
 
-INTERVENTION_COSTS = ("cosine-start", "unit", "cosine")
+INTERVENTION_COSTS = HACO_COSTS  # declared with the config
 
 
 def intervention_cost(intervene: torch.Tensor, takeover_start: torch.Tensor, action_human: torch.Tensor,

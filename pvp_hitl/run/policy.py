@@ -67,7 +67,10 @@ def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None 
             " (written when the run finishes)"
         raise ValueError(f"{run_dir} has no {path.name}{hint}")
     cfg = RunConfig.load(run_dir / "config.toml")
-    task = task or make_task(cfg.task, **(cfg.task_options or {}))
+    try:  # a registered task only: nothing is imported from the run directory's config
+        task = task or make_task(cfg.task, **(cfg.task_options or {}))
+    except ValueError as err:
+        raise ValueError(f"{run_dir / 'config.toml'}: {err}") from None
     v = variant(cfg.algo, task.discrete)
     cfg = resolve_run_config(cfg, v)
     learner = build_learner(cfg, v, task.observation_space, task.action_space)

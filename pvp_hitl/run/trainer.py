@@ -33,7 +33,7 @@ from pvp_hitl.run.run_files import RunFiles
 from pvp_hitl.run.rundir import NonFiniteLoss, RunLock, check_directory, check_fresh, kept_message
 from pvp_hitl.run.threads import one_thread
 from pvp_hitl.tasks import Task, make_task
-from pvp_hitl.validation import validate_config
+from pvp_hitl.validation import check_time_limit, validate_config
 from runlog.atomic import replace_atomically, write_json, write_text
 from runlog.obslog import ObservationLog
 from runlog.steplog import StepLogWriter
@@ -59,6 +59,7 @@ class Trainer(RunFiles):
         device = cfg.human.kind in DEVICE_KINDS  # a real person must see the task: it renders frames
         options = cfg.task_options or {}
         self.task = task or make_task(cfg.task, render_mode="rgb_array" if device else None, **options)
+        check_time_limit(cfg, self.task.max_episode_steps, cfg.task)  # also for a task that knows it only when built
         self.variant = variant(cfg.algo, self.task.discrete)
         self.cfg = cfg = resolve_run_config(cfg, self.variant)
         if not self.variant.human:
@@ -256,6 +257,10 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
     if not (out / "config.toml").exists():
         raise ValueError(f"{out} holds no run to resume (no config.toml)")
     cfg = RunConfig.load(out / "config.toml")
+    try:
+        validate_config(cfg)  # the run's own file: a registered task, every value's meaning
+    except ValueError as err:
+        raise ValueError(f"{out / 'config.toml'}: {err}") from None
     if cfg.algo in EXTERNAL_ALGOS:  # no checkpoints: run again from the start
         return run_external(cfg, out, rerun=True)
     if steps is not None and steps != cfg.steps:

@@ -75,7 +75,7 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
             the spec's ``batch`` (default 1: one run per process).
     """
     raw = load_spec(spec)
-    runs = expand(raw)
+    runs = expand(spec)  # errors of a spec file name it
     batch = raw["batch"] if batch is None else batch
     if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
         raise SpecError(f"batch must be a positive integer, got {batch!r}")

@@ -161,6 +161,8 @@ def load_spec(spec: str | Path | dict[str, Any]) -> dict[str, Any]:
 
 def _matches(rule: dict[str, Any], flat: dict[str, Any]) -> bool:
     for key, want in rule.items():
+        if key not in flat:  # a task option the combination does not set
+            return False
         have = flat[key]
         if isinstance(want, list) and not isinstance(have, list):
             if have not in want:
@@ -171,8 +173,9 @@ def _matches(rule: dict[str, Any], flat: dict[str, Any]) -> bool:
 
 
 def _flat(cfg: RunConfig) -> dict[str, Any]:
-    return {key: (getattr(getattr(cfg, key.split(".")[0]), key.split(".")[1]) if "." in key else getattr(cfg, key))
+    flat = {key: (getattr(getattr(cfg, key.split(".")[0]), key.split(".")[1]) if "." in key else getattr(cfg, key))
             for key in config_keys()}
+    return flat | {f"task_options.{k}": v for k, v in (cfg.task_options or {}).items()}
 
 
 def _fmt(value: Any) -> str:
@@ -196,8 +199,18 @@ def run_id(config: dict[str, Any], axes: dict[str, Any]) -> str:
 
 
 def expand(spec: str | Path | dict[str, Any]) -> list[Run]:
-    """Every run of the spec, validated, in grid order (the last axis varies fastest)."""
-    spec = load_spec(spec)
+    """Every run of the spec, validated, in grid order (the last axis varies fastest); an error in a spec
+    file names the file."""
+    data = load_spec(spec)
+    try:
+        return _expand(data)
+    except ValueError as err:
+        if isinstance(spec, str | Path):
+            raise SpecError(f"sweep spec {spec}: {err}") from None
+        raise
+
+
+def _expand(spec: dict[str, Any]) -> list[Run]:
     base = _merge({"run": {"progress": False}}, spec["base"])
     _build(base, "[base]")
     axes = spec["axes"]

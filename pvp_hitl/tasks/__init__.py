@@ -9,15 +9,18 @@ Built-in ids (see each module for its configuration and seeds):
 * ``highway-easy``       highway-env: the first highway task (survive 30 s, 15 vehicles), kept for reproducibility
 * ``metadrive``          MetaDrive safety benchmark (SafeMetaDriveEnv); needs the ``[metadrive]`` extra
 
-Your own tasks (the contract is in ``docs/tasks.md``) join in one of three ways, and are then known
+Your own tasks (the contract is in ``docs/tasks.md``) join in one of two ways, and are then known
 to ``make_task``, the CLI, sweeps and the gymnasium ids alike:
 
 * :func:`register_task` ``("my-task", MyTask)`` or ``("my-task", "my_package.tasks:MyTask")`` in
   your code (a sweep's worker processes see it only if the registering module is imported there:
-  prefer the next two for sweeps);
+  prefer the next one for sweeps and for the ``pvp-hitl`` command line);
 * an entry point in your package's metadata, group ``pvp_hitl.tasks``:
-  ``my-task = "my_package.tasks:MyTask"``;
-* the path itself as the id: ``make_task("my_package.tasks:MyTask")``.
+  ``my-task = "my_package.tasks:MyTask"``.
+
+A task id is never imported on its own: a ``"module:Class"`` id (e.g. ``task = "evil:Task"`` in a
+run's ``config.toml``) resolves only if that path (or that class) was registered in one of these two
+ways, so reading a config, resuming or evaluating a run imports no module the user did not register.
 """
 
 from __future__ import annotations
@@ -82,19 +85,36 @@ def _import(path: str, task_id: str) -> type[Task]:
     return cls
 
 
+def _registered_path(path: str) -> str | type[Task] | None:
+    """The registry entry whose ``"module:Class"`` is ``path`` (registered as a string or as that class)."""
+    for entry in _REGISTRY.values():
+        if entry == path or (isinstance(entry, type) and f"{entry.__module__}:{entry.__qualname__}" == path):
+            return entry
+    return None
+
+
 def task_class(task_id: str) -> type[Task]:
-    """The class implementing ``task_id`` (or ``"module:Class"``); raises ValueError listing the known ids."""
-    if isinstance(task_id, str) and task_id.count(":") == 1:
-        return _import(task_id, task_id)
+    """The class implementing the registered ``task_id``; raises ValueError listing the known ids.
+
+    A ``"module:Class"`` id resolves only if that path was registered (:func:`register_task` or an entry
+    point): nothing is imported from a config's ``task`` alone (see the module docstring)."""
     _load_entry_points()
-    if task_id not in _REGISTRY:
+    entry = _REGISTRY.get(task_id) if isinstance(task_id, str) else None
+    if entry is None and isinstance(task_id, str) and ":" in task_id:
+        entry = _registered_path(task_id)
+        if entry is None:
+            raise ValueError(
+                f"task {task_id!r} is a module:Class path that no code registered; pvp-hitl imports no module "
+                f"named by a config. Register it first: pvp_hitl.register_task('my-task', {task_id!r}) in your "
+                f"code before the call, or an entry point in the group {ENTRY_POINT_GROUP!r} of your package "
+                f"(my-task = {task_id!r}), then use the id; known tasks: {', '.join(task_ids())}")
+    if entry is None:
         raise ValueError(f"unknown task {task_id!r}; known tasks: {', '.join(task_ids())}")
-    entry = _REGISTRY[task_id]
     return _import(entry, task_id) if isinstance(entry, str) else entry
 
 
 def is_known(task_id: str) -> bool:
-    """True if :func:`task_class` can resolve ``task_id``."""
+    """True if :func:`task_class` can resolve ``task_id`` (a registered id)."""
     try:
         task_class(task_id)
     except ValueError:

@@ -9,6 +9,7 @@ all of it on in ``infos``. ``state()`` is the snapshot the expert and the oracle
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -20,6 +21,21 @@ from human_models.protocol import Expert, ViolationOracle
 
 class EpisodeOver(RuntimeError):
     """Stepping a task whose episode has terminated or been truncated, before ``reset``."""
+
+
+def keyword_names(function: Any) -> tuple[set[str], bool]:
+    """The keywords ``function`` names (``self`` and ``render_mode`` aside), and whether it takes ``**kwargs``."""
+    params = inspect.signature(function).parameters.values()
+    names = {p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)} - {"self", "render_mode"}
+    return names, any(p.kind is p.VAR_KEYWORD for p in params)
+
+
+def unknown_options(task_id: str, options: dict[str, Any], known: Any) -> None:
+    """Raise ValueError naming the keys of ``options`` not in ``known`` (task ``task_id``'s options)."""
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"task {task_id!r} takes no option {', '.join(map(repr, unknown))} (task_options."
+                         f"{unknown[0]}); its options: {', '.join(sorted(known)) or 'none'}")
 
 
 class Task(ABC):
@@ -53,6 +69,17 @@ class Task(ABC):
             raise ValueError(f"task {self.id!r}: render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self._done = True
+
+    @classmethod
+    def check_options(cls, options: dict[str, Any]) -> int | None:
+        """Check the constructor keywords ``options`` (a run's ``[task_options]``) without building the
+        task: a ValueError names an option it does not take. Returns the time limit (``max_episode_steps``)
+        an instance made with them has, or None where only an instance knows it. The default reads the
+        constructor's signature (any option passes a ``**kwargs`` constructor); tasks override it."""
+        names, any_keyword = keyword_names(cls.__init__)
+        if not any_keyword:
+            unknown_options(cls.id, options, names)
+        return None
 
     # -- the public API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None) -> tuple[Any, dict]:

@@ -25,7 +25,7 @@ from highway_env.envs.highway_env import HighwayEnvFast
 from highway_env.road.lane import StraightLane
 from highway_env.road.road import Road, RoadNetwork
 
-from pvp_hitl.tasks.base import Task
+from pvp_hitl.tasks.base import Task, unknown_options
 from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayState
 
 _FAST_FEATURES = {"presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h"}
@@ -170,10 +170,7 @@ class HighwayBase(Task):
 
     def __init__(self, *, render_mode: str | None = None, **config_overrides: Any) -> None:
         super().__init__(render_mode)  # validates render_mode (None or "rgb_array")
-        unknown = sorted(set(config_overrides) - set(HighwayEnvFast.default_config()) - self.TASK_KEYS)
-        if unknown:
-            raise ValueError(f"{self.id}: unknown config keys {unknown}")
-        self.config = _merge(self.DEFAULT_CONFIG, config_overrides)
+        self.config = self._config(config_overrides)
         act = self.config["action"]
         if act.get("type") != "ContinuousAction" or not (act.get("longitudinal", True) and act.get("lateral", True)):
             raise ValueError(f"{self.id}: the action must be ContinuousAction with steering and acceleration")
@@ -192,6 +189,22 @@ class HighwayBase(Task):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._t, self._had_cost = 0, False
         self._setup()
+
+    @classmethod
+    def _config(cls, overrides: dict[str, Any]) -> dict[str, Any]:
+        """The task's config with ``overrides`` (its options: highway-env's config keys and :attr:`TASK_KEYS`)."""
+        unknown_options(cls.id, overrides, set(HighwayEnvFast.default_config()) | cls.TASK_KEYS)
+        return _merge(cls.DEFAULT_CONFIG, overrides)
+
+    @classmethod
+    def check_options(cls, options: dict[str, Any]) -> int | None:
+        """Known keys; the time limit ``duration × policy_frequency``."""
+        config = cls._config(options)
+        duration, hz = config["duration"], config["policy_frequency"]
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in (duration, hz)):
+            raise ValueError(f"task {cls.id!r}: task_options duration and policy_frequency must be positive "
+                             f"numbers, got {duration!r} and {hz!r}")
+        return int(round(duration * hz))
 
     def _validate(self, config: dict[str, Any]) -> None:
         """Raise ValueError for a bad value of a task key (none by default)."""

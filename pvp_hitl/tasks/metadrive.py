@@ -124,6 +124,14 @@ class MetaDrive(Task):
     test_seeds = range(1000, 1050)
     val_seeds = range(1050, 1100)
 
+    @classmethod
+    def check_options(cls, options: dict[str, Any]) -> int | None:
+        """Any key (MetaDrive checks its own config keys when it starts); the time limit is ``horizon``."""
+        horizon = options.get("horizon", DEFAULT_CONFIG["horizon"])
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ValueError(f"task 'metadrive': task_options.horizon must be a positive integer, got {horizon!r}")
+        return horizon
+
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
                  std_floor: Any = DEFAULT_STD_FLOOR, teacher: str = "idm-guard", last_action: bool = False,
                  **config_overrides: Any) -> None:

@@ -30,9 +30,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import load_env_creator
 from minigrid.core.world_object import Door, Goal
 
-from pvp_hitl.tasks.base import Task
+from pvp_hitl.tasks.base import Task, keyword_names, unknown_options
 
 LEFT, RIGHT, FORWARD, PICKUP, DROP, TOGGLE, DONE = range(7)
 N_ACTIONS = 7
@@ -207,6 +208,24 @@ class MiniGridTask(Task):
         self._planner: Planner | None = None
         self._doors: list[tuple[int, Door]] = []
         self._start_value = 1
+
+    @classmethod
+    def check_options(cls, options: dict[str, Any]) -> int | None:
+        """The options are keywords of the MiniGrid env (its ``__init__`` and its bases'); the env is made
+        with them (cheap) to check their values and read its ``max_steps``."""
+        names: set[str] = set()
+        for base in load_env_creator(gym.spec(cls.gym_id).entry_point).__mro__:
+            if "__init__" in base.__dict__:  # an __init__ taking **kwargs passes them on to its base's
+                found, any_keyword = keyword_names(base.__dict__["__init__"])
+                names |= found
+                if not any_keyword:
+                    break
+        unknown_options(cls.id, options, names - {"mission_space"})
+        try:
+            return int(gym.make(cls.gym_id, **options).unwrapped.max_steps)
+        except Exception as err:  # noqa: BLE001 - MiniGrid raises TypeError, ValueError, AssertionError...
+            raise ValueError(f"task {cls.id!r}: task_options {options} do not make {cls.gym_id} "
+                             f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''})") from None
 
     def _reset(self, seed: int | None) -> tuple[np.ndarray, dict]:
         obs, _ = self.env.reset(seed=seed)
