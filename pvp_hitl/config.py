@@ -280,4 +280,7 @@ def set_key(data: dict[str, Any], dotted: str, value: Any) -> None:
             raise ValueError(f"config key {dotted}: {'.'.join(parts[:i + 1])} is a value ({child!r}), not a table "
                              f"with keys")
         data = child
+    if isinstance(data.get(leaf), dict) and data[leaf] and not isinstance(value, dict):
+        raise ValueError(f"config key {dotted} is a table ({', '.join(f'{dotted}.{k}' for k in data[leaf])}), "
+                         f"not a value; got {value!r}")
     data[leaf] = value

@@ -182,3 +182,23 @@ def test_a_table_key_given_a_plain_value_is_refused_naming_the_table(value):
     with pytest.raises(ValueError) as err:
         RunConfig.from_dict({"human": value})
     assert "human" in str(err.value) and repr(value) in str(err.value)
+
+
+@pytest.mark.parametrize("data, dotted, message", [
+    ({"human": {"epsilon": 0.0}}, "human.epsilon.x", "config key human.epsilon.x: human.epsilon is a value (0.0)"),
+    ({"steps": 5}, "steps.x", "config key steps.x: steps is a value (5), not a table"),
+    ({"human": {"epsilon": 0.0}}, "human", "config key human is a table (human.epsilon), not a value"),
+    ({}, "learner..lr", "config key 'learner..lr' has an empty part"),
+])
+def test_a_dotted_key_below_a_value_is_refused_naming_it(data, dotted, message):
+    with pytest.raises(ValueError) as err:  # used to raise TypeError: 'float' object does not support item assignment
+        set_key(data, dotted, 1)
+    assert message in str(err.value)
+
+
+def test_a_config_file_with_a_bad_key_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "run" / "config.toml"
+    path.parent.mkdir()
+    path.write_text('task = "minigrid-empty"\n[learner]\nhidden = "wide"\n')
+    with pytest.raises(ValueError, match=rf"config {path}: config key learner.hidden must be list\[int\]"):
+        RunConfig.load(path)

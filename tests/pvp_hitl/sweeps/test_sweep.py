@@ -104,6 +104,9 @@ def _closed_port():
     (spec({"seed": [0]}), {"backend": "ray", "address": f"127.0.0.1:{_closed_port()}"}, r"cannot reach the Ray"),
     (spec({"seed": [0]}), {"backend": "slurm"}, r"unknown sweep backend"),
     (spec({"seed": [0]}), {"workers": 0}, r"workers must be a positive"),
+    (spec({"seed": [0]}, **{"steps.x": 1}), {}, r"config key steps.x: steps is a value \(150\), not a table"),
+    (spec({"task_options.foo": [1]}), {}, r"takes no option 'foo' \(task_options.foo\)"),
+    (spec({"seed": [0]}, learner={"max_grad_norm": 0.0}), {}, r"learner.max_grad_norm must be > 0"),
 ])
 def test_bad_input_fails_before_any_run(tmp_path, bad, kwargs, match):
     start = time.time()
@@ -118,6 +121,17 @@ def test_cli_reports_a_bad_spec_with_exit_code_2(tmp_path, capsys):
     toml_spec(path, {"human.epsilom": [0.1]})
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "human.epsilom" in capsys.readouterr().err
+
+
+def test_an_exclude_rule_on_a_task_option_drops_the_matching_runs(tmp_path, capsys):
+    runs = sweep.expand(spec({"task_options.size": [6, 8]}, exclude=[{"task_options.size": 6}]))
+    assert [r.config["task_options"] for r in runs] == [{"size": 8}]  # was KeyError: 'task_options.size'
+    assert len(sweep.expand(spec({"seed": [0, 1]}, exclude=[{"task_options.size": 6}]))) == 2  # unset: no match
+    path = tmp_path / "spec.toml"
+    path.write_text('[base]\ntask = "minigrid-empty"\n[axes]\n"task_options.size" = [6, 8]\n[[exclude]]\n'
+                    '"task_options.size" = 6\n')
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--dry-run"]) == 0
+    assert capsys.readouterr().out.count("\n") == 1
 
 
 # -- local pool -----------------------------------------------------------------------------------
