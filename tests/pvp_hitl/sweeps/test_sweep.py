@@ -185,18 +185,18 @@ def test_report_aggregates_over_seeds(grid):
 
 def test_a_failing_run_is_recorded_with_its_traceback_and_retried_only_when_asked(tmp_path):
     out = tmp_path / "out"
-    axes = {"learner.lr": [1e-4, 1e30]}  # the second one's losses overflow: NonFiniteLoss at run time
+    axes = {"learner.q_value_bound": [1.0, 1e30]}  # the second one's losses overflow: NonFiniteLoss at run time
     df = driver.run(spec(axes), out, workers=2, progress=False)
-    status = dict(zip(df["learner.lr"], df["status"], strict=True))
-    assert status == {1e-4: "done", 1e30: "failed"}
+    status = dict(zip(df["learner.q_value_bound"], df["status"], strict=True))
+    assert status == {1.0: "done", 1e30: "failed"}
     bad = df[df["status"] == "failed"].iloc[0]
     assert "Traceback" in bad["error"] and "NaN or infinite" in bad["error"] and bad["attempts"] == 1
     df = driver.run(spec(axes), out, workers=2, progress=False)
     assert sorted(df["attempts"]) == [1, 1]  # nothing re-run
     df = driver.run(spec(axes), out, workers=2, progress=False, retry_failed=True)
-    by_lr = {r["learner.lr"]: r for _, r in df.iterrows()}
-    assert by_lr[1e30]["attempts"] == 2 and by_lr[1e30]["status"] == "failed"
-    assert by_lr[1e-4]["attempts"] == 1
+    by_bound = {r["learner.q_value_bound"]: r for _, r in df.iterrows()}
+    assert by_bound[1e30]["attempts"] == 2 and by_bound[1e30]["status"] == "failed"
+    assert by_bound[1.0]["attempts"] == 1
 
 
 def test_a_sweep_with_an_out_of_range_value_fails_before_any_run(tmp_path):
