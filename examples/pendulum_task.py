@@ -3,7 +3,7 @@
 The complete example of docs/tasks.md. Register it and it works everywhere a built-in task does::
 
     import pvp_hitl
-    pvp_hitl.register_task("pendulum", "pendulum_task:Pendulum")   # or the id "pendulum_task:Pendulum"
+    pvp_hitl.register_task("pendulum", "pendulum_task:Pendulum")   # then "pendulum_task:Pendulum" works too
 """
 
 from __future__ import annotations

@@ -65,7 +65,8 @@ class LearnerConfig:
             over the first 10 %).
         exploration_fraction, exploration_initial_eps, exploration_final_eps: the schedule's fraction
             of the run, initial and final ε (None = from ``exploration_schedule``).
-        hidden: MLP hidden sizes (256, 256).
+        hidden: MLP hidden sizes (256, 256) of TD3, SAC and the continuous imitation policy; the MiniGrid
+            CNN, SB3's networks and the expert have none, and refuse another value.
         bc_demo_steps: ``bc`` only: the number of expert demonstration steps (the paper uses 30K);
             None = the run's ``steps``, which is then set to it.
         bc_epochs: ``bc`` only: passes over the demonstrations of the offline training (None = 20);
@@ -77,7 +78,7 @@ class LearnerConfig:
             takeover step).
         td_loss: ρ of the TD loss: "mse" (the paper's squared error, eq:td-learning; default) or
             "huber" (δ = 1, SB3's DQN).
-        max_grad_norm: clip the gradient's global norm to this before each optimiser step (SB3's DQN
+        max_grad_norm: clip the gradient's global norm to this (> 0) before each optimiser step (SB3's DQN
             uses 10); None = no clipping (the default: appendix F names none).
         cost_limit: SAC-Lag's limit d on the expected discounted episode cost, 0 by default: the
             multiplier λ ≥ 0 grows while Q^C(s, π(s)) > d (``sac-lag`` only).
