@@ -20,6 +20,7 @@ import tomli_w
 from human_models.params import PARAM_NAMES, HumanParams
 
 TD_LOSSES = ("mse", "huber")  # learner.td_loss: the squared TD error or the Huber loss
+HACO_COSTS = ("cosine-start", "unit", "cosine")  # learner.haco_cost: HACO's intervention costs
 
 
 @dataclass
@@ -64,7 +65,8 @@ class LearnerConfig:
             over the first 10 %).
         exploration_fraction, exploration_initial_eps, exploration_final_eps: the schedule's fraction
             of the run, initial and final ε (None = from ``exploration_schedule``).
-        hidden: MLP hidden sizes (256, 256).
+        hidden: MLP hidden sizes (256, 256) of TD3, SAC and the continuous imitation policy; the MiniGrid
+            CNN, SB3's networks and the expert have none, and refuse another value.
         bc_demo_steps: ``bc`` only: the number of expert demonstration steps (the paper uses 30K);
             None = the run's ``steps``, which is then set to it.
         bc_epochs: ``bc`` only: passes over the demonstrations of the offline training (None = 20);
@@ -76,7 +78,7 @@ class LearnerConfig:
             takeover step).
         td_loss: ρ of the TD loss: "mse" (the paper's squared error, eq:td-learning; default) or
             "huber" (δ = 1, SB3's DQN).
-        max_grad_norm: clip the gradient's global norm to this before each optimiser step (SB3's DQN
+        max_grad_norm: clip the gradient's global norm to this (> 0) before each optimiser step (SB3's DQN
             uses 10); None = no clipping (the default: appendix F names none).
         cost_limit: SAC-Lag's limit d on the expected discounted episode cost, 0 by default: the
             multiplier λ ≥ 0 grows while Q^C(s, π(s)) > d (``sac-lag`` only).
@@ -202,7 +204,10 @@ class RunConfig:
             data = tomllib.loads(path.read_text())
         except (OSError, tomllib.TOMLDecodeError) as err:
             raise ValueError(f"cannot read config {path}: {err}") from err
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except ValueError as err:
+            raise ValueError(f"config {path}: {err}") from None
 
 
 def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
@@ -266,8 +271,21 @@ _NESTED = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "
 
 
 def set_key(data: dict[str, Any], dotted: str, value: Any) -> None:
-    """Set ``a.b = value`` in a nested dict (used by sweeps and CLI overrides)."""
-    *parents, leaf = dotted.split(".")
-    for p in parents:
-        data = data.setdefault(p, {})
+    """Set ``a.b = value`` in a nested dict (used by sweeps and CLI overrides); a ValueError names the key
+    when a part is empty or a parent holds a value, not a table (``human.epsilon.x``)."""
+    parts = dotted.split(".")
+    if not all(parts):
+        raise ValueError(f"config key {dotted!r} has an empty part")
+    *parents, leaf = parts
+    for i, p in enumerate(parents):
+        child = data.get(p)
+        if child is None:
+            child = data[p] = {}
+        elif not isinstance(child, dict):
+            raise ValueError(f"config key {dotted}: {'.'.join(parts[:i + 1])} is a value ({child!r}), not a table "
+                             f"with keys")
+        data = child
+    if isinstance(data.get(leaf), dict) and data[leaf] and not isinstance(value, dict):
+        raise ValueError(f"config key {dotted} is a table ({', '.join(f'{dotted}.{k}' for k in data[leaf])}), "
+                         f"not a value; got {value!r}")
     data[leaf] = value
