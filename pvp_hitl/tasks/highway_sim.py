@@ -22,11 +22,11 @@ import gymnasium as gym
 import numpy as np
 from highway_env.envs.common.observation import KinematicObservation
 from highway_env.envs.highway_env import HighwayEnvFast
-from highway_env.road.lane import StraightLane
-from highway_env.road.road import Road, RoadNetwork
+from highway_env.road.road import RoadNetwork
 
 from pvp_hitl.tasks.base import Task
 from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayState
+from pvp_hitl.tasks.highway_fast import FastRoad, StraightRoad
 
 _FAST_FEATURES = {"presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h"}
 
@@ -59,50 +59,10 @@ class _NumpyKinematics(KinematicObservation):
         return obs.astype(self.space().dtype)
 
 
-class _StraightRoad(Road):
-    """A :class:`Road` whose ``neighbour_vehicles`` is inlined for lanes along +x (the straight
-    highway): the same leader and follower as highway-env's loop (ties included) without its
-    per-vehicle ``local_coordinates`` / ``on_lane`` calls (~60 % of a step with 30 vehicles). The others'
-    positions are read once per ``act`` phase (nothing moves between ``act`` and ``step``)."""
-
-    def act(self) -> None:
-        self._xy = None
-        super().act()
-        self._xy = None
-
-    def neighbour_vehicles(self, vehicle, lane_index=None):
-        lane_index = lane_index or vehicle.lane_index
-        if not lane_index:
-            return None, None
-        lane = self.network.get_lane(lane_index)
-        if (self.objects or self.neighbour_vehicles_connected_lanes or type(lane) is not StraightLane
-                or lane.direction[0] != 1.0 or lane.direction[1] != 0.0):
-            return super().neighbour_vehicles(vehicle, lane_index)
-        xy = getattr(self, "_xy", None)
-        if xy is None or len(xy) != len(self.vehicles):
-            xy = [(float(v.position[0]), float(v.position[1]), v) for v in self.vehicles]
-            if getattr(self, "_xy", 0) is None:  # inside act(): keep for the other vehicles' calls
-                self._xy = xy
-        sx, sy = float(lane.start[0]), float(lane.start[1])
-        s = float(vehicle.position[0]) - sx
-        half, lo, hi = lane.width / 2 + 1, -lane.VEHICLE_LENGTH, lane.length + lane.VEHICLE_LENGTH
-        s_front = s_rear = None
-        v_front = v_rear = None
-        for x, y, v in xy:  # highway-env's loop, with the straight lane's local coordinates inlined
-            if v is vehicle or abs(y - sy) > half:
-                continue
-            s_v = x - sx
-            if not lo <= s_v < hi:
-                continue
-            if s <= s_v and (s_front is None or s_v <= s_front):
-                s_front, v_front = s_v, v
-            if s_v < s and (s_rear is None or s_v > s_rear):
-                s_rear, v_rear = s_v, v
-        return v_front, v_rear
-
-
 class _FastHighwayEnv(HighwayEnvFast):
     """``highway-fast-v0`` with the numpy Kinematics observation and optional mixed traffic speeds."""
+
+    fast_sim = True  # False: highway-env's own act/step code (and the road of ``fast_road``), for comparisons
 
     @classmethod
     def default_config(cls) -> dict:
@@ -122,9 +82,9 @@ class _FastHighwayEnv(HighwayEnvFast):
         return super().step(action)
 
     def _create_road(self) -> None:
-        if not self.config.get("fast_road"):
+        if not (self.fast_sim or self.config.get("fast_road")):
             return super()._create_road()
-        self.road = _StraightRoad(
+        self.road = (FastRoad if self.fast_sim else StraightRoad)(
             network=RoadNetwork.straight_road_network(self.config["lanes_count"], speed_limit=30),
             np_random=self.np_random, record_history=self.config["show_trajectories"],
             neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"],
