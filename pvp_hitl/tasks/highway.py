@@ -135,6 +135,7 @@ class Highway(HighwayBase):
         self.destination = float(self.config["destination"])
         self._x0 = self._x = 0.0
         self._lanes = self.config["observation_kind"] == "lanes"
+        self.env.task_reward, self.env.task_observation = True, self._lanes  # highway-env's are not read
         if self._lanes:
             self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(LANE_OBS_SIZE,), dtype=np.float32)
 

@@ -154,6 +154,34 @@ class FastRoad(StraightRoad):
                 and not self.neighbour_vehicles_connected_lanes
                 and all(type(v) is Vehicle or type(v) is _IDM for v in self.vehicles) and numerics_match())
 
+    def close_objects_to(self, vehicle, distance, count=None, see_behind=True, sort=True, vehicles_only=False):
+        """The stock vehicles within ``distance`` (``np.linalg.norm`` only where the x and y offsets do not
+        decide it), ``lane_distance_to`` inlined for the observer's straight lane; same list, same order."""
+        lane_index = vehicle.lane_index
+        if self.objects or self._geometry is None or not lane_index or lane_index[:2] != self._geometry[0]:
+            return super().close_objects_to(vehicle, distance, count, see_behind, sort, vehicles_only)
+        lane = self._geometry[2][lane_index[2]]
+        ex, ey = vehicle.position.tolist()
+        own = lane.long(ex, ey)
+        behind = -2 * vehicle.LENGTH
+        close = []
+        for v in self.vehicles:
+            if v is vehicle:
+                continue
+            x, y = v.position.tolist()
+            ax, ay = abs(x - ex), abs(y - ey)
+            if ax > distance + _MARGIN or ay > distance + _MARGIN:
+                continue
+            if ax + ay >= distance - _MARGIN and not np.linalg.norm(v.position - vehicle.position) < distance:
+                continue
+            gap = lane.long(x, y) - own
+            if see_behind or behind < gap:
+                close.append((abs(gap), v))
+        if sort:
+            close.sort(key=lambda row: row[0])  # stable, as sorted() on the stock list
+        close = [v for _, v in close]
+        return close if count is None else close[:count]
+
     # --- act: the others' IDM decisions -------------------------------------------------------------
     def act(self) -> None:
         if not self._fast():

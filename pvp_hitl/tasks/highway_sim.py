@@ -35,6 +35,8 @@ class _NumpyKinematics(KinematicObservation):
     """highway-env's Kinematics observation computed with numpy instead of pandas (same values)."""
 
     def observe(self) -> np.ndarray:
+        if getattr(self.env, "task_observation", False):
+            return np.zeros((self.vehicles_count, len(self.features)), dtype=np.float32)  # unused: not computed
         if not self.env.road or not set(self.features) <= _FAST_FEATURES:
             return super().observe()
         ego = self.observer_vehicle
@@ -56,13 +58,23 @@ class _NumpyKinematics(KinematicObservation):
         obs[: len(vehicles)] = np.stack([cols[f] for f in self.features], axis=1)
         if self.order == "shuffled":
             self.env.np_random.shuffle(obs[1:])
-        return obs.astype(self.space().dtype)
+        return obs.astype(np.float32)  # self.space().dtype, without building a Box each step
 
 
 class _FastHighwayEnv(HighwayEnvFast):
     """``highway-fast-v0`` with the numpy Kinematics observation and optional mixed traffic speeds."""
 
     fast_sim = True  # False: highway-env's own act/step code (and the road of ``fast_road``), for comparisons
+    task_observation = False  # True: the task builds its own observation; the Kinematics array is left zero
+    task_reward = False  # True: the task computes its own reward; highway-env's (and info["rewards"]) is skipped
+
+    def _reward(self, action) -> float:
+        return 0.0 if self.task_reward else super()._reward(action)
+
+    def _info(self, obs, action=None) -> dict:
+        if not self.task_reward:
+            return super()._info(obs, action)
+        return {"speed": self.vehicle.speed, "crashed": self.vehicle.crashed, "action": action}
 
     @classmethod
     def default_config(cls) -> dict:
