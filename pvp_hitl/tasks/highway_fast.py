@@ -186,19 +186,24 @@ class FastRoad(StraightRoad):
     def act(self) -> None:
         if not self._fast():
             return super().act()
+        xy = self._index_lanes()
+        try:
+            self._act(self.vehicles, xy, self._geometry[2])
+        finally:
+            self._table = None
+
+    def _index_lanes(self) -> list[list[float]]:
+        """Sort, per lane, the vehicles the stock neighbour search counts as on it (its ``on_lane`` test
+        with margin 1), by longitudinal position; valid until a vehicle moves. Returns their positions."""
         (f, t), _, lanes = self._geometry
         vs = self.vehicles
         xy = [v.position.tolist() for v in vs]
-        table = {}
-        for k, lane in enumerate(lanes):  # the stock search's on-lane test, per lane, once for all vehicles
+        self._table, self._index = {}, {id(v): j for j, v in enumerate(vs)}
+        for k, lane in enumerate(lanes):
             sx, sy, half, lo, hi = lane.sx, lane.sy, lane.half, lane.lo, lane.hi
             rows = sorted((x - sx, j) for j, (x, y) in enumerate(xy) if not abs(y - sy) > half and lo <= x - sx < hi)
-            table[(f, t, k)] = ([r[0] for r in rows], [r[1] for r in rows], sx)
-        self._table, self._index = table, {id(v): j for j, v in enumerate(vs)}
-        try:
-            self._act(vs, xy, lanes)
-        finally:
-            self._table = None
+            self._table[(f, t, k)] = ([r[0] for r in rows], [r[1] for r in rows], sx)
+        return xy
 
     def _neighbours(self, i: int, x: float, lane_index) -> tuple[int | None, int | None]:
         """Indices of the leader and follower of vehicle ``i`` (at ``x``) on ``lane_index``: the stock

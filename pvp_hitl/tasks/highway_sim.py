@@ -26,7 +26,7 @@ from highway_env.road.road import RoadNetwork
 
 from pvp_hitl.tasks.base import Task
 from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayState
-from pvp_hitl.tasks.highway_fast import FastRoad, StraightRoad
+from pvp_hitl.tasks.highway_fast import FastRoad
 
 _FAST_FEATURES = {"presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h"}
 
@@ -64,7 +64,6 @@ class _NumpyKinematics(KinematicObservation):
 class _FastHighwayEnv(HighwayEnvFast):
     """``highway-fast-v0`` with the numpy Kinematics observation and optional mixed traffic speeds."""
 
-    fast_sim = True  # False: highway-env's own act/step code (and the road of ``fast_road``), for comparisons
     task_observation = False  # True: the task builds its own observation; the Kinematics array is left zero
     task_reward = False  # True: the task computes its own reward; highway-env's (and info["rewards"]) is skipped
 
@@ -83,7 +82,7 @@ class _FastHighwayEnv(HighwayEnvFast):
         cfg["traffic_headstart"] = 0.0  # [m] the others are placed this much farther ahead of the ego
         cfg["traffic_lane_change"] = True  # False: the others keep their lanes (IDM only, no MOBIL)
         cfg["prune_behind"] = None  # [m] others farther behind the ego are removed (None: never)
-        cfg["fast_road"] = False  # True: the inlined neighbour search of _StraightRoad
+        cfg["fast_road"] = True  # True: highway_fast's FastRoad (same results); False: highway-env's Road
         return cfg
 
     def step(self, action):
@@ -94,9 +93,9 @@ class _FastHighwayEnv(HighwayEnvFast):
         return super().step(action)
 
     def _create_road(self) -> None:
-        if not (self.fast_sim or self.config.get("fast_road")):
+        if not self.config.get("fast_road"):
             return super()._create_road()
-        self.road = (FastRoad if self.fast_sim else StraightRoad)(
+        self.road = FastRoad(
             network=RoadNetwork.straight_road_network(self.config["lanes_count"], speed_limit=30),
             np_random=self.np_random, record_history=self.config["show_trajectories"],
             neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"],
