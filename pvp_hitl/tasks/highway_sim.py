@@ -8,10 +8,13 @@ so a seed fixes the scene) and places them ``traffic_headstart`` m farther ahead
 the first one ~1/density x 16 m ahead of an ego at 25 m/s: unavoidable at density 2 behind a slow
 car). ``prune_behind`` removes, before each step, the others more than that many metres behind the
 ego (they cannot reach it unless it nearly stops; it sees only ahead); ``traffic_lane_change = False``
-makes the others keep their lanes. ``fast_road`` replaces the road's neighbour search by an inlined
-one (:class:`_StraightRoad`, same results). :class:`HighwayBase` is the part of a highway
-:class:`Task` that does not depend on the task's success rule: config merging and validation,
-spaces, reset, ``state()``. Every one of these options is off by default (``highway-easy``).
+makes the others keep their lanes. Each of these options is off by default (``highway-easy``).
+``fast_road`` (on by default; ``False``: highway-env's own ``Road``) simulates on
+:class:`~pvp_hitl.tasks.highway_fast.FastRoad`: the same vehicles' positions, speeds, headings and lanes,
+bit for bit, in about a sixth of highway-env's CPU time. A task that reads neither highway-env's reward
+nor its Kinematics array sets ``task_reward`` / ``task_observation`` on the env, which then skips them.
+:class:`HighwayBase` is the part of a highway :class:`Task` that does not depend on the task's success
+rule: config merging and validation, spaces, reset, ``state()``.
 """
 
 from __future__ import annotations

@@ -75,7 +75,7 @@ def test_fast_simulation_is_bit_identical_to_highway_env(task_id, kind, config):
         if out_fast[2] or out_fast[3]:
             seed, episodes = seed + 1, episodes + 1
             _same(stock, fast, stock.reset(seed=seed), fast.reset(seed=seed))
-    assert isinstance(fast.env.road, FastRoad) and fast.env.road._fast(), "the fast path did not run"
+    assert isinstance(fast.env.road, FastRoad) and fast.env.road.fast(), "the fast path did not run"
     assert type(stock.env.road) is Road
     assert episodes >= 1 if kind != "expert" else True  # resets too
     assert crashes > 0 if kind == "throttle" else True
@@ -104,7 +104,7 @@ def test_other_vehicle_classes_fall_back_to_highway_env():
     stock, fast = _stock_and_fast("highway-easy", other_vehicles_type="highway_env.vehicle.behavior.AggressiveVehicle")
     for task in (stock, fast):
         task.reset(seed=5)
-    assert not fast.env.road._fast()
+    assert not fast.env.road.fast()
     for _ in range(40):
         action = fast.expert(fast.state())
         _same(stock, fast, stock.step(action), fast.step(action))
@@ -122,7 +122,7 @@ def _road_with_ties() -> FastRoad:
 
 def test_neighbour_search_keeps_the_stock_loops_ties():
     road = _road_with_ties()
-    road._index_lanes()
+    road.index_lanes()
     outsider = IDMVehicle(road, [50.0, 4.0], speed=10.0)
     for vehicle in [*road.vehicles, outsider]:
         for lane_index in road.network.all_side_lanes(("0", "1", 0)):
