@@ -33,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, write_json  # noqa: E402
 
 from pvp_hitl.tasks import make_task  # noqa: E402
-from pvp_hitl.tasks.highway_fast import StraightRoad  # noqa: E402
+from pvp_hitl.tasks.highway_road import StraightRoad  # noqa: E402
 from pvp_hitl.tasks.highway_sim import RoadNetwork  # noqa: E402
 
 
