@@ -8,12 +8,13 @@ collisions) with :class:`ContinuousAction`, configured by :data:`DEFAULT_CONFIG`
 vehicles (IDM/MOBIL), ``policy_frequency = simulation_frequency = 10`` Hz (one 0.1 s simulator step
 per action), ``duration = 30`` s, i.e. ``max_episode_steps = 300``. Leaving the road ends the episode
 (``offroad_terminal``, as out-of-road does in MetaDrive); the ego cannot reverse (speed in [0, 40]
-m/s). Keyword overrides are merged into this config (nested dicts key by key). The one change to the
-simulator is speed: highway-env builds the Kinematics observation with pandas (~70 % of a step);
-:class:`~pvp_hitl.tasks.highway_sim._NumpyKinematics` computes the identical array with numpy.
-Measured on the 2-core dev machine (``bench/highway_expert.py --task highway-easy``): ~450
-``task.step`` calls/s with the expert driving; ``state()`` ~25-45 us,
-expert ~10-25 us (once per state: it is cached), oracle ~25-70 us per call (loaded machine, 2026-12).
+m/s). Keyword overrides are merged into this config (nested dicts key by key). The changes to the
+simulator are for speed only, with identical results: highway-env builds the Kinematics observation
+with pandas (~70 % of a step), :class:`~pvp_hitl.tasks.highway_sim._NumpyKinematics` computes the same
+array with numpy; and the traffic runs on :class:`~pvp_hitl.tasks.highway_fast.FastRoad` (issue 29,
+the same floats as highway-env's code). Measured on the 2-core dev machine (load ~8,
+``bench/highway_sim_speed.py --task highway-easy``): ~1,000 us of CPU per expert step, ``state()``,
+expert and oracle included, a quarter of highway-env's own.
 
 Action: ``[steering, acceleration]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`ACCEL`: the order of
 the paper / MetaDrive, the reverse of highway-env's), mapped linearly to steering in [-pi/4, pi/4]
