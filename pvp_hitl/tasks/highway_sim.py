@@ -11,7 +11,7 @@ ego (they cannot reach it unless it nearly stops; it sees only ahead); ``traffic
 makes the others keep their lanes. Each of these options is off by default (``highway-easy``).
 ``fast_road`` (on by default; ``False``: highway-env's own ``Road``) simulates on
 :class:`~pvp_hitl.tasks.highway_fast.FastRoad`: the same vehicles' positions, speeds, headings and lanes,
-bit for bit, in about a sixth of highway-env's CPU time. A task that reads neither highway-env's reward
+bit for bit, in a seventh to a quarter of the CPU time. A task that reads neither highway-env's reward
 nor its Kinematics array sets ``task_reward`` / ``task_observation`` on the env, which then skips them.
 :class:`HighwayBase` is the part of a highway :class:`Task` that does not depend on the task's success
 rule: config merging and validation, spaces, reset, ``state()``.
