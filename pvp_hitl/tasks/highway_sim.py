@@ -8,10 +8,13 @@ so a seed fixes the scene) and places them ``traffic_headstart`` m farther ahead
 the first one ~1/density x 16 m ahead of an ego at 25 m/s: unavoidable at density 2 behind a slow
 car). ``prune_behind`` removes, before each step, the others more than that many metres behind the
 ego (they cannot reach it unless it nearly stops; it sees only ahead); ``traffic_lane_change = False``
-makes the others keep their lanes. ``fast_road`` replaces the road's neighbour search by an inlined
-one (:class:`_StraightRoad`, same results). :class:`HighwayBase` is the part of a highway
-:class:`Task` that does not depend on the task's success rule: config merging and validation,
-spaces, reset, ``state()``. Every one of these options is off by default (``highway-easy``).
+makes the others keep their lanes. Each of these options is off by default (``highway-easy``).
+``fast_road`` (on by default; ``False``: highway-env's own ``Road``) simulates on
+:class:`~pvp_hitl.tasks.highway_fast.FastRoad`: the same vehicles' positions, speeds, headings and lanes,
+bit for bit, in a seventh to a quarter of the CPU time. A task that reads neither highway-env's reward
+nor its Kinematics array sets ``task_reward`` / ``task_observation`` on the env, which then skips them.
+:class:`HighwayBase` is the part of a highway :class:`Task` that does not depend on the task's success
+rule: config merging and validation, spaces, reset, ``state()``.
 """
 
 from __future__ import annotations
@@ -22,11 +25,11 @@ import gymnasium as gym
 import numpy as np
 from highway_env.envs.common.observation import KinematicObservation
 from highway_env.envs.highway_env import HighwayEnvFast
-from highway_env.road.lane import StraightLane
-from highway_env.road.road import Road, RoadNetwork
+from highway_env.road.road import RoadNetwork
 
 from pvp_hitl.tasks.base import Task, unknown_options
 from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayState
+from pvp_hitl.tasks.highway_fast import FastRoad
 
 _FAST_FEATURES = {"presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h"}
 
@@ -35,6 +38,8 @@ class _NumpyKinematics(KinematicObservation):
     """highway-env's Kinematics observation computed with numpy instead of pandas (same values)."""
 
     def observe(self) -> np.ndarray:
+        if getattr(self.env, "task_observation", False):
+            return np.zeros((self.vehicles_count, len(self.features)), dtype=np.float32)  # unused: not computed
         if not self.env.road or not set(self.features) <= _FAST_FEATURES:
             return super().observe()
         ego = self.observer_vehicle
@@ -56,53 +61,22 @@ class _NumpyKinematics(KinematicObservation):
         obs[: len(vehicles)] = np.stack([cols[f] for f in self.features], axis=1)
         if self.order == "shuffled":
             self.env.np_random.shuffle(obs[1:])
-        return obs.astype(self.space().dtype)
-
-
-class _StraightRoad(Road):
-    """A :class:`Road` whose ``neighbour_vehicles`` is inlined for lanes along +x (the straight
-    highway): the same leader and follower as highway-env's loop (ties included) without its
-    per-vehicle ``local_coordinates`` / ``on_lane`` calls (~60 % of a step with 30 vehicles). The others'
-    positions are read once per ``act`` phase (nothing moves between ``act`` and ``step``)."""
-
-    def act(self) -> None:
-        self._xy = None
-        super().act()
-        self._xy = None
-
-    def neighbour_vehicles(self, vehicle, lane_index=None):
-        lane_index = lane_index or vehicle.lane_index
-        if not lane_index:
-            return None, None
-        lane = self.network.get_lane(lane_index)
-        if (self.objects or self.neighbour_vehicles_connected_lanes or type(lane) is not StraightLane
-                or lane.direction[0] != 1.0 or lane.direction[1] != 0.0):
-            return super().neighbour_vehicles(vehicle, lane_index)
-        xy = getattr(self, "_xy", None)
-        if xy is None or len(xy) != len(self.vehicles):
-            xy = [(float(v.position[0]), float(v.position[1]), v) for v in self.vehicles]
-            if getattr(self, "_xy", 0) is None:  # inside act(): keep for the other vehicles' calls
-                self._xy = xy
-        sx, sy = float(lane.start[0]), float(lane.start[1])
-        s = float(vehicle.position[0]) - sx
-        half, lo, hi = lane.width / 2 + 1, -lane.VEHICLE_LENGTH, lane.length + lane.VEHICLE_LENGTH
-        s_front = s_rear = None
-        v_front = v_rear = None
-        for x, y, v in xy:  # highway-env's loop, with the straight lane's local coordinates inlined
-            if v is vehicle or abs(y - sy) > half:
-                continue
-            s_v = x - sx
-            if not lo <= s_v < hi:
-                continue
-            if s <= s_v and (s_front is None or s_v <= s_front):
-                s_front, v_front = s_v, v
-            if s_v < s and (s_rear is None or s_v > s_rear):
-                s_rear, v_rear = s_v, v
-        return v_front, v_rear
+        return obs.astype(np.float32)  # self.space().dtype, without building a Box each step
 
 
 class _FastHighwayEnv(HighwayEnvFast):
     """``highway-fast-v0`` with the numpy Kinematics observation and optional mixed traffic speeds."""
+
+    task_observation = False  # True: the task builds its own observation; the Kinematics array is left zero
+    task_reward = False  # True: the task computes its own reward; highway-env's (and info["rewards"]) is skipped
+
+    def _reward(self, action) -> float:
+        return 0.0 if self.task_reward else super()._reward(action)
+
+    def _info(self, obs, action=None) -> dict:
+        if not self.task_reward:
+            return super()._info(obs, action)
+        return {"speed": self.vehicle.speed, "crashed": self.vehicle.crashed, "action": action}
 
     @classmethod
     def default_config(cls) -> dict:
@@ -111,7 +85,7 @@ class _FastHighwayEnv(HighwayEnvFast):
         cfg["traffic_headstart"] = 0.0  # [m] the others are placed this much farther ahead of the ego
         cfg["traffic_lane_change"] = True  # False: the others keep their lanes (IDM only, no MOBIL)
         cfg["prune_behind"] = None  # [m] others farther behind the ego are removed (None: never)
-        cfg["fast_road"] = False  # True: the inlined neighbour search of _StraightRoad
+        cfg["fast_road"] = True  # True: highway_fast's FastRoad (same results); False: highway-env's Road
         return cfg
 
     def step(self, action):
@@ -124,7 +98,7 @@ class _FastHighwayEnv(HighwayEnvFast):
     def _create_road(self) -> None:
         if not self.config.get("fast_road"):
             return super()._create_road()
-        self.road = _StraightRoad(
+        self.road = FastRoad(
             network=RoadNetwork.straight_road_network(self.config["lanes_count"], speed_limit=30),
             np_random=self.np_random, record_history=self.config["show_trajectories"],
             neighbour_vehicles_connected_lanes=self.config["neighbour_vehicles_connected_lanes"],
