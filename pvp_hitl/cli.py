@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import errno
 import json
+import shlex
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -115,12 +116,24 @@ def config_from_args(args: argparse.Namespace):
     return RunConfig.from_dict(data)
 
 
+def _stopped_at_once(command: str, err: BaseException, then: str) -> int:
+    """One line for a command that a signal stopped at once (no state saved by the stop itself)."""
+    from pvp_hitl.run.signals import exit_status
+
+    name = getattr(err, "name", "SIGINT")  # KeyboardInterrupt: SIGINT
+    print(f"pvp-hitl {command}: stopped at once by {name}; {then}", file=sys.stderr)
+    return exit_status(name)
+
+
 def _train(argv: list[str]) -> int:
+    from pvp_hitl.run.signals import Interrupted, exit_status, interrupted
     from pvp_hitl.run.trainer import NonFiniteLoss, resume, train
     from pvp_hitl.validation import validate_config
 
     p = _train_parser()
     args = p.parse_args(argv)
+    run_dir = args.resume or args.out
+    again = f"pvp-hitl train --resume {shlex.quote(str(run_dir))}"
     try:
         if args.resume:
             changing = [f"--{k.replace('_', '-')}" for k, _ in _CONFIG_FLAGS if k != "steps" and getattr(args, k)
@@ -142,6 +155,14 @@ def _train(argv: list[str]) -> int:
         what = errno.errorcode.get(err.errno or 0, "OSError")
         print(f"pvp-hitl train: error: {what}: {err.strerror or err} ({err.filename or '?'})", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, Interrupted) as err:
+        has_ckpt = run_dir is not None and (Path(run_dir) / "checkpoint.pt").exists()
+        return _stopped_at_once("train", err, f"resume from its last checkpoint with: {again}" if has_ckpt else
+                                f"no checkpoint was written in {run_dir}")
+    if interrupted(summary):
+        print(f"pvp-hitl train: stopped by {summary['stopped_by']} at step {summary['total_steps']}; checkpoint and "
+              f"summary.json written in {run_dir}; resume with: {again}", file=sys.stderr)
+        return exit_status(summary["stopped_by"])
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -194,6 +215,7 @@ def _export(argv: list[str]) -> int:
 
 # -- sweep and report -------------------------------------------------------------------------------
 def _sweep(argv: list[str]) -> int:
+    from pvp_hitl.run.signals import Interrupted, Stopped
     from pvp_hitl.sweeps.driver import run
     from pvp_hitl.sweeps.index import STATUSES
     from pvp_hitl.sweeps.spec import expand
@@ -220,6 +242,13 @@ def _sweep(argv: list[str]) -> int:
     except (ValueError, RuntimeError) as err:
         print(f"pvp-hitl sweep: error: {err}", file=sys.stderr)
         return 2
+    except Stopped as stop:
+        print(f"pvp-hitl sweep: stopped by {stop.name}: {stop}; resume with: pvp-hitl sweep {shlex.join(argv)}",
+              file=sys.stderr)
+        return stop.exit_status
+    except (KeyboardInterrupt, Interrupted) as err:
+        return _stopped_at_once("sweep", err, "its runs resume from their last checkpoints with: pvp-hitl sweep "
+                                + shlex.join(argv))
     counts = df["status"].value_counts().to_dict()
     print(f"{len(df)} runs: " + ", ".join(f"{counts.get(s, 0)} {s}" for s in STATUSES) + f"; index {args.out}")
     for _, row in df[df["status"] == "failed"].iterrows():
@@ -278,10 +307,14 @@ def main(argv: list[str] | None = None) -> int:
     if argv[0] not in COMMANDS:
         print(f"pvp-hitl: unknown command {argv[0]!r}; known: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
+    from pvp_hitl.run.signals import Interrupted, raise_on_sigterm
     from pvp_hitl.run.threads import one_thread
 
-    with one_thread():  # the command's runs, evaluations and sweeps in this process: small networks
-        return COMMANDS[argv[0]][0](argv[1:])
+    try:
+        with one_thread(), raise_on_sigterm():  # the command's runs, evaluations and sweeps: small networks
+            return COMMANDS[argv[0]][0](argv[1:])
+    except (KeyboardInterrupt, Interrupted) as err:  # a command without state to save: one line, no traceback
+        return _stopped_at_once(argv[0], err, "nothing to resume")
 
 
 if __name__ == "__main__":

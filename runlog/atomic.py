@@ -2,23 +2,29 @@
 
 The new content goes to a uniquely named temporary file in the target's directory, is fsync'ed, and
 is moved over the target with ``os.replace``: a crash leaves the old file or the new one, never a
-torn one, and a failure removes the temporary file before the error propagates.
+torn one, and a failure removes the temporary file before the error propagates. A process killed
+mid-write (SIGKILL, power loss) cannot remove it: :func:`leftover_temporaries` finds such files
+(``.NAME.XXXXXXXX.tmp`` beside ``NAME``) so that the next writer of the directory removes them.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
+TEMP_SUFFIX = ".tmp"
+_LEFTOVER = re.compile(r"\.(?P<target>.+)\.[a-z0-9_]{8}" + re.escape(TEMP_SUFFIX))  # mkstemp's 8 random characters
+
 
 def replace_atomically(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Any]) -> Path:
     """Call ``write(file)`` on a temporary file beside ``path``, then move it over ``path``."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
@@ -47,3 +53,21 @@ def write_text(path: str | os.PathLike[str], text: str) -> Path:
 def write_json(path: str | os.PathLike[str], obj: Any, *, sort_keys: bool = True, allow_nan: bool = True) -> Path:
     """Replace ``path`` by ``obj`` as indented JSON; ``allow_nan=False`` refuses NaN and infinities."""
     return write_text(path, json.dumps(obj, indent=2, sort_keys=sort_keys, allow_nan=allow_nan) + "\n")
+
+
+def leftover_temporaries(directory: str | os.PathLike[str]) -> list[Path]:
+    """The temporary files of :func:`replace_atomically` in ``directory`` (left by a killed writer), sorted."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    return sorted(p for p in directory.iterdir() if _LEFTOVER.fullmatch(p.name) and p.is_file())
+
+
+def remove_leftover_temporaries(directory: str | os.PathLike[str]) -> list[str]:
+    """Remove :func:`leftover_temporaries` (only the writer of ``directory`` may: call it holding its lock);
+    returns their names."""
+    names = []
+    for path in leftover_temporaries(directory):
+        path.unlink(missing_ok=True)
+        names.append(path.name)
+    return names

@@ -21,7 +21,8 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.learners.stacked_dqn import StackedDQN
 from pvp_hitl.learners.stacked_td3 import StackedTD3
 from pvp_hitl.learners.variants import variant
-from pvp_hitl.run.rundir import RunLock, check_directory, check_fresh
+from pvp_hitl.run.rundir import open_run_directory
+from pvp_hitl.run.signals import stop_on_signals
 from pvp_hitl.run.threads import one_thread
 from pvp_hitl.run.trainer import Trainer
 from pvp_hitl.tasks import Task
@@ -68,8 +69,10 @@ class Group:
                 t.learner = view
 
     @one_thread()
+    @stop_on_signals()
     def run(self) -> list[dict[str, Any] | BaseException]:
-        """Train every run to its ``steps``; per run, its summary or the exception that stopped it."""
+        """Train every run to its ``steps``; per run, its summary or the exception that stopped it. A stop
+        signal ends every run as it ends a single run, each with its checkpoint and summary."""
         if self.stack is None:
             try:
                 return [self.trainers[0].run(resume=self.resume[0])]
@@ -80,11 +83,7 @@ class Group:
         live = []
         for k, t in enumerate(self.trainers):
             try:
-                check_directory(t.out)
-                if not self.resume[k]:
-                    check_fresh(t.out)
-                t.out.mkdir(parents=True, exist_ok=True)
-                locks[k].enter_context(RunLock(t.out))
+                locks[k].enter_context(open_run_directory(t.out, fresh=not self.resume[k]))
                 t._open(self.resume[k])
                 live.append(k)
             except Exception as err:  # noqa: BLE001

@@ -38,6 +38,22 @@ def previous_path(path: str | Path) -> Path:
     return path.with_name(path.stem + PREVIOUS + path.suffix)
 
 
+def pending_path(path: str | Path) -> Path:
+    """Where :func:`save_checkpoint` writes the new checkpoint before moving it to ``path``."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.new")
+
+
+def complete_interrupted_save(path: str | Path) -> None:
+    """Finish a :func:`save_checkpoint` that a kill cut after its new file was written (that file is whole:
+    it was itself written atomically, and its digest is checked on load)."""
+    path = Path(path)
+    if pending_path(path).exists():
+        if path.exists():
+            os.replace(path, previous_path(path))
+        os.replace(pending_path(path), path)
+
+
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
     """Write ``state`` (tensors, numbers, strings, nested dicts/lists) atomically, with a SHA-256 of its
     bytes in front; the checkpoint it replaces becomes :func:`previous_path`."""
@@ -45,7 +61,7 @@ def save_checkpoint(path: str | Path, state: dict[str, Any]) -> None:
     buf = io.BytesIO()
     torch.save(state, buf)
     payload = buf.getvalue()
-    tmp = path.with_name(f".{path.name}.new")
+    tmp = pending_path(path)
     write_bytes(tmp, MAGIC + hashlib.sha256(payload).digest() + payload)
     if path.exists():
         os.replace(path, previous_path(path))
@@ -167,5 +183,5 @@ def restore_run_state(state: dict[str, Any], *, where: Path, config: dict[str, A
         human.set_rng_state(json.loads(state["rngs"]["human"]))
 
 
-__all__ = ["CheckpointError", "last_good_checkpoint", "load_checkpoint", "previous_path", "restore_run_state",
-           "run_state", "save_checkpoint", "write_json"]
+__all__ = ["CheckpointError", "complete_interrupted_save", "last_good_checkpoint", "load_checkpoint", "pending_path",
+           "previous_path", "restore_run_state", "run_state", "save_checkpoint", "write_json"]

@@ -98,9 +98,10 @@ def evaluate_splits(task: Task, learner: Any, episodes: int, step: int, evals: l
 
 
 def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]], steps_per_second: float,
-                elapsed: float, stopped: bool) -> dict[str, Any]:
-    """``summary.json`` of a run: its counters, ``final_eval`` (the last test evaluation) and
-    ``best_eval`` (:func:`select_best`: chosen on validation, with its test scores)."""
+                elapsed: float, stopped_by: str | None) -> dict[str, Any]:
+    """``summary.json`` of a run: its counters, ``final_eval`` (the last test evaluation),
+    ``best_eval`` (:func:`select_best`: chosen on validation, with its test scores) and ``stopped_by``
+    (None for a run that reached its steps, ``"human"``, or the signal that stopped it)."""
     c = counters
     tests = [r for r in evals if r.get("split") == "test"]
     return {
@@ -111,7 +112,8 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
         "episodes": c["episodes_done"],
         "train_success_rate": c["successes"] / max(c["episodes_done"], 1),
         "final_eval": {k: tests[-1][k] for k in EVAL_KEYS} if tests else None, "best_eval": select_best(evals),
-        "stopped_by_human": stopped, "steps_per_second": steps_per_second, "wall_time": elapsed,
+        "stopped_by_human": stopped_by == "human", "stopped_by": stopped_by,
+        "steps_per_second": steps_per_second, "wall_time": elapsed,
     }
 
 
@@ -136,6 +138,28 @@ class EvalLog:
 
     def close(self) -> None:
         self._file.close()
+
+
+def check_eval_log(path: str | Path, evals: list[dict[str, Any]], step: int) -> None:
+    """Refuse to resume over an ``eval.csv`` that does not hold the evaluations a checkpoint taken after
+    ``step`` steps recorded (``evals``): someone else's file, or one cut or replaced. Nothing is changed."""
+    path = Path(path)
+    expected = [int(r["step"]) for r in evals]
+    found: list[int] = []
+    if path.exists() and path.stat().st_size:
+        try:
+            with open(path, newline="") as f:
+                rows = list(csv.reader(f))
+            if tuple(rows[0]) != EVAL_COLUMNS:
+                raise ValueError(f"its header is not {','.join(EVAL_COLUMNS)}")
+            found = [int(float(r[0])) for r in rows[1:] if r and int(float(r[0])) <= step]
+        except (ValueError, IndexError, UnicodeDecodeError) as err:
+            raise ValueError(f"{path} is not this run's evaluation log ({err}); the run cannot be resumed over "
+                             "it (nothing was changed)") from None
+    if found != expected:
+        raise ValueError(f"{path} holds {len(found)} evaluation rows up to step {step} but the checkpoint holds "
+                         f"{len(expected)}: it is not this run's evaluation log; the run cannot be resumed over it "
+                         "(nothing was changed)")
 
 
 def truncate_eval_log(path: str | Path, step: int, total_steps: int) -> None:

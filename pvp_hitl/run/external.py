@@ -92,7 +92,7 @@ class _Run:
         self.eval_log.close()
         elapsed = time.perf_counter() - self.start
         summary = run_summary(self.cfg, self.counters, self.evals, self.counters["step"] / max(elapsed, 1e-9),
-                              elapsed, False)
+                              elapsed, None)
         replace_atomically(self.out / "weights.pt", lambda f: torch.save(weights, f))
         write_json(self.out / "summary.json", summary)
         return summary

@@ -10,10 +10,26 @@ import torch
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.learners.variants import resolve_run_config
-from pvp_hitl.run.checkpoint import last_good_checkpoint, restore_run_state, run_state, save_checkpoint
-from pvp_hitl.run.evaluation import EVAL_KEYS, EvalLog, evaluate_splits, run_summary, truncate_eval_log
+from pvp_hitl.run.checkpoint import (
+    complete_interrupted_save,
+    last_good_checkpoint,
+    restore_run_state,
+    run_state,
+    save_checkpoint,
+)
+from pvp_hitl.run.evaluation import (
+    EVAL_COLUMNS,
+    EVAL_KEYS,
+    EvalLog,
+    check_eval_log,
+    evaluate_splits,
+    run_summary,
+    truncate_eval_log,
+)
+from pvp_hitl.run.rundir import RunDirError, logged_rows
 from runlog.atomic import replace_atomically
 from runlog.obslog import truncate_observations
+from runlog.schema import columns
 from runlog.steplog import StepLogWriter, truncate_log, verify_log
 
 
@@ -21,6 +37,7 @@ class RunFiles:
     """Checkpoint, resume, evaluation and summary of a :class:`~pvp_hitl.run.trainer.Trainer`."""
 
     cfg: RunConfig
+    action_dim: int | None
     counters: dict[str, Any]
     evals: list[dict[str, float]]
 
@@ -41,15 +58,22 @@ class RunFiles:
 
     def _resume_files(self) -> None:
         out, c = self.out, self.counters
+        complete_interrupted_save(out / "checkpoint.pt")
         state, path = last_good_checkpoint(out / "checkpoint.pt")
-        if state is None:  # killed before its first checkpoint: start over
-            for name in ("steps.csv", "eval.csv"):
-                (out / name).unlink(missing_ok=True)
+        if state is None:  # killed before its first checkpoint: start over, unless that would replace rows
+            headers = {"steps.csv": ",".join(columns(self.action_dim)), "eval.csv": ",".join(EVAL_COLUMNS)}
+            held = logged_rows(out, headers)
+            if held:
+                raise RunDirError(f"{out} has no checkpoint to resume from but holds rows a restart would replace "
+                                  f"({', '.join(f'{name}: {n}' for name, n in held.items())}); nothing was changed: "
+                                  f"start the run again into a new directory (pvp-hitl train --config "
+                                  f"{out / 'config.toml'} --out NEW_DIR)")
         else:
             normalize = lambda d: resolve_run_config(RunConfig.from_dict(d), self.variant).to_dict()  # noqa: E731
             restore_run_state(state, where=path, normalize=normalize, **self._parts())
             log = state.get("log", {})  # checkpoints of earlier versions hold no digest
             verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
+            check_eval_log(out / "eval.csv", self.evals, c["step"])
             if self.cfg.run.log_observations:
                 truncate_observations(out, int(log.get("observations", 0)))
         if (out / "steps.csv").exists():
@@ -72,5 +96,5 @@ class RunFiles:
             replace_atomically(self.out / "best.pt", lambda f: torch.save(weights, f))
         return rows[-1]
 
-    def _summary(self, steps_per_second: float, elapsed: float, stopped: bool) -> dict[str, Any]:
-        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped)
+    def _summary(self, steps_per_second: float, elapsed: float, stopped_by: str | None) -> dict[str, Any]:
+        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped_by)

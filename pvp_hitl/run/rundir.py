@@ -3,19 +3,27 @@
 A new run goes only into a missing or empty directory; a directory holding a run is continued with
 ``--resume``, and any other non-empty directory is refused (nothing of it is overwritten). While a
 run writes, it holds an exclusive ``flock`` on ``DIR/.lock``: a second writer (another ``train
---resume`` of the same directory, or a sweep worker) is refused with the holder's pid.
+--resume`` of the same directory, or a sweep worker) is refused with the holder's pid. The temporary
+files of writes a kill cut short (:func:`runlog.atomic.leftover_temporaries`) count as nothing and are
+removed by the next writer, once it holds the lock (:func:`open_run_directory`).
 """
 
 from __future__ import annotations
 
 import fcntl
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
+
+from runlog.atomic import leftover_temporaries, remove_leftover_temporaries
 
 RUN_FILES = frozenset({"config.toml", "steps.csv", "eval.csv", "summary.json", "checkpoint.pt", "checkpoint.prev.pt",
                        "weights.pt", "best.pt", "bound.json", "tb", ".lock"})
 LOCK = ".lock"
+CHECKPOINTS = ("checkpoint.pt", "checkpoint.prev.pt", ".checkpoint.pt.new")  # what a resume can start from
+LOGS = ("steps.csv", "eval.csv")
 
 
 class NonFiniteLoss(RuntimeError):
@@ -37,17 +45,54 @@ def check_directory(out: Path) -> None:
             break
 
 
+def directory_entries(out: Path) -> list[str]:
+    """What ``out`` holds, sorted, but its lock and the temporary files of killed writes ([] if missing)."""
+    if not out.is_dir():
+        return []
+    leftovers = {p.name for p in leftover_temporaries(out)}
+    return sorted(p.name for p in out.iterdir() if p.name != LOCK and p.name not in leftovers)
+
+
+def logged_rows(out: Path, headers: dict[str, str] | None = None) -> dict[str, int]:
+    """The logs of ``out`` (steps.csv, eval.csv) that hold more than a run's header, with their lines after
+    the first (plus one if the first is not a run's header: ``headers[name]`` where given, else any line
+    starting ``step,``): what starting the run over would replace."""
+    held = {}
+    for name in LOGS:
+        path = out / name
+        if not path.is_file():
+            continue
+        with open(path, "rb") as f:
+            first = f.readline().rstrip(b"\r\n").decode("utf-8", "replace")
+            rows = sum(1 for line in f if line.strip())
+        foreign = bool(first) and (first != headers[name] if headers and name in headers
+                                   else not first.startswith("step,"))
+        if rows or foreign:
+            held[name] = rows + foreign
+    return held
+
+
 def check_fresh(out: Path) -> None:
     """Refuse to start a new run in ``out`` if it holds a run or anything else."""
-    if not out.exists():
-        return
-    entries = sorted(p.name for p in out.iterdir() if p.name != LOCK)
+    entries = directory_entries(out)
     if not entries:
         return
     if {"steps.csv", "checkpoint.pt", "checkpoint.prev.pt"} & set(entries):
         raise RunDirError(f"{out} already holds a run; use --resume {out} to continue it")
     raise RunDirError(f"{out} is not empty and holds no run of pvp-hitl's ({', '.join(entries[:5])}"
                       f"{', ...' if len(entries) > 5 else ''}); give a new or empty directory")
+
+
+@contextmanager
+def open_run_directory(out: Path, *, fresh: bool) -> Iterator[None]:
+    """Check ``out`` (empty if ``fresh``), create it, hold its lock and remove what killed writes left."""
+    check_directory(out)
+    if fresh:
+        check_fresh(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with RunLock(out):
+        remove_leftover_temporaries(out)
+        yield
 
 
 def kept_message(last_checkpoint: int | None, out: Path) -> str:

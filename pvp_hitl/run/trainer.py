@@ -3,7 +3,8 @@
 Each step: the novice proposes, the human decides inside :class:`NoviceEnv`, the record goes to
 ``steps.csv`` and the transition to the buffers, then the learner's gradient steps; evaluations on
 the validation and test seeds every ``eval.every`` steps; checkpoints at episode boundaries, so a
-resumed run continues exactly where the killed one was.
+resumed run continues exactly where the killed one was. SIGINT or SIGTERM ends the run early with a
+checkpoint and its summary (docs/design.md, "Stopping a run").
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from pvp_hitl.run.evaluation import EvalLog
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
 from pvp_hitl.run.run_files import RunFiles
-from pvp_hitl.run.rundir import NonFiniteLoss, RunLock, check_directory, check_fresh, kept_message
+from pvp_hitl.run.rundir import NonFiniteLoss, kept_message, open_run_directory
+from pvp_hitl.run.signals import stop_now, stop_on_signals, stop_requested
 from pvp_hitl.run.threads import one_thread
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
@@ -39,6 +41,7 @@ from runlog.obslog import ObservationLog
 from runlog.steplog import StepLogWriter
 
 TIMING_KEYS = ("steps_per_second", "wall_time")
+STOP_GRACE_STEPS = 200  # after a stop signal, a simulated run plays on this long for an episode end (exact resume)
 
 
 class Trainer(RunFiles):
@@ -92,11 +95,7 @@ class Trainer(RunFiles):
     # -- the loop ---------------------------------------------------------------------------------
     def run(self, *, resume: bool = False) -> dict[str, Any]:
         """Train to ``cfg.steps`` (from the last checkpoint with ``resume``); returns the summary."""
-        check_directory(self.out)
-        if not resume:
-            check_fresh(self.out)
-        self.out.mkdir(parents=True, exist_ok=True)
-        with RunLock(self.out), one_thread():
+        with open_run_directory(self.out, fresh=not resume), one_thread(), stop_on_signals():
             return self._run(resume)
 
     def _run(self, resume: bool) -> dict[str, Any]:
@@ -125,7 +124,9 @@ class Trainer(RunFiles):
         self._eval_log = EvalLog(out / "eval.csv")
         self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
         self._last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
-        self._stopped = self._in_cost = False  # in_cost: the previous step had cost (crash events are onsets)
+        self._stopped: str | None = None  # "human" or the signal that stopped the run
+        self._stop_seen: int | None = None  # the step at which a stop signal was first seen
+        self._in_cost = False  # the previous step had cost (crash events are onsets)
         if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one
             c["episode"] += 1
         self._obs, _ = self.env.reset(seed=cfg.seed) if c["step"] == 0 else self.env.reset()
@@ -134,13 +135,15 @@ class Trainer(RunFiles):
                          dynamic_ncols=True)
 
     def _collect(self) -> bool:
-        """Act, step the env with the human, log and store the transition; False if the human stopped."""
+        """Act, step the env with the human, log and store the transition; False if the human or a signal stopped."""
+        if self._stop_here():
+            return False
         c, obs = self.counters, self._obs
         action = self.learner.act(obs, explore=self.variant.explore, step=c["step"])
         try:
             next_obs, _, terminated, truncated, rec = self.env.step(action)
         except StopRequested:
-            self._stopped = True
+            self._stopped = "human"
             return False
         self._log.write(rec, step=c["step"], episode=c["episode"])
         if self.obs_log is not None:
@@ -198,7 +201,21 @@ class Trainer(RunFiles):
                 self._last_ckpt = c["step"]
             if c["step"] % 50 == 0 or cfg.eval.every == 0:
                 bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
+            if stop_requested() is not None and c["step"] < cfg.steps:  # before the reset: an exact checkpoint
+                self._stopped = stop_requested()
+                return
             self._obs, _ = self.env.reset()
+
+    def _stop_here(self) -> bool:
+        """Whether a stop signal ends the run before the next step: at once with a person at the controls or
+        after a second signal, else once :data:`STOP_GRACE_STEPS` passed without an episode end."""
+        name = stop_requested()
+        if self._stopped is None and name is not None:
+            self._stop_seen = self.counters["step"] if self._stop_seen is None else self._stop_seen
+            if stop_now() or self.cfg.human.kind in DEVICE_KINDS or \
+                    self.counters["step"] - self._stop_seen >= STOP_GRACE_STEPS:
+                self._stopped = name  # mid-episode: the resumed run abandons this episode
+        return self._stopped is not None
 
     def _end_loop(self) -> None:
         self._log.check_intact()

@@ -10,10 +10,12 @@ others. A backend turns a dead worker (killed, out of memory) into results with 
 * ``local``: :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` context
   (``spawn`` where there is none), the training modules preloaded in the fork server (:data:`PRELOAD`); each worker
   process calls ``torch.set_num_threads(1)``. At most ``workers`` runs are submitted at a time, so a
-  submitted run is a running one.
+  submitted run is a running one. The workers ignore SIGINT and SIGTERM and follow the driver's stop
+  requests instead (:meth:`LocalBackend.stop`, shared memory): their runs end with a checkpoint.
 * ``ray``: ``ray.remote(num_cpus=1)`` tasks; ``address`` joins a cluster with ``ray.init(address=...)``
   after a socket connect check (3 s) so an unreachable address fails at once instead of hanging;
-  no address starts a local instance with ``workers`` (default: all) CPUs.
+  no address starts a local instance with ``workers`` (default: all) CPUs. A stop cancels its tasks:
+  their runs resume from their last periodic checkpoints.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import signal
 import socket
 from typing import Any
 
@@ -40,11 +43,14 @@ PRELOAD = ["pvp_hitl.run.trainer", "pvp_hitl.run.batched", "pvp_hitl.sweeps.work
 # -- execution ----------------------------------------------------------------------------------
 
 
-def _init_worker(driver: int) -> None:
+def _init_worker(driver: int, stop: Any) -> None:
     import torch
 
+    from pvp_hitl.run.signals import follow
+
     torch.set_num_threads(1)
-    die_with_parent()
+    follow(lambda: (stop[0], stop[1]))  # the driver's (level, signal), not this process's own signals
+    die_with_parent(signal.SIGKILL)
     watch_driver(driver)
 
 
@@ -60,13 +66,14 @@ class LocalBackend:
         if self.ctx.get_start_method() == "forkserver":
             self.ctx.set_forkserver_preload(PRELOAD)
         self.pool: cf.ProcessPoolExecutor | None = None
+        self._stop = self.ctx.RawArray("i", 2)  # (level, signal number) of the driver's stop request
 
     def submit(self, task: list[dict[str, Any]]) -> cf.Future:
         if self.pool is None or getattr(self.pool, "_broken", False):
             if self.pool is not None:
                 self.pool.shutdown(wait=False, cancel_futures=True)
             self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=self.ctx, initializer=_init_worker,
-                                               initargs=(os.getpid(),))
+                                               initargs=(os.getpid(), self._stop))
         return self.pool.submit(execute_group, task)
 
     def wait(self, handles: list[cf.Future], timeout: float) -> list[cf.Future]:
@@ -79,13 +86,19 @@ class LocalBackend:
         except Exception as err:  # BrokenProcessPool: a worker died
             return [_crashed(task_id, err) for task_id in task_ids]
 
+    def stop(self, name: str, now: bool = False) -> bool:
+        """Ask the running runs to stop as a signal ``name`` asks a single run (``now``: as a second one)."""
+        self._stop[1] = signal.Signals[name].value
+        self._stop[0] = 2 if now else 1
+        return True
+
     def shutdown(self, abort: bool = False) -> None:
-        """Stop the pool; ``abort`` (the driver was interrupted) also terminates the running runs."""
+        """Stop the pool; ``abort`` (the driver was interrupted) also kills the running runs."""
         if self.pool is not None:
             processes = list((getattr(self.pool, "_processes", None) or {}).values()) if abort else []
             self.pool.shutdown(wait=not abort, cancel_futures=True)
             for proc in processes:
-                proc.terminate()
+                proc.kill()  # the workers ignore SIGTERM (they follow the driver's stop requests)
             self.pool = None
 
 
@@ -161,6 +174,13 @@ class RayBackend:
             return self.ray.get(handle)
         except Exception as err:  # a worker or node died (Ray already retried once)
             return [{**_crashed(task_id, err), "crashed": False} for task_id in task_ids]
+
+    def stop(self, name: str, now: bool = False) -> bool:
+        """Cancel the running tasks (they resume from their last periodic checkpoints); False: not a clean stop."""
+        for ref in self.outstanding:
+            self.ray.cancel(ref, force=True)
+        self.outstanding.clear()
+        return False
 
     def shutdown(self, abort: bool = False) -> None:
         if abort:

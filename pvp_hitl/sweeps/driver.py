@@ -1,7 +1,10 @@
 """The sweep driver: expand a spec, reconcile it with the index, execute what is left (resumable).
 
 One driver per sweep directory at a time (a lock file); see :mod:`pvp_hitl.sweeps.spec` for the
-spec, the run ids and the index, and :mod:`pvp_hitl.sweeps.backends` for where runs execute.
+spec, the run ids and the index, and :mod:`pvp_hitl.sweeps.backends` for where runs execute. SIGINT or
+SIGTERM stops it cleanly: no new run starts, the running ones end with a checkpoint (their workers follow
+the driver's stop request) and stay pending, and :func:`run` raises :class:`~pvp_hitl.run.signals.Stopped`
+(docs/design.md, "Stopping a run").
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from pvp_hitl.learners.variants import ALGOS
+from pvp_hitl.run.signals import Stopped, interrupted, stop_now, stop_on_signals, stop_requested
 from pvp_hitl.sweeps.backends import make_backend
 from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
 from pvp_hitl.sweeps.spec import SpecError, expand, load_spec
@@ -44,14 +48,14 @@ def _reconcile(index: Index, runs: list[Run], out: Path, retry_failed: bool) -> 
                 summary = json.loads(summary_path.read_text())
             except (OSError, ValueError):
                 summary = None
-        if summary is not None:
+        if summary is not None and not interrupted(summary):  # a run a signal stopped is resumed
             if status != "done":  # finished, but the driver died before recording it
                 index.update(run.id, status="done", summary=json.dumps(summary), error=None,
                              ended_at=iso_time(summary_path.stat().st_mtime))
             continue
         if status == "failed" and not retry_failed:
             continue
-        fresh = status == "failed" or summary_path.exists()  # retried, or a corrupt summary
+        fresh = status == "failed" or (summary_path.exists() and summary is None)  # retried, or a corrupt summary
         index.update(run.id, status="pending")
         todo.append((run, fresh))
     return todo
@@ -95,8 +99,11 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
             try:
                 index.add(runs, raw)
                 todo = _reconcile(index, runs, out, retry_failed)
-                _execute(index, be, group_runs(todo, batch), out, [r.id for r in runs], progress)
+                with stop_on_signals():
+                    stopped = _execute(index, be, group_runs(todo, batch), out, [r.id for r in runs], progress)
                 aborted = False
+                if stopped is not None:
+                    raise stopped
                 return index.frame([r.id for r in runs])
             finally:
                 index.close()
@@ -125,16 +132,26 @@ def group_runs(todo: list[tuple[Run, bool]], batch: int) -> list[list[tuple[Run,
 
 
 def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: Path, ids: list[str],
-             progress: bool) -> None:
+             progress: bool) -> Stopped | None:
+    """Run the groups; returns None when all ran, or :class:`Stopped` after a stop signal wound them down."""
     counts = dict.fromkeys(STATUSES, 0)
     for row in index.rows(ids).values():
         counts[row["status"]] += 1
     finished_before = counts["done"] + counts["failed"]
-    pending, inflight, crashes = deque(groups), {}, set()
+    pending, inflight, crashes, checkpointed, stop = deque(groups), {}, set(), 0, None
     bar = tqdm(total=len(ids), initial=finished_before, unit="run", disable=not progress, dynamic_ncols=True,
                desc="sweep", file=sys.stderr)
     try:
         while pending or inflight:
+            stop = stop_requested()
+            if stop is not None:  # no new run; the running ones end with a checkpoint
+                pending.clear()
+                if not be.stop(stop, now=stop_now()):  # a backend that cannot stop its runs cleanly (Ray)
+                    for group in inflight.values():
+                        for run, _ in group:
+                            index.update(run.id, status="pending")
+                    inflight.clear()
+                    break
             while pending and len(inflight) < be.workers:
                 group = pending.popleft()
                 tasks = []
@@ -147,9 +164,19 @@ def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: P
                 group = inflight.pop(handle)
                 retry = []
                 for (run, fresh), res in zip(group, be.result(handle, [r.id for r, _ in group]), strict=True):
+                    if res.get("note"):
+                        tqdm.write(f"pvp-hitl sweep: {res['note']}", file=sys.stderr)
+                    if res.get("crashed") and stop is not None:  # died while stopping: resumed next time
+                        index.update(run.id, status="pending")
+                        continue
                     if res.get("crashed") and run.id not in crashes:  # the worker process died: try once more
                         crashes.add(run.id)
                         retry.append((run, fresh))
+                        continue
+                    if res["status"] == "pending":  # a stop signal ended it with a checkpoint: resumed next time
+                        index.update(run.id, status="pending", worker=res.get("worker"), mode=res.get("mode"),
+                                     error=None, summary=None)
+                        checkpointed += 1
                         continue
                     index.update(run.id, status=res["status"], started_at=iso_time(res.get("started_at")),
                                  ended_at=iso_time(res["ended_at"]), duration=res.get("duration"),
@@ -169,6 +196,10 @@ def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: P
         raise
     finally:
         bar.close()
+    if stop is None:  # a signal after the last run ended stops nothing
+        return None
+    left = sum(row["status"] == "pending" for row in index.rows(ids).values())
+    return Stopped(stop, f"{checkpointed} running runs checkpointed, {left} runs pending")
 
 
 __all__ = ["group_runs", "run"]

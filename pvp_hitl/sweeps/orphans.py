@@ -4,7 +4,8 @@ A killed driver (SIGKILL, OOM) cannot shut its pool down. So every process below
 own end: the fork server and each worker ask the kernel for a signal when their parent dies
 (``PR_SET_PDEATHSIG``), and each worker also polls the driver's pid once a second (the fork server
 is the workers' parent, not the driver). A worker killed mid-run leaves its run resumable from the
-last checkpoint; its run lock dies with it.
+last checkpoint; its run lock dies with it. A worker uses SIGKILL for both: it ignores SIGTERM (it
+follows its driver's stop requests, :mod:`pvp_hitl.run.signals`).
 
 Importing :mod:`pvp_hitl.sweeps.forkserver_guard` (only the fork server does, through the preload
 list) applies the first rule to the fork server itself.
@@ -43,7 +44,7 @@ def watch_driver(pid: int, interval: float = 1.0) -> threading.Thread:
             try:
                 os.kill(pid, 0)
             except ProcessLookupError:
-                os.kill(os.getpid(), signal.SIGTERM)
+                os.kill(os.getpid(), signal.SIGKILL)
                 return
             except PermissionError:  # alive, owned by someone else
                 pass

@@ -1,7 +1,9 @@
 """What a sweep worker does with its runs (docs/design.md, "Sweeps"): :func:`execute_group` trains,
 resumes or picks up a group of runs, one run with the single-run trainer and several with the
 batched engine (:mod:`pvp_hitl.run.batched`). It never raises for a failing run: each run gets its
-own result dict (``status`` done/failed, ``summary``, ``error``, times, ``worker``, ``mode``).
+own result dict (``status`` done/failed, or pending for a run a stop signal checkpointed, ``summary``,
+``error``, times, ``worker``, ``mode``, and ``note``: what was moved aside). Nothing of a run directory
+is deleted: one that cannot be resumed is moved to ``runs/<id>.damaged-N`` and the run starts afresh.
 """
 
 from __future__ import annotations
@@ -9,7 +11,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
-import shutil
+import re
 import socket
 import time
 import traceback
@@ -29,19 +31,56 @@ def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = ""
     return diff
 
 
-def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any]:
+def _read_summary(out: Path) -> dict[str, Any] | None:
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return summary if isinstance(summary, dict) else None
+
+
+def move_aside(out: Path, why: str) -> str:
+    """Rename the run directory ``out`` to ``<name>.damaged-N`` (N one above any before); the line that says so."""
+    taken = [int(m.group(1)) for p in out.parent.glob(f"{out.name}.damaged-*")
+             if (m := re.fullmatch(re.escape(out.name) + r"\.damaged-(\d+)", p.name))]
+    target = out.with_name(f"{out.name}.damaged-{max(taken, default=0) + 1}")
+    os.rename(out, target)
+    return f"moved {out} aside to {target.name} ({why}); the run starts afresh"
+
+
+def _damage(out: Path, fresh: bool) -> str | None:
+    """Why the run directory ``out`` cannot be continued (it is moved aside), or None."""
+    from pvp_hitl.run.rundir import CHECKPOINTS, directory_entries, logged_rows
+
+    if not directory_entries(out):  # missing, or only its lock and temporary files of killed writes
+        return None
+    if (out / "summary.json").exists() and _read_summary(out) is None:
+        return "its summary.json cannot be read"
+    if fresh:
+        return "a failed run, run again from the start"
+    if not (out / "config.toml").exists():
+        return "it has no config.toml"
+    if not any((out / name).exists() for name in CHECKPOINTS) and logged_rows(out):
+        return "it has logged steps but no checkpoint to resume them from"
+    return None
+
+
+def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any, str | None]:
     """Lock the run and say what to do: ``("existing", summary)``, ``("resumed", None)`` (its directory
-    holds a run of this configuration) or ``("trained", config)`` (start afresh)."""
+    holds a run of this configuration, unfinished or stopped by a signal) or ``("trained", config)`` (start
+    afresh); third, the line saying that a damaged directory was moved aside, or None."""
     from pvp_hitl.config import RunConfig
+    from pvp_hitl.run.signals import interrupted
 
     out = Path(task["dir"])
     Path(task["lock"]).parent.mkdir(parents=True, exist_ok=True)
     lock = locks.enter_context(open(task["lock"], "w"))  # noqa: SIM115 - closed by the ExitStack
     fcntl.flock(lock, fcntl.LOCK_EX)  # waits for a worker orphaned by a killed driver
-    if (out / "summary.json").exists() and not task["fresh"]:
-        return "existing", json.loads((out / "summary.json").read_text())
-    if task["fresh"] and out.exists():
-        shutil.rmtree(out)
+    summary = _read_summary(out)
+    if summary is not None and not interrupted(summary) and not task["fresh"]:
+        return "existing", summary, None
+    why = _damage(out, task["fresh"])
+    note = move_aside(out, why) if why else None
     if (out / "config.toml").exists():
         diff = _same_config(RunConfig.load(out / "config.toml").to_dict(), task["config"])
         if diff:
@@ -49,15 +88,20 @@ def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any]:
         evals = out / "eval.csv"
         if evals.exists() and evals.stat().st_size == 0:  # killed before its header was flushed;
             evals.unlink()  # train's resume would fail on it, and it holds nothing
-        return "resumed", None
-    if out.exists():  # no config.toml: nothing of a run was written yet
-        shutil.rmtree(out)
-    return "trained", RunConfig.from_dict(task["config"])
+        return "resumed", None, note
+    return "trained", RunConfig.from_dict(task["config"]), note  # nothing, or temporary files: train clears them
 
 
 def _result(task: dict[str, Any], start: float) -> dict[str, Any]:
     return {"id": task["id"], "started_at": start, "worker": f"{socket.gethostname()}:{os.getpid()}",
-            "summary": None, "error": None, "mode": None, "status": "failed"}
+            "summary": None, "error": None, "mode": None, "status": "failed", "note": None}
+
+
+def _trained(result: dict[str, Any], summary: dict[str, Any], mode: str) -> None:
+    """Record a run that trained to its end (done) or that a stop signal checkpointed (pending)."""
+    from pvp_hitl.run.signals import interrupted
+
+    result.update(summary=summary, mode=mode, status="pending" if interrupted(summary) else "done")
 
 
 def _ended(result: dict[str, Any], start: float) -> dict[str, Any]:
@@ -74,14 +118,14 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
         from pvp_hitl.run.trainer import resume, train  # each runs on one torch thread (pvp_hitl.run.threads)
 
         with ExitStack() as locks:
-            mode, value = _prepare(task, locks)
+            mode, value, result["note"] = _prepare(task, locks)
             if mode == "existing":
-                result["summary"] = value
+                summary = value
             elif mode == "resumed":
-                result["summary"] = resume(task["dir"])
+                summary = resume(task["dir"])
             else:
-                result["summary"] = train(value, task["dir"])
-            result["mode"], result["status"] = mode, "done"
+                summary = train(value, task["dir"])
+            _trained(result, summary, mode)
     except Exception:
         result["status"], result["error"] = "failed", traceback.format_exc()
     return _ended(result, start)
@@ -101,7 +145,7 @@ def execute_group(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
             members = []  # (index, mode, config)
             for i, task in enumerate(tasks):
                 try:
-                    mode, value = _prepare(task, locks)
+                    mode, value, results[i]["note"] = _prepare(task, locks)
                     if mode == "existing":
                         results[i].update(summary=value, mode=mode, status="done")
                     else:
@@ -115,7 +159,7 @@ def execute_group(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     if isinstance(outcome, BaseException):
                         results[i]["error"] = "".join(traceback.format_exception(outcome))
                     else:
-                        results[i].update(summary=outcome, mode=mode, status="done")
+                        _trained(results[i], outcome, mode)
     except Exception:  # the group could not be built: every run not yet done failed with it
         error = traceback.format_exc()
         for r in results:
