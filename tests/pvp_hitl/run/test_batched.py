@@ -6,6 +6,7 @@ import json
 import pandas as pd
 import pytest
 import torch
+from stop_signals import stop_at
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.batched import Group, train_group
@@ -84,3 +85,16 @@ def test_a_grouped_run_extends_as_a_single_run_from_its_checkpoint(tmp_path):
     for name in ("g0", "s0"):
         resume(tmp_path / name, steps=240)  # the single run's --resume DIR --steps N on a grouped run
     _same_run(tmp_path / "g0", tmp_path / "s0")
+
+
+def test_a_stop_signal_checkpoints_every_run_of_a_group_and_the_resumed_group_ends_as_single_runs(tmp_path):
+    cfgs = [_cfg("minigrid-empty", "pvp", k, 300) for k in range(2)]
+    outs = [tmp_path / "g0", tmp_path / "g1"]
+    results = Group(cfgs, outs, tasks=[stop_at(100), None]).run()  # the stop reaches the whole process
+    for out, result in zip(outs, results, strict=True):
+        assert result["stopped_by"] == "SIGINT" and result["total_steps"] < 300, result
+        assert json.loads((out / "summary.json").read_text())["stopped_by"] == "SIGINT"
+    assert Group(cfgs, outs, resume=True).run()[0]["stopped_by"] is None
+    for k, cfg in enumerate(cfgs):
+        train(cfg, tmp_path / f"s{k}")
+        _same_run(outs[k], tmp_path / f"s{k}")

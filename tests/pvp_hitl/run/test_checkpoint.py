@@ -9,7 +9,15 @@ import pickle
 import pytest
 import torch
 
-from pvp_hitl.run.checkpoint import CheckpointError, load_checkpoint, previous_path, save_checkpoint, write_json
+from pvp_hitl.run.checkpoint import (
+    CheckpointError,
+    complete_interrupted_save,
+    load_checkpoint,
+    pending_path,
+    previous_path,
+    save_checkpoint,
+    write_json,
+)
 
 
 def _state() -> dict:
@@ -100,6 +108,20 @@ def test_a_failure_mid_write_leaves_the_old_checkpoint_intact_and_propagates(tmp
     assert path.read_bytes() == old_bytes
     _assert_same(load_checkpoint(path), old)
     assert sorted(os.listdir(tmp_path)) == ["checkpoint.pt"]  # no temporary file left behind
+
+
+@pytest.mark.parametrize("killed_after_first_rename", [False, True])
+def test_a_save_killed_before_its_new_file_was_moved_in_place_is_completed(tmp_path, killed_after_first_rename):
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, {"n": 1})
+    save_checkpoint(path, {"n": 2})
+    save_checkpoint(tmp_path / "other.pt", {"n": 3})
+    os.replace(tmp_path / "other.pt", pending_path(path))  # the third save, killed before its renames
+    if killed_after_first_rename:
+        os.replace(path, previous_path(path))
+    complete_interrupted_save(path)
+    assert load_checkpoint(path)["n"] == 3 and load_checkpoint(previous_path(path))["n"] == 2
+    assert not pending_path(path).exists()
 
 
 def test_a_failed_first_write_leaves_no_file(tmp_path, monkeypatch):

@@ -1,4 +1,4 @@
-"""The training loop: reward-freeness, determinism, resume after SIGKILL, run files, bad input."""
+"""The training loop: reward-freeness, determinism, resume after SIGKILL, stop signals, run files, bad input."""
 
 import json
 import os
@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from stop_signals import default_sigint, lines, stop_at, wait_until
 
 from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
@@ -118,6 +119,56 @@ def test_a_run_killed_with_sigkill_resumes_to_the_uninterrupted_result(tmp_path)
     pd.testing.assert_frame_equal(log, pd.read_csv(full / "steps.csv"))
     assert _same_weights(_weights(full), _weights(killed))
     pd.testing.assert_frame_equal(pd.read_csv(killed / "eval.csv"), pd.read_csv(full / "eval.csv"))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_checkpoints_and_writes_the_summary_and_resume_logs_every_step_once(tmp_path, sig):
+    steps, run = 600, tmp_path / "run"
+    cfg_file = tmp_path / "cfg.toml"  # checkpoint_every stays at its default, 5000: no periodic checkpoint
+    cfg_file.write_text("[learner]\nbatch_size = 32\ngradient_steps = 1\nlearning_starts = 20\n")
+    proc = subprocess.Popen(_cli(run, steps, ["--config", str(cfg_file)]), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
+    wait_until(proc, lambda: lines(run / "steps.csv") > 150)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + sig.value  # 130, 143
+    assert err.count("\n") == 1 and f"stopped by {sig.name}" in err and f"pvp-hitl train --resume {run}" in err
+    summary = json.loads((run / "summary.json").read_text())
+    stopped_at = summary["total_steps"]
+    assert summary["stopped_by"] == sig.name and 150 <= stopped_at < steps
+    assert json.loads(load_checkpoint(run / "checkpoint.pt")["counters"])["step"] == stopped_at
+    assert list(pd.read_csv(run / "steps.csv").step) == list(range(stopped_at))
+    subprocess.run([sys.executable, "-m", "pvp_hitl.cli", "train", "--resume", str(run)], check=True,
+                   capture_output=True)
+    assert list(pd.read_csv(run / "steps.csv").step) == list(range(steps))  # every step once
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["stopped_by"] is None and summary["total_steps"] == steps
+
+
+def test_a_stop_signal_ends_a_simulated_run_at_its_episode_end_and_the_resumed_run_is_exact(tmp_path):
+    cfg = small(steps=300, run={"checkpoint_every": 5000})
+    train(cfg, tmp_path / "full")
+    summary = train(cfg, tmp_path / "run", task=stop_at(140))
+    assert summary["stopped_by"] == "SIGINT" and 140 <= summary["total_steps"] < 300
+    log = pd.read_csv(tmp_path / "run" / "steps.csv")
+    assert log.terminated.iloc[-1] or log.truncated.iloc[-1]  # it played on to the end of its episode
+    resume(tmp_path / "run")
+    for name in ("steps.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "run" / name), pd.read_csv(tmp_path / "full" / name))
+    assert _same_weights(_weights(tmp_path / "full"), _weights(tmp_path / "run"))
+
+
+def test_a_second_stop_signal_stops_mid_episode_and_the_resumed_run_starts_the_next_one(tmp_path):
+    run = tmp_path / "run"
+    summary = train(small(steps=300, run={"checkpoint_every": 5000}), run, task=stop_at(144, times=2))
+    assert summary["stopped_by"] == "SIGINT" and summary["total_steps"] == 144
+    assert json.loads(load_checkpoint(run / "checkpoint.pt")["counters"])["mid_episode"]
+    cut = pd.read_csv(run / "steps.csv").iloc[-1]
+    assert not (cut.terminated or cut.truncated)
+    resume(run)
+    log = pd.read_csv(run / "steps.csv")
+    assert list(log.step) == list(range(300))
+    assert log.episode.iloc[144] == cut.episode + 1 and log.t.iloc[144] == 0  # the cut episode is abandoned
 
 
 class NaNRewardLater(EmptyRandom6x6):

@@ -1,0 +1,70 @@
+"""A run's resume (pvp_hitl/run/run_files.py): it continues from a checkpoint or refuses, and never replaces
+rows it cannot continue."""
+
+import pandas as pd
+
+from pvp_hitl.cli import main as cli_main
+from pvp_hitl.config import RunConfig
+from pvp_hitl.run.trainer import train
+
+
+def small(steps=300, eval_every=0) -> RunConfig:
+    return RunConfig.from_dict({
+        "task": "minigrid-empty", "algo": "pvp", "steps": steps, "seed": 0,
+        "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 1, "buffer_size": 5000},
+        "eval": {"every": eval_every, "episodes": 2}, "run": {"checkpoint_every": 100, "progress": False}})
+
+
+def _contents(run):
+    return {p.name: p.read_bytes() for p in run.iterdir() if p.name in ("steps.csv", "eval.csv")}
+
+
+def _refused(run, capsys, *extra):
+    code = cli_main(["train", "--resume", str(run), *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and str(run) in err, err
+    return err
+
+
+def test_resume_without_checkpoint_refuses_and_keeps_rows(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(small(), run)
+    for name in ("checkpoint.pt", "checkpoint.prev.pt", "summary.json"):
+        (run / name).unlink()
+    before = _contents(run)
+    err = _refused(run, capsys, "--steps", "500")  # an extension, too, is refused rather than restarted
+    assert "no checkpoint to resume from" in err and "steps.csv: 300" in err and "--out NEW_DIR" in err
+    assert _contents(run) == before
+
+
+def test_resume_refuses_to_replace_a_persons_own_logs_beside_a_valid_config(tmp_path, capsys):
+    run = tmp_path / "mine"
+    run.mkdir()
+    small().save(run / "config.toml")
+    (run / "steps.csv").write_text("time,reading\n1,42\n2,43\n")
+    (run / "eval.csv").write_text("note\n")
+    before = _contents(run)
+    err = _refused(run, capsys)
+    assert "steps.csv: 3" in err and "eval.csv: 1" in err
+    assert _contents(run) == before
+
+
+def test_resume_refuses_an_eval_log_that_is_not_this_runs_and_keeps_it(tmp_path, capsys):
+    run, other = tmp_path / "run", tmp_path / "other"
+    train(small(eval_every=100), run)
+    train(small(eval_every=150), other)
+    (run / "summary.json").unlink()
+    (run / "eval.csv").write_bytes((other / "eval.csv").read_bytes())  # another run's evaluations
+    before = _contents(run)
+    err = _refused(run, capsys)
+    assert "eval.csv" in err and "not this run's evaluation log" in err
+    assert _contents(run) == before
+
+
+def test_resume_of_a_run_killed_before_its_first_step_starts_it(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    small(steps=100).save(run / "config.toml")
+    (run / "eval.csv").write_text("")  # nothing logged yet: nothing a start would replace
+    assert cli_main(["train", "--resume", str(run)]) == 0
+    assert list(pd.read_csv(run / "steps.csv").step) == list(range(100))

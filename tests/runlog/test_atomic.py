@@ -1,0 +1,20 @@
+"""runlog/atomic.py: the temporary file a killed writer leaves is found, and nothing else is."""
+
+import subprocess
+import sys
+
+from runlog.atomic import leftover_temporaries, remove_leftover_temporaries
+
+
+def test_the_temporary_file_of_a_killed_write_is_a_leftover_and_a_persons_files_are_not(tmp_path):
+    kill_at_rename = ("import os, sys, runlog.atomic as a; a.os.replace = lambda *_: os._exit(9); "
+                      "a.write_text(sys.argv[1], 'new')")
+    proc = subprocess.run([sys.executable, "-c", kill_at_rename, str(tmp_path / "summary.json")])
+    assert proc.returncode == 9
+    for name in ("summary.json", "notes.txt", ".notes.tmp", "draft.tmp", ".hidden"):
+        (tmp_path / name).write_text("x")
+    (tmp_path / ".dir.a1b2c3d4.tmp").mkdir()
+    found = leftover_temporaries(tmp_path)
+    assert len(found) == 1 and found[0].name.startswith(".summary.json.") and found[0].read_text() == "new"
+    assert remove_leftover_temporaries(tmp_path) == [found[0].name]
+    assert leftover_temporaries(tmp_path) == [] and (tmp_path / "notes.txt").exists()
