@@ -10,8 +10,10 @@ While a run trains (:meth:`~pvp_hitl.run.trainer.Trainer.run`, a group, a sweep'
    :func:`raise_on_sigterm`): the process stops at once and the run resumes from its last periodic
    checkpoint.
 
-A sweep worker does not count signals of its own: it :func:`follow` s its driver's requests, which
-the driver publishes in shared memory, so a Ctrl-C that reaches the driver and its workers counts once.
+While a run waits for a person at a device (:func:`interrupting`), a signal also raises, so that the
+wait ends at once (as the person's Esc does). A sweep worker does not count signals of its own: it
+:func:`follow` s its driver's requests, which the driver publishes in shared memory, so a Ctrl-C that
+reaches the driver and its workers counts once.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import Any
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 NAMES = tuple(s.name for s in STOP_SIGNALS)
 
-_state: dict[str, Any] = {"level": 0, "signum": 0, "active": False}
+_state: dict[str, Any] = {"level": 0, "signum": 0, "active": False, "raise": None}
 _source: Callable[[], tuple[int, int]] | None = None  # a sweep worker: its driver's (level, signum)
 
 
@@ -104,6 +106,8 @@ def stop_on_signals(escalate_after: int = 2) -> Iterator[None]:
     def handler(signum: int, frame: Any) -> None:
         if _state["level"] < escalate_after:
             request_stop(signum)
+            if _state["raise"] is not None:
+                raise _state["raise"](f"stopped by {signal.Signals(signum).name}")
             return
         before = previous[signal.Signals(signum)]
         if callable(before):
@@ -125,6 +129,17 @@ def stop_on_signals(escalate_after: int = 2) -> Iterator[None]:
         _state.update(level=0, signum=0, active=False)
 
 
+@contextmanager
+def interrupting(error: type[BaseException], when: bool = True) -> Iterator[None]:
+    """While in this block (if ``when``), a stop signal is recorded and raises ``error`` (a wait on a person)."""
+    before = _state["raise"]
+    _state["raise"] = error if when else before
+    try:
+        yield
+    finally:
+        _state["raise"] = before
+
+
 def _raise_interrupted(signum: int, _frame: Any) -> None:
     raise Interrupted(signal.Signals(signum).name)
 
@@ -144,5 +159,5 @@ def raise_on_sigterm() -> Iterator[None]:
         signal.signal(signal.SIGTERM, before if before is not None else signal.SIG_DFL)
 
 
-__all__ = ["Interrupted", "NAMES", "STOP_SIGNALS", "Stopped", "exit_status", "follow", "interrupted",
+__all__ = ["Interrupted", "NAMES", "STOP_SIGNALS", "Stopped", "exit_status", "follow", "interrupted", "interrupting",
            "raise_on_sigterm", "request_stop", "stop_now", "stop_on_signals", "stop_requested"]

@@ -31,8 +31,8 @@ from pvp_hitl.run.evaluation import EvalLog
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
 from pvp_hitl.run.logger import make_loggers
 from pvp_hitl.run.run_files import RunFiles
-from pvp_hitl.run.rundir import NonFiniteLoss, kept_message, open_run_directory
-from pvp_hitl.run.signals import stop_now, stop_on_signals, stop_requested
+from pvp_hitl.run.rundir import NonFiniteLoss, directory_entries, kept_message, open_run_directory
+from pvp_hitl.run.signals import interrupting, stop_now, stop_on_signals, stop_requested
 from pvp_hitl.run.threads import one_thread
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
@@ -141,9 +141,10 @@ class Trainer(RunFiles):
         c, obs = self.counters, self._obs
         action = self.learner.act(obs, explore=self.variant.explore, step=c["step"])
         try:
-            next_obs, _, terminated, truncated, rec = self.env.step(action)
+            with interrupting(StopRequested, when=self.cfg.human.kind in DEVICE_KINDS):  # a signal ends the wait
+                next_obs, _, terminated, truncated, rec = self.env.step(action)
         except StopRequested:
-            self._stopped = "human"
+            self._stopped = stop_requested() or "human"
             return False
         self._log.write(rec, step=c["step"], episode=c["episode"])
         if self.obs_log is not None:
@@ -271,7 +272,9 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
     """
     out = Path(out)
     if not (out / "config.toml").exists():
-        raise ValueError(f"{out} holds no run to resume (no config.toml)")
+        empty = out.is_dir() and not directory_entries(out)  # e.g. a kill before config.toml was in place
+        raise ValueError(f"{out} holds no run to resume (no config.toml)" +
+                         (f"; start it with pvp-hitl train ... --out {out}" if empty else ""))
     cfg = RunConfig.load(out / "config.toml")
     if cfg.algo in EXTERNAL_ALGOS:  # no checkpoints: run again from the start
         return run_external(cfg, out, rerun=True)

@@ -199,7 +199,7 @@ def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: P
     if stop is None:  # a signal after the last run ended stops nothing
         return None
     left = sum(row["status"] == "pending" for row in index.rows(ids).values())
-    return Stopped(stop, f"{checkpointed} running runs checkpointed, {left} runs pending")
+    return Stopped(stop, f"{checkpointed} running runs checkpointed, {left} of {len(ids)} runs left to run")
 
 
 __all__ = ["group_runs", "run"]

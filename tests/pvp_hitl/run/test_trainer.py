@@ -13,6 +13,7 @@ import pytest
 import torch
 from stop_signals import default_sigint, lines, stop_at, wait_until
 
+from human_models import Decision, HumanBase
 from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.checkpoint import load_checkpoint
@@ -169,6 +170,36 @@ def test_a_second_stop_signal_stops_mid_episode_and_the_resumed_run_starts_the_n
     log = pd.read_csv(run / "steps.csv")
     assert list(log.step) == list(range(300))
     assert log.episode.iloc[144] == cut.episode + 1 and log.t.iloc[144] == 0  # the cut episode is abandoned
+
+
+class WaitingPerson(HumanBase):
+    """A person at a device who approves every proposal, and at step ``at`` is sent SIGINT while the device
+    waits for their key (which never comes within 20 s)."""
+
+    def __init__(self, at):
+        self.at, self.steps, self.waited_out = at, 0, False
+
+    def reset(self, *, seed=None):
+        pass
+
+    def act(self, observation, novice_action, state):
+        self.steps += 1
+        if self.steps == self.at:
+            signal.raise_signal(signal.SIGINT)
+            deadline = time.time() + 20
+            while time.time() < deadline:  # the device's poll loop
+                time.sleep(1 / 60)
+            self.waited_out = True
+        return Decision(False, novice_action)
+
+
+def test_a_stop_signal_ends_the_wait_for_a_person_at_once_and_keeps_their_steps(tmp_path):
+    cfg = small(steps=300, human={"kind": "keyboard"}, run={"checkpoint_every": 5000})
+    person = WaitingPerson(at=57)
+    summary = train(cfg, tmp_path / "run", human=person)
+    assert not person.waited_out and summary["stopped_by"] == "SIGINT" and summary["total_steps"] == 56
+    assert json.loads(load_checkpoint(tmp_path / "run" / "checkpoint.pt")["counters"])["step"] == 56
+    assert list(pd.read_csv(tmp_path / "run" / "steps.csv").step) == list(range(56))
 
 
 class NaNRewardLater(EmptyRandom6x6):
