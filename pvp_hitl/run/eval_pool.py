@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import multiprocessing
+import signal
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -30,6 +31,7 @@ _CACHE: dict[str, Any] = {}
 
 def _init_worker() -> None:
     torch.set_num_threads(1)  # small networks: one thread (docs/design.md, "Precision and device")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C reaches the whole process group: the trainer stops us
 
 
 def _snapshot_scores(cfg_dict: dict[str, Any], make_task: Callable[[], Any] | None, weights: bytes, episodes: int,
