@@ -192,6 +192,7 @@ def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: flo
     if not isinstance(source, Run | str | os.PathLike):
         raise TypeError(f"check() expects a run directory, a Run or a DataFrame, got {type(source).__name__}")
     run = source if isinstance(source, Run) else load_run(source)
+    notes.extend(run.warnings)  # what could not be verified, or was edited and allowed
     human = run.human
     kind = human.get("kind", "simulated")
     if gamma is None:
@@ -202,6 +203,7 @@ def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: flo
     elif epsilon is None or kappa is None:
         notes.append(f"human kind is {kind!r}: its epsilon/kappa are unknown unless passed to check()")
     info = {k: run.config.get(k) for k in ("task", "algo", "seed", "steps") if k in run.config}
+    info["verified_by"] = run.verified_by or None
     info.update({f"human_{k}": v for k, v in human.items() if not isinstance(v, dict | list)})
     return (run.steps, str(run.path), check_gamma(gamma), epsilon, kappa, human.get("delay"),
             human.get("profile") or None, info)

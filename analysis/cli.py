@@ -7,14 +7,17 @@ prints one table row per run and writes ``DIR/bound.json`` atomically.
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TextIO
 
 from analysis.bound import BoundReport, check
 from analysis.estimators import Estimate
+from analysis.runs import load_run
 from analysis.verdicts import VIOLATED, Verdict
 from runlog.atomic import write_json
 
@@ -24,6 +27,14 @@ BOUND_JSON = "bound.json"
 def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> Path:
     """Write ``obj`` as strict JSON (no NaN) to ``path`` atomically (:mod:`runlog.atomic`)."""
     return write_json(path, obj, sort_keys=False, allow_nan=False)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An error as one line; an OSError as its reason and its file."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{errno.errorcode.get(exc.errno or 0, 'OSError')}: {exc.strerror} ({exc.filename or '?'})"
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _fmt(x: float | None, width: int = 8) -> str:
@@ -93,18 +104,22 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     p.add_argument("--keep-incomplete", action="store_true", help="keep a last, incomplete episode")
     p.add_argument("--no-write", action="store_true", help="do not write DIR/bound.json")
+    p.add_argument("--allow-edited", action="store_true",
+                   help="check a run whose steps.csv, eval.csv or config.toml differ from what it recorded "
+                        "(summary.json, or its checkpoint), with a warning, instead of refusing it")
     p.add_argument("--strict", action="store_true",
                    help="exit with status 1 when any run's tight or stated verdict is 'violated'")
     return p
 
 
-def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None,
-               stderr: TextIO | None = None) -> int:
+def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None, stderr: TextIO | None = None,
+               checkpoint_record: Callable[[Path], dict[str, Any] | None] | None = None) -> int:
     """``pvp-hitl bound DIR [DIR ...]``; returns the exit status.
 
-    0 on success; 1 if some directory could not be checked (its error goes to stderr; the other
+    0 on success; 1 if some directory could not be checked (its error goes to stderr, one line; the other
     directories are still checked), or with ``--strict`` if any run's verdict is ``violated``;
-    2 for bad arguments.
+    2 for bad arguments. Each run's files are verified first (:func:`analysis.runs.load_run`, a killed run's
+    against ``checkpoint_record``); what is unverified is a warning line on stderr.
     """
     out = stdout or sys.stdout
     err = stderr or sys.stderr
@@ -116,15 +131,23 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None,
     printed_header = False
     for d in args.dirs:
         try:
-            rep = check(d, gamma=args.gamma, epsilon=args.epsilon, kappa=args.kappa,
+            run = load_run(d, allow_edited=args.allow_edited, checkpoint_record=checkpoint_record)
+            for warning in run.warnings:
+                print(f"pvp-hitl bound: warning: {warning}", file=err)
+            rep = check(run, gamma=args.gamma, epsilon=args.epsilon, kappa=args.kappa,
                         confidence=args.confidence, interval=args.interval, n_resamples=args.resamples,
                         seed=args.seed, incomplete="keep" if args.keep_incomplete else "drop")
-        except (FileNotFoundError, ValueError, TypeError) as exc:
-            print(f"pvp-hitl bound: {d}: {exc}", file=err)
+        except (OSError, ValueError, TypeError) as exc:
+            print(f"pvp-hitl bound: {d}: {_one_line(exc)}", file=err)
             status = 1
             continue
         if not args.no_write:
-            write_json_atomic(Path(d) / BOUND_JSON, rep.to_dict())
+            try:
+                write_json_atomic(Path(d) / BOUND_JSON, rep.to_dict())
+            except OSError as exc:  # a read-only run: its row is still printed
+                print(f"pvp-hitl bound: {d}: cannot write {BOUND_JSON}: {_one_line(exc)} (--no-write checks a run "
+                      "without writing it)", file=err)
+                status = 1
         if not printed_header:
             print(_HEADER, file=out)
             printed_header = True

@@ -7,7 +7,8 @@ A run directory (written by the training loop, or by hand) holds:
   (``gamma``, default 0.99, and other hyper-parameters);
 * ``steps.csv``    -- required; one row per environment step (see :data:`STEP_COLUMNS`);
 * ``eval.csv``     -- optional; one row per evaluation;
-* ``summary.json`` -- optional.
+* ``summary.json`` -- optional; a finished run seals into it the digests of the files above, which
+  :func:`load_run` checks (:mod:`runlog.manifest`).
 
 Nothing here imports torch or :mod:`pvp_hitl`: a log from any learner, or a hand-made
 :class:`pandas.DataFrame`, goes through :func:`validate_steps` and the rest of :mod:`analysis`.
@@ -15,10 +16,10 @@ Nothing here imports torch or :mod:`pvp_hitl`: a log from any learner, or a hand
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.steps import drop_incomplete_last, last_episode_complete, validate_steps
+from runlog.manifest import EditedRunError, read_summary, verify_logs
 from runlog.schema import BASE_COLUMNS, BOUND_COLUMNS
 
 #: Columns every ``steps.csv`` of a run directory must have (the action columns are not checked).
@@ -51,6 +53,7 @@ class Run:
         steps: the validated per-step log, sorted by ``step``.
         eval: ``eval.csv`` sorted by ``step``, or None when the run has none.
         summary: ``summary.json``, or None when the run has none.
+        verified_by, warnings: see :func:`load_run`.
     """
 
     path: Path
@@ -59,6 +62,8 @@ class Run:
     eval: pd.DataFrame | None = None
     summary: dict[str, Any] | None = None
     name: str = field(default="")
+    verified_by: str = ""  # what the files were checked against: summary.json, a checkpoint, or "" (nothing)
+    warnings: list[str] = field(default_factory=list)  # what is unverified, or was edited and allowed
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -128,7 +133,7 @@ def _read_config(path: Path) -> dict[str, Any]:
     try:
         with cfg_path.open("rb") as fh:
             config = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ValueError(f"{cfg_path}: not valid TOML ({exc})") from None
     _check_config(config, cfg_path)
     return config
@@ -139,15 +144,39 @@ def _read_csv(path: Path) -> pd.DataFrame:
         return pd.read_csv(path)
     except pd.errors.EmptyDataError:
         raise ValueError(f"{path}: the file is empty") from None
+    except (UnicodeDecodeError, pd.errors.ParserError) as exc:
+        raise ValueError(f"{path}: not a readable CSV ({str(exc).strip().splitlines()[0]})") from None
 
 
-def load_run(path: str | os.PathLike[str], *, allow_gaps: bool = False) -> Run:
+def numeric_columns(df: pd.DataFrame, columns: tuple[str, ...] | list[str], source: str) -> pd.DataFrame:
+    """``df`` with ``columns`` (those present) as numbers; ValueError naming the column, row and cell that is not."""
+    df = df.copy()
+    for col in columns:
+        if col not in df.columns or pd.api.types.is_numeric_dtype(df[col]):
+            continue
+        values = pd.to_numeric(df[col], errors="coerce")
+        bad = values.isna() & df[col].notna()
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            raise ValueError(f"{source}: column {col}, row {row}: {df[col].iloc[row]!r} is not a number")
+        df[col] = values
+    return df
+
+
+def load_run(path: str | os.PathLike[str], *, allow_gaps: bool = False, allow_edited: bool = False,
+             checkpoint_record: Callable[[Path], dict[str, Any] | None] | None = None) -> Run:
     """Load and validate the run directory ``path``; its step log must hold steps 0…N−1 and, when the
     run finished, ``summary.json``'s ``total_steps`` rows (``allow_gaps=True`` skips both checks).
 
+    ``steps.csv``, ``eval.csv`` and ``config.toml`` are first checked against the digests the run sealed
+    into ``summary.json`` or, for a run without a summary, against ``checkpoint_record(path)`` (what its
+    last checkpoint recorded; the caller reads it, with torch). A file that differs raises
+    :class:`~runlog.manifest.EditedRunError` unless ``allow_edited``; the run's :attr:`Run.verified_by`
+    and :attr:`Run.warnings` say what was checked and what was not.
+
     Raises:
         FileNotFoundError: the directory, its ``config.toml`` or its ``steps.csv`` does not exist.
-        ValueError: a file is malformed, a required column is missing, or a value is out of range.
+        ValueError: a file is malformed, edited, a required column is missing, or a value is out of range.
     """
     path = Path(path)
     if not path.is_dir():
@@ -155,6 +184,8 @@ def load_run(path: str | os.PathLike[str], *, allow_gaps: bool = False) -> Run:
     steps_path = path / "steps.csv"
     if not steps_path.is_file():
         raise FileNotFoundError(f"run directory {path} has no step log steps.csv")
+    summary = read_summary(path / "summary.json")
+    checked = verify_logs(path, summary=summary, record=checkpoint_record, allow_edited=allow_edited)
     config = _read_config(path)
     steps = validate_steps(_read_csv(steps_path), required=STEP_COLUMNS, source=str(steps_path),
                            contiguous=not allow_gaps)
@@ -166,22 +197,17 @@ def load_run(path: str | os.PathLike[str], *, allow_gaps: bool = False) -> Run:
         missing = [c for c in EVAL_COLUMNS if c not in evals.columns]
         if missing:
             raise ValueError(f"{eval_path}: missing column(s) {', '.join(missing)}")
+        evals = numeric_columns(evals, [*EVAL_COLUMNS, "q_behavior", "q_novice"], str(eval_path))
         evals = evals.sort_values("step", kind="stable").reset_index(drop=True)
 
-    summary = None
     summary_path = path / "summary.json"
-    if summary_path.is_file():
-        try:
-            summary = json.loads(summary_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{summary_path}: not valid JSON ({exc})") from None
-        if not isinstance(summary, dict):
-            raise ValueError(f"{summary_path}: expected a JSON object")
+    if summary is not None:
         total = summary.get("total_steps")
         if not allow_gaps and isinstance(total, int) and total != len(steps):
             raise ValueError(f"{steps_path} holds {len(steps)} rows but the run took {total} steps "
                              f"({summary_path}); allow_gaps=True to analyse it anyway")
-    return Run(path=path, config=config, steps=steps, eval=evals, summary=summary)
+    return Run(path=path, config=config, steps=steps, eval=evals, summary=summary, verified_by=checked.source,
+               warnings=checked.warnings)
 
 
 def test_rows(evals: pd.DataFrame) -> pd.DataFrame:
@@ -209,6 +235,6 @@ def json_safe(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["DEFAULT_GAMMA", "EVAL_COLUMNS", "STEP_COLUMNS", "BOUND_COLUMNS", "Run", "as_run", "check_gamma",
-           "check_probability", "drop_incomplete_last", "json_safe", "last_episode_complete", "load_run",
-           "test_rows", "validate_steps"]
+__all__ = ["DEFAULT_GAMMA", "EVAL_COLUMNS", "STEP_COLUMNS", "BOUND_COLUMNS", "EditedRunError", "Run", "as_run",
+           "check_gamma", "check_probability", "drop_incomplete_last", "json_safe", "last_episode_complete", "load_run",
+           "numeric_columns", "test_rows", "validate_steps"]

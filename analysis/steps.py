@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from runlog.schema import BOUND_COLUMNS
+from runlog.schema import BASE_COLUMNS, BOUND_COLUMNS
 
 _INDICATORS: tuple[str, ...] = (*BOUND_COLUMNS, "takeover_start", "terminated", "truncated", "success")
 
@@ -28,6 +28,28 @@ def _check_contiguous(df: pd.DataFrame, source: str) -> None:
                          f"follows {episodes[first - 1] if first else 'nothing'} (allow_gaps=True to analyse it)")
 
 
+def _numeric(steps: pd.DataFrame, source: str) -> pd.DataFrame:
+    """A copy with the log's columns as numbers; ValueError naming the column and row of a cell that is not
+    one, or of a reward or cost that is NaN or infinite (it would be dropped from every sum)."""
+    df = steps.copy()
+    for col in [c for c in df.columns if c in BASE_COLUMNS or str(c).startswith("action_")]:
+        if not pd.api.types.is_numeric_dtype(df[col]):
+            values = pd.to_numeric(df[col], errors="coerce")
+            bad = (values.isna() & df[col].notna()).to_numpy()
+            if bad.any():
+                row = int(np.flatnonzero(bad)[0])
+                raise ValueError(f"{source}: column {col}, row {row}: {df[col].iloc[row]!r} is not a number")
+            df[col] = values
+    for col in ("reward", "cost"):
+        if col in df.columns:
+            bad = ~np.isfinite(df[col].to_numpy(dtype=float))
+            if bad.any():
+                row = int(np.flatnonzero(bad)[0])
+                raise ValueError(f"{source}: column {col} holds {df[col].iloc[row]} at row {row} ({int(bad.sum())} "
+                                 "row(s) in all); a cost or reward that is not a finite number cannot be summed")
+    return df
+
+
 def validate_steps(steps: pd.DataFrame, *, required: tuple[str, ...] = BOUND_COLUMNS,
                    source: str = "steps", contiguous: bool = False) -> pd.DataFrame:
     """Check a per-step log and return a clean copy (sorted by ``step`` when present).
@@ -35,6 +57,8 @@ def validate_steps(steps: pd.DataFrame, *, required: tuple[str, ...] = BOUND_COL
     Checks, each raising ValueError that names the column and ``source``:
 
     * the columns ``episode``, ``t`` and ``required`` exist and hold no missing values;
+    * every column of the log's layout holds numbers (the first that does not is named with its row), and
+      ``reward`` and ``cost`` finite ones (a NaN would drop out of every sum);
     * every indicator column present holds only 0/1;
     * the rows of each episode are contiguous and ``t`` runs 0, 1, 2, ... inside it;
     * ``terminated``/``truncated`` (when present) are set only on an episode's last row;
@@ -50,7 +74,7 @@ def validate_steps(steps: pd.DataFrame, *, required: tuple[str, ...] = BOUND_COL
         raise ValueError(f"{source}: missing column(s) {', '.join(missing)}")
     if len(steps) == 0:
         raise ValueError(f"{source}: the step log is empty")
-    df = steps.copy()
+    df = _numeric(steps, source)
     if "step" in df.columns:
         if df["step"].isna().any():
             raise ValueError(f"{source}: column step has missing values")

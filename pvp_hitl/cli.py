@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import errno
 import json
+import re
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,6 +19,57 @@ from human_models.params import PROFILE_NAMES
 
 _HUMAN_FLAGS = [("epsilon", "human.epsilon"), ("kappa", "human.kappa"), ("delay", "human.delay"),
                 ("release_after", "human.release_after"), ("profile", "human.profile")]
+
+
+# -- errors: one line on stderr, exit 2 ---------------------------------------------------------------
+_RESERVE: bytearray | None = bytearray(1 << 22)  # freed on out of memory, so that the one line can be printed
+_NO_MEMORY = re.compile(r"failed to map segment|cannot allocate memory|can't allocate memory|bad_alloc", re.IGNORECASE)
+
+
+def _out_of_memory(err: BaseException) -> bool:
+    return isinstance(err, MemoryError) or type(err).__name__ == "OutOfMemoryError" or (
+        isinstance(err, RuntimeError) and bool(_NO_MEMORY.search(str(err))))
+
+
+def describe(err: BaseException) -> str:
+    """An error as one line that names what and where: an OSError's reason and file, out of memory as such."""
+    text = re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", str(err)).strip()
+    first = text.splitlines()[0] if text else ""
+    if _out_of_memory(err):
+        return "out of memory" + (f" ({first})" if first else "")
+    memory = " (too little memory to load it?)" if _NO_MEMORY.search(text) else ""
+    if isinstance(err, ImportError):
+        name = err.name if err.name and not err.name.startswith("_") else "a module"
+        return f"cannot import {name} ({first}){memory}"
+    if isinstance(err, OSError) and err.strerror:
+        return f"{errno.errorcode.get(err.errno or 0, 'OSError')}: {err.strerror} ({err.filename or '?'})"
+    return (first or type(err).__name__) + memory
+
+
+def fail(command: str, err: BaseException, run_dir: str | None = None) -> int:
+    """The one way a subcommand reports an error: one line on stderr, exit status 2. For a resource error (disk,
+    memory) of a run, it says whether the run's last checkpoint is kept and how to resume from it."""
+    global _RESERVE
+    resource = isinstance(err, OSError | MemoryError | ImportError) or _out_of_memory(err)
+    if resource:
+        _RESERVE = None
+    where = ""
+    if run_dir is not None and resource:
+        where = (f"; the last checkpoint is kept: pvp-hitl train --resume {run_dir}"
+                 if (Path(run_dir) / "checkpoint.pt").exists() else f"; no checkpoint was written in {run_dir} yet")
+    print(f"pvp-hitl {command}: error: {describe(err)}{where}", file=sys.stderr)
+    return 2
+
+
+def _run_dir(argv: list[str]) -> str | None:
+    """The run directory a ``train`` command line writes (``--resume DIR`` or ``--out DIR``), for :func:`fail`."""
+    for i, arg in enumerate(argv):
+        for flag in ("--resume", "--out"):
+            if arg == flag and i + 1 < len(argv):
+                return argv[i + 1]
+            if arg.startswith(flag + "="):
+                return arg.split("=", 1)[1]
+    return None
 
 
 # -- rollout ----------------------------------------------------------------------------------------
@@ -84,6 +137,8 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-episodes", type=int, help=f"test episodes per evaluation (default {d.eval.episodes})")
     p.add_argument("--tensorboard", action="store_true", default=None, help="also write TensorBoard logs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--allow-edited", action="store_true", help="with --resume: go on, with a warning, over an "
+                                                               "eval.csv that differs from the checkpoint's")
     return p
 
 
@@ -129,19 +184,14 @@ def _train(argv: list[str]) -> int:
             if changing:
                 raise ValueError(f"--resume continues a run with its own config.toml; {', '.join(changing)} would "
                                  "change it (only --steps, to extend the run, and --no-progress are accepted)")
-            summary = resume(args.resume, steps=args.steps)
+            summary = resume(args.resume, steps=args.steps, allow_edited=args.allow_edited)
         else:
             if not args.out:
                 p.error("--out DIR is required (or --resume DIR)")
             cfg = validate_config(config_from_args(args))  # before any work or any file
             summary = train(cfg, args.out)
-    except (ValueError, NonFiniteLoss) as err:
-        print(f"pvp-hitl train: error: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:  # disk full, permissions, a path that is a file: name it, no traceback
-        what = errno.errorcode.get(err.errno or 0, "OSError")
-        print(f"pvp-hitl train: error: {what}: {err.strerror or err} ({err.filename or '?'})", file=sys.stderr)
-        return 2
+    except (ValueError, NonFiniteLoss, RuntimeError, OSError, MemoryError) as err:  # disk full, memory, ...
+        return fail("train", err, args.resume or args.out)
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -161,13 +211,14 @@ def _eval(argv: list[str]) -> int:
                    help="who shares control while evaluating (none: the novice alone)")
     p.add_argument("--video", metavar="OUT.mp4", help="also write an MP4 of the episodes, takeovers marked "
                                                       "(needs the video extra: imageio[ffmpeg])")
+    p.add_argument("--allow-edited", action="store_true", help="evaluate, with a warning, a run whose config.toml "
+                   "or weights differ from what it recorded (summary.json, or its checkpoint)")
     args = p.parse_args(argv)
     try:
         result = evaluate_run(args.run, which=args.which, episodes=args.episodes, seeds=args.seeds,
-                              human=args.human, video=args.video)
-    except (ValueError, RuntimeError) as err:
-        print(f"pvp-hitl eval: error: {err}", file=sys.stderr)
-        return 2
+                              human=args.human, video=args.video, allow_edited=args.allow_edited)
+    except (ValueError, RuntimeError, OSError) as err:
+        return fail("eval", err)
     print(json.dumps(result, indent=2))
     return 0
 
@@ -185,9 +236,8 @@ def _export(argv: list[str]) -> int:
 
     try:
         dataset = export_minari(args.run, args.out, dataset_id=args.id)
-    except (ValueError, RuntimeError) as err:
-        print(f"pvp-hitl export: error: {err}", file=sys.stderr)
-        return 2
+    except (ValueError, RuntimeError, OSError) as err:
+        return fail("export", err)
     print(f"{dataset.spec.dataset_id}: {dataset.total_episodes} episodes, {dataset.total_steps} steps in {args.out}")
     return 0
 
@@ -217,9 +267,8 @@ def _sweep(argv: list[str]) -> int:
             return 0
         df = run(args.spec, args.out, backend=args.backend, workers=args.workers, address=args.address,
                  retry_failed=args.retry_failed, progress=not args.no_progress, batch=args.batch)
-    except (ValueError, RuntimeError) as err:
-        print(f"pvp-hitl sweep: error: {err}", file=sys.stderr)
-        return 2
+    except (ValueError, RuntimeError, OSError) as err:  # a spec, an --out that is a file or read-only, a full disk
+        return fail("sweep", err)
     counts = df["status"].value_counts().to_dict()
     print(f"{len(df)} runs: " + ", ".join(f"{counts.get(s, 0)} {s}" for s in STATUSES) + f"; index {args.out}")
     for _, row in df[df["status"] == "failed"].iterrows():
@@ -234,21 +283,28 @@ def _report(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="pvp-hitl report", description="Aggregate a sweep over seeds.")
     p.add_argument("dir", help="the sweep directory (with index.sqlite)")
     p.add_argument("--plot", action="store_true", help="also draw the standard figures into DIR/plots/")
+    p.add_argument("--allow-edited", action="store_true", help="include, with a warning, runs whose files differ "
+                                                               "from what their summary.json sealed")
     args = p.parse_args(argv)
     try:
-        table = report(args.dir, plot=args.plot)
-    except ValueError as err:
-        print(f"pvp-hitl report: error: {err}", file=sys.stderr)
-        return 2
+        table = report(args.dir, plot=args.plot, allow_edited=args.allow_edited)
+    except (ValueError, OSError) as err:
+        return fail("report", err)
     print((Path(args.dir) / "report.md").read_text())
     print(f"{len(table)} configurations; wrote {Path(args.dir) / 'report.csv'}")
     return 0
 
 
+def _checkpoint_record(out: Path) -> dict | None:
+    from pvp_hitl.run.verify import checkpoint_record  # torch, only for a run without a sealed summary
+
+    return checkpoint_record(out)
+
+
 def _bound(argv: list[str]) -> int:
     from analysis.cli import bound_main
 
-    return bound_main(argv)
+    return bound_main(argv, checkpoint_record=_checkpoint_record)
 
 
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
@@ -278,10 +334,18 @@ def main(argv: list[str] | None = None) -> int:
     if argv[0] not in COMMANDS:
         print(f"pvp-hitl: unknown command {argv[0]!r}; known: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
-    from pvp_hitl.run.threads import one_thread
+    warnings.filterwarnings("ignore", message="tqdm:disabling monitor support")  # no thread to spare: no matter
+    try:  # what escapes a command (importing torch with too little memory, ...) is one line too
+        from pvp_hitl.run.threads import one_thread
 
-    with one_thread():  # the command's runs, evaluations and sweeps in this process: small networks
-        return COMMANDS[argv[0]][0](argv[1:])
+        with one_thread():  # the command's runs, evaluations and sweeps in this process: small networks
+            return COMMANDS[argv[0]][0](argv[1:])
+    except (MemoryError, ImportError, OSError) as err:
+        return fail(argv[0], err, _run_dir(argv[1:]) if argv[0] == "train" else None)
+    except RuntimeError as err:
+        if not _out_of_memory(err):
+            raise
+        return fail(argv[0], err, _run_dir(argv[1:]) if argv[0] == "train" else None)
 
 
 if __name__ == "__main__":

@@ -196,7 +196,7 @@ class RunConfig:
         path = Path(path)
         try:
             data = tomllib.loads(path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as err:
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:  # each names the file
             raise ValueError(f"cannot read config {path}: {err}") from err
         return cls.from_dict(data)
 

@@ -10,13 +10,32 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
 
+def named(err: BaseException, path: str | os.PathLike[str]) -> BaseException:
+    """``err``, or for an OSError without a file name (a write or fsync on a full disk) the same one naming ``path``."""
+    if isinstance(err, OSError) and err.filename is None and err.errno is not None:
+        return type(err)(err.errno, err.strerror or str(err), os.fspath(path))
+    return err
+
+
+@contextmanager
+def naming(path: str | os.PathLike[str]) -> Iterator[None]:
+    """Re-raise an OSError without a file name as one naming ``path`` (:func:`named`)."""
+    try:
+        yield
+    except OSError as err:
+        if named(err, path) is err:
+            raise
+        raise named(err, path) from err
+
+
 def replace_atomically(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Any]) -> Path:
-    """Call ``write(file)`` on a temporary file beside ``path``, then move it over ``path``."""
+    """Call ``write(file)`` on a temporary file beside ``path``, then move it over ``path`` (an OSError names it)."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -25,12 +44,14 @@ def replace_atomically(path: str | os.PathLike[str], write: Callable[[IO[bytes]]
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
-        raise
+        if named(err, path) is err:
+            raise
+        raise named(err, path) from err
     return path
 
 

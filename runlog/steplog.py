@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from runlog.atomic import replace_atomically
+from runlog.atomic import naming, replace_atomically
+from runlog.manifest import prefix_digest
 from runlog.schema import ACTIONS, BASE_COLUMNS, INDICATORS, SCALAR_COLUMNS, action_columns, columns
 
 _FLAGS = frozenset(INDICATORS)
@@ -77,10 +78,11 @@ class StepLogWriter:
         self._inode = os.fstat(self._file.fileno()).st_ino
 
     def write(self, record: dict, *, step: int, episode: int) -> None:
-        self._writer.writerow(record_to_row(record, step=step, episode=episode, action_dim=self.action_dim))
-        self.rows += 1
-        if record["terminated"] or record["truncated"]:
-            self._file.flush()
+        with naming(self.path):  # a full disk names the log
+            self._writer.writerow(record_to_row(record, step=step, episode=episode, action_dim=self.action_dim))
+            self.rows += 1
+            if record["terminated"] or record["truncated"]:
+                self._file.flush()
 
     def digest(self) -> str:
         """SHA-256 (hex) of everything in the file so far, header included."""
@@ -98,13 +100,16 @@ class StepLogWriter:
 
     def flush(self) -> None:
         if not self._file.closed:
-            self._file.flush()
-            os.fsync(self._file.fileno())
+            with naming(self.path):
+                self._file.flush()
+                os.fsync(self._file.fileno())
 
     def close(self) -> None:
         if not self._file.closed:
-            self.flush()
-            self._file.close()
+            try:
+                self.flush()
+            finally:
+                self._file.close()
 
 
 class StepLogError(ValueError):
@@ -118,17 +123,11 @@ def verify_log(path: str | Path, rows: int, digest: str | None) -> None:
     if not path.exists():
         raise StepLogError(f"{path} is missing but the checkpoint holds {rows} steps: the step log was deleted; "
                            "the run cannot be resumed (start it again into a new directory)")
-    h, n = hashlib.sha256(), -1
-    with open(path, "rb") as f:
-        for line in f:
-            if n == rows:
-                break
-            h.update(line)
-            n += 1
+    n, found = prefix_digest(path, rows)
     if n < rows:
-        raise StepLogError(f"{path} holds {max(n, 0)} rows but the checkpoint holds {rows} steps: the step log "
+        raise StepLogError(f"{path} holds {n} rows but the checkpoint holds {rows} steps: the step log "
                            "was cut; the run cannot be resumed (start it again into a new directory)")
-    if digest is not None and h.hexdigest() != digest:
+    if digest is not None and found != digest:
         raise StepLogError(f"the first {rows} rows of {path} differ from what the run wrote (the checkpoint's "
                            "digest does not match): the log was edited; the run cannot be resumed")
 

@@ -22,6 +22,7 @@ from human_models import Human
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.base import Learner
 from pvp_hitl.learners.buffers import BalancedSampler
+from pvp_hitl.run.weights import torch_error
 from runlog.atomic import write_bytes, write_json
 
 MAGIC = b"PVPHITL-CKPT1\n"  # then 32 bytes of SHA-256 of the payload, then the torch file
@@ -68,7 +69,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         state = torch.load(io.BytesIO(payload), map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for a corrupt or unsafe file
-        raise CheckpointError(f"cannot read checkpoint {path}: {err}") from err
+        raise CheckpointError(f"cannot read checkpoint {path}: {torch_error(err)}") from err
     return state
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from pvp_hitl.envs.humans import resolve_human
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.policy import load_policy
+from pvp_hitl.run.verify import warn
 from pvp_hitl.tasks import make_task
 
 BORDER = 6  # pixels of the takeover frame
@@ -24,9 +25,10 @@ def mark_takeover(frame: np.ndarray) -> np.ndarray:
 
 
 def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, seeds: str = "test",
-                 human: str = "none", video: str | None = None) -> dict[str, Any]:
+                 human: str = "none", video: str | None = None, allow_edited: bool = False) -> dict[str, Any]:
     """Play ``episodes`` episodes of the run's policy on the ``seeds`` split; returns the mean metrics
-    (success rate, return, cost, route completion, takeover rate) and writes ``video`` if given."""
+    (success rate, return, cost, route completion, takeover rate) and writes ``video`` if given. The run's
+    files are verified first (:func:`~pvp_hitl.run.policy.load_policy`); what is unverified goes to stderr."""
     if episodes <= 0:
         raise ValueError(f"--episodes must be positive, got {episodes}")
     writer = None
@@ -35,7 +37,8 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
             import imageio.v2 as imageio
         except ImportError as err:
             raise RuntimeError("--video needs the video extra: pip install 'pvp-hitl[video]'") from err
-    policy = load_policy(run, which)
+    policy = load_policy(run, which, allow_edited=allow_edited)
+    warn("pvp-hitl eval", policy.warnings)
     task = make_task(policy.config.task, render_mode="rgb_array" if video or human in ("keyboard", "gamepad")
                      else None, **(policy.config.task_options or {}))
     env = NoviceEnv(task, resolve_human(human, task, seed=policy.config.seed), seeds=seeds)

@@ -22,7 +22,7 @@ import numpy as np
 from pvp_hitl.envs.humans import NoHuman
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.tasks import Task
-from runlog.atomic import write_text
+from runlog.atomic import naming, write_text
 
 EVAL_KEYS = ("success_rate", "episodic_return", "episodic_cost", "route_completion")
 EVAL_COLUMNS = ("step", "split", *EVAL_KEYS, "q_behavior", "q_novice")
@@ -131,8 +131,9 @@ class EvalLog:
             self._file.flush()
 
     def write(self, row: dict[str, float]) -> None:
-        self._writer.writerow([row[k] for k in EVAL_COLUMNS])
-        self._file.flush()
+        with naming(self.path):  # a full disk names the file
+            self._writer.writerow([row[k] for k in EVAL_COLUMNS])
+            self._file.flush()
 
     def close(self) -> None:
         self._file.close()
@@ -146,7 +147,16 @@ def truncate_eval_log(path: str | Path, step: int, total_steps: int) -> None:
         return
     with open(path, newline="") as f:
         rows = list(csv.reader(f)) or [list(EVAL_COLUMNS)]  # a run killed before its header was flushed
-    keep = [rows[0]] + [r for r in rows[1:] if int(float(r[0])) <= step and int(float(r[0])) < total_steps]
+    keep = [rows[0]]
+    for line, r in enumerate(rows[1:], start=2):
+        if not r:  # a blank line (kept out; the resume that allowed an edited file said so)
+            continue
+        try:
+            at = int(float(r[0]))
+        except ValueError:
+            raise ValueError(f"{path}: line {line}, column step holds {r[0]!r}, not a step") from None
+        if at <= step and at < total_steps:
+            keep.append(r)
 
     text = io.StringIO()
     csv.writer(text).writerows(keep)

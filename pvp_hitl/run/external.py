@@ -35,8 +35,10 @@ from pvp_hitl.envs.humans import NoHuman, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.evaluation import SPLITS, EvalLog, evaluate, run_summary, select_best
 from pvp_hitl.run.threads import one_thread
+from pvp_hitl.run.verify import sealed_summary
+from pvp_hitl.run.weights import save_weights
 from pvp_hitl.tasks import Task, make_task
-from runlog.atomic import replace_atomically, write_json
+from runlog.atomic import write_json
 from runlog.steplog import StepLogWriter
 
 SB3_ALGOS = ("sac", "ppo")
@@ -84,8 +86,7 @@ class _Run:
             self.eval_log.write(row)
         best = select_best(self.evals)
         if before is None or best["step"] != before["step"]:
-            state = weights()
-            replace_atomically(self.out / "best.pt", lambda f: torch.save(state, f))
+            save_weights(self.out / "best.pt", weights())
 
     def finish(self, weights: dict[str, torch.Tensor]) -> dict[str, Any]:
         self.log.close()
@@ -93,7 +94,7 @@ class _Run:
         elapsed = time.perf_counter() - self.start
         summary = run_summary(self.cfg, self.counters, self.evals, self.counters["step"] / max(elapsed, 1e-9),
                               elapsed, False)
-        replace_atomically(self.out / "weights.pt", lambda f: torch.save(weights, f))
+        summary = sealed_summary(summary, self.out, save_weights(self.out / "weights.pt", weights))
         write_json(self.out / "summary.json", summary)
         return summary
 

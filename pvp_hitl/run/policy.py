@@ -8,7 +8,7 @@ its ``config.toml``, loads the weights (``weights_only=True``) and returns a :cl
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.learners.base import Learner
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.variants import resolve_run_config, variant
+from pvp_hitl.run.verify import verified_weights, verify_run
 from pvp_hitl.tasks import Task, make_task
 
 WEIGHT_FILES = {"final": "weights.pt", "best": "best.pt"}
@@ -31,6 +32,7 @@ class Policy:
     config: RunConfig
     task: Task
     source: Path
+    warnings: list[str] = field(default_factory=list)  # what could not be verified, or was allowed edited
 
     def predict(self, obs: Any) -> Any:
         return self.learner.act(obs, explore=False, step=0)
@@ -54,8 +56,14 @@ def load_weights(learner: Learner, weights: dict[str, torch.Tensor], source: Pat
             tensor.copy_(weights[name])
 
 
-def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None = None) -> Policy:
-    """The policy of the run in ``run_dir``: ``which="final"`` (``weights.pt``) or ``"best"`` (``best.pt``)."""
+def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None = None,
+                allow_edited: bool = False) -> Policy:
+    """The policy of the run in ``run_dir``: ``which="final"`` (``weights.pt``) or ``"best"`` (``best.pt``).
+
+    The weights must match their own digest and be finite; ``config.toml`` and the weights must be what
+    the run's sealed ``summary.json`` (or, for a killed run, its checkpoint) recorded. A mismatch raises
+    :class:`~runlog.manifest.EditedRunError` unless ``allow_edited`` (then it is in ``Policy.warnings``).
+    """
     run_dir = Path(run_dir)
     if which not in WEIGHT_FILES:
         raise ValueError(f"which must be 'final' or 'best', got {which!r}")
@@ -66,14 +74,12 @@ def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None 
         hint = " (best.pt is written by runs that evaluate on validation seeds)" if which == "best" else \
             " (written when the run finishes)"
         raise ValueError(f"{run_dir} has no {path.name}{hint}")
+    summary, checked = verify_run(run_dir, names=("config.toml",), allow_edited=allow_edited)
+    weights, warnings = verified_weights(run_dir, path.name, summary, allow_edited)
     cfg = RunConfig.load(run_dir / "config.toml")
     task = task or make_task(cfg.task, **(cfg.task_options or {}))
     v = variant(cfg.algo, task.discrete)
     cfg = resolve_run_config(cfg, v)
     learner = build_learner(cfg, v, task.observation_space, task.action_space)
-    try:
-        weights = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for a corrupt or unsafe file
-        raise ValueError(f"cannot read {path}: {err}") from err
     load_weights(learner, weights, path)
-    return Policy(learner, cfg, task, path)
+    return Policy(learner, cfg, task, path, checked.warnings + warnings)

@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 import tomli_w
-import torch
 from tqdm import tqdm
 
 from human_models import Human, StopRequested, make_demonstrator
@@ -32,9 +31,11 @@ from pvp_hitl.run.logger import make_loggers
 from pvp_hitl.run.run_files import RunFiles
 from pvp_hitl.run.rundir import NonFiniteLoss, RunLock, check_directory, check_fresh, kept_message
 from pvp_hitl.run.threads import one_thread
+from pvp_hitl.run.verify import sealed_summary
+from pvp_hitl.run.weights import save_weights
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import validate_config
-from runlog.atomic import replace_atomically, write_json, write_text
+from runlog.atomic import write_json, write_text
 from runlog.obslog import ObservationLog
 from runlog.steplog import StepLogWriter
 
@@ -222,11 +223,11 @@ class Trainer(RunFiles):
         eval_log.close()
         total = self._time_before + time.perf_counter() - self._start_time  # every segment of a resumed run
         summary = self._summary(c["step"] / max(total, 1e-9), total, self._stopped)
-        weights = {k: v.clone() for k, v in learner.weights().items()}
-        replace_atomically(out / "weights.pt", lambda f: torch.save(weights, f))
+        digest = save_weights(out / "weights.pt", {k: v.clone() for k, v in learner.weights().items()})
         c["wall_time"], c["mid_episode"] = total, not self._at_boundary
         self._save_checkpoint(self._log)
         c.pop("mid_episode")  # the final state: `--resume DIR --steps N` extends from it
+        summary = sealed_summary(summary, out, digest)  # the digests of every file it reports on
         write_json(out / "summary.json", summary)
         if self.tb is not None:
             final = summary["final_eval"] or {}
@@ -245,12 +246,13 @@ def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: H
 
 
 def resume(out: str | Path, *, steps: int | None = None, task: Task | None = None,
-           human: Human | None = None) -> dict[str, Any]:
+           human: Human | None = None, allow_edited: bool = False) -> dict[str, Any]:
     """Continue the run in ``out`` from its last checkpoint; with ``steps``, to that many steps in all.
 
     An extension continues from the final checkpoint (learner, buffers, counters, random streams) and
     abandons the unfinished last episode. It is not a run made to ``steps`` from the start wherever the
     config depends on the total: buffer capacity ``min(buffer_size, steps)``, DQN's ε schedule, rounds.
+    An ``eval.csv`` that differs from the checkpoint's evaluations is refused unless ``allow_edited``.
     """
     out = Path(out)
     if not (out / "config.toml").exists():
@@ -262,7 +264,9 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
         if steps < cfg.steps:
             raise ValueError(f"--steps {steps} is below the run's {cfg.steps} steps; a run cannot be shortened")
         cfg = dataclasses.replace(cfg, steps=steps)
-    return Trainer(cfg, out, task=task, human=human).run(resume=True)
+    trainer = Trainer(cfg, out, task=task, human=human)
+    trainer.allow_edited = allow_edited
+    return trainer.run(resume=True)
 
 
 __all__ = ["NonFiniteLoss", "TIMING_KEYS", "Trainer", "resume", "train"]

@@ -20,6 +20,7 @@ from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.backends import make_backend
 from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
 from pvp_hitl.sweeps.spec import SpecError, expand, load_spec
+from runlog.manifest import EditedRunError, read_summary
 
 
 def _lock(out: Path) -> Any:
@@ -41,7 +42,13 @@ def _reconcile(index: Index, runs: list[Run], out: Path, retry_failed: bool) -> 
         summary = None
         if summary_path.exists():
             try:
-                summary = json.loads(summary_path.read_text())
+                summary = read_summary(summary_path)  # a summary edited after its run sealed it is not adopted
+            except EditedRunError as err:  # a done run keeps the summary its worker reported (the report refuses it)
+                if status == "done":
+                    continue
+                if not retry_failed:
+                    index.update(run.id, status="failed", error=f"{err}; not recorded as done")
+                    continue
             except (OSError, ValueError):
                 summary = None
         if summary is not None:

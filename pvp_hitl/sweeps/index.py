@@ -34,6 +34,11 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 """
 
 
+_COLUMNS = {"runs": ("id", "config", "axes", "status", "attempts", "started_at", "ended_at", "duration", "worker",
+                     "mode", "error", "summary"),
+            "meta": ("key", "value")}
+
+
 def iso_time(t: float | None) -> str | None:
     return None if t is None else datetime.fromtimestamp(t, UTC).isoformat(timespec="milliseconds")
 
@@ -60,6 +65,19 @@ class Index:
             self.db.execute("PRAGMA synchronous=NORMAL")
             self.db.executescript(_SCHEMA)
         self.db.row_factory = sqlite3.Row
+        self._check_schema(path)
+
+    def _check_schema(self, path: Path) -> None:
+        """Refuse an index whose tables lack the columns of :data:`_SCHEMA` (another program's or version's)."""
+        for table, wanted in _COLUMNS.items():
+            have = {r[1] for r in self.db.execute(f"PRAGMA table_info({table})")}
+            missing = [c for c in wanted if c not in have]
+            if missing:
+                self.db.close()
+                what = f"no table {table}" if not have else f"table {table} lacks {', '.join(missing[:3])}" + \
+                    (", ..." if len(missing) > 3 else "")
+                raise ValueError(f"the sweep index {path} is not one pvp-hitl writes ({what}); move it away and re-run "
+                                 "the sweep command: finished runs are found again from their summary.json")
 
     def close(self) -> None:
         self.db.close()

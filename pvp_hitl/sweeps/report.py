@@ -44,9 +44,13 @@ def _key(value: Any) -> Any:
     return json.dumps(value) if isinstance(value, list | dict) else value
 
 
-def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
-    """Per run of the sweep in ``out``: status, axis values, metrics and bound; and the grouping keys."""
+def run_rows(out: str | Path, *, allow_edited: bool = False) -> tuple[pd.DataFrame, list[str]]:
+    """Per run of the sweep in ``out``: status, axis values, metrics and bound; and the grouping keys.
+
+    A done run whose files differ from what its summary sealed refuses the report (ValueError naming the
+    file) unless ``allow_edited``; its warnings (edited, or unverifiable) are in the ``warnings`` column."""
     from analysis.metrics import TABLE_COLUMNS, training_metrics
+    from analysis.runs import EditedRunError, load_run
 
     out = Path(out)
     index = Index(out / "index.sqlite", readonly=True)
@@ -71,19 +75,23 @@ def run_rows(out: str | Path) -> tuple[pd.DataFrame, list[str]]:
             rec[k] = _key(values[k] if k in values else config.get(k))
         if row["status"] == "done":
             try:
-                metrics = training_metrics(rec["dir"])
+                run = load_run(rec["dir"], allow_edited=allow_edited)
+                metrics = training_metrics(run)
+            except EditedRunError as err:  # not a result to average: refused, not skipped
+                raise ValueError(f"run {run_id}: {err}") from None
             except (OSError, ValueError) as err:  # a done run whose files are gone or damaged: skip it
                 rec.update(status="broken", error=str(err))
                 records.append(rec)
                 continue
             rec.update({c: metrics[c] for c in TABLE_COLUMNS})
             rec["mismatches"] = len(metrics["mismatches"])
-            rec.update(_bound(rec["dir"], str(config.get("algo"))))
+            rec["warnings"] = run.warnings
+            rec.update(_bound(run, str(config.get("algo"))))
         records.append(rec)
     return pd.DataFrame(records), group
 
 
-def _bound(run_dir: str, algo: str) -> dict[str, Any]:
+def _bound(run_dir: Any, algo: str) -> dict[str, Any]:
     """The discounted bound columns of one done run, or ``bound_error`` saying why there are none."""
     from analysis.bound import check
 
@@ -161,6 +169,13 @@ def _broken_lines(broken: pd.DataFrame | None) -> list[str]:
             *[f"- {r['id']}: {r['error']}" for _, r in broken.iterrows()], ""]
 
 
+def _warned_lines(warned: list[tuple[str, str]]) -> str:
+    if not warned:
+        return ""
+    return "\n".join(["## Runs included with a warning (unverified, or edited and allowed)", "",
+                      *[f"- {run_id}: {w}" for run_id, w in warned], ""]) + "\n"
+
+
 def plots(df: pd.DataFrame, group: list[str], out: Path) -> list[Path]:
     """The analysis package's standard figures for the done runs, in ``out/plots``.
 
@@ -196,16 +211,20 @@ def plots(df: pd.DataFrame, group: list[str], out: Path) -> list[Path]:
     return written
 
 
-def report(out: str | Path, *, plot: bool = False) -> pd.DataFrame:
-    """Aggregate the sweep in ``out``; writes ``report.csv`` and ``report.md`` (and plots); returns the table."""
+def report(out: str | Path, *, plot: bool = False, allow_edited: bool = False) -> pd.DataFrame:
+    """Aggregate the sweep in ``out``; writes ``report.csv`` and ``report.md`` (and plots); returns the table.
+    A run whose files were edited refuses it unless ``allow_edited`` (:func:`run_rows`)."""
     out = Path(out)
-    df, group = run_rows(out)
+    df, group = run_rows(out, allow_edited=allow_edited)
     table = aggregate(df, group)
     broken = df[df["status"] == "broken"]
     for _, r in broken.iterrows():
         print(f"pvp-hitl report: skipped {r['id']}: {r['error']}", file=sys.stderr)
+    warned = [(r["id"], w) for _, r in df.iterrows() if isinstance(r.get("warnings"), list) for w in r["warnings"]]
+    for run_id, w in warned:
+        print(f"pvp-hitl report: warning: {run_id}: {w}", file=sys.stderr)
     table.to_csv(out / "report.csv", index=False)
-    (out / "report.md").write_text(to_markdown(table, group, broken))
+    (out / "report.md").write_text(to_markdown(table, group, broken) + _warned_lines(warned))
     if plot:
         plots(df, group, out)
     return table

@@ -139,7 +139,7 @@ def load_spec(spec: str | Path | dict[str, Any]) -> dict[str, Any]:
         path = Path(spec)
         try:
             spec = tomllib.loads(path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as err:
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
             raise SpecError(f"cannot read sweep spec {path}: {err}") from None
     if not isinstance(spec, dict):
         raise SpecError(f"a sweep spec is a table with {', '.join(SPEC_KEYS)}, got {type(spec).__name__}")

@@ -7,7 +7,6 @@ own result dict (``status`` done/failed, ``summary``, ``error``, times, ``worker
 from __future__ import annotations
 
 import fcntl
-import json
 import os
 import shutil
 import socket
@@ -16,6 +15,8 @@ import traceback
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
+
+from runlog.manifest import read_summary
 
 
 def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> list[str]:
@@ -39,7 +40,7 @@ def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any]:
     lock = locks.enter_context(open(task["lock"], "w"))  # noqa: SIM115 - closed by the ExitStack
     fcntl.flock(lock, fcntl.LOCK_EX)  # waits for a worker orphaned by a killed driver
     if (out / "summary.json").exists() and not task["fresh"]:
-        return "existing", json.loads((out / "summary.json").read_text())
+        return "existing", read_summary(out / "summary.json")  # an edited summary fails the run
     if task["fresh"] and out.exists():
         shutil.rmtree(out)
     if (out / "config.toml").exists():

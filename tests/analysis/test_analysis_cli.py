@@ -74,3 +74,82 @@ def test_write_json_atomic_replaces_and_leaves_no_temporary(tmp_path):
         raise AssertionError("NaN must not be written as JSON")
     assert json.loads(p.read_text()) == {"a": 2}
     assert [q.name for q in tmp_path.iterdir()] == ["x.json"]
+
+
+# -- runs whose files differ from what they recorded -----------------------------------------------------
+def _sealed(tmp_path, name="sealed", **human):
+    import json
+
+    from runlog.manifest import seal
+
+    d = _run(tmp_path, name, **({"epsilon": 0.1, "kappa": 0.1} | human))
+    (d / "summary.json").write_text(json.dumps(seal({"total_steps": sum(1 for _ in open(d / "steps.csv")) - 1}, d)))
+    return d
+
+
+def _bound(*argv, **kw):
+    out, err = io.StringIO(), io.StringIO()
+    status = bound_main([str(a) for a in argv], stdout=out, stderr=err, **kw)
+    return status, out.getvalue(), err.getvalue()
+
+
+def test_bound_refuses_edited_intervene_rows_of_a_sealed_run_unless_allowed(tmp_path):
+    import pandas as pd
+
+    d = _sealed(tmp_path)
+    status, out, err = _bound(d, "--no-write")
+    assert status == 0 and err == ""
+    steps = pd.read_csv(d / "steps.csv")
+    same = steps.index[(steps.intervene == 1) & (steps.violation_novice == steps.violation_human)][:40]
+    steps.loc[same, "intervene"] = 0
+    steps.to_csv(d / "steps.csv", index=False)
+    status, out, err = _bound(d, "--no-write")
+    assert status == 1 and out == "" and err.count("\n") == 1
+    assert f"{d / 'steps.csv'} differs from what the run wrote" in err
+    status, out, err = _bound(d, "--allow-edited")
+    assert status == 0 and "warning:" in err and "--allow-edited" in err and out.splitlines()[1].startswith("sealed")
+    assert json.loads((d / "bound.json").read_text())["notes"][0].endswith("(going on: --allow-edited)")
+
+
+def test_bound_refuses_an_edited_kappa_in_config_toml(tmp_path):
+    d = _sealed(tmp_path)
+    (d / "config.toml").write_text((d / "config.toml").read_text().replace("kappa = 0.1", "kappa = 0.9"))
+    status, _, err = _bound(d, "--no-write")
+    assert status == 1 and f"{d / 'config.toml'} differs from what the run wrote" in err
+
+
+def test_bound_of_a_cut_log_without_summary_is_refused_against_the_checkpoint_record(tmp_path):
+    from runlog.manifest import prefix_digest
+
+    d = _run(tmp_path, "killed", epsilon=0.1, kappa=0.1)
+    rows = sum(1 for _ in open(d / "steps.csv")) - 1
+    record = {"source": str(d / "checkpoint.pt"), "steps.csv": {"rows": rows, "sha256": prefix_digest(d / "steps.csv",
+                                                                                                        rows)[1]}}
+    lines = (d / "steps.csv").read_text().splitlines(keepends=True)
+    (d / "steps.csv").write_text("".join(lines[:301]))
+    status, _, err = _bound(d, "--no-write", checkpoint_record=lambda p: record)
+    assert status == 1 and f"holds 300 rows but {d / 'checkpoint.pt'} holds {rows} steps: the log was cut" in err
+
+
+def test_bound_of_a_run_without_any_record_warns_in_one_line(tmp_path):
+    d = _run(tmp_path, "handmade", epsilon=0.1, kappa=0.1)
+    status, out, err = _bound(d, "--no-write")
+    assert status == 0 and err.count("\n") == 1 and "warning:" in err and "cannot be verified" in err
+
+
+def test_bound_on_a_read_only_run_is_one_line_and_still_prints_the_row(tmp_path, monkeypatch):
+    import errno
+
+    import analysis.cli
+
+    d = _run(tmp_path, "ro", epsilon=0.1, kappa=0.1)
+
+    def read_only(path, obj):
+        raise OSError(errno.EROFS, "Read-only file system", str(path))
+
+    monkeypatch.setattr(analysis.cli, "write_json_atomic", read_only)
+    status, out, err = _bound(d)
+    lines = [line for line in err.splitlines() if "warning" not in line]
+    assert status == 1 and out.splitlines()[1].startswith("ro")
+    assert lines == [f"pvp-hitl bound: {d}: cannot write bound.json: EROFS: Read-only file system "
+                     f"({d / 'bound.json'}) (--no-write checks a run without writing it)"]

@@ -175,3 +175,37 @@ def test_empty_log(tmp_path, steps):
 def test_not_a_run_or_frame():
     with pytest.raises(TypeError, match="run directory"):
         check(42, gamma=0.9)
+
+
+# -- files that do not hold numbers, and what is verified -----------------------------------------------
+def test_text_in_a_numeric_column_names_the_file_column_and_row(tmp_path, steps):
+    bad = steps.astype({"step": object, "cost": object})
+    bad.loc[7, "step"] = "abc"
+    d = write_run(tmp_path / "r", bad)
+    with pytest.raises(ValueError, match=r"steps.csv: column step, row 7: 'abc' is not a number"):
+        load_run(d)
+    bad = steps.astype({"cost": object})
+    bad.loc[3, "cost"] = "abc"
+    with pytest.raises(ValueError, match=r"steps.csv: column cost, row 3: 'abc' is not a number"):
+        load_run(write_run(tmp_path / "c", bad))
+
+
+def test_a_nan_cost_is_an_error_not_dropped_from_the_sums(tmp_path, steps):
+    bad = steps.copy()
+    bad.loc[4, "cost"] = np.nan
+    with pytest.raises(ValueError, match=r"column cost holds nan at row 4 \(1 row\(s\) in all\)"):
+        load_run(write_run(tmp_path / "r", bad))
+    with pytest.raises(ValueError, match=r"column cost holds nan"):
+        validate_steps(bad)
+
+
+def test_text_in_eval_csv_names_the_file_column_and_row(tmp_path, steps):
+    ev = eval_frame([100, 200], [0.5, 0.2]).astype({"success_rate": object})
+    ev.loc[1, "success_rate"] = "abc"
+    with pytest.raises(ValueError, match=r"eval.csv: column success_rate, row 1: 'abc' is not a number"):
+        load_run(write_run(tmp_path / "r", steps, eval_df=ev))
+
+
+def test_a_hand_made_run_loads_but_is_said_to_be_unverified(tmp_path, steps):
+    run = load_run(write_run(tmp_path / "r", steps))
+    assert run.verified_by == "" and len(run.warnings) == 1 and "cannot be verified" in run.warnings[0]

@@ -148,6 +148,13 @@ def test_unreadable_config_files_raise_value_error_naming_the_path(tmp_path):
         RunConfig.load(bad)
 
 
+def test_a_config_that_is_not_utf8_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "config.toml"
+    path.write_bytes(b'task = "minigrid-empty"\n# caf\xe9\n')
+    with pytest.raises(ValueError, match=rf"cannot read config {path}: 'utf-8' codec can't decode byte 0xe9"):
+        RunConfig.load(path)
+
+
 def test_set_key_sets_nested_keys_and_keeps_the_siblings():
     data = {"steps": 5, "learner": {"gamma": 0.9}}
     set_key(data, "learner.tau", 0.01)

@@ -155,6 +155,19 @@ def test_a_missing_or_corrupt_file_raises_value_error_naming_the_path(tmp_path):
         load_checkpoint(path)
 
 
+def test_a_checkpoint_with_a_damaged_header_is_one_line_without_torchs_advice(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, _state())
+    data = bytearray(path.read_bytes())
+    data[0] ^= 0x40  # the magic gone: read as a file of an earlier version, which torch refuses
+    path.write_bytes(bytes(data))
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(path)
+    text = str(err.value)
+    assert text.startswith(f"cannot read checkpoint {path}: ") and "\n" not in text and "\x1b" not in text
+    assert "weights_only" not in text and "will likely succeed" not in text
+
+
 def test_write_json_round_trip_and_replace(tmp_path):
     path = tmp_path / "summary.json"
     data = {"b": [1, 2.5, None, True], "a": {"nested": "ü", "x": 0}, "n": 3}

@@ -85,12 +85,14 @@ def test_analysis_refuses_a_log_with_gaps_unless_told(tmp_path):
     steps = pd.read_csv(run / "steps.csv")
     first_episode = steps[steps.episode == 0]
     steps.drop(first_episode.index).to_csv(run / "steps.csv", index=False)  # starts at a later step
+    with pytest.raises(ValueError, match=r"steps.csv holds \d+ rows but summary.json records 300"):
+        load_run(run)  # the seal of summary.json first; past it (allow_edited), the log's own checks
     with pytest.raises(ValueError, match="column step must run 0, 1, ..."):
-        load_run(run)
-    assert len(load_run(run, allow_gaps=True).steps) == len(steps) - len(first_episode)
+        load_run(run, allow_edited=True)
+    assert len(load_run(run, allow_gaps=True, allow_edited=True).steps) == len(steps) - len(first_episode)
     steps.iloc[:100].to_csv(run / "steps.csv", index=False)  # cut short of summary.json's total_steps
     with pytest.raises(ValueError, match="holds 100 rows but the run took 300 steps"):
-        load_run(run)
+        load_run(run, allow_edited=True)
 
 
 # -- 2. one writer per run -----------------------------------------------------------------------

@@ -352,3 +352,60 @@ def test_task_options_reach_the_task_in_training_evaluation_and_a_sweep(tmp_path
     assert sorted(r.config["task_options"]["destination"] for r in runs) == [300, 400]
     with pytest.raises(ValueError, match="config key task_options must be dict"):
         RunConfig.from_dict({"task_options": 5})
+
+
+# -- results that were edited, and files that name nothing ------------------------------------------------
+def test_the_driver_does_not_adopt_an_edited_summary(tmp_path, capsys):
+    out = tmp_path / "out"
+    s = spec({"seed": [0, 1]}, steps=150)
+    driver.run(s, out, workers=1, progress=False)
+    edited = sorted((out / "runs").iterdir())[0]
+    summary = json.loads((edited / "summary.json").read_text())
+    (edited / "summary.json").write_text(json.dumps({**summary, "intervention_rate": 0.001}))
+    for name in ("index.sqlite", "index.sqlite-wal", "index.sqlite-shm"):  # the index lost: rebuilt from summaries
+        (out / name).unlink(missing_ok=True)
+    df = driver.run(s, out, workers=1, progress=False).set_index("id")
+    assert df.loc[edited.name, "status"] == "failed" and df.loc[edited.name, "summary"] is None
+    assert "summary.json was edited" in df.loc[edited.name, "error"]
+    assert int((df["status"] == "done").sum()) == 1
+
+
+def test_report_refuses_a_run_whose_eval_csv_was_edited_unless_allowed(tmp_path, capsys):
+    out = tmp_path / "out"
+    driver.run(spec({"seed": [0, 1]}, steps=150), out, workers=1, progress=False)
+    edited = sorted((out / "runs").iterdir())[0]
+    rows = (edited / "eval.csv").read_text().splitlines()
+    cells = rows[-1].split(",")
+    cells[2] = "0.95"  # the last test row's success_rate
+    (edited / "eval.csv").write_text("\n".join([*rows[:-1], ",".join(cells)]) + "\n")
+    assert cli.main(["report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{edited / 'eval.csv'} differs from what the run wrote" in err
+    assert not (out / "report.csv").exists()
+    assert cli.main(["report", str(out), "--allow-edited"]) == 0
+    assert "warning:" in capsys.readouterr().err and "edited and allowed" in (out / "report.md").read_text()
+    assert pd.read_csv(out / "report.csv")["test_success_rate_mean"].iloc[0] == pytest.approx(0.95 / 2)
+
+
+def test_a_spec_that_is_not_utf8_names_the_file(tmp_path, capsys):
+    path = toml_spec(tmp_path / "spec.toml", {"seed": [0]})
+    path.write_bytes(path.read_bytes() + b"# caf\xe9\n")
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"cannot read sweep spec {path}: 'utf-8' codec can't decode" in err
+
+
+def test_sweep_out_that_is_a_file_or_read_only_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
+    path = toml_spec(tmp_path / "spec.toml", {"seed": [0]})
+    (tmp_path / "afile").write_text("x")
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "afile"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == f"pvp-hitl sweep: error: ENOTDIR: Not a directory ({tmp_path / 'afile'}/runs)\n"
+    import errno
+    from pathlib import Path
+
+    def read_only(self, *args, **kwargs):
+        raise OSError(errno.EROFS, "Read-only file system", str(self))
+
+    monkeypatch.setattr(Path, "mkdir", read_only)
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "ro"), "--no-progress"]) == 2
+    assert capsys.readouterr().err == f"pvp-hitl sweep: error: EROFS: Read-only file system ({tmp_path / 'ro'}/runs)\n"

@@ -1,0 +1,101 @@
+"""The command line's one error convention (pvp_hitl.cli.fail): one line on stderr naming what and where, exit
+2, for resource errors too (a full disk, out of memory, an import that fails), with the kept checkpoint said."""
+
+import errno
+import os
+import shutil
+
+import pytest
+
+from pvp_hitl import cli
+from pvp_hitl.config import RunConfig
+from pvp_hitl.run.trainer import Trainer, train
+
+TRAIN = ["--task", "minigrid-empty", "--steps", "300", "--no-progress", "--eval-every", "0",
+         "--set", "run.checkpoint_every=100", "--set", "learner.learning_starts=20", "--set", "learner.batch_size=32",
+         "--set", "learner.buffer_size=300"]
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    run = tmp_path_factory.mktemp("cli") / "run"
+    train(RunConfig.from_dict({
+        "task": "minigrid-empty", "algo": "pvp", "steps": 300, "seed": 0, "human": {"kappa": 0.1},
+        "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 1, "buffer_size": 5000},
+        "eval": {"every": 0, "episodes": 2}, "run": {"checkpoint_every": 100, "progress": False}}), run)
+    return run
+
+
+def test_out_of_memory_in_train_is_one_line_and_says_the_checkpoint_is_kept(tmp_path, capsys, monkeypatch):
+    learn = Trainer._learn
+
+    def short_of_memory(self):
+        if self.counters["step"] >= 150:
+            raise MemoryError
+        learn(self)
+
+    monkeypatch.setattr(Trainer, "_learn", short_of_memory)
+    run = tmp_path / "run"
+    assert cli.main(["train", *TRAIN, "--out", str(run)]) == 2
+    assert capsys.readouterr().err == (f"pvp-hitl train: error: out of memory; the last checkpoint is kept: "
+                                       f"pvp-hitl train --resume {run}\n")
+    assert (run / "checkpoint.pt").exists()
+
+
+def test_a_full_disk_in_train_names_the_file_and_the_kept_checkpoint(tmp_path, capsys, monkeypatch):
+    run = tmp_path / "run"
+    fsync = os.fsync
+
+    def full_at_the_second_checkpoint(fd):
+        if ".checkpoint.pt.new" in os.readlink(f"/proc/self/fd/{fd}") and (run / "checkpoint.pt").exists():
+            raise OSError(errno.ENOSPC, "No space left on device")
+        fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", full_at_the_second_checkpoint)
+    assert cli.main(["train", *TRAIN, "--out", str(run)]) == 2
+    assert capsys.readouterr().err == (f"pvp-hitl train: error: ENOSPC: No space left on device "
+                                       f"({run / '.checkpoint.pt.new'}); the last checkpoint is kept: "
+                                       f"pvp-hitl train --resume {run}\n")
+
+
+@pytest.mark.parametrize("error, line", [
+    (RuntimeError("[enforce fail at alloc_cpu.cpp:127] err == 0. DefaultCPUAllocator: can't allocate memory: you "
+                  "tried to allocate 147456 bytes. Error code 12 (Cannot allocate memory)\nmore"),
+     "out of memory ([enforce fail at alloc_cpu.cpp:127] err == 0. DefaultCPUAllocator: can't allocate memory: you "
+     "tried to allocate 147456 bytes. Error code 12 (Cannot allocate memory))"),
+    (RuntimeError("std::bad_alloc"), "out of memory (std::bad_alloc)"),
+    (MemoryError(), "out of memory"),
+    (ImportError("libtorch_cpu.so: failed to map segment from shared object", name="torch._C"),
+     "cannot import torch._C (libtorch_cpu.so: failed to map segment from shared object) (too little memory to "
+     "load it?)"),
+])
+def test_what_escapes_a_command_for_lack_of_memory_is_one_line_exit_2(capsys, monkeypatch, error, line):
+    def fails(argv):
+        raise error
+
+    monkeypatch.setitem(cli.COMMANDS, "report", (fails, "aggregate"))
+    assert cli.main(["report", "somewhere"]) == 2
+    assert capsys.readouterr().err == f"pvp-hitl report: error: {line}\n"
+
+
+def test_a_bug_is_not_hidden_as_an_error_line(monkeypatch):
+    def fails(argv):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setitem(cli.COMMANDS, "report", (fails, "aggregate"))
+    with pytest.raises(RuntimeError, match="a bug"):
+        cli.main(["report", "somewhere"])
+
+
+def test_bound_of_a_killed_run_is_checked_against_its_checkpoint(finished, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(finished, run)
+    (run / "summary.json").unlink()
+    assert cli.main(["bound", str(run), "--no-write"]) == 0
+    assert capsys.readouterr().err == ""  # the final checkpoint holds every row: all verified
+    lines = (run / "steps.csv").read_text().splitlines(keepends=True)
+    (run / "steps.csv").write_text("".join(lines[:101]))
+    assert cli.main(["bound", str(run), "--no-write"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"holds 100 rows but {run / 'checkpoint.pt'} holds 300 steps: the log was cut" in err
