@@ -188,6 +188,8 @@ def _train(argv: list[str]) -> int:
         else:
             if not args.out:
                 p.error("--out DIR is required (or --resume DIR)")
+            if args.allow_edited:
+                p.error("--allow-edited goes with --resume DIR (a new run has no files to check)")
             cfg = validate_config(config_from_args(args))  # before any work or any file
             summary = train(cfg, args.out)
     except (ValueError, NonFiniteLoss, RuntimeError, OSError, MemoryError) as err:  # disk full, memory, ...

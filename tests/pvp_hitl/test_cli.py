@@ -76,13 +76,7 @@ def test_what_escapes_a_command_for_lack_of_memory_is_one_line_exit_2(capsys, mo
     monkeypatch.setitem(cli.COMMANDS, "report", (fails, "aggregate"))
     assert cli.main(["report", "somewhere"]) == 2
     assert capsys.readouterr().err == f"pvp-hitl report: error: {line}\n"
-
-
-def test_a_bug_is_not_hidden_as_an_error_line(monkeypatch):
-    def fails(argv):
-        raise RuntimeError("a bug")
-
-    monkeypatch.setitem(cli.COMMANDS, "report", (fails, "aggregate"))
+    error = RuntimeError("a bug")  # what is not a resource error is not hidden as a line
     with pytest.raises(RuntimeError, match="a bug"):
         cli.main(["report", "somewhere"])
 
