@@ -11,7 +11,6 @@ from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.policy import load_policy
 from pvp_hitl.run.trainer import train
-from runlog.manifest import EditedRunError
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +75,7 @@ def test_weights_of_another_run_are_refused_against_the_summary(run, capsys):
     from pvp_hitl.run.weights import save_weights
 
     save_weights(run / "weights.pt", {k: v + 1 for k, v in w.items()})  # a valid file, but not this run's
-    with pytest.raises(EditedRunError, match=r"weights.pt is not the file the run wrote"):
+    with pytest.raises(ValueError, match=r"weights.pt is not the file the run wrote"):
         load_policy(run)
 
 
@@ -95,6 +94,6 @@ def test_a_killed_runs_config_is_checked_against_its_checkpoint(run):
     assert load_policy(run, "best").warnings == []  # checked against checkpoint.pt: nothing to warn
     cfg = run / "config.toml"
     cfg.write_text(cfg.read_text().replace("kappa = 0.0", "kappa = 0.9"))
-    with pytest.raises(EditedRunError, match=r"config.toml differs from the configuration recorded in .*checkpoint.pt "
+    with pytest.raises(ValueError, match=r"config.toml differs from the configuration recorded in .*checkpoint.pt "
                                              r"\(human.kappa: 0.9 in the file, 0.0 in"):
         load_policy(run, "best")

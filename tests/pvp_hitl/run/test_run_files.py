@@ -7,7 +7,6 @@ import pytest
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.trainer import resume, train
-from runlog.manifest import EditedRunError
 
 
 def small(steps=400) -> RunConfig:
@@ -39,7 +38,7 @@ def _rows(path):
 def test_resume_refuses_a_deleted_eval_csv_and_changes_nothing(run):
     (run / "eval.csv").unlink()
     before = sorted(p.name for p in run.iterdir())
-    with pytest.raises(EditedRunError, match=r"eval.csv is missing but .*checkpoint.pt holds 4 evaluation rows"):
+    with pytest.raises(ValueError, match=r"eval.csv is missing but .*checkpoint.pt holds 4 evaluation rows"):
         resume(run, steps=500)
     assert sorted(p.name for p in run.iterdir()) == before
 
@@ -49,7 +48,7 @@ def test_resume_refuses_an_edited_eval_row_unless_allowed(run, capsys):
     rows[2][2] = "0.99"
     with open(run / "eval.csv", "w", newline="") as f:
         csv.writer(f).writerows(rows)
-    with pytest.raises(EditedRunError, match=r"eval.csv: line 3, column success_rate holds '0.99'"):
+    with pytest.raises(ValueError, match=r"eval.csv: line 3, column success_rate holds '0.99'"):
         resume(run, steps=500)
     summary = resume(run, steps=500, allow_edited=True)
     assert summary["total_steps"] == 500
@@ -59,7 +58,7 @@ def test_resume_refuses_an_edited_eval_row_unless_allowed(run, capsys):
 def test_resume_names_a_blank_line_in_eval_csv(run):
     lines = (run / "eval.csv").read_text().splitlines(keepends=True)
     (run / "eval.csv").write_text("".join(lines[:2] + ["\n"] + lines[2:]))
-    with pytest.raises(EditedRunError, match=r"eval.csv: line 3 is blank"):
+    with pytest.raises(ValueError, match=r"eval.csv: line 3 is blank"):
         resume(run, steps=500)
 
 
