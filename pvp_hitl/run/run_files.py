@@ -4,7 +4,10 @@ evaluations and ``best.pt``, its summary. :class:`RunFiles` is a part of
 
 from __future__ import annotations
 
+import io
 import math
+import sys
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -31,7 +34,8 @@ from pvp_hitl.run.evaluation import (
     truncate_eval_log,
 )
 from pvp_hitl.run.rundir import RunDirError, logged_rows
-from runlog.atomic import replace_atomically
+from pvp_hitl.run.weights import load_weights_file, save_weights
+from runlog.manifest import EditedRunError, eval_rows_differences
 from runlog.obslog import truncate_observations
 from runlog.schema import columns
 from runlog.steplog import StepLogWriter, truncate_log, verify_log
@@ -44,6 +48,7 @@ class RunFiles:
     action_dim: int | None
     counters: dict[str, Any]
     evals: list[dict[str, float]]
+    allow_edited = False  # resume over an eval.csv that differs from the checkpoint's evaluations (warned)
 
     # -- checkpoints ------------------------------------------------------------------------------
     def _parts(self) -> dict[str, Any]:
@@ -77,12 +82,25 @@ class RunFiles:
             restore_run_state(state, where=path, normalize=normalize, **self._parts())
             log = state.get("log", {})  # checkpoints of earlier versions hold no digest
             verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
-            check_eval_log(out / "eval.csv", self.evals, c["step"])
+            if not self.allow_edited:
+                check_eval_log(out / "eval.csv", self.evals, c["step"])
+            self._check_eval_log(path)
+            if (out / "best.pt").exists():
+                load_weights_file(out / "best.pt")  # a damaged best.pt is refused, not carried on
             if self.cfg.run.log_observations:
                 truncate_observations(out, int(log.get("observations", 0)))
         if (out / "steps.csv").exists():
             truncate_log(out / "steps.csv", c["step"])
         truncate_eval_log(out / "eval.csv", c["step"], self.cfg.steps)
+
+    def _check_eval_log(self, checkpoint: Path) -> None:
+        """``eval.csv`` must hold the evaluations the checkpoint holds (later rows are cut afterwards)."""
+        problems, _ = eval_rows_differences(self.out / "eval.csv", self.evals, str(checkpoint))
+        if problems and not self.allow_edited:
+            raise EditedRunError(f"{problems[0]}; the run cannot be resumed (--allow-edited goes on with the file "
+                                 "as it is)")
+        for problem in problems:
+            print(f"pvp-hitl: warning: {problem} (going on: --allow-edited)", file=sys.stderr)
 
     # -- evaluation -------------------------------------------------------------------------------
     eval_pool: EvalPool | None = None
@@ -122,9 +140,9 @@ class RunFiles:
         if best_before is None or select_best(self.evals)["step"] != best_before["step"]:
             if weights is None:
                 state = {k: v.clone() for k, v in self.learner.weights().items()}
-                replace_atomically(self.out / "best.pt", lambda f: torch.save(state, f))
             else:
-                replace_atomically(self.out / "best.pt", lambda f: f.write(weights))
+                state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
+            save_weights(self.out / "best.pt", state)
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped_by: str | None) -> dict[str, Any]:
         return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped_by)

@@ -19,6 +19,8 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
+from runlog.manifest import read_summary
+
 
 def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> list[str]:
     """Keys of ``wanted`` whose value differs in ``saved`` (config.toml is the resolved config)."""
@@ -78,7 +80,7 @@ def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any, str | No
     fcntl.flock(lock, fcntl.LOCK_EX)  # waits for a worker orphaned by a killed driver
     summary = _read_summary(out)
     if summary is not None and not interrupted(summary) and not task["fresh"]:
-        return "existing", summary, None
+        return "existing", read_summary(out / "summary.json"), None  # an edited summary fails the run
     why = _damage(out, task["fresh"])
     note = move_aside(out, why) if why else None
     if (out / "config.toml").exists():
