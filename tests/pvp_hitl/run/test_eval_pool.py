@@ -20,8 +20,10 @@ def _cfg(workers):
 
 
 def _untimed(path):
+    """The summary without timings, its seal and config.toml's digest (the two configs differ in eval.workers)."""
     s = json.loads((path / "summary.json").read_text())
-    return {k: v for k, v in s.items() if k not in TIMING_KEYS}
+    s["files"].pop("config.toml")
+    return {k: v for k, v in s.items() if k not in (*TIMING_KEYS, "sha256")}
 
 
 def _weights(path):
