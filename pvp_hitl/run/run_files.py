@@ -82,9 +82,9 @@ class RunFiles:
             restore_run_state(state, where=path, normalize=normalize, **self._parts())
             log = state.get("log", {})  # checkpoints of earlier versions hold no digest
             verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))
+            self._check_eval_log(path)  # names the line and column that differ (--allow-edited goes on)
             if not self.allow_edited:
-                check_eval_log(out / "eval.csv", self.evals, c["step"])
-            self._check_eval_log(path)
+                check_eval_log(out / "eval.csv", self.evals, c["step"])  # a file that is no run's
             if (out / "best.pt").exists():
                 load_weights_file(out / "best.pt")  # a damaged best.pt is refused, not carried on
             if self.cfg.run.log_observations:

@@ -57,7 +57,7 @@ def test_resume_refuses_an_eval_log_that_is_not_this_runs_and_keeps_it(tmp_path,
     (run / "eval.csv").write_bytes((other / "eval.csv").read_bytes())  # another run's evaluations
     before = _contents(run)
     err = _refused(run, capsys)
-    assert "eval.csv" in err and "not this run's evaluation log" in err
+    assert "eval.csv" in err and "checkpoint.pt holds 6" in err and "the run cannot be resumed" in err
     assert _contents(run) == before
 
 

@@ -97,9 +97,15 @@ def test_code_beside_a_runs_config_is_never_run_by_eval_or_resume(tmp_path):
     for argv in (["eval", ".", "--episodes", "1"], ["train", "--resume", ".", "--steps", "80", "--no-progress"]):
         (run / "config.toml").write_text(good.replace('task = "minigrid-empty"', 'task = "evil:Task"'))
         done = subprocess.run(cli + argv, cwd=run, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 2 and not marker.exists(), (argv, done.stderr)  # refused as an edited config
+        assert done.stderr.count("\n") == 1 and ("config.toml differs from what the run wrote" in done.stderr
+                                                 or "'evil:Task' is a module:Class path" in done.stderr)
+        # told to go on with the edited file, the task id itself is refused, still without importing evil.py
+        done = subprocess.run(cli + argv + ["--allow-edited"], cwd=run, capture_output=True, text=True, timeout=300)
         assert done.returncode == 2 and not marker.exists(), (argv, done.stderr)
-        assert "'evil:Task' is a module:Class path that no code registered" in done.stderr
-        assert "config.toml" in done.stderr and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+        last = done.stderr.splitlines()[-1]
+        assert "'evil:Task' is a module:Class path that no code registered" in last and "config.toml" in last
+        assert "Traceback" not in done.stderr
         (run / "config.toml").write_text(good)  # the run's own task: the files there still are not imported
         done = subprocess.run(cli + argv, cwd=run, capture_output=True, text=True, timeout=300)
         assert done.returncode == 0 and not marker.exists(), (argv, done.stderr)
