@@ -3,28 +3,38 @@
 :func:`check` returns a :class:`BoundReport` with, in this order of importance:
 
 * ``tight`` -- **the verdict**: the proof's first line, the discounted per-step violation rate is at
-  most κ + εψ, tested one-sided on the episodes (``holds`` / ``violated`` / ``inconclusive``, with the
-  margin W(κ + εψ) − S and its interval, and, for a violation, whether the misses (κ) or the errors in
-  control (ε) exceed the human's parameters). See :mod:`analysis.verdicts`.
-* ``stated`` -- the theorem as printed, S ≤ (κ + εψ)/(1 − γ), tested the same way, with its slack
-  factor W(1 − γ) and ``vacuous`` (the bound is at least the largest Σ_t γ^t an episode can reach, so
-  no log could fail it).
+  most κ + εψ, tested one-sided on the episodes by an anytime-valid betting test (``holds`` /
+  ``violated`` / ``inconclusive``; its error rates are at most α = 1 − confidence at every episode count
+  and under optional stopping), with the margin W(κ + εψ) − S, its pair of one-sided bounds, the episode
+  at which it was decided and, for a violation, whether the misses (κ, the joint form D.2) or the errors
+  in control (ε, D.1) exceed the human's parameters. See :mod:`analysis.verdicts`.
+* ``conditional`` -- the human's own rates tested per step: ``kappa_conditional``, P(I = 0 | C_n = 1) ≤ κ,
+  and ``epsilon_in_control``, P(C_h = 1 | I = 1) ≤ ε, valid under the simulated human's model (each draw
+  at most κ, ε given the past); see :mod:`analysis.conditional`. ``failed`` names every hypothesis
+  found violated.
+* ``stated`` -- the theorem as printed, S ≤ (κ + εψ)/(1 − γ), tested conservatively, with its slack
+  factor W(1 − γ) and ``vacuous`` (the bound is at least G_H, the largest Σ_t γ^t an episode can reach,
+  so no log could fail it).
 * ``effective`` -- the human as measured: the joint miss rate κ̂, the effective miss rate
   κ_eff = P(I = 0 | C_n = 1) (a delay raises it above κ) and ε_eff = ε̂, the in-control error rate
   (a device profile raises it above ε: the oracle labels the profiled action, so ε̂ counts it).
 * ``identities`` -- equalities of the estimator algebra, true on any log, with their numeric error:
   S = W(κ̂ + ε̂ψ) and κ̂ = κ_eff·P_w(C_n = 1); hence the "measured" bound (κ̂ + ε̂ψ)/(1 − γ) and the
   effective one (κ_eff + ε̂ψ)/(1 − γ) are above S by algebra. They are never reported as passing.
-* ``discounted`` / ``uniform`` -- every estimate with its two-sided interval under the two weightings
-  (:mod:`analysis.estimators`). Under uniform weights the rates are per-step frequencies; the reading
-  S ≤ (κ̂_u + ε̂_u ψ_u)/(1 − γ) (``uniform.bound_measured``) can fail, its gap is reported as a number.
+* ``discounted`` / ``uniform`` -- every estimate with its interval under the two weightings
+  (:mod:`analysis.estimators`): two-sided at the confidence, approximate (episode bootstrap or binomial),
+  descriptive only -- no verdict uses them. ``intervals`` says the level and side of each kind.
+
+The tests need the range of a per-episode value, hence the horizon H (the time limit): ``horizon=``,
+else the length of the log's truncated episodes (the time limit ends them), else none is assumed
+(G = 1/(1 − γ), valid for any H, less powerful). ``horizon_source`` says which.
 
 The verdicts use the human's configured κ and ε (or the ones passed in); a real human's must be
-passed. Without them ``tight`` and ``stated`` are None. A simulated human whose actions are sampled
-(``action_noise`` "gaussian" or "teacher") has no nominal ε: the noise, not ε, decides how often its
-actions violate, so its ε is the measured ε̂ (discounted) unless one is passed. A fatigued, lapsing,
-no-brake or density-rule human is outside the theorem's i.i.d. assumptions: its configured κ and ε are
-the start values, and the report says so in ``notes`` (such a log can come out ``violated``).
+passed. Without them ``tight``, ``stated`` and ``conditional`` are None. A simulated human whose actions
+are sampled (``action_noise`` "gaussian" or "teacher") has no nominal ε: the noise, not ε, decides how
+often its actions violate, so its ε is the measured ε̂ (discounted) unless one is passed. A fatigued,
+lapsing, no-brake or density-rule human is outside the theorem's i.i.d. assumptions: its configured κ and
+ε are the start values, and the report says so in ``notes`` (such a log can come out ``violated``).
 """
 
 from __future__ import annotations
@@ -37,6 +47,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from analysis.conditional import conditional_verdicts
 from analysis.estimators import (
     STATISTICS,
     WEIGHTINGS,
@@ -58,15 +69,32 @@ from analysis.runs import (
     load_run,
     validate_steps,
 )
-from analysis.verdicts import Verdict, effective_and_identities, max_episode_weight, tight_and_stated
+from analysis.verdicts import VIOLATED, Verdict, effective_and_identities, horizon_weight, tight_and_stated
 
 NOTE = (
     "Verdict = 'tight': per episode D = sum_t gamma^t (C_t - kappa - epsilon*I_t), the proof's first line "
-    "(PVP appendix D); E[D] <= 0 tested one-sided on the episode bootstrap; margin = -mean D = "
-    "W(kappa + epsilon*psi) - S. 'stated' = the theorem's S <= (kappa + epsilon*psi)/(1-gamma), which has "
-    "the slack factor W(1-gamma). 'identities' are algebra (true on any log), shown with their error."
+    "(PVP appendix D); E[D] <= 0 tested one-sided over the episodes by an anytime-valid betting test (false "
+    "verdicts at most alpha = 1 - confidence per side, at every episode count); margin = -mean D = "
+    "W(kappa + epsilon*psi) - S. 'conditional': P(I=0 | Cn=1) <= kappa and P(Ch=1 | I=1) <= epsilon tested "
+    "per step (the simulated human's model). 'stated' = the theorem's S <= (kappa + epsilon*psi)/(1-gamma), "
+    "slack factor W(1-gamma). 'identities' are algebra (true on any log), shown with their error."
 )
-FEW_EPISODES = 10
+INTERVALS = {
+    "verdict margins and conditional rates": "each end a one-sided bound at the confidence (together a "
+                                             "two-sided 1 - 2 alpha interval), anytime-valid",
+    "estimates (discounted, uniform, effective)": "two-sided at the confidence, approximate (percentile "
+                                                  "episode bootstrap, or binomial with interval='binomial')",
+    "clopper_pearson": "exact binomial, each end one-sided at the confidence; valid for independent draws "
+                       "with their number fixed in advance only",
+}
+FAILED = {
+    "tight": "the proof's first line: E[sum_t gamma^t (C_t - kappa - epsilon I_t)] <= 0 per episode",
+    "miss": "D.2, joint form: E[(1 - I) Cn] <= kappa (episode-level)",
+    "error": "D.1 in control: E[I Ch] <= epsilon E[I] (episode-level)",
+    "kappa_conditional": "the conditional miss rate P(I = 0 | Cn = 1) <= kappa (per step)",
+    "epsilon_in_control": "the in-control error rate P(Ch = 1 | I = 1) <= epsilon (per step)",
+    "stated": "the stated bound S <= (kappa + epsilon psi)/(1 - gamma)",
+}
 
 
 @dataclass
@@ -112,14 +140,19 @@ class BoundReport:
     n_episodes: int
     n_steps: int
     dropped_incomplete_episode: bool
+    horizon: int | None
+    horizon_source: str
     tight: Verdict | None
     stated: Verdict | None
+    conditional: dict[str, Verdict] | None
+    failed: dict[str, str]
     effective: dict[str, Any]
     identities: dict[str, Any]
     discounted: WeightingReport
     uniform: WeightingReport
     run: dict[str, Any] = field(default_factory=dict)
     note: str = NOTE
+    intervals: dict[str, str] = field(default_factory=lambda: dict(INTERVALS))
     notes: list[str] = field(default_factory=list)
 
     def __getitem__(self, weighting: str) -> WeightingReport:
@@ -139,7 +172,8 @@ class BoundReport:
             if isinstance(v, WeightingReport | Verdict):
                 out[k] = v.to_dict()
             elif isinstance(v, dict):
-                out[k] = json_safe({kk: vv.to_dict() if isinstance(vv, Estimate) else vv for kk, vv in v.items()})
+                out[k] = json_safe({kk: vv.to_dict() if isinstance(vv, Estimate | Verdict) else vv
+                                    for kk, vv in v.items()})
             else:
                 out[k] = json_safe(v)
         return out
@@ -231,10 +265,29 @@ def _imperfection_notes(info: dict[str, Any]) -> list[str]:
     return notes
 
 
+def resolve_horizon(steps: pd.DataFrame, lengths: np.ndarray, horizon: int | None) -> tuple[int | None, str]:
+    """The horizon H of the tests' range and where it came from (see the module docstring)."""
+    if horizon is not None:
+        if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
+            raise ValueError(f"horizon must be a positive integer (the time limit in steps), got {horizon!r}")
+        longest = int(lengths.max()) if lengths.size else 0
+        if longest > horizon:
+            raise ValueError(f"horizon {horizon} is shorter than an episode of the log ({longest} steps)")
+        return int(horizon), "given"
+    if "truncated" in steps and lengths.size:
+        trunc = steps.groupby("episode", sort=False)["truncated"].max().to_numpy()
+        if trunc.any():
+            limit = int(lengths[trunc == 1].max())
+            if limit >= int(lengths.max()):
+                return limit, "time limit (the length of the log's truncated episodes)"
+    return None, "none known: G = 1/(1 - gamma), valid for any horizon (pass horizon= for more power)"
+
+
 def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float | None = None,
           epsilon: float | None = None, kappa: float | None = None, confidence: float = 0.99,
           interval: str = "bootstrap", n_resamples: int = 2000, seed: int = 0,
-          incomplete: str = "drop", delay: int | None = None, profile: str | None = None) -> BoundReport:
+          incomplete: str = "drop", delay: int | None = None, profile: str | None = None,
+          horizon: int | None = None) -> BoundReport:
     """Check the bound on a run directory (or :class:`~analysis.runs.Run`, or a steps DataFrame).
 
     Args:
@@ -243,14 +296,16 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
             a DataFrame. Must lie in (0, 1).
         epsilon, kappa: the human's parameters the verdicts test; default: ``[human]`` of the config
             when the human is simulated (ε: the measured ε̂ for a human with ``action_noise``). Without
-            them ``tight`` and ``stated`` are None.
-        confidence: the level of every one-sided test and of each end of every interval.
-        interval: ``"bootstrap"`` (episode bootstrap, default) or ``"binomial"`` for the rates'
-            intervals (see :mod:`analysis.estimators`); the verdicts always use the episode bootstrap.
-        n_resamples, seed: the bootstrap's size and seed (reports are reproducible).
+            them ``tight``, ``stated`` and ``conditional`` are None.
+        confidence: c; every verdict's test is one-sided at level α = 1 − c per side, each end of a
+            margin's interval a one-sided level-c bound; the estimates' intervals are two-sided at c.
+        interval: ``"bootstrap"`` (episode bootstrap, default) or ``"binomial"`` for the estimates' rate
+            intervals (see :mod:`analysis.estimators`); no verdict uses them.
+        n_resamples, seed: the estimates' bootstrap size and seed (reports are reproducible).
         incomplete: ``"drop"`` (default) drops a last episode the run stopped inside of; ``"keep"``
             keeps it as a prefix.
         delay, profile: the human's, for the report's attribution (default: the config's).
+        horizon: the time limit in steps, for the range of the per-episode values (see the module docstring).
     """
     confidence = check_confidence(confidence)
     if interval not in ("bootstrap", "binomial"):
@@ -281,30 +336,27 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         replicates = bootstrap_ratios([sums[w] for w in WEIGHTINGS], n_resamples=n_resamples, seed=seed)
         boots = dict(zip(WEIGHTINGS, replicates, strict=True))
     else:
-        notes.append("fewer than 2 episodes: no interval, the verdicts are inconclusive")
-    if 2 <= n_episodes < FEW_EPISODES:
-        notes.append(f"only {n_episodes} episodes: the bootstrap intervals are rough")
+        notes.append("fewer than 2 episodes: the estimates have no bootstrap interval")
     if epsilon_measured:
         eps_hat = points["discounted"]["epsilon_hat"]
         epsilon = float(eps_hat) if math.isfinite(eps_hat) else 0.0
         notes.append(f"action_noise {info['human_action_noise']!r}: the human's actions are sampled, so epsilon is "
-                     f"the measured epsilon_hat = {epsilon:.4g} (discounted), not a parameter")
+                     f"the measured epsilon_hat = {epsilon:.4g} (discounted), not a parameter; the verdicts "
+                     "that use it are then not tests at a fixed level")
     binoms = {w: binomial_intervals(steps, gamma=gamma, weighting=w, confidence=confidence)
               if interval == "binomial" else None for w in WEIGHTINGS}
     d_boot = boots["discounted"]
     lhs = _interval_of(None if d_boot is None else d_boot["S"], points["discounted"]["S"], confidence)
     blocks = {w: _block(w, sums[w], points[w], boots[w], binoms[w], lhs, epsilon, kappa, confidence)
               for w in WEIGHTINGS}
-    tight = stated = None
-    lengths = sums["uniform"].table[:, 0]
-    trunc = steps.groupby("episode", sort=False)["truncated"].max().to_numpy() if "truncated" in steps else None
-    max_weight, horizon = max_episode_weight(lengths, lengths[trunc == 1] if trunc is not None else lengths[:0],
-                                             gamma)
+    horizon, horizon_source = resolve_horizon(steps, sums["uniform"].table[:, 0], horizon)
+    tight = stated = conditional = None
     if epsilon is not None and kappa is not None:
         tight, stated = tight_and_stated(sums["discounted"], kappa=kappa, epsilon=epsilon, confidence=confidence,
-                                         n_resamples=n_resamples, seed=seed, max_weight=max_weight,
-                                         delay=delay, profile=profile)
+                                         weight=horizon_weight(gamma, horizon), delay=delay, profile=profile)
         stated.extra["horizon"] = horizon
+        conditional = conditional_verdicts(steps, kappa=kappa, epsilon=epsilon, confidence=confidence)
+    failed = _failed(tight, stated, conditional)
     effective, identities = effective_and_identities(blocks, gamma, kappa, epsilon)
     notes += _imperfection_notes(info)
     if delay:
@@ -317,6 +369,16 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
     return BoundReport(
         source=name, gamma=gamma, confidence=confidence, interval=interval, epsilon=epsilon, kappa=kappa,
         delay=delay, profile=profile, n_episodes=n_episodes, n_steps=len(steps), dropped_incomplete_episode=dropped,
-        tight=tight, stated=stated, effective=effective, identities=identities,
+        horizon=horizon, horizon_source=horizon_source, tight=tight, stated=stated, conditional=conditional,
+        failed=failed, effective=effective, identities=identities,
         discounted=blocks["discounted"], uniform=blocks["uniform"], run=info, notes=notes,
     )
+
+
+def _failed(tight: Verdict | None, stated: Verdict | None, conditional: dict[str, Verdict] | None) -> dict[str, str]:
+    """Every hypothesis found violated, by name, with what it says."""
+    if tight is None:
+        return {}
+    verdicts = {"tight": tight, "miss": tight.extra["miss"], "error": tight.extra["error"], **(conditional or {}),
+                "stated": stated}
+    return {k: FAILED[k] for k, v in verdicts.items() if v is not None and v.verdict == VIOLATED}

@@ -1,37 +1,42 @@
-"""One-sided tests of the bound on the episodes of a log (docs/design.md, "The bound").
+"""The bound's verdicts on the episodes of a log: anytime-valid one-sided tests (docs/design.md, "The bound").
 
 **The tight check** is the first line of the proof (appendix D): the discounted per-step violation
 rate is at most κ + εψ. Per episode e, with t the in-episode index,
 
     D_e = Σ_t γ^t (C_t − κ − ε I_t) = M_e + E_e,
-    M_e = Σ_t γ^t ((1 − I_t) C(s_t, a_n) − κ)     (the misses against κ, Assumption D.2)
+    M_e = Σ_t γ^t ((1 − I_t) C(s_t, a_n) − κ)     (the misses against κ, Assumption D.2, joint form)
     E_e = Σ_t γ^t I_t (C(s_t, a_h) − ε)           (the in-control errors against ε, Assumption D.1)
 
-(exact, since C = (1 − I) C_n + I C_h), and mean_e D_e = S − W (κ + εψ). The hypothesis is
-E[D] ≤ 0. The reported **margin** is −mean D = W(κ + εψ) − S: positive means room to spare.
+(exact, since C = (1 − I) C_n + I C_h), and mean_e D_e = S − W (κ + εψ). The hypothesis is E[D] ≤ 0;
+the reported **margin** is −mean D = W(κ + εψ) − S (positive: room to spare).
 
-**The stated bound** is the theorem's S ≤ (κ + εψ)/(1 − γ); its margin is (κ + εψ)/(1 − γ) − S. It
-is the tight margin plus (κ + εψ)(1/(1 − γ) − W) ≥ 0, the slack of a finite episode, so it fails only
-where the tight one fails by more than that slack.
+**The range.** Each term of D lies in [−(κ + ε), 1 − κ] and an episode has at most H steps (the time
+limit), so D_e ∈ [−(κ + ε) G_H, (1 − κ) G_H] with G_H = Σ_{t<H} γ^t = (1 − γ^H)/(1 − γ); likewise
+M_e ∈ [−κ G_H, (1 − κ) G_H] and E_e ∈ [−ε G_H, (1 − ε) G_H]. Without a known H, G = 1/(1 − γ) (any H).
 
-**The test.** Episodes are the independent units (steps inside one are strongly dependent), so a
-margin's distribution is taken from the episode bootstrap: the same seeded resamples as every other
-interval of the report. At confidence c, with α = 1 − c,
+**The test** (:mod:`analysis.betting`). Episodes are the units (steps inside one are dependent); the
+tests need only that every episode meets the hypothesis given the earlier ones (i.i.d. episodes of a
+fixed novice, or the episodes of a learning one). At confidence c, α = 1 − c, in the episodes' order:
 
-* ``violated`` if the c-level upper confidence bound of the margin (its 1 − α resample quantile) is
-  below 0: a log from a human that satisfies the assumptions gets this with probability about α;
-* ``holds`` if the c-level lower confidence bound (the α quantile) is at least 0;
-* ``inconclusive`` otherwise (the interval [α, 1 − α] straddles 0), or with fewer than 2 episodes.
+* ``violated`` once the one-sided test of "mean D > 0" rejects at level α: a log whose episodes meet
+  the hypothesis gets this with probability at most α, at every episode count and under optional
+  stopping (looking after every episode and stopping at the first verdict);
+* ``holds`` once the one-sided test of "mean D < 0" rejects at level α (the same guarantee for a log
+  whose episodes break the hypothesis);
+* ``inconclusive`` otherwise: N cannot decide (at 2 or 3 episodes it usually cannot).
 
-The interval reported is that pair of one-sided bounds (a two-sided 1 − 2α interval). A margin that is
-0 on every episode (a perfect human, κ = ε = 0) is ``holds``. Under the assumptions the D_e of a
-training run are not identically distributed (the novice learns), but each has conditional mean ≤ 0
-given the past, and the bootstrap variance then includes the spread of those means (conservative).
+``decided_at`` is the episode count at which the verdict was reached. The margin's interval is the pair
+of one-sided level-c bounds of the confidence sequence (together a two-sided 1 − 2α interval); it is
+centred on the bets' weighting of the episodes, so the point margin can lie outside it.
 
-**Attribution.** M and E are tested the same way. A violation is attributed to ``kappa`` when the
-upper bound of −mean M is below 0 (the joint miss rate κ̂ exceeds κ; a reaction delay does this: κ_eff
-says by how much), to ``epsilon`` when that of −mean E is (the in-control error rate ε̂ = ε_eff exceeds
-ε; a device profile does this), to both, or to ``joint`` when neither alone is significant.
+**The stated bound** S ≤ (κ + εψ)/(1 − γ) has the margin (κ + εψ)/(1 − γ) − S, not a mean of
+per-episode values (ψ is a ratio). Its lower end is that of κ/(1 − γ) + εΣγ^t I_t − Σγ^t C_t per episode
+(εψ/(1 − γ) ≥ εψW: conservative), its upper end that of (κ + ε)/(1 − γ) − Σγ^t C_t (ψ ≤ 1): ``holds`` and
+``violated`` are valid at level α, conservatively. It is never the verdict that ``--strict`` uses.
+
+**Attribution.** M (``miss``: the paper's joint miss rate, D.2) and E (``error``: the in-control error
+rate, D.1) are tested the same way; a violation is attributed to ``kappa``, ``epsilon``, both, or
+``joint`` when neither alone is significant.
 """
 
 from __future__ import annotations
@@ -42,21 +47,28 @@ from typing import Any
 
 import numpy as np
 
-from analysis.estimators import QUANTITIES, EpisodeSums, Estimate, resample_counts
+from analysis.betting import BettingSequence, Sequence, sequence
+from analysis.estimators import QUANTITIES, EpisodeSums, Estimate
 
 HOLDS, VIOLATED, INCONCLUSIVE = "holds", "violated", "inconclusive"
 VERDICTS: tuple[str, ...] = (HOLDS, VIOLATED, INCONCLUSIVE)
-_TOL = 1e-12
+SIDE = "each end a one-sided bound at the confidence (together a two-sided 1 - 2 alpha interval)"
+METHOD = ("anytime-valid betting test over episodes (analysis.betting), range from gamma, kappa, epsilon and "
+          "the horizon")
 
 
 @dataclass
 class Verdict:
-    """A one-sided test of ``margin >= 0`` (``margin`` with its pair of c-level one-sided bounds)."""
+    """A one-sided test of ``margin >= 0`` (``margin`` with its pair of one-sided level-c bounds)."""
 
     verdict: str
     margin: Estimate
     confidence: float
     extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def decided_at(self) -> int | None:
+        return self.extra.get("decided_at")
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"verdict": self.verdict, "margin": self.margin.to_dict(), "confidence": self.confidence}
@@ -65,94 +77,102 @@ class Verdict:
         return out
 
 
-def one_sided(value: float, samples: np.ndarray | None, confidence: float) -> tuple[str, Estimate]:
-    """The verdict on ``margin >= 0`` and the margin's interval of one-sided ``confidence`` bounds."""
-    if samples is None or not math.isfinite(value):
-        return INCONCLUSIVE, Estimate(float(value), np.nan, np.nan)
-    samples = np.asarray(samples, dtype=float)
-    samples = samples[np.isfinite(samples)]
-    if samples.size == 0:
-        return INCONCLUSIVE, Estimate(float(value), np.nan, np.nan)
-    alpha = 1.0 - confidence
-    low, high = (float(q) for q in np.quantile(samples, [alpha, 1.0 - alpha]))
-    low, high = min(low, value), max(high, value)
-    scale = _TOL * max(1.0, abs(low), abs(high))
-    if high < -scale:
-        verdict = VIOLATED
-    elif low >= -scale:
-        verdict = HOLDS
-    else:
-        verdict = INCONCLUSIVE
-    return verdict, Estimate(float(value), low, high)
+def horizon_weight(gamma: float, horizon: int | None) -> float:
+    """G_H = Σ_{t<H} γ^t, the largest weight an episode of at most H steps has (1/(1 − γ) for H None)."""
+    if horizon is None:
+        return 1.0 / (1.0 - gamma)
+    return (1.0 - gamma ** int(horizon)) / (1.0 - gamma)
 
 
-def bootstrap_totals(sums: EpisodeSums, *, n_resamples: int, seed: int) -> np.ndarray:
-    """``(n_resamples, len(QUANTITIES))`` resampled totals (the resamples of :func:`bootstrap_ratios`)."""
-    return np.concatenate([c @ sums.table for c in resample_counts(sums.n_episodes, n_resamples, seed)], axis=0)
+def decide(seq: Sequence | BettingSequence, violated_side: str = "above") -> str:
+    """The verdict a sequence reached first: ``violated`` when the side ``violated_side`` concluded."""
+    bad, good = (seq.above_at, seq.below_at) if violated_side == "above" else (seq.below_at, seq.above_at)
+    if bad is not None and (good is None or bad <= good):
+        return VIOLATED
+    return HOLDS if good is not None else INCONCLUSIVE
 
 
-def _margins(tot: dict[str, Any], n: int, kappa: float, epsilon: float, gamma: float) -> dict[str, Any]:
-    """Margins from (resampled) totals of the discounted sums over ``n`` episodes."""
-    w, wi = tot["w"], tot["wI"]
-    psi = np.divide(wi, w, out=np.zeros_like(np.asarray(w, dtype=float)), where=np.asarray(w) > 0)
-    s = tot["wC"] / n
+def mean_test(x: np.ndarray, lo: float, hi: float, confidence: float, hypothesis: str) -> Verdict:
+    """The test of ``mean x <= 0`` for x in [lo, hi] (in time order); margin = −mean x."""
+    x = np.asarray(x, dtype=float)
+    seq = sequence(x, lo=lo, hi=hi, theta0=0.0, alpha=1.0 - confidence)
+    point = -float(x.mean()) if x.size else math.nan
+    margin = Estimate(point, -seq.upper, -seq.lower) if x.size else Estimate.nan()
+    return Verdict(decide(seq), margin, confidence, {
+        "hypothesis": hypothesis, "decided_at": seq.decided_at, "range": [lo, hi], "method": METHOD, "side": SIDE})
+
+
+def episode_values(sums: EpisodeSums, kappa: float, epsilon: float) -> dict[str, np.ndarray]:
+    """Per episode: D (``tight``), M (``miss``), E (``error``) and the stated bound's two ends' values."""
+    q = {name: sums.table[:, j] for j, name in enumerate(QUANTITIES)}
+    g = 1.0 / (1.0 - sums.gamma)
     return {
-        "tight": (kappa * w + epsilon * wi - tot["wC"]) / n,
-        "miss": (kappa * w - tot["wMiss"]) / n,
-        "error": (epsilon * wi - tot["wICh"]) / n,
-        "stated": (kappa + epsilon * psi) / (1.0 - gamma) - s,
-        "slack": (w / n) * (1.0 - gamma),
+        "tight": q["wC"] - kappa * q["w"] - epsilon * q["wI"],
+        "miss": q["wMiss"] - kappa * q["w"],
+        "error": q["wICh"] - epsilon * q["wI"],
+        "stated_low": kappa * g + epsilon * q["wI"] - q["wC"],    # its mean is <= the stated margin
+        "stated_high": (kappa + epsilon) * g - q["wC"],           # its mean is >= the stated margin
     }
 
 
-def max_episode_weight(lengths: np.ndarray, truncated_lengths: np.ndarray, gamma: float) -> tuple[float, int]:
-    """The largest Σ_{t<T} γ^t an episode can reach, and the T used: the time limit (the length of a
-    truncated episode) when the log shows one, else the longest episode of the log."""
-    horizon = int(truncated_lengths.max()) if truncated_lengths.size else int(lengths.max())
-    return (1.0 - gamma**horizon) / (1.0 - gamma), horizon
+def ranges(kappa: float, epsilon: float, gamma: float, weight: float) -> dict[str, tuple[float, float]]:
+    """The range of each of :func:`episode_values` for episodes of weight at most ``weight`` (G_H)."""
+    g = 1.0 / (1.0 - gamma)
+    return {
+        "tight": (-(kappa + epsilon) * weight, (1.0 - kappa) * weight),
+        "miss": (-kappa * weight, (1.0 - kappa) * weight),
+        "error": (-epsilon * weight, (1.0 - epsilon) * weight),
+        "stated_low": (kappa * g - weight, kappa * g + epsilon * weight),
+        "stated_high": ((kappa + epsilon) * g - weight, (kappa + epsilon) * g),
+    }
 
 
-def tight_and_stated(sums: EpisodeSums, *, kappa: float, epsilon: float, confidence: float,
-                     n_resamples: int, seed: int, max_weight: float, delay: int | None = None,
-                     profile: str | None = None) -> tuple[Verdict, Verdict]:
-    """The tight check (primary verdict) and the stated bound (second line) on discounted ``sums``."""
+def _stated(sums: EpisodeSums, values: dict[str, np.ndarray], rng: dict[str, tuple[float, float]], *,
+            kappa: float, epsilon: float, confidence: float, weight: float) -> Verdict:
+    tot = sums.totals()
+    n, g = sums.n_episodes, 1.0 / (1.0 - sums.gamma)
+    psi = tot["wI"] / tot["w"] if tot["w"] > 0 else 0.0
+    bound = (kappa + epsilon * psi) * g
+    alpha = 1.0 - confidence
+    low = sequence(values["stated_low"], lo=rng["stated_low"][0], hi=rng["stated_low"][1], theta0=0.0, alpha=alpha)
+    high = sequence(values["stated_high"], lo=rng["stated_high"][0], hi=rng["stated_high"][1], theta0=0.0,
+                    alpha=alpha)
+    holds_at, violated_at = low.above_at, high.below_at
+    verdict = VIOLATED if violated_at is not None and (holds_at is None or violated_at <= holds_at) else \
+        HOLDS if holds_at is not None else INCONCLUSIVE
+    at = [a for a in (holds_at, violated_at) if a is not None]
+    w_mean = tot["w"] / n
+    return Verdict(verdict, Estimate(bound - tot["wC"] / n, low.lower, high.upper), confidence, {
+        "hypothesis": "S <= (kappa + epsilon psi)/(1 - gamma)", "bound": bound,
+        "slack_W_1_minus_gamma": w_mean * (1.0 - sums.gamma), "max_episode_weight": weight,
+        "vacuous": bool(bound >= weight), "decided_at": min(at) if at else None, "method": METHOD, "side": SIDE,
+        "conservative": "lower end from kappa/(1-gamma) + eps sum gamma^t I - S, upper end from psi <= 1"})
+
+
+def tight_and_stated(sums: EpisodeSums, *, kappa: float, epsilon: float, confidence: float, weight: float,
+                     delay: int | None = None, profile: str | None = None) -> tuple[Verdict, Verdict]:
+    """The tight check (primary verdict) and the stated bound on discounted ``sums``; ``weight`` = G_H."""
     if sums.weighting != "discounted":
         raise ValueError("the bound is tested on the discounted sums (weighting='discounted')")
-    n, gamma = sums.n_episodes, sums.gamma
-    point = _margins(sums.totals(), n, kappa, epsilon, gamma)
-    boot = None
-    if n >= 2:
-        tot = bootstrap_totals(sums, n_resamples=n_resamples, seed=seed)
-        boot = _margins({q: tot[:, j] for j, q in enumerate(QUANTITIES)}, n, kappa, epsilon, gamma)
-    tests = {k: one_sided(float(point[k]), None if boot is None else boot[k], confidence)
-             for k in ("tight", "miss", "error", "stated")}
-    slack = Estimate(float(point["slack"]), *((np.nan, np.nan) if boot is None else
-                                            np.quantile(boot["slack"], [1 - confidence, confidence])))
-    verdict, margin = tests["tight"]
-    components = {k: Verdict(*tests[k], confidence) for k in ("miss", "error")}
+    values = episode_values(sums, kappa, epsilon)
+    rng = ranges(kappa, epsilon, sums.gamma, weight)
+    tests = {k: mean_test(values[k], *rng[k], confidence, hypothesis=h) for k, h in (
+        ("tight", "E[sum_t gamma^t (C_t - kappa - epsilon I_t)] <= 0 per episode"),
+        ("miss", "D.2 (joint): E[sum_t gamma^t ((1 - I_t) Cn_t - kappa)] <= 0 per episode"),
+        ("error", "D.1 (in control): E[sum_t gamma^t I_t (Ch_t - epsilon)] <= 0 per episode"))}
+    tight = tests["tight"]
     attributed = None
-    if verdict == VIOLATED:
-        names = [name for name, k in (("kappa", "miss"), ("epsilon", "error")) if tests[k][0] == VIOLATED]
+    if tight.verdict == VIOLATED:
+        names = [name for name, k in (("kappa", "miss"), ("epsilon", "error")) if tests[k].verdict == VIOLATED]
         attributed = "+".join(names) or "joint"
     causes = []
     if attributed and "kappa" in attributed and delay:
         causes.append(f"reaction delay {delay}")
     if attributed and "epsilon" in attributed and profile:
         causes.append(f"device profile {profile}")
-    tight = Verdict(verdict, margin, confidence, {
-        "hypothesis": "E[sum_t gamma^t (C_t - kappa - epsilon I_t)] <= 0 per episode",
-        "miss": components["miss"], "error": components["error"],
-        "attributed_to": attributed, "likely_cause": ", ".join(causes) or None,
-    })
-    s_verdict, s_margin = tests["stated"]
-    bound_value = float(s_margin.value + sums.totals()["wC"] / n)
-    stated = Verdict(s_verdict, s_margin, confidence, {
-        "hypothesis": "S <= (kappa + epsilon psi)/(1 - gamma)",
-        "bound": bound_value,
-        "slack_W_1_minus_gamma": slack,
-        "max_episode_weight": max_weight,
-        "vacuous": bool(bound_value >= max_weight),
-    })
+    tight.extra.update(miss=tests["miss"], error=tests["error"], attributed_to=attributed,
+                       likely_cause=", ".join(causes) or None)
+    stated = _stated(sums, values, rng, kappa=kappa, epsilon=epsilon, confidence=confidence, weight=weight)
     return tight, stated
 
 

@@ -11,7 +11,7 @@ from analysis_logs import frame_from_arrays, merged_config, simulate_human, writ
 
 from analysis.bound import NOTE, check
 from analysis.tables import reports_frame
-from analysis.verdicts import HOLDS, INCONCLUSIVE, VIOLATED, one_sided
+from analysis.verdicts import HOLDS, INCONCLUSIVE, VIOLATED
 
 
 def early_violation_log(n_episodes=20, length=500):
@@ -68,14 +68,6 @@ def test_interval_straddling_zero_is_inconclusive():
     assert rep.verdict == INCONCLUSIVE
     assert rep.tight.margin.low < 0 < rep.tight.margin.high and rep.tight.margin.value == 0.0
     assert rep.tight.extra["attributed_to"] is None
-
-
-def test_one_sided_rule_on_given_resamples():
-    assert one_sided(-1.0, np.linspace(-2, -0.5, 100), 0.99)[0] == VIOLATED
-    assert one_sided(1.0, np.linspace(0.5, 2, 100), 0.99)[0] == HOLDS
-    assert one_sided(0.1, np.linspace(-1, 1, 100), 0.99)[0] == INCONCLUSIVE
-    assert one_sided(0.0, np.zeros(100), 0.99)[0] == HOLDS
-    assert one_sided(-1.0, None, 0.99)[0] == INCONCLUSIVE
 
 
 def test_single_episode_is_inconclusive_without_an_interval():
