@@ -25,7 +25,7 @@ of L_n, minimum of U_n) they stay valid at every n at once: a confidence sequenc
 1 − α; [L, U] is a two-sided 1 − 2α interval. The rule for the bets changes the power, never the validity.
 
 At θ = lo (m = 0) the null "mean ≤ lo" says every x is lo: one x above it refutes it with certainty (and
-at θ = hi mirrored).
+at θ = hi mirrored); a θ outside [lo, hi] is refuted by the range itself, at the first observation.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ FIRST_FRACTION = 0.5  #: the Kelly bettor's first fraction (no data yet)
 KELLY_WEIGHT = 0.8    #: w: the share of the wealth the Kelly bettor starts with
 SIDES = ("above", "below")
 _GRID = 16           # the root searches evaluate 15 inner points per round ...
-_ROUNDS = 9          # ... for 9 rounds: to 16^-9 ≈ 1.5e-11 of the range
-_NEWTON = 12         # safeguarded Newton steps of a Kelly fit
+_ROUNDS = 7          # ... for 7 rounds: to 16^-7 ≈ 4e-9 of the range
+_NEWTON = 40         # safeguarded Newton steps of a Kelly fit
 _EVERY_STEP = 64      # the Kelly fraction is refitted at every step up to here, then at factor-1.05 steps
 _GROWTH = 1.05
 _CELLS = 1 << 22      # the largest (points × grid × observations) array built at once
@@ -143,7 +143,11 @@ def kelly(a: np.ndarray, points: np.ndarray) -> np.ndarray:
         g, h = slope(f)
         low, high = np.where(g > 0, f, low), np.where(g > 0, high, f)
         step = np.where(h < 0, f - g / np.where(h < 0, h, -1.0), 0.5 * (low + high))
-        f = np.where((step > low) & (step < high), step, 0.5 * (low + high))
+        new = np.where((step > low) & (step < high), step, 0.5 * (low + high))
+        done = np.abs(new - f).max() < 1e-12
+        f = new
+        if done:
+            break
     return np.where(g1 >= 0, 1.0, np.where(g0 > 0, f, 0.0))
 
 
@@ -212,6 +216,8 @@ class BettingSequence:
         self.lo, self.hi = check_range(lo, hi)
         self.theta0, self.alpha, self.binary = float(theta0), float(alpha), bool(binary)
         self.m0 = min(max((self.theta0 - self.lo) / (self.hi - self.lo), 0.0), 1.0)
+        # θ0 outside the range: its side's null is impossible, concluded at the first observation
+        self._outside = "above" if self.theta0 < self.lo else "below" if self.theta0 > self.hi else None
         self._pilot = min(max(self.m0, 1e-9), 1.0 - 1e-9)  # where the Kelly fractions are fitted
         self.threshold = math.log(1.0 / self.alpha)
         self.y = np.zeros(0)
@@ -232,6 +238,11 @@ class BettingSequence:
     def below_at(self) -> int | None:
         return self.at["below"]
 
+    @property
+    def decided_at(self) -> int | None:
+        at = [a for a in self.at.values() if a is not None]
+        return min(at) if at else None
+
     def _fractions(self, start: int) -> None:
         for side in SIDES:
             if self.binary:
@@ -250,6 +261,9 @@ class BettingSequence:
     def _test(self, start: int, lam: np.ndarray) -> None:
         y = self.y[start:]
         for side in SIDES:
+            if side == self._outside:
+                self.at[side] = self.at[side] or 1
+                continue
             if self.m0 == (0.0 if side == "above" else 1.0):  # "mean <= lo" (>= hi): one value off it refutes it
                 off = (y > 0) if side == "above" else (y < 1)
                 steps = np.column_stack([np.where(off, np.inf, 0.0)] * 2)

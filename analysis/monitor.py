@@ -87,10 +87,10 @@ class BoundMonitor:
         return self.verdict
 
     def _decided_at(self, k: str) -> int | None:
-        at = [a for a in self._seq(k).at.values() if a is not None]
-        if not at:
+        at = self._seq(k).decided_at
+        if at is None:
             return None
-        return min(at) if k in EPISODE_TESTS else int(self._step_episode[k][min(at) - 1])
+        return at if k in EPISODE_TESTS else int(self._step_episode[k][at - 1])
 
     def _seq(self, k: str) -> BettingSequence:
         return self._episode[k] if k in EPISODE_TESTS else self._step[k]
