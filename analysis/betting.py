@@ -97,12 +97,6 @@ def refit_points(start: int, stop: int) -> np.ndarray:
     return i[(i < _EVERY_STEP) | (band != prev)]
 
 
-def _chunks(points: np.ndarray, n: int) -> list[np.ndarray]:
-    """``points`` split so that each chunk's (len, n) arrays stay small."""
-    size = max(1, _CELLS // max(n, 1))
-    return [points[i:i + size] for i in range(0, points.size, size)]
-
-
 def boundary(holds, yes: np.ndarray, no: np.ndarray, rounds: int = _ROUNDS) -> np.ndarray:
     """Where a monotone condition stops holding, for a batch: ``holds(x)`` maps an array (B, k) to booleans,
     true at ``yes`` and false at ``no`` (either order), true on one side of one point in between. Returns
@@ -122,32 +116,43 @@ def boundary(holds, yes: np.ndarray, no: np.ndarray, rounds: int = _ROUNDS) -> n
 
 def kelly(a: np.ndarray, points: np.ndarray) -> np.ndarray:
     """For each i in ``points``: the f in [0, 1] maximising the concave Σ_{j<i} log(1 + f c a_j), by Newton
-    steps kept inside a bracket of the slope's sign change (any predictable f is valid; this one grows the
-    wealth fastest on the past)."""
+    steps from the quadratic approximation, kept inside a bracket of the slope's sign change (any
+    predictable f is valid; this one grows the wealth fastest on the past). ``a`` may be (rows, n), each
+    row its own payoffs: the result is then (rows, len(points))."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 2:
+        return kelly_rows(np.repeat(a, points.size, axis=0), np.tile(points, a.shape[0])).reshape(a.shape[0], -1)
+    return kelly_rows(np.broadcast_to(a, (points.size, a.size)), points)
+
+
+def kelly_rows(a: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """:func:`kelly` for one row of payoffs per point."""
     if points.size == 0:
         return np.zeros(0)
     n = int(points.max())
     if points.size * n > _CELLS and points.size > 1:
-        return np.concatenate([kelly(a, c) for c in _chunks(points, n)])
-    ca = np.where(np.arange(n)[None, :] < points[:, None], CAP * a[None, :n], 0.0)
+        size = max(1, _CELLS // n)
+        return np.concatenate([kelly_rows(a[i:i + size], points[i:i + size]) for i in range(0, points.size, size)])
+    ca = np.where(np.arange(n)[None, :] < points[:, None], CAP * a[:, :n], 0.0)
 
     def slope(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r = ca / (1.0 + f[:, None] * ca)
         return r.sum(axis=1), -(r * r).sum(axis=1)
 
+    g0, h0 = slope(np.zeros(points.size))
+    g1, _ = slope(np.ones(points.size))
     low, high = np.zeros(points.size), np.ones(points.size)
-    g0, _ = slope(low)
-    g1, _ = slope(high)
-    f = np.full(points.size, 0.5)
+    f = np.clip(np.divide(g0, -h0, out=np.full(points.size, 0.5), where=h0 < 0), 1e-6, 1 - 1e-6)
     for _ in range(_NEWTON):
         g, h = slope(f)
-        low, high = np.where(g > 0, f, low), np.where(g > 0, high, f)
-        step = np.where(h < 0, f - g / np.where(h < 0, h, -1.0), 0.5 * (low + high))
+        up = g > 0
+        low, high = np.where(up, f, low), np.where(up, high, f)
+        step = f - g / np.where(h < 0, h, -1.0)
         new = np.where((step > low) & (step < high), step, 0.5 * (low + high))
-        done = np.abs(new - f).max() < 1e-12
-        f = new
-        if done:
+        if np.abs(new - f).max() < 1e-11:
+            f = new
             break
+        f = new
     return np.where(g1 >= 0, 1.0, np.where(g0 > 0, f, 0.0))
 
 
@@ -244,15 +249,16 @@ class BettingSequence:
         return min(at) if at else None
 
     def _fractions(self, start: int) -> None:
-        for side in SIDES:
-            if self.binary:
-                self.f[side] = kelly_binary(self.y, self._pilot, side)
-                continue
+        if self.binary:
+            self.f = {side: kelly_binary(self.y, self._pilot, side) for side in SIDES}
+            return
+        pts = refit_points(start, self.n)
+        fitted = kelly(np.stack([excess(self.y, self._pilot, side) for side in SIDES]), pts)
+        for side, fit in zip(SIDES, fitted, strict=True):
             new = np.full(self.n - start, np.nan)
             if start == 0:
                 new[0] = FIRST_FRACTION
-            pts = refit_points(start, self.n)
-            new[pts - start] = kelly(excess(self.y, self._pilot, side), pts)
+            new[pts - start] = fit
             f = np.r_[self.f[side], new]
             for i in np.flatnonzero(np.isnan(f)):  # held between refits
                 f[i] = f[i - 1]

@@ -7,10 +7,13 @@ import json
 
 from analysis_logs import merged_config, simulate_human, write_run
 
+from analysis import cli
+from analysis.bound import check
 from analysis.cli import bound_main, write_json_atomic
 
 REQUIRED = ("S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_measured", "bound_params", "gamma")
-TOP = ("tight", "stated", "effective", "identities", "discounted", "uniform", "epsilon", "kappa", "delay")
+TOP = ("tight", "stated", "conditional", "failed", "effective", "identities", "discounted", "uniform", "epsilon",
+       "kappa", "delay", "horizon", "intervals")
 
 
 def _run(tmp_path, name, **human):
@@ -25,9 +28,12 @@ def test_bound_main_writes_json_with_the_required_keys(tmp_path):
     out, err = io.StringIO(), io.StringIO()
     assert bound_main([str(a), str(b)], stdout=out, stderr=err) == 0, err.getvalue()
     lines = out.getvalue().strip().splitlines()
-    assert len(lines) == 3 and lines[0].split()[0] == "run"
-    assert lines[0].split()[6] == "tight" and "stated" in lines[0].split()
+    assert len(lines) == 4 and lines[0].split()[0] == "run"
+    head = lines[0].split()
+    assert head[7:9] == ["tight", "at"] and {"stated", "kap_cond", "eps_ctrl", "H"} <= set(head)
     assert lines[1].startswith("run_a") and lines[2].startswith("run_bb")
+    # the level and side of the verdicts and intervals are printed with them
+    assert lines[3].startswith("#") and "at most 0.01 per side" in lines[3] and "one-sided 0.99" in lines[3]
     for d in (a, b):
         data = json.loads((d / "bound.json").read_text())
         assert "tight" in data["note"]
@@ -40,6 +46,8 @@ def test_bound_main_writes_json_with_the_required_keys(tmp_path):
     data = json.loads((b / "bound.json").read_text())
     assert data["delay"] == 2 and data["tight"]["verdict"] == "violated"  # delay with kappa = 0
     assert data["tight"]["attributed_to"] == "kappa" and " violated " in lines[2]
+    assert lines[2].split()[7:9] == ["violated", str(data["tight"]["decided_at"])]
+    assert data["horizon"] == 25 and "kappa_conditional" in data["failed"]
     assert json.loads((a / "bound.json").read_text())["tight"]["verdict"] != "violated"
 
 
@@ -59,6 +67,21 @@ def test_bound_main_options_and_errors(tmp_path):
     assert bound_main([str(a), "--gamma", "1.0"], stdout=io.StringIO(), stderr=err) == 1
     assert "gamma" in err.getvalue()
     assert bound_main([], stdout=io.StringIO(), stderr=io.StringIO()) == 2
+    assert bound_main([str(a), "--horizon", "40"], stdout=io.StringIO(), stderr=io.StringIO()) == 0
+    assert json.loads((a / "bound.json").read_text())["horizon"] == 40
+    err = io.StringIO()
+    assert bound_main([str(a), "--horizon", "3"], stdout=io.StringIO(), stderr=err) == 1
+    assert "horizon 3 is shorter than an episode" in err.getvalue()
+
+
+def test_strict_fails_on_the_tight_verdict_only(tmp_path, monkeypatch):
+    a = _run(tmp_path, "a", epsilon=0.1, kappa=0.1)
+    rep = check(a)
+    rep.tight.verdict, rep.stated.verdict = "holds", "violated"
+    monkeypatch.setattr(cli, "check", lambda *args, **kw: rep)
+    assert bound_main([str(a), "--no-write", "--strict"], stdout=io.StringIO(), stderr=io.StringIO()) == 0
+    rep.tight.verdict = "violated"
+    assert bound_main([str(a), "--no-write", "--strict"], stdout=io.StringIO(), stderr=io.StringIO()) == 1
 
 
 def test_write_json_atomic_replaces_and_leaves_no_temporary(tmp_path):

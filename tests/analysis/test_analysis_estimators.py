@@ -18,7 +18,9 @@ from analysis.estimators import (
     episode_sums,
     estimate,
     kish_ess,
+    percentile_interval,
     point_estimates,
+    resample_counts,
     weighted_rate_interval,
     wilson,
 )
@@ -140,3 +142,20 @@ def test_binomial_intervals():
     p = float(np.sum(w * x) / w.sum())
     assert e.value == pytest.approx(p)
     assert (e.low, e.high) == pytest.approx(wilson(p, kish_ess(w), 0.9))
+
+
+def test_bootstrap_draws_every_episode_the_last_one_included_uniformly():
+    """Each resample draws n episodes with replacement, each equally likely: on average once per resample,
+    and the last episode is in about 1 - (1 - 1/n)^n of them (4000 resamples of 5)."""
+    counts = np.concatenate(list(resample_counts(5, 4000, seed=1)))
+    assert counts.shape == (4000, 5) and (counts.sum(axis=1) == 5).all()
+    np.testing.assert_allclose(counts.mean(axis=0), 1.0, atol=0.06)
+    assert (counts[:, -1] > 0).mean() == pytest.approx(1 - 0.8**5, abs=0.03)
+
+
+def test_percentile_interval_is_two_sided_at_the_confidence_and_contains_the_point_value():
+    samples = np.linspace(0.0, 1.0, 1001)
+    e = percentile_interval(samples, 0.5, 0.9)
+    assert (e.low, e.high) == pytest.approx((0.05, 0.95))  # alpha/2 in each tail, not alpha
+    assert percentile_interval(samples, 2.0, 0.9).high == 2.0  # widened to the point value
+    assert percentile_interval(samples, -1.0, 0.9).low == -1.0

@@ -37,15 +37,18 @@ SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCh
 
 
 def log_of(task_id, human, *, novice="random", seed=0, steps=None):
-    """A rollout log; highway runs 3-second episodes (30 steps) to get enough episodes quickly."""
-    task = make_task(task_id, duration=3) if task_id.startswith("highway") else task_id
+    """A rollout log; highway runs 3-second episodes (30 steps) to get enough episodes quickly. The task's
+    time limit goes with it (``attrs["horizon"]``): the range of the bound's tests."""
+    task = make_task(task_id, duration=3) if task_id.startswith("highway") else make_task(task_id)
     df = rollout_log(task, human=human, novice=novice, steps=steps or STEPS[task_id], seed=seed)
-    return validate_steps(df, required=STEP_COLUMNS, source="rollout_log")
+    df = validate_steps(df, required=STEP_COLUMNS, source="rollout_log")
+    df.attrs["horizon"] = task.max_episode_steps
+    return df
 
 
 def tight(df, gamma, epsilon, kappa, **kw):
     return check(df, gamma=gamma, epsilon=epsilon, kappa=kappa, confidence=CONFIDENCE, n_resamples=RESAMPLES,
-                 **kw)
+                 horizon=df.attrs.get("horizon"), **kw)
 
 
 @settings(max_examples=16, **SETTINGS)
@@ -150,23 +153,25 @@ def test_a_fatiguing_human_is_violated_under_its_start_kappa_and_the_report_says
     """kappa rises from 0.05 to 0.6 over the run: the i.i.d. assumption fails, and the verdict can say no."""
     human = {"epsilon": 0.0, "kappa": 0.05, "kappa_end": 0.6}
     run = _run_dir(tmp_path / "run", log_of("minigrid-tworoom", human, seed=3), human)
-    rep = check(run, confidence=CONFIDENCE, n_resamples=RESAMPLES)
+    limit = make_task("minigrid-tworoom").max_episode_steps
+    rep = check(run, confidence=CONFIDENCE, n_resamples=RESAMPLES, horizon=limit)
     assert rep.kappa == 0.05 and rep.verdict == VIOLATED
     assert "kappa" in rep.tight.extra["attributed_to"]
     assert any(n.startswith("fatigue (kappa -> 0.6)") for n in rep.notes)
     # the same human without fatigue holds its kappa
     steady = {"epsilon": 0.0, "kappa": 0.05}
     steady = _run_dir(tmp_path / "steady", log_of("minigrid-tworoom", steady, seed=3), steady)
-    assert check(steady, confidence=CONFIDENCE, n_resamples=RESAMPLES).verdict != VIOLATED
+    assert check(steady, confidence=CONFIDENCE, n_resamples=RESAMPLES, horizon=limit).verdict != VIOLATED
 
 
 def test_a_noisy_humans_epsilon_is_measured_not_read_from_its_config(tmp_path):
     """Gaussian noise makes the human's own actions violate: with its configured epsilon (0) the check is
     violated on epsilon; by default it tests the measured epsilon_hat, which is what its actions do."""
     human = {"epsilon": 0.0, "kappa": 0.0, "action_noise": "gaussian", "action_sigma": 0.4}
-    run = _run_dir(tmp_path / "run", log_of("highway", human, novice="biased", seed=1), human)
-    nominal = check(run, epsilon=0.0, confidence=CONFIDENCE, n_resamples=RESAMPLES)
+    log = log_of("highway", human, novice="biased", seed=1)
+    run = _run_dir(tmp_path / "run", log, human)
+    nominal = check(run, epsilon=0.0, confidence=CONFIDENCE, n_resamples=RESAMPLES, horizon=log.attrs["horizon"])
     assert nominal.verdict == VIOLATED and nominal.tight.extra["attributed_to"] == "epsilon"
-    rep = check(run, confidence=CONFIDENCE, n_resamples=RESAMPLES)
+    rep = check(run, confidence=CONFIDENCE, n_resamples=RESAMPLES, horizon=log.attrs["horizon"])
     assert rep.epsilon == pytest.approx(rep.discounted.epsilon_hat.value) and rep.epsilon > 0
     assert rep.verdict != VIOLATED and any("epsilon is the measured epsilon_hat" in n for n in rep.notes)
