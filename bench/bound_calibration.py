@@ -48,6 +48,9 @@ SETTINGS = {
     "P4 eps 0.3 claimed 0.05, kappa 0": ({"kappa": 0.0, "epsilon": 0.3}, 0.0, 0.05, 0.0, False),
 }
 REFERENCE = ("B4 kappa 0.3, eps 0.1", "P3 delay 2 at kappa 0, eps 0.1")  # margins that are not 0: MC truth
+# the honest settings exactly on each test's boundary (mean = the tested value): there "holds" is an error too
+BOUNDARY = {"tight": ("B1", "B2", "B3"), "kappa_conditional": ("B4", "B5"),
+            "epsilon_in_control": ("B1", "B2", "B3", "B4")}
 
 
 def rollout(human: dict, p_expert: float, n_episodes: int, seed: int) -> pd.DataFrame:
@@ -173,11 +176,10 @@ def report(results: dict, logs: dict, method: str) -> str:
     parts = []
     for key in keys:
         fa = {name: count(results[name], key, "violated") for name, s in SETTINGS.items() if s[4]}
-        parts.append(f"\n**{key}: false alarms ('violated' for an honest boundary human)**\n\n" + table("setting", fa))
-        if key == "tight":
-            cover = {name: count(results[name], key, "holds") for name, s in SETTINGS.items() if s[4]}
-            parts.append(f"\n**{key}: 'holds' at the boundary (1 - coverage of the margin's lower bound; the "
-                         "upper bound's is 1 - false alarms)**\n\n" + table("setting", cover))
+        parts.append(f"\n**{key}: false alarms ('violated' for an honest human)**\n\n" + table("setting", fa))
+        edge = {name: count(results[name], key, "holds") for name in SETTINGS if name[:2] in BOUNDARY[key]}
+        parts.append(f"\n**{key}: 'holds' for a human exactly on its boundary (an error too: 1 - coverage of the "
+                     "margin's lower bound, as false alarms are 1 - the upper bound's)**\n\n" + table("setting", edge))
         mon = {name: count(results[name], key, "violated", monitor=True) for name, s in SETTINGS.items() if s[4]}
         parts.append(f"\n**{key}: false alarms under optional stopping (monitor)**\n\n" + table("setting", mon))
         power = {name: count(results[name], key, "violated") for name, s in SETTINGS.items() if not s[4]}

@@ -23,6 +23,7 @@ from analysis.plots import plot_bound_sweep
 from analysis.tables import reports_frame
 from paper_figures._common import FIVE, commit, write_outputs
 from pvp_hitl.envs.rollout import rollout_log
+from pvp_hitl.tasks import make_task
 
 TASK = "minigrid-tworoom"
 GAMMA = 0.99
@@ -49,6 +50,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     is unused: rollouts of a random novice, no training runs)."""
     steps, seeds = (800, (0,)) if quick else (20_000, FIVE) if full else (3000, FIVE)  # a cheap task: 5 seeds
     frames, paths = [], []
+    horizon = make_task(TASK).max_episode_steps  # the range of the bound's tests
     bar = tqdm(total=sum(len(v) for v in GRID.values()) * len(seeds), desc="bound sweep", unit="log",
                file=sys.stderr, dynamic_ncols=True)
     for param, values in GRID.items():
@@ -57,7 +59,8 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
             for seed in seeds:
                 human = {"epsilon": 0.0, "kappa": 0.0, "delay": 0, param: value}
                 log = rollout_log(TASK, human=human, novice="random", steps=steps, seed=seed)
-                reports.append(check(log, gamma=GAMMA, epsilon=human["epsilon"], kappa=human["kappa"]))
+                reports.append(check(log, gamma=GAMMA, epsilon=human["epsilon"], kappa=human["kappa"],
+                                     horizon=horizon))
                 rows.append({"param": param, "value": value, "seed": seed, **human})
                 bar.update(1)
         frame = pd.concat([pd.DataFrame(rows), reports_frame(reports).drop(columns=["epsilon", "kappa", "delay"])],
