@@ -6,7 +6,10 @@ pandas DataFrames; never imports torch or :mod:`pvp_hitl`.
 * :mod:`analysis.runs`       -- :func:`load_run` and log validation
 * :mod:`analysis.estimators` -- weighted estimators and their intervals
 * :mod:`analysis.bound`      -- :func:`check` -> :class:`BoundReport`
-* :mod:`analysis.verdicts`   -- the one-sided tests: ``tight`` (the verdict) and ``stated``
+* :mod:`analysis.betting`    -- anytime-valid one-sided tests and confidence sequences of a bounded mean
+* :mod:`analysis.verdicts`   -- the episode-level tests: ``tight`` (the verdict), its parts, ``stated``
+* :mod:`analysis.conditional` -- the per-step tests of the human's conditional miss and error rates
+* :mod:`analysis.monitor`    -- :class:`BoundMonitor`: the same tests as episodes arrive
 * :mod:`analysis.metrics`    -- :func:`training_metrics` (the paper's Table-1 columns)
 * :mod:`analysis.plots`      -- PNG figures (Agg canvas)
 * :mod:`analysis.human_fit`  -- estimators of the simulated human's parameters from a log
