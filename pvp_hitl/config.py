@@ -91,8 +91,17 @@ class LearnerConfig:
             round's steps).
         round_epochs: passes over the aggregate data set at the end of the warm start and of each
             round (None = 20, bc's offline budget).
-        precision: "fp32" (default) or "bf16": the updates' matrix products under bf16 autocast (CPUs
-            with bf16 units, e.g. AMX; GPUs), parameters, optimiser and losses in fp32.
+        precision: "auto" (default), "fp32" or "bf16" (the updates' matrix products under bf16 autocast;
+            parameters, optimiser and losses in fp32). "auto" resolves, before the run starts and its
+            ``config.toml`` is written, to "bf16" for the MLP learners (TD3, SAC and their variants) on a
+            CPU with AVX-512 bf16 instructions and no AMX (an AMD EPYC Zen 4: a PVP-TD3 update 0.63x the
+            fp32 time on MetaDrive's observation, 0.82x on highway's), and to "fp32" otherwise: the
+            MiniGrid CNN (bf16 1.6x slower there), Intel CPUs with AMX (a single learner's bf16 update
+            measured slower, bench/README.md), CPUs without bf16 units, CUDA (untested). See
+            :func:`pvp_hitl.learners.variants.resolve_precision`.
+        adam: the optimiser's kernel: "fused" (default; torch's fused Adam, one pass per parameter
+            tensor) or "flat" (our seven-pass Adam on the flat parameter tensor, the default before issue
+            29, ~3x the CPU time); the same Adam, rounded differently in the last bit.
         device: "cpu" (default) or "cuda" / "cuda:N": where the networks, optimiser and batches live.
     """
 
@@ -126,11 +135,16 @@ class LearnerConfig:
     round_steps: int | None = None
     warmup_steps: int | None = None
     round_epochs: int | None = None
-    precision: str = "fp32"
+    precision: str = "auto"
     device: str = "cpu"
+    adam: str = "fused"
 
 
-PRECISIONS = ("fp32", "bf16")  # learner.precision
+PRECISIONS = ("auto", "fp32", "bf16")  # learner.precision
+ADAMS = ("fused", "flat")  # learner.adam
+# A run's own config.toml written before a field's default changed holds no such key; reading it back
+# (resume, checks against the checkpoint) takes the value it ran with, not the new default.
+SAVED_RUN_DEFAULTS: dict[str, dict[str, Any]] = {"learner": {"adam": "flat"}}
 
 
 @dataclass
@@ -194,18 +208,22 @@ class RunConfig:
         Path(path).write_text(tomli_w.dumps(self.to_dict()))
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> RunConfig:
+    def from_dict(cls, data: dict[str, Any], *, saved: bool = False) -> RunConfig:
+        """A config from its TOML tables; ``saved``: ``data`` is a run's own saved config (its
+        ``config.toml`` or checkpoint), whose missing keys of :data:`SAVED_RUN_DEFAULTS` take their old values."""
+        if saved:
+            data = {**data, **{table: {**old, **data.get(table, {})} for table, old in SAVED_RUN_DEFAULTS.items()}}
         return _build(cls, data, "")
 
     @classmethod
-    def load(cls, path: str | Path) -> RunConfig:
+    def load(cls, path: str | Path, *, saved: bool = False) -> RunConfig:
         path = Path(path)
         try:
             data = tomllib.loads(path.read_text())
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:  # each names the file
             raise ValueError(f"cannot read config {path}: {err}") from err
         try:
-            return cls.from_dict(data)
+            return cls.from_dict(data, saved=saved)
         except ValueError as err:
             raise ValueError(f"config {path}: {err}") from None
 

@@ -16,6 +16,7 @@ from typing import Any
 
 from human_models.params import HumanParams
 from pvp_hitl.config import (
+    ADAMS,
     HACO_COSTS,
     PRECISIONS,
     TD_LOSSES,
@@ -80,6 +81,7 @@ _RANGES: list[tuple[str, Any, str]] = [
     ("learner.warmup_steps", lambda v: v >= 1, ">= 1"),
     ("learner.round_epochs", lambda v: v >= 1, ">= 1"),
     ("learner.precision", *_choice(PRECISIONS)),
+    ("learner.adam", *_choice(ADAMS)),
     ("learner.device", _device_name, "'cpu', 'cuda' or 'cuda:N'"),
     ("eval.every", lambda v: v >= 0, ">= 0 (0: only at the end)"),
     ("eval.episodes", lambda v: v >= 1, ">= 1"),

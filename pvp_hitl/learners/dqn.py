@@ -50,7 +50,7 @@ class DQNLearner(LearnerBase):
         self.cfg, self.variant, self.device = cfg, variant, torch.device(cfg.device)
         self.q = MiniGridCNN(n_actions, tuple(obs_shape)).to(self.device)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
-        self.opt = FlatAdam(self.q.parameters(), cfg.lr)
+        self.opt = FlatAdam(self.q.parameters(), cfg.lr, kernel=cfg.adam)
         self._q_target_flat = flat_target(self.opt, self.q_target)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)

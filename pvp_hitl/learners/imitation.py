@@ -82,7 +82,7 @@ class ImitationLearner(LearnerBase):
             self.policy: torch.nn.Module = MiniGridCNN(int(action_space.n), tuple(obs_shape))
         else:
             self.policy = Actor(int(np.prod(obs_shape)), int(np.prod(action_space.shape)), tuple(cfg.hidden))
-        self.opt = FlatAdam(self.policy.parameters(), cfg.lr)
+        self.opt = FlatAdam(self.policy.parameters(), cfg.lr, kernel=cfg.adam)
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self.n_updates = 0

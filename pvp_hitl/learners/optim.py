@@ -5,6 +5,12 @@ a per-tensor optimiser spends more time in bookkeeping than in arithmetic. :func
 the parameters of a network into one contiguous tensor (each parameter becomes a view of it, and
 likewise its gradient), after which an Adam step, ``zero_grad`` and a polyak update are each a few
 elementwise operations on one tensor.
+
+Two kernels compute Adam's step (``learner.adam``): ``"fused"`` (the default) is torch's fused Adam
+kernel (``torch._fused_adam_``, what ``torch.optim.Adam(fused=True)`` runs), one pass over each
+parameter tensor, ~3x cheaper than ``"flat"``, :func:`adam_update`'s seven elementwise passes over the
+flat tensor (the old default, kept and pinned). The two round differently in the last bit; each is the
+same on a slice as on the whole parameter tensor it came from, which the stacked learners rely on.
 """
 
 from __future__ import annotations
@@ -14,6 +20,8 @@ from collections.abc import Iterable
 
 import torch
 from torch import nn
+
+from pvp_hitl.config import ADAMS as ADAM_KERNELS
 
 # Added to v before its square root: this CPU's vectorised sqrt is ~20x slower on zeros and subnormals
 # (v is exactly 0 for every weight of a dead ReLU unit), and sqrt(v + 1e-30) differs from sqrt(v) by at
@@ -58,6 +66,20 @@ def adam_update(params: torch.Tensor, grad: torch.Tensor, m: torch.Tensor, v: to
     params.addcdiv_(m, denom, value=-lr / (1.0 - b1 ** t))
 
 
+
+
+@torch.no_grad()
+def fused_adam_update(params: list[torch.Tensor], grads: list[torch.Tensor], m: list[torch.Tensor],
+                      v: list[torch.Tensor], steps: list[torch.Tensor], lr: float, betas: tuple[float, float],
+                      eps: float) -> None:
+    """Adam's step on each tensor of ``params`` in place by torch's fused kernel; ``steps[i]`` (a float
+    tensor) is tensor i's step number t, already counted. The kernel's result for an element depends on
+    its index in its own tensor (a vectorised body, then a scalar tail), so a parameter must be passed
+    as the same tensor (or a slice of the same length) to get the same values."""
+    torch._fused_adam_(params, grads, m, v, [], steps, lr=lr, beta1=betas[0], beta2=betas[1], weight_decay=0.0,
+                       eps=eps, amsgrad=False, maximize=False)
+
+
 class FlatAdam:
     """Adam (Kingma & Ba, 2015, Algorithm 1), the update of ``torch.optim.Adam`` without weight decay::
 
@@ -68,10 +90,15 @@ class FlatAdam:
         params: the parameters to optimise; they are re-homed into one flat tensor (:func:`flatten_`),
             available as :attr:`params` (values) and :attr:`grad` (gradients).
         lr, betas, eps: as in ``torch.optim.Adam``.
+        kernel: ``"fused"`` (torch's fused kernel, per parameter tensor) or ``"flat"`` (:func:`adam_update`
+            on the flat tensor). Moments are kept flat either way: the state dicts are the same.
     """
 
     def __init__(self, params: Iterable[torch.Tensor], lr: float, betas: tuple[float, float] = (0.9, 0.999),
-                 eps: float = 1e-8) -> None:
+                 eps: float = 1e-8, kernel: str = "fused") -> None:
+        if kernel not in ADAM_KERNELS:
+            raise ValueError(f"Adam: kernel must be one of {', '.join(ADAM_KERNELS)}, got {kernel!r}")
+        params = list(params)
         if not lr > 0.0:
             raise ValueError(f"Adam: lr must be > 0, got {lr!r}")
         if not all(0.0 <= b < 1.0 for b in betas):
@@ -80,7 +107,11 @@ class FlatAdam:
         self.lr, self.betas, self.eps = float(lr), (float(betas[0]), float(betas[1])), float(eps)
         self.m, self.v = torch.zeros_like(self.params), torch.zeros_like(self.params)
         self.t = 0
-        self._denom = torch.empty_like(self.params)
+        self.kernel = kernel
+        self._denom = torch.empty_like(self.params) if kernel == "flat" else None
+        sizes = [p.numel() for p in params]
+        self._pieces = [t.split(sizes) for t in (self.params, self.grad, self.m, self.v)]
+        self._step = torch.zeros((), dtype=torch.float32, device=self.params.device)
 
     def zero_grad(self) -> None:
         self.grad.zero_()
@@ -88,7 +119,13 @@ class FlatAdam:
     @torch.no_grad()
     def step(self) -> None:
         self.t += 1
-        adam_update(self.params, self.grad, self.m, self.v, self._denom, self.t, self.lr, self.betas, self.eps)
+        if self.kernel == "flat":
+            adam_update(self.params, self.grad, self.m, self.v, self._denom, self.t, self.lr, self.betas, self.eps)
+            return
+        self._step.fill_(self.t)
+        params, grads, m, v = self._pieces
+        fused_adam_update(list(params), list(grads), list(m), list(v), [self._step] * len(params), self.lr,
+                          self.betas, self.eps)
 
     def state_dict(self) -> dict:
         return {"t": self.t, "m": self.m.clone(), "v": self.v.clone(), "lr": self.lr, "betas": list(self.betas),

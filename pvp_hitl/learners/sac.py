@@ -119,11 +119,11 @@ class SACLearner(LearnerBase):
             critic_params += list(self.cost_critic.parameters())
         self.log_alpha = torch.zeros(1, requires_grad=True)
         self.target_entropy = -float(act_dim)
-        self.actor_opt = FlatAdam(self.actor.parameters(), cfg.lr)
-        self.critic_opt = FlatAdam(critic_params, cfg.lr)  # the critics and, for HACO, the cost critic
-        self.alpha_opt = FlatAdam([self.log_alpha], cfg.lr)
+        self.actor_opt = FlatAdam(self.actor.parameters(), cfg.lr, kernel=cfg.adam)
+        self.critic_opt = FlatAdam(critic_params, cfg.lr, kernel=cfg.adam)  # the critics and, for HACO, the cost critic
+        self.alpha_opt = FlatAdam([self.log_alpha], cfg.lr, kernel=cfg.adam)
         self.log_lagrange = torch.zeros(1, requires_grad=True)  # SAC-Lag's log λ (λ = 1 at the start)
-        self.lagrange_opt = FlatAdam([self.log_lagrange], cfg.lagrange_lr or cfg.lr)
+        self.lagrange_opt = FlatAdam([self.log_lagrange], cfg.lagrange_lr or cfg.lr, kernel=cfg.adam)
         targets = [self.critic_target] + ([self.cost_critic_target] if self.cost_critic is not None else [])
         self._target_flat = flat_target(self.critic_opt, nn.ModuleList(targets))
         self._actor_params = list(self.actor.parameters())

@@ -18,7 +18,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from pvp_hitl.learners.optim import _TINY, adam_update, flatten_
+from pvp_hitl.learners.optim import _TINY, ADAM_KERNELS, adam_update, flatten_, fused_adam_update
 
 
 class Stack:
@@ -102,7 +102,11 @@ def _uniform(runs: Sequence[int], counts: Sequence[int], k: int) -> bool:
 class StackedAdam:
     """Adam over a :class:`Stack` with a step count per run (paper appendix F: lr, betas (0.9, 0.999))."""
 
-    def __init__(self, stack: Stack, lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8) -> None:
+    def __init__(self, stack: Stack, lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8,
+                 kernel: str = "fused") -> None:
+        if kernel not in ADAM_KERNELS:
+            raise ValueError(f"Adam: kernel must be one of {', '.join(ADAM_KERNELS)}, got {kernel!r}")
+        self.kernel = kernel
         self.stack, self.params, self.grad = stack, stack.flat, stack.grad
         self.lr, self.betas, self.eps = float(lr), (float(betas[0]), float(betas[1])), float(eps)
         self.m, self.v = torch.zeros_like(self.params), torch.zeros_like(self.params)
@@ -136,7 +140,13 @@ class StackedAdam:
     @torch.no_grad()
     def step(self, runs: Sequence[int]) -> None:
         """One Adam step of the runs ``runs``; the others keep their parameters and moments."""
-        if _uniform(runs, self.t, self.stack.k):
+        if self.kernel == "fused":  # each run's slice of each parameter: the single learner's tensors
+            st, tensors = self.stack, (self.params, self.grad, self.m, self.v)
+            pieces = [[x for k in runs for x in st.slices(t, k)] for t in tensors]
+            counts = [torch.full((), float(self.t[k] + 1), device=self.params.device) for k in runs]
+            steps = [c for c in counts for _ in st.sizes]
+            fused_adam_update(*pieces, steps, self.lr, self.betas, self.eps)
+        elif _uniform(runs, self.t, self.stack.k):
             adam_update(self.params, self.grad, self.m, self.v, self._denom, self.t[0] + 1, self.lr, self.betas,
                         self.eps)
         else:

@@ -41,7 +41,7 @@ class StackedDQN:
         self.net = learners[0].q  # the patch indices (the same for every run)
         self.q = Stack([list(x.q.parameters()) for x in learners])
         self.q_target = Stack([list(x.q_target.parameters()) for x in learners], grads=False)
-        self.opt = StackedAdam(self.q, self.cfg.lr)
+        self.opt = StackedAdam(self.q, self.cfg.lr, kernel=self.cfg.adam)
         for k, x in enumerate(learners):
             view = RunAdam(self.opt, k)
             view.load_state_dict(x.opt.state_dict())

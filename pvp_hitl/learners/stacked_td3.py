@@ -55,8 +55,8 @@ class StackedTD3:
         self.critic = Stack([list(x.critic.parameters()) for x in learners])
         self.actor_target = Stack([list(x.actor_target.parameters()) for x in learners], grads=False)
         self.critic_target = Stack([list(x.critic_target.parameters()) for x in learners], grads=False)
-        self.actor_opt = StackedAdam(self.actor, self.cfg.lr)
-        self.critic_opt = StackedAdam(self.critic, self.cfg.lr)
+        self.actor_opt = StackedAdam(self.actor, self.cfg.lr, kernel=self.cfg.adam)
+        self.critic_opt = StackedAdam(self.critic, self.cfg.lr, kernel=self.cfg.adam)
         for k, x in enumerate(learners):
             for name, opt in (("actor_opt", self.actor_opt), ("critic_opt", self.critic_opt)):
                 view = RunAdam(opt, k)

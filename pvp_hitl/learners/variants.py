@@ -42,8 +42,10 @@ run on both, with the MiniGrid CNN (categorical head) or the MLP (tanh regressio
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from pvp_hitl.config import TD_LOSSES, LearnerConfig, RunConfig
 
@@ -154,6 +156,41 @@ def variant(algo: str, discrete: bool) -> Variant:
     return replace(v, base=base, discrete=discrete)
 
 
+# ``learner.precision = "auto"``: the matrix products' precision, chosen per CPU and learner (issue 29).
+#
+# bf16 autocast pays where the CPU multiplies bf16 faster than fp32 and the products are large enough to
+# outweigh the casts. Measured (``bench/update_throughput.py --precision``, bench/README.md, "Precision"):
+# on an AMD EPYC (Zen 4: AVX-512 bf16, no AMX) a PVP-TD3 update takes 0.63x its fp32 time on MetaDrive's
+# 257-float observation and 0.82x on highway's 35, TD3 0.85x, HACO (SAC) 0.86x, while the MiniGrid CNN's
+# DQN update takes 1.6x; on an Intel Xeon with AMX a single learner's bf16 update was slower than fp32
+# (session 4: 202 against 230 TD3 updates/s). So "auto" is "bf16" for the MLP learners on a CPU with
+# AVX-512 bf16 and no AMX, "fp32" elsewhere. The choice is made once, before a run starts, and written in
+# its ``config.toml``: a resumed run keeps it on any machine.
+MLP_BASES = ("td3", "sac")  # the learners whose networks are appendix F's 256x2 MLPs
+
+
+@functools.cache
+def cpu_flags() -> frozenset[str]:
+    """This CPU's feature flags (the ``flags`` line of ``/proc/cpuinfo``; empty where it cannot be read)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return frozenset()
+    line = next((x for x in text.splitlines() if x.startswith("flags")), "")
+    return frozenset(line.partition(":")[2].split())
+
+
+def resolve_precision(precision: str, base: str, device: str, flags: frozenset[str] | None = None) -> str:
+    """``learner.precision`` as a run uses it: "auto" becomes "bf16" for an MLP learner (:data:`MLP_BASES`)
+    on the CPU when ``flags`` (default: this CPU's) have ``avx512_bf16`` and not ``amx_bf16``, else
+    "fp32"; "fp32" and "bf16" stay as they are."""
+    if precision != "auto":
+        return precision
+    flags = cpu_flags() if flags is None else flags
+    bf16_units = "avx512_bf16" in flags and "amx_bf16" not in flags
+    return "bf16" if base in MLP_BASES and str(device) == "cpu" and bf16_units else "fp32"
+
+
 def resolve_learner_config(cfg: LearnerConfig, v: Variant) -> LearnerConfig:
     """Fill the per-kind defaults of appendix F (the None fields of ``cfg``).
 
@@ -182,7 +219,8 @@ def resolve_learner_config(cfg: LearnerConfig, v: Variant) -> LearnerConfig:
     defaults.update(exploration_fraction=fraction, exploration_initial_eps=initial, exploration_final_eps=final)
     if cfg.td_loss not in TD_LOSSES:
         raise ValueError(f"learner.td_loss must be one of {', '.join(TD_LOSSES)}, got {cfg.td_loss!r}")
-    return replace(cfg, **{k: val for k, val in defaults.items() if getattr(cfg, k) is None})
+    resolved = {k: val for k, val in defaults.items() if getattr(cfg, k) is None}
+    return replace(cfg, **resolved, precision=resolve_precision(cfg.precision, v.base, cfg.device))
 
 
 def resolve_run_config(cfg: RunConfig, v: Variant) -> RunConfig:

@@ -172,7 +172,7 @@ def train_group(cfgs: Sequence[RunConfig], outs: Sequence[str | Path], *,
 
 def resume_config(out: str | Path, steps: int | None = None) -> RunConfig:
     """The configuration a resumed run continues with (``config.toml``, extended to ``steps``)."""
-    cfg = RunConfig.load(Path(out) / "config.toml")
+    cfg = RunConfig.load(Path(out) / "config.toml", saved=True)
     return cfg if steps is None else dataclasses.replace(cfg, steps=max(steps, cfg.steps))
 
 

@@ -40,7 +40,7 @@ def export_minari(run: str | Path, out: str | Path, *, dataset_id: str | None = 
     except ImportError as err:
         raise RuntimeError("export needs the minari extra: pip install 'pvp-hitl[minari]'") from err
     run, out = Path(run), Path(out)
-    cfg = RunConfig.load(run / "config.toml")
+    cfg = RunConfig.load(run / "config.toml", saved=True)
     steps = pd.read_csv(run / "steps.csv")
     observations = read_observations(run)
     task = make_task(cfg.task, **(cfg.task_options or {}))

@@ -76,7 +76,7 @@ def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None 
         raise ValueError(f"{run_dir} has no {path.name}{hint}")
     summary, checked = verify_run(run_dir, names=("config.toml",), allow_edited=allow_edited)
     weights, warnings = verified_weights(run_dir, path.name, summary, allow_edited)
-    cfg = RunConfig.load(run_dir / "config.toml")
+    cfg = RunConfig.load(run_dir / "config.toml", saved=True)
     try:  # a registered task only: nothing is imported from the run directory's config
         task = task or make_task(cfg.task, **(cfg.task_options or {}))
     except ValueError as err:

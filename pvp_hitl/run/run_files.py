@@ -78,7 +78,7 @@ class RunFiles:
                                   f"start the run again into a new directory (pvp-hitl train --config "
                                   f"{out / 'config.toml'} --out NEW_DIR)")
         else:
-            normalize = lambda d: resolve_run_config(RunConfig.from_dict(d), self.variant).to_dict()  # noqa: E731
+            normalize = lambda d: resolve_run_config(RunConfig.from_dict(d, saved=True), self.variant).to_dict()  # noqa: E731
             restore_run_state(state, where=path, normalize=normalize, **self._parts())
             log = state.get("log", {})  # checkpoints of earlier versions hold no digest
             verify_log(out / "steps.csv", int(log.get("rows", c["step"])), log.get("sha256"))

@@ -296,7 +296,7 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
         empty = out.is_dir() and not directory_entries(out)  # e.g. a kill before config.toml was in place
         raise ValueError(f"{out} holds no run to resume (no config.toml)" +
                          (f"; start it with pvp-hitl train ... --out {out}" if empty else ""))
-    cfg = RunConfig.load(out / "config.toml")
+    cfg = RunConfig.load(out / "config.toml", saved=True)
     try:
         validate_config(cfg)  # the run's own file: a registered task, every value's meaning
     except ValueError as err:

@@ -28,7 +28,7 @@ different id from the DQN default. The run's directory is ``DIR/runs/<id>``, the
 ``pvp-hitl train``; the same id in a later, larger sweep into the same DIR is reused, not re-run.
 A default of ``RunConfig`` that changes between versions changes the ids of the runs that rely on it,
 so an old spec then runs them again (a different configuration is a different run). Fields added since
-(``learner.precision``, ``learner.device``, the human's ``action_noise``, ``action_sigma``,
+(``learner.precision``, ``learner.adam``, ``learner.device``, the human's ``action_noise``, ``action_sigma``,
 ``lapse_length``, ``no_brake``, ``takeover_rule``, ``density_threshold``; the fatigue fields default
 to None and are left out anyway) stay out of the config and the id while at their defaults.
 
@@ -71,7 +71,8 @@ _ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay
            "human.no_brake": "nobrake", "human.takeover_rule": "rule", "human.density_threshold": "dens"}
 _FIXED_IN_ID = ("algo", "task", "seed")
 # fields added after sweeps had ids: left out of a run's config (and so of its id) while at their default
-_NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu", ("eval", "workers"): 0,
+_NEW_DEFAULTS = {("learner", "precision"): "auto", ("learner", "adam"): "fused", ("learner", "device"): "cpu",
+                 ("eval", "workers"): 0,
                  **{("human", name): getattr(HumanParams(), name) for name in
                     ("action_noise", "action_sigma", "lapse_length", "no_brake", "takeover_rule", "density_threshold")}}
 

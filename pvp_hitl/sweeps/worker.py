@@ -84,7 +84,7 @@ def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any, str | No
     why = _damage(out, task["fresh"])
     note = move_aside(out, why) if why else None
     if (out / "config.toml").exists():
-        diff = _same_config(RunConfig.load(out / "config.toml").to_dict(), task["config"])
+        diff = _same_config(RunConfig.load(out / "config.toml", saved=True).to_dict(), task["config"])
         if diff:
             raise ValueError(f"{out} holds a run of another configuration ({'; '.join(diff)})")
         evals = out / "eval.csv"

@@ -6,6 +6,7 @@ import dataclasses
 import tomllib
 
 import pytest
+import tomli_w
 
 from pvp_hitl.config import EvalConfig, HumanConfig, LearnerConfig, RunConfig, RunOptions, set_key
 
@@ -209,3 +210,19 @@ def test_a_config_file_with_a_bad_key_is_refused_naming_the_file(tmp_path):
     path.write_text('task = "minigrid-empty"\n[learner]\nhidden = "wide"\n')
     with pytest.raises(ValueError, match=rf"config {path}: config key learner.hidden must be list\[int\]"):
         RunConfig.load(path)
+
+
+def test_a_saved_run_config_without_a_newer_key_keeps_the_value_it_ran_with(tmp_path):
+    """A run's config.toml from before ``learner.adam`` existed ran the flat kernel: reading it back as the
+    run's own config (resume, checkpoint checks) says so, while a user's config without it gets the default."""
+    old = RunConfig().to_dict()
+    del old["learner"]["adam"]
+    assert RunConfig.from_dict(old).learner.adam == "fused"
+    assert RunConfig.from_dict(old, saved=True).learner.adam == "flat"
+    path = tmp_path / "config.toml"
+    path.write_text(tomli_w.dumps(old))
+    assert RunConfig.load(path, saved=True).learner.adam == "flat"
+    assert RunConfig.load(path).learner.adam == "fused"
+    new = RunConfig().to_dict()
+    new["learner"]["adam"] = "fused"
+    assert RunConfig.from_dict(new, saved=True).learner.adam == "fused"  # written by today's code: as written

@@ -15,15 +15,15 @@ from pvp_hitl.learners.variants import resolve_learner_config, variant
 OBS, ACT, B = 6, 2, 40  # every run's critic batch has ≥ 16 rows (docs/design.md, "The batched engine")
 
 
-def _td3(algo, seed, **cfg):
+def _td3(algo, seed, **cfg):  # fp32 unless asked: bit for bit is promised in fp32 ("auto" may be bf16 here)
     v = variant(algo, discrete=False)
-    c = resolve_learner_config(LearnerConfig(hidden=[32, 32], **cfg), v)
+    c = resolve_learner_config(LearnerConfig(hidden=[32, 32], **{"precision": "fp32", **cfg}), v)
     return TD3Learner(OBS, ACT, c, v, seed)
 
 
 def _dqn(algo, seed, **cfg):
     v = variant(algo, discrete=True)
-    c = resolve_learner_config(LearnerConfig(**cfg), v)
+    c = resolve_learner_config(LearnerConfig(**{"precision": "fp32", **cfg}), v)
     return DQNLearner((7, 7, 3), 3, c, v, seed, 1000)
 
 
@@ -69,9 +69,10 @@ def _run_both(make, n_runs, n_updates, discrete=False, equal_human=False, skip=N
     return singles, group
 
 
+@pytest.mark.parametrize("adam", ["fused", "flat"])
 @pytest.mark.parametrize("algo", ["pvp", "td3", "pvp-no-td", "pvp-cql"])
-def test_each_stacked_td3_run_updates_bit_for_bit_as_its_single_learner(algo):
-    singles, group = _run_both(lambda s: _td3(algo, s, learning_starts=0), 3, 7, equal_human=algo == "pvp")
+def test_each_stacked_td3_run_updates_bit_for_bit_as_its_single_learner(algo, adam):
+    singles, group = _run_both(lambda s: _td3(algo, s, learning_starts=0, adam=adam), 3, 7, equal_human=algo == "pvp")
     for single, view in zip(singles, group.views, strict=True):
         assert _same(single.weights(), view.weights())
         state, mine = single.state_dict(), view.state_dict()
@@ -83,18 +84,21 @@ def test_each_stacked_td3_run_updates_bit_for_bit_as_its_single_learner(algo):
         assert torch.equal(single.generator.get_state(), view.generator.get_state())
 
 
-def test_a_run_without_a_batch_keeps_its_state_while_its_group_updates():
+@pytest.mark.parametrize("adam", ["fused", "flat"])
+def test_a_run_without_a_batch_keeps_its_state_while_its_group_updates(adam):
     skip = lambda k, i: k == 1 and i < 3  # noqa: E731 - run 1 starts three updates late
-    singles, group = _run_both(lambda s: _td3("pvp", s, learning_starts=0, max_grad_norm=0.5), 3, 6, skip=skip)
+    singles, group = _run_both(lambda s: _td3("pvp", s, learning_starts=0, max_grad_norm=0.5, adam=adam), 3, 6,
+                               skip=skip)
     for single, view in zip(singles, group.views, strict=True):
         assert _same(single.weights(), view.weights())
         assert single.n_updates == view.learner.n_updates
 
 
+@pytest.mark.parametrize("adam", ["fused", "flat"])
 @pytest.mark.parametrize("algo", ["pvp", "dqn"])
-def test_each_stacked_dqn_run_updates_bit_for_bit_as_its_single_learner(algo):
+def test_each_stacked_dqn_run_updates_bit_for_bit_as_its_single_learner(algo, adam):
     skip = lambda k, i: k == 0 and i < 2  # noqa: E731
-    singles, group = _run_both(lambda s: _dqn(algo, s, learning_starts=0), 3, 5, discrete=True, skip=skip)
+    singles, group = _run_both(lambda s: _dqn(algo, s, learning_starts=0, adam=adam), 3, 5, discrete=True, skip=skip)
     for single, view in zip(singles, group.views, strict=True):
         assert _same(single.weights(), view.weights())
         assert _same(single.state_dict()["q_target"], view.state_dict()["q_target"])
