@@ -1,0 +1,110 @@
+"""The imperfect-human study of issue 31, stage by stage through the sweep engine (resumable).
+
+    python paper_figures/studies/human_study.py highway --out DIR [--stages 0 1 2 ...] [--dry-run]
+    python paper_figures/studies/human_study.py minigrid --out DIR
+
+Each stage is one sweep per human setting into the same directory ``DIR`` (one run directory per run
+under ``DIR/runs/``, finished runs skipped, unfinished ones resumed), so the most informative runs come
+first: on highway PVP and HG-DAgger at seed 0 across every human, then seeds 1 and 2, then IWR and HACO,
+then the no-human TD3 reference. Run it from a git worktree at a fixed commit (``README.md`` here) so
+that refactoring main never changes the code under a running study; every stage appends the commit, the
+CPU and the time to ``DIR/README.txt``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+# human settings: the [human] keys that differ from the perfect human (discrete tasks: no sigma, profile, brake)
+HUMANS: dict[str, dict] = {
+    "perfect": {},
+    "eps0.3": {"human.epsilon": 0.3},
+    "kappa0.5": {"human.kappa": 0.5},
+    "delay3": {"human.delay": 3},
+    "sigma0.3": {"human.action_noise": "gaussian", "human.action_sigma": 0.3},
+    "lapse20-kappa0.3": {"human.kappa": 0.3, "human.lapse_length": 20},
+    "nobrake": {"human.no_brake": True},
+    "fatigue-kappa0-0.5": {"human.kappa_end": 0.5},
+    "keyboard": {"human.profile": "keyboard"},
+}
+CONTINUOUS_ONLY = ("sigma0.3", "nobrake", "keyboard")
+
+STUDIES = {
+    "highway": {
+        "base": {"task": "highway", "steps": 30_000, "eval": {"every": 15_000, "episodes": 50}},
+        "humans": list(HUMANS),
+        "stages": [(["pvp", "hg-dagger"], [0]), (["pvp", "hg-dagger"], [1]), (["pvp", "hg-dagger"], [2]),
+                   (["iwr", "haco"], [0]), (["iwr", "haco"], [1]), (["iwr", "haco"], [2]), (["td3"], [0])],
+        "batch": 1,
+    },
+    "minigrid": {
+        "base": {"task": "minigrid-fourroom", "steps": 2_000, "eval": {"every": 500, "episodes": 20}},
+        "humans": [h for h in HUMANS if h not in CONTINUOUS_ONLY],
+        "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4])],
+        "batch": 5,
+    },
+}
+
+
+def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
+    """The sweep specs of one stage: one per human setting (the no-human TD3 stage: one spec)."""
+    s = STUDIES[study]
+    algos, seeds = s["stages"][stage]
+    if algos == ["td3"]:  # no human: the reference RL run
+        return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
+    humans = [h for h in s["humans"] if not (algos == ["iwr", "bc"] and h not in ("perfect", "eps0.3"))] \
+        if study == "minigrid" else s["humans"]
+    out = []
+    for h in humans:
+        used = [a for a in algos if not (a == "bc" and h not in ("perfect", "eps0.3"))]
+        axes = {**{k: [v] for k, v in HUMANS[h].items()}, "seed": seeds, "algo": used}
+        out.append((h, {"batch": s["batch"], "base": s["base"], "axes": axes}))
+    return out
+
+
+def _record(out: Path, text: str) -> None:
+    git = ["git", "-C", str(ROOT)]
+    commit = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()
+    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                if ln.startswith("model name")), platform.processor())
+    now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+    with open(out / "README.txt", "a") as f:
+        f.write(f"{now} code {commit}{' (dirty)' if dirty else ''} cpu {cpu!r}: {text}\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("study", choices=sorted(STUDIES))
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--stages", type=int, nargs="*", help="stage numbers (default: all, in order)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
+    args = parser.parse_args(argv)
+    from pvp_hitl.sweeps import driver
+    from pvp_hitl.sweeps.spec import expand
+
+    out = Path(args.out)
+    stages = args.stages if args.stages else range(len(STUDIES[args.study]["stages"]))
+    for stage in stages:
+        for human, spec in stage_specs(args.study, stage):
+            if args.dry_run:
+                print(f"stage {stage} {human}: " + " ".join(r.id for r in expand(spec)))
+                continue
+            out.mkdir(parents=True, exist_ok=True)
+            _record(out, f"stage {stage}, human {human}: {len(expand(spec))} runs")
+            driver.run(spec, out, workers=args.workers, progress=False)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
