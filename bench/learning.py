@@ -5,6 +5,7 @@
     python bench/learning.py highway-hl        # HG-DAgger, IWR, HACO on highway (issue 21), 30K, 3 seeds
     python bench/learning.py highway-td3-300k  # TD3 on highway, 300K steps, seed 0 (long; background)
     python bench/learning.py highway-easy      # the earlier highway (now highway-easy), 30K steps, 3 seeds
+    python bench/learning.py minigrid 1 --rows pvp --out DIR   # one row, one worker, into DIR
 
 Runs go to ``bench/results/learning/<task>-<row>[-<K>k]-s<seed>`` (the budget is in the name of the
 suites added with issue 16, so that the 30K and 300K TD3 runs do not share a directory); a finished
@@ -54,10 +55,10 @@ SUITES = {
 OUT = ROOT / "bench" / "results" / "learning"
 
 
-def run_dir(spec: dict, row: str, seed: int) -> Path:
+def run_dir(spec: dict, row: str, seed: int, out: Path = OUT) -> Path:
     """The run directory of one (suite, row, seed)."""
     budget = f"-{spec['steps'] // 1000}k" if spec["budget_in_name"] else ""
-    return OUT / f"{spec['task']}-{row}{budget}-s{seed}"
+    return out / f"{spec['task']}-{row}{budget}-s{seed}"
 
 
 def _run(args: tuple[str, str, int, int, int, int, str]) -> dict:
@@ -76,14 +77,15 @@ def _run(args: tuple[str, str, int, int, int, int, str]) -> dict:
     return train(cfg, out)
 
 
-def main(suite: str, workers: int = 2) -> dict:
-    """Run (or resume) every run of ``suite``, print the medians and write the suite JSON."""
+def main(suite: str, workers: int = 2, out: Path = OUT, rows: list[str] | None = None) -> dict:
+    """Run (or resume) every run of ``suite`` (only ``rows``, if given) into ``out``, print the medians and
+    write the suite JSON there."""
     if suite not in SUITES:
         raise ValueError(f"unknown suite {suite!r}; known: {', '.join(SUITES)}")
     spec = SUITES[suite]
     seeds = spec["seeds"]
     jobs = [(spec["task"], row, seed, spec["steps"], spec["eval_every"], spec["eval_episodes"],
-             str(run_dir(spec, row, seed))) for seed in seeds for row in spec["rows"]]
+             str(run_dir(spec, row, seed, out))) for seed in seeds for row in rows or spec["rows"]]
     with ProcessPoolExecutor(workers) as pool:
         summaries = list(pool.map(_run, jobs))
     rows: dict[str, list[dict]] = {}
@@ -107,11 +109,19 @@ def main(suite: str, workers: int = 2) -> dict:
         ratio = report["pvp"]["median"]["crash_events"] / report["td3"]["median"]["crash_events"]
         report["pvp_over_td3_crash_events"] = ratio
         print(f"PVP / TD3 training crash events (medians): {ratio:.3f}")
-    report["spec"] = {**spec, "seeds": list(seeds), "rows": {r: ROWS[r] for r in spec["rows"]}}
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / f"{suite}.json").write_text(json.dumps(report, indent=2))
+    report["spec"] = {**spec, "seeds": list(seeds), "rows": {r: ROWS[r] for r in rows or spec["rows"]}}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{suite}.json").write_text(json.dumps(report, indent=2))
     return report
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "minigrid", int(sys.argv[2]) if len(sys.argv) > 2 else 2)
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("suite", nargs="?", default="minigrid", choices=sorted(SUITES))
+    parser.add_argument("workers", nargs="?", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=OUT, help="the directory of the suite's run directories")
+    parser.add_argument("--rows", nargs="*", help="only these rows of the suite")
+    a = parser.parse_args()
+    main(a.suite, a.workers, a.out, a.rows)
