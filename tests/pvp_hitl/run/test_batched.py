@@ -18,6 +18,7 @@ def _cfg(task, algo, seed, steps, **human):
     learner = {"batch_size": 32, "learning_starts": 20, "gradient_steps": 2, "buffer_size": 5000}
     if task == "highway":
         learner = {"learning_starts": 60, "buffer_size": 5000}
+    learner["precision"] = "fp32"  # bit for bit is promised in fp32 ("auto" is bf16 for TD3 on some CPUs)
     return RunConfig.from_dict({
         "task": task, "algo": algo, "steps": steps, "seed": seed, "human": {"epsilon": 0.0, "kappa": 0.0, **human},
         "learner": learner, "eval": {"every": steps // 2, "episodes": 2},
