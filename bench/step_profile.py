@@ -101,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
         setup = time.perf_counter() - t0
         clock = Clock()
         clock.wrap(trainer.task, "_step", "simulator step")
-        clock.wrap(trainer.human, "act", "human (snapshot, teacher, oracle)")
+        clock.wrap(trainer.task, "state", "state snapshot")
+        clock.wrap(trainer.human, "act", "human (teacher, oracle)")
         clock.wrap(trainer.sampler, "sample", "batch sampling")
         clock.wrap(trainer.learner, "update", "update")
         clock.wrap(trainer.learner, "act", "novice act")
@@ -126,8 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     ev = "final evaluation (parent)"
     train_wall, train_cpu = total_wall - clock.wall[ev], total_cpu - clock.cpu[ev]
     resolved = trainer.cfg.learner
+    adam = getattr(resolved, "adam", "flat")  # commits before learner.adam ran the flat kernel
     print(f"CPU: {cpu_model()}")
-    print(f"PVP on {args.task}: {steps} steps (precision {resolved.precision}, adam {resolved.adam}) + final "
+    print(f"PVP on {args.task}: {steps} steps (precision {resolved.precision}, adam {adam}) + final "
           f"evaluation of {args.eval_episodes} test scenes (setup {setup:.1f} s; run {total_wall:.1f} s wall)")
     print(f"  {'part':36s}{'wall ms/step':>14s}{'cpu ms/step':>13s}{'calls':>8s}")
     rows = {p: (1e3 * clock.wall[p] / steps, 1e3 * clock.cpu[p] / steps, clock.calls[p])
@@ -145,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
 
         Path(args.json).write_text(json.dumps({
             "task": args.task, "steps": steps, "eval_episodes": args.eval_episodes, "set": args.set,
-            "precision": resolved.precision, "adam": resolved.adam, "setup_s": setup, "run_wall_s": total_wall,
+            "precision": resolved.precision, "adam": adam, "setup_s": setup,
+            "run_wall_s": total_wall,
             "per_step_ms": {p: {"wall": r[0], "cpu": r[1]} for p, r in rows.items()},
             "eval_wall_s": clock.wall[ev], "eval_parent_cpu_s": clock.cpu[ev], "eval_child_cpu_s": child_cpu,
             "cpu_model": cpu_model(), "machine": machine()}, indent=2))
