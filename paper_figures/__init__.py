@@ -15,4 +15,5 @@ FIGURES = {
     "trajectories": "paper_figures.trajectories",
     "bound": "paper_figures.bound_sweep",
     "minigrid": "paper_figures.minigrid",
+    "human_sweep": "paper_figures.human_sweep",
 }

@@ -28,6 +28,7 @@ from scipy import stats
 
 from analysis.metrics import training_metrics
 from analysis.runs import load_run, test_rows
+from runlog.atomic import write_text
 
 RUNS_DIR = Path(__file__).resolve().parent / "runs"
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
@@ -90,28 +91,41 @@ def set_workers(n: int) -> None:
     WORKERS = n
 
 
-def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None = None,
-             axes: dict[str, list[Any]] | None = None, base: dict[str, Any] | None = None,
-             seeds: Sequence[int] | None = None) -> pd.DataFrame:
-    """Run (or resume) ``algos`` x the tier's seeds x ``axes`` on ``task``; one row per run.
-
-    Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
-    ``error`` (last line of the traceback of a failed run). Runs go through the sweep engine into
-    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), :data:`WORKERS` at a time (quick: :data:`QUICK_WORKERS`).
-    """
-    from pvp_hitl.sweeps.driver import run as run_sweep
-
-    out = (runs_dir or RUNS_DIR) / level
+def grid_specs(task: str, algos: Sequence[str], level: str, axes: dict[str, list[Any]] | None = None,
+               base: dict[str, Any] | None = None, seeds: Sequence[int] | None = None,
+               batch: int = 1) -> list[dict[str, Any]]:
+    """The sweep specs of :func:`run_grid`: ``algos`` x the tier's seeds (or ``seeds``) x ``axes`` on ``task``,
+    one spec per group of algos with the same tier overrides; ``batch`` > 1 trains up to that many compatible
+    runs together in one process (the sweep engine's ``batch``)."""
     seeds = list(BUDGETS[level][task][1] if seeds is None else seeds)
     groups: dict[str, list[str]] = {}
     for algo in algos:  # algos with the same overrides share one sweep call
         groups.setdefault(json.dumps(_base(task, level, algo), sort_keys=True), []).append(algo)
-    frames = []
+    specs = []
     for key, members in groups.items():
         spec_base = json.loads(key)
         for k, v in (base or {}).items():
             spec_base[k] = {**spec_base.get(k, {}), **v} if isinstance(v, dict) else v
-        spec = {"base": spec_base, "axes": {"algo": members, "seed": seeds, **(axes or {})}}
+        specs.append({"base": spec_base, "axes": {"algo": members, "seed": seeds, **(axes or {})},
+                      **({"batch": batch} if batch != 1 else {})})
+    return specs
+
+
+def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None = None,
+             axes: dict[str, list[Any]] | None = None, base: dict[str, Any] | None = None,
+             seeds: Sequence[int] | None = None, batch: int = 1) -> pd.DataFrame:
+    """Run (or resume) ``algos`` x the tier's seeds x ``axes`` on ``task``; one row per run.
+
+    Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
+    ``error`` (last line of the traceback of a failed run). Runs go through the sweep engine into
+    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), :data:`WORKERS` at a time (quick: :data:`QUICK_WORKERS`),
+    ``batch`` runs per process where the algorithm allows (:func:`grid_specs`).
+    """
+    from pvp_hitl.sweeps.driver import run as run_sweep
+
+    out = (runs_dir or RUNS_DIR) / level
+    frames = []
+    for spec in grid_specs(task, algos, level, axes, base, seeds, batch):
         frame = run_sweep(spec, out, workers=QUICK_WORKERS if level == "quick" else WORKERS, progress=True)
         frame["dir"] = [str(out / "runs" / i) for i in frame["id"]]
         frames.append(frame)
@@ -224,8 +238,8 @@ def write_outputs(out: Path, name: str, frame: pd.DataFrame, title: str, notes: 
     """Write ``name.csv`` and ``name.md`` (a title, the table, then ``notes`` as a list) into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     csv, md = out / f"{name}.csv", out / f"{name}.md"
-    frame.to_csv(csv, index=False)
-    md.write_text(f"# {title}\n\n{markdown_table(frame)}\n\n" + "".join(f"- {n}\n" for n in notes))
+    write_text(csv, frame.to_csv(index=False))
+    write_text(md, f"# {title}\n\n{markdown_table(frame)}\n\n" + "".join(f"- {n}\n" for n in notes))
     return [csv, md]
 
 

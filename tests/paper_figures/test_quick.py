@@ -19,6 +19,9 @@ FILES = {
     "trajectories": ["trajectories.csv", "trajectories.md", "trajectories.png", "trajectories.pdf"],
     "bound": ["bound_sweep.csv", "bound_verdicts.csv", "bound_verdicts.md", "bound_delay.png", "bound_delay.pdf"],
     "minigrid": ["minigrid.csv", "minigrid.md", "minigrid.png", "minigrid.pdf"],
+    "human_sweep": ["human_sweep.png", "human_sweep.pdf", "human_sweep.csv", "human_sweep.md",
+                    "human_sweep_verdicts.csv", "human_sweep_verdicts.md", "human_sweep_bound.csv",
+                    "human_sweep_runs.csv"],
 }
 
 

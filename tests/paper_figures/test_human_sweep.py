@@ -1,0 +1,99 @@
+"""``python -m paper_figures human_sweep``: cells, verdicts, the bound and the files (issue #31)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from paper_figures.human_settings import read_runs, run_dirs, study_design
+from paper_figures.human_sweep import bound_verdict, cells, make, report, verdict, verdicts
+
+FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
+         "human_sweep_verdicts.md", "human_sweep_bound.csv", "human_sweep_runs.csv"]
+
+
+def test_the_verdict_needs_disjoint_intervals_and_two_seeds_a_side():
+    assert verdict([0.9, 0.95, 1.0], [0.1, 0.2, 0.15]) == "better"
+    assert verdict([0.1, 0.2, 0.15], [0.9, 0.95, 1.0]) == "worse"
+    assert verdict([0.5, 0.9, 0.1], [0.4, 0.8, 0.2]) == "tied"
+    assert verdict([0.9], [0.1, 0.2]) == "n/a"
+    assert verdict([0.9, 0.8], [0.1, np.nan]) == "n/a"  # one finite seed on the baseline's side
+
+
+def _grid(tmp_path, study_run, cases):
+    for i, (human, algo, values) in enumerate(cases):
+        for seed, v in enumerate(values):
+            study_run(tmp_path / "runs" / f"{algo}-{i}-s{seed}", algo=algo, seed=seed, human=json.loads(human),
+                      success=v)
+    runs, _ = read_runs(run_dirs(tmp_path / "runs"))
+    runs["cpu_hours"] = 0.0
+    return runs
+
+
+def test_pvp_is_compared_with_the_best_baseline_of_each_human_setting(tmp_path, study_run):
+    runs = _grid(tmp_path, study_run, [
+        ('{"epsilon": 0.3}', "pvp", [0.9, 0.92, 0.95]), ('{"epsilon": 0.3}', "hg-dagger", [0.5, 0.55, 0.6]),
+        ('{"epsilon": 0.3}', "iwr", [0.2, 0.25, 0.3]),
+        ('{"kappa": 0.5}', "pvp", [0.1, 0.15, 0.2]), ('{"kappa": 0.5}', "iwr", [0.8, 0.85, 0.9]),
+        ('{"kappa": 0.5}', "hg-dagger", [0.5, 0.1, 0.3]),
+        ("{}", "pvp", [0.9]), ("{}", "hg-dagger", [0.8, 0.9, 1.0]),
+        ('{"delay": 3}', "pvp", [0.5, 0.6]),
+        ("{}", "dqn", [1.0, 1.0, 1.0]),  # no human: never the best baseline
+    ])
+    table = verdicts(cells(runs, study_design([])[0]), runs).set_index("human")
+    assert table.loc["ε 0.3", ["best baseline", "PVP vs best baseline"]].tolist() == ["HG-DAgger", "better"]
+    assert table.loc["κ 0.5", ["best baseline", "PVP vs best baseline"]].tolist() == ["IWR", "worse"]
+    assert table.loc["perfect", ["best baseline", "PVP vs best baseline"]].tolist() == ["HG-DAgger", "n/a"]
+    assert table.loc["perfect", "why n/a"] == "fewer than 2 seeds (PVP 1, hg-dagger 3)"
+    assert table.loc["delay 3", ["PVP vs best baseline", "why n/a"]].tolist() == ["n/a", "no baseline runs"]
+    assert "no human" not in table.index
+
+
+def test_cells_the_specs_plan_without_runs_are_no_runs_and_the_others_not_in_study(tmp_path, study_run):
+    spec = {"base": {"task": "minigrid-fourroom", "steps": 2000},
+            "axes": {"algo": ["pvp", "hg-dagger"], "seed": [0, 1], "human.epsilon": [0.3, 0.0]}}
+    runs = _grid(tmp_path, study_run, [('{"epsilon": 0.3}', "pvp", [0.4, 0.5]), ('{"kappa": 0.5}', "iwr", [0.6])])
+    table = cells(runs, study_design([spec])[0]).set_index(["algo", "human"])
+    assert table.loc[("pvp", "ε 0.3"), ["status", "runs", "planned", "seeds"]].tolist() == ["runs", 2, 2, "0 1"]
+    assert table.loc[("pvp", "ε 0.3"), "success_mean"] == pytest.approx(0.45)
+    assert table.loc[("hg-dagger", "ε 0.3"), "status"] == "no runs"
+    assert table.loc[("iwr", "perfect"), "status"] == "not in study"
+    assert table.loc[("pvp", "κ 0.5"), "status"] == "not in study"
+    out = tmp_path / "out"
+    report(run_dirs(tmp_path / "runs"), [spec], out, "hand-made")
+    md = (out / "human_sweep.md").read_text()
+    assert "| HG-DAgger | no runs |" in md and "0.45 [0.40, 0.50] (n=2)" in md and "not in study" in md
+
+
+def test_the_bound_comes_from_a_committed_bound_json_or_is_not_checked(tmp_path, study_run):
+    d = study_run(tmp_path / "a")
+    assert bound_verdict(d) == ("not checked", "only the committed small files (no steps.csv, no bound.json)")
+    (d / "bound.json").write_text(json.dumps({"tight": {"verdict": "violated", "attributed_to": "kappa"}}))
+    assert bound_verdict(d) == ("violated (kappa)", "committed bound.json")
+
+
+def test_the_committed_runs_give_a_sparse_figure_whose_missing_cells_are_no_runs(tmp_path):
+    files = make(tmp_path, full=True)
+    assert sorted(p.name for p in files) == sorted(FILES)
+    table = pd.read_csv(tmp_path / "human_sweep.csv")
+    four = table[(table.task == "minigrid-fourroom") & (table.steps == 2000)].set_index(["algo", "human"])
+    assert four.loc[("pvp", "κ 0.5"), "runs"] >= 5  # the first committed runs (PVP-DQN, κ 0.5 and ε 0.3)
+    assert ((table.status == "no runs") == ((table.runs == 0) & (table.planned > 0))).all()
+    runs = pd.read_csv(tmp_path / "human_sweep_runs.csv")
+    assert runs.bound_source[runs.algo == "pvp"].notna().all()
+    assert "CPU-hours" in (tmp_path / "human_sweep.md").read_text()
+
+
+def test_the_quick_tier_trains_a_tiny_study_and_reports_it(tmp_path):
+    out = tmp_path / "out"
+    files = make(out, quick=True, runs_dir=tmp_path / "runs")
+    assert sorted(p.name for p in files) == sorted(FILES) and all(p.stat().st_size > 0 for p in files)
+    runs = pd.read_csv(out / "human_sweep_runs.csv")
+    assert len(runs) == 8 and set(runs.algo) == {"pvp", "hg-dagger"} and set(runs.human) == {"perfect", "κ 0.5"}
+    pvp = runs[runs.algo == "pvp"]
+    assert (pvp.bound_source == "analysis.bound.check on steps.csv").all()
+    assert pvp.cpu_hours.to_numpy() == pytest.approx(pvp.wall_time.to_numpy() / 3600 / 4)  # one batch of 4
+    judged = pd.read_csv(out / "human_sweep_verdicts.csv")
+    assert set(judged.human) == {"perfect", "κ 0.5"} and set(judged["PVP vs best baseline"]) <= {"better", "tied",
+                                                                                                   "worse"}
