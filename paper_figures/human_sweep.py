@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from matplotlib import colormaps
+from matplotlib.patches import Rectangle
 
 from paper_figures import _common as c
 from paper_figures.human_settings import (
@@ -44,7 +45,8 @@ from paper_figures.human_settings import (
 )
 from runlog.atomic import write_text
 
-STUDIES_DIR = Path(__file__).resolve().parent / "studies"
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES_DIR = ROOT / "paper_figures" / "studies"
 COMMITTED = c.RESULTS_DIR / "human_sweep"
 PVP = "pvp"
 LABELS = {"pvp": "PVP", "hg-dagger": "HG-DAgger", "iwr": "IWR", "haco": "HACO", "bc": "BC", "td3": "TD3",
@@ -108,8 +110,8 @@ def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
         for human in [h for h in setting_order(tc) if h != NO_HUMAN]:
             g = runs[(runs.task == task) & (runs.steps == steps) & (runs.human == human)]
             pvp = g[g.algo == PVP]
-            bases = {a: b for a, b in g[[is_baseline(a, u) for a, u in zip(g.algo, g.uses_human, strict=True)]]
-                     .groupby("algo") if len(finite(b.success))}
+            mask = np.array([is_baseline(a, u) for a, u in zip(g.algo, g.uses_human, strict=True)], dtype=bool)
+            bases = {a: b for a, b in g[mask].groupby("algo") if len(finite(b.success))}
             best = max(sorted(bases), key=lambda a: finite(bases[a].success).mean()) if bases else None
             base = bases[best] if best else g.iloc[:0]
             result = verdict(pvp.success, base.success)
@@ -178,9 +180,9 @@ def _cell_text(r: pd.Series, metric: str) -> str:
 def plot(table: pd.DataFrame, out: Path, title: str) -> list[Path]:
     """Per task and budget, the heatmaps method x human of success and human data (rows of the figure)."""
     groups = list(table.groupby(["task", "steps"], sort=False)) if len(table) else []
-    width = max([len(set(g.human)) for _, g in groups] + [3])
+    width = max([len(set(g.human)) for _, g in groups] + [4])
     heights = [max(len(set(g.algo)), 1) + 2 for _, g in groups for _ in (0, 1)] or [3]
-    fig = c.new_figure((2.0 + 1.35 * width, 0.55 * sum(heights) + 1.2))
+    fig = c.new_figure((2.0 + 1.35 * width, 0.55 * sum(heights) + 1.5))
     axes = fig.subplots(len(heights), 1, height_ratios=heights, squeeze=False)[:, 0]
     if not groups:
         axes[0].text(0.5, 0.5, "no runs found", ha="center", va="center")
@@ -192,6 +194,9 @@ def plot(table: pd.DataFrame, out: Path, title: str) -> list[Path]:
             for _, r in g.iterrows():
                 y, x = methods.index(r["algo"]), humans.index(r["human"])
                 grid[y, x] = r[f"{metric}_mean"] if r["status"] == "runs" else np.nan
+                if r["status"] == "not in study":
+                    ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, facecolor="white", edgecolor="0.75", hatch="///",
+                                           lw=0))
                 ax.text(x, y, _cell_text(r, metric), ha="center", va="center", fontsize=7,
                         bbox={"facecolor": "white", "alpha": 0.65, "lw": 0, "pad": 1})
             colours = colormaps[cmap].with_extremes(bad="0.88")
@@ -200,7 +205,7 @@ def plot(table: pd.DataFrame, out: Path, title: str) -> list[Path]:
             ax.set_yticks(range(len(methods)), [LABELS.get(m, m) for m in methods], fontsize=8)
             ax.set_title(f"{task}, {steps} steps: {METRICS[metric]}", fontsize=9)
             fig.colorbar(image, ax=ax, label="success" if metric == "success" else "human data", shrink=0.9)
-    fig.suptitle(f"{title}\ncells: mean [{INTERVAL}], n = seeds; grey: no runs yet, or not in the study",
+    fig.suptitle(f"{title}\ncells: mean [{INTERVAL}], n = seeds\ngrey: no runs yet; hatched: not in the study",
                  fontsize=10)
     return c.save_figure(fig, out / "human_sweep.png")
 
@@ -218,6 +223,14 @@ def _pivot(table: pd.DataFrame, metric: str) -> str:
     return "\n".join(parts) or "no runs\n"
 
 
+def _shown(d: str) -> str:
+    """A run directory as the files show it: relative to the repository when inside it."""
+    try:
+        return str(Path(d).resolve().relative_to(ROOT))
+    except ValueError:
+        return d
+
+
 def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Path, title: str,
            notes: Sequence[str] = ()) -> list[Path]:
     """Write every file of the module's docstring for the runs in ``dirs``, planned by ``specs``."""
@@ -232,7 +245,8 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     out.mkdir(parents=True, exist_ok=True)
     files = plot(table, out, title)
     for name, frame in (("human_sweep", table.drop(columns=["order"])), ("human_sweep_verdicts", judged),
-                        ("human_sweep_bound", bound), ("human_sweep_runs", runs.drop(columns=["order"]))):
+                        ("human_sweep_bound", bound), ("human_sweep_runs", runs.drop(columns=["order"]).assign(
+                            dir=[_shown(d) for d in runs.dir]))):
         files.append(write_text(out / f"{name}.csv", frame.to_csv(index=False)))
     hours = runs.groupby(["task", "steps"], sort=False).agg(runs=("dir", "size"), wall_hours=("wall_time", "sum"),
                                                             cpu_hours=("cpu_hours", "sum")).reset_index()
@@ -275,5 +289,5 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
              for p in sorted(COMMITTED.rglob("README.txt"))]
     return report(run_dirs(COMMITTED), studies, out,
                   f"Imperfect humans: PVP and its baselines across human settings ({level} tier: the committed runs)",
-                  [f"runs: {COMMITTED.relative_to(c.RESULTS_DIR.parents[1])}; specs: "
+                  [f"runs: {_shown(str(COMMITTED))}; specs: "
                    f"{', '.join(p.name for p in studies)}", *waves])
