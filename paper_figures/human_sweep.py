@@ -2,7 +2,7 @@
 
 Reads every finished run of the study (the standard and full tiers: the runs committed under
 ``paper_figures/results/human_sweep/``; they train nothing: the lead runs the study from the sweep specs
-of ``paper_figures/studies/``), groups them by task x budget x method x human setting
+of ``paper_figures/studies/human_study.py``), groups them by task x budget x method x human setting
 (:mod:`paper_figures.human_settings`) and writes:
 
 * ``human_sweep.{png,pdf}``: per task, heatmaps method x human of the test success of the evaluation
@@ -46,7 +46,6 @@ from paper_figures.human_settings import (
 from runlog.atomic import write_text
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDIES_DIR = ROOT / "paper_figures" / "studies"
 COMMITTED = c.RESULTS_DIR / "human_sweep"
 PVP = "pvp"
 LABELS = {"pvp": "PVP", "hg-dagger": "HG-DAgger", "iwr": "IWR", "haco": "HACO", "bc": "BC", "td3": "TD3",
@@ -276,7 +275,7 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
 
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
     """Quick: train the tiny study into ``runs_dir/quick``, then report it. Otherwise report the committed
-    study runs, planned by the specs of ``paper_figures/studies/`` (``runs_dir`` unused: nothing is trained;
+    study runs, planned by ``paper_figures/studies/human_study.py`` (``runs_dir`` unused: nothing is trained;
     :func:`report` reads any other run directories)."""
     level = c.tier(quick, full)
     if quick:
@@ -284,10 +283,10 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         specs: list[Path | dict[str, Any]] = list(c.grid_specs(level="quick", **QUICK))
         return report(c.done_dirs(frame), specs, out, "Imperfect humans, quick tier (CI, not results)",
                       ["quick tier: 2 gradient steps per environment step instead of appendix F's 32"])
-    studies = sorted(STUDIES_DIR.glob("*.toml"))
+    from paper_figures.studies.human_study import all_specs
+
     waves = [f"{p.parent.relative_to(COMMITTED)}: {p.read_text().splitlines()[0]}"
              for p in sorted(COMMITTED.rglob("README.txt"))]
-    return report(run_dirs(COMMITTED), studies, out,
+    return report(run_dirs(COMMITTED), all_specs(), out,
                   f"Imperfect humans: PVP and its baselines across human settings ({level} tier: the committed runs)",
-                  [f"runs: {_shown(str(COMMITTED))}; specs: "
-                   f"{', '.join(p.name for p in studies)}", *waves])
+                  [f"runs: {_shown(str(COMMITTED))}; plan: paper_figures/studies/human_study.py", *waves])

@@ -70,6 +70,12 @@ def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
     return out
 
 
+def all_specs(studies: list[str] | None = None) -> list[dict]:
+    """Every sweep spec of the plan (all stages of ``studies``, default all): what the study asks for."""
+    return [spec for study in studies or sorted(STUDIES) for stage in range(len(STUDIES[study]["stages"]))
+            for _, spec in stage_specs(study, stage)]
+
+
 def _record(out: Path, text: str) -> None:
     git = ["git", "-C", str(ROOT)]
     commit = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()

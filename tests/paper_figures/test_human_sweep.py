@@ -78,7 +78,8 @@ def test_the_committed_runs_give_a_sparse_figure_whose_missing_cells_are_no_runs
     assert sorted(p.name for p in files) == sorted(FILES)
     table = pd.read_csv(tmp_path / "human_sweep.csv")
     four = table[(table.task == "minigrid-fourroom") & (table.steps == 2000)].set_index(["algo", "human"])
-    assert four.loc[("pvp", "κ 0.5"), "runs"] >= 5  # the first committed runs (PVP-DQN, κ 0.5 and ε 0.3)
+    assert four.loc[("pvp", "κ 0.5"), "planned"] == 5  # the plan of paper_figures/studies/human_study.py
+    assert table[table.task == "highway"].planned.sum() == 9 * 4 * 3 + 1  # every human x method x seed, and TD3
     assert ((table.status == "no runs") == ((table.runs == 0) & (table.planned > 0))).all()
     runs = pd.read_csv(tmp_path / "human_sweep_runs.csv")
     assert runs.bound_source[runs.algo == "pvp"].notna().all()

@@ -1,0 +1,1 @@
+"""Specs and drivers of the studies whose runs paper_figures reports (see README.md here)."""
