@@ -54,6 +54,7 @@ class Group:
         self.trainers = [Trainer(cfg, out, task=task) for cfg, out, task in zip(cfgs, outs, tasks, strict=True)]
         for trainer in self.trainers:
             trainer.grouped = True  # one process for K runs: evaluations stay in it (eval.workers ignored)
+            trainer.group_size = len(self.trainers)  # each records the process's time: summary "group_size"
         first = self.trainers[0]
         for t in self.trainers[1:]:
             if (t.cfg.task, t.cfg.algo) != (first.cfg.task, first.cfg.algo) or \

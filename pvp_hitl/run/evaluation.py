@@ -96,7 +96,9 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
     """``summary.json`` of a run: its counters, ``final_eval`` (the last test evaluation), ``best_eval``
     (:func:`select_best`: chosen on validation, with its test scores), ``best_on_test`` (:func:`best_on_test`:
     the paper's optimistic statistic) and ``stopped_by`` (None for a run that reached its steps,
-    ``"human"``, or the signal that stopped it)."""
+    ``"human"``, or the signal that stopped it), ``wall_time`` and ``cpu_time`` (seconds over every segment
+    of a resumed run; the CPU time of the training process, without evaluation workers; a group of K runs
+    trained in one process, ``group_size`` K, shares one process: each of its runs records the whole of it)."""
     c = counters
     tests = [r for r in evals if r.get("split") == "test"]
     return {
@@ -110,6 +112,7 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
         "best_on_test": best_on_test(evals),
         "stopped_by_human": stopped_by == "human", "stopped_by": stopped_by,
         "steps_per_second": steps_per_second, "wall_time": elapsed,
+        "cpu_time": c.get("cpu_time"), "group_size": c.get("group_size", 1),
     }
 
 

@@ -48,6 +48,7 @@ class RunFiles:
     action_dim: int | None
     counters: dict[str, Any]
     evals: list[dict[str, float]]
+    group_size: int
     allow_edited = False  # resume over an eval.csv that differs from the checkpoint's evaluations (warned)
 
     # -- checkpoints ------------------------------------------------------------------------------
@@ -145,4 +146,5 @@ class RunFiles:
             save_weights(self.out / "best.pt", state)
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped_by: str | None) -> dict[str, Any]:
-        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped_by)
+        counters = {**self.counters, "group_size": self.group_size}
+        return run_summary(self.cfg, counters, self.evals, steps_per_second, elapsed, stopped_by)

@@ -39,10 +39,11 @@ from pvp_hitl.run.weights import save_weights
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import check_time_limit, validate_config
 from runlog.atomic import write_json, write_text
+from runlog.manifest import UNSEALED
 from runlog.obslog import ObservationLog
 from runlog.steplog import StepLogWriter
 
-TIMING_KEYS = ("steps_per_second", "wall_time")
+TIMING_KEYS = UNSEALED  # how a run ran (timings, group size), not what it learnt
 STOP_GRACE_STEPS = 200  # after a stop signal, a simulated run plays on this long for an episode end (exact resume)
 
 
@@ -78,6 +79,7 @@ class Trainer(RunFiles):
         elif self.variant.rounds:  # HG-DAgger, IWR: the BC warm start's demonstrations first
             human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
                                    round_schedule(cfg.learner, cfg.steps)[0])
+        self.group_size = 1  # runs trained in this process (a batched group sets K)
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
@@ -91,7 +93,7 @@ class Trainer(RunFiles):
         self.learner.bind(self.sampler)
         self.action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
         self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "crash_events": 0,
-                         "successes": 0, "episodes_done": 0, "wall_time": 0.0}
+                         "successes": 0, "episodes_done": 0, "wall_time": 0.0, "cpu_time": 0.0}
         self.evals: list[dict[str, float]] = []
         self.tb = None
         self.obs_log: ObservationLog | None = None
@@ -133,6 +135,7 @@ class Trainer(RunFiles):
             self.eval_pool = EvalPool(cfg.to_dict(), cfg.eval.workers, None if self._task_given is None else
                                       type(self._task_given))
         self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
+        self._cpu_start, self._cpu_before = time.process_time(), c.get("cpu_time", 0.0)  # older checkpoints: none
         self._last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
         self._stopped: str | None = None  # "human" or the signal that stopped the run
         self._stop_seen: int | None = None  # the step at which a stop signal was first seen
@@ -211,6 +214,7 @@ class Trainer(RunFiles):
             if c["step"] - (self._last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
                 self._collect_evals(self._eval_log, wait=True)  # a checkpoint holds every evaluation up to it
                 c["wall_time"] = self._time_before + time.perf_counter() - self._start_time
+                c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start
                 self._save_checkpoint(self._log)
                 self._last_ckpt = c["step"]
             if c["step"] % 50 == 0 or cfg.eval.every == 0:
@@ -259,6 +263,7 @@ class Trainer(RunFiles):
         self._close_pool()
         eval_log.close()
         total = self._time_before + time.perf_counter() - self._start_time  # every segment of a resumed run
+        c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start
         summary = self._summary(c["step"] / max(total, 1e-9), total, self._stopped)
         digest = save_weights(out / "weights.pt", {k: v.clone() for k, v in learner.weights().items()})
         c["wall_time"], c["mid_episode"] = total, not self._at_boundary
