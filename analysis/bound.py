@@ -63,13 +63,13 @@ from analysis.estimators import (
 from analysis.runs import (
     Run,
     check_gamma,
-    check_probability,
     drop_incomplete_last,
     json_safe,
     load_run,
     validate_steps,
 )
 from analysis.verdicts import VIOLATED, Verdict, effective_and_identities, horizon_weight, tight_and_stated
+from runlog.checks import check_probability
 
 NOTE = (
     "Verdict = 'tight': per episode D = sum_t gamma^t (C_t - kappa - epsilon*I_t), the proof's first line "
@@ -322,8 +322,8 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         info.get("human_kind", "simulated") == "simulated"
     delay = cfg_delay if delay is None else delay
     profile = cfg_profile if profile is None else (profile or None)
-    epsilon = None if epsilon is None else check_probability(epsilon, "epsilon")
-    kappa = None if kappa is None else check_probability(kappa, "kappa")
+    epsilon = None if epsilon is None else check_probability("epsilon", epsilon)
+    kappa = None if kappa is None else check_probability("kappa", kappa)
     steps = validate_steps(steps, source=name)
     dropped = False
     if incomplete == "drop":

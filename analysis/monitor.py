@@ -25,8 +25,9 @@ import pandas as pd
 from analysis.betting import BettingSequence
 from analysis.conditional import HYPOTHESES, indicators
 from analysis.estimators import Estimate, episode_sums
-from analysis.runs import check_gamma, check_probability
+from analysis.runs import check_gamma
 from analysis.verdicts import SIDE, VIOLATED, Verdict, decide, episode_values, horizon_weight, ranges
+from runlog.checks import check_probability
 
 EPISODE_TESTS = ("tight", "miss", "error")
 STEP_TESTS = ("kappa_conditional", "epsilon_in_control")
@@ -43,7 +44,7 @@ class BoundMonitor:
     def __init__(self, *, gamma: float, kappa: float, epsilon: float, horizon: int | None = None,
                  confidence: float = 0.99) -> None:
         self.gamma = check_gamma(gamma)
-        self.kappa, self.epsilon = check_probability(kappa, "kappa"), check_probability(epsilon, "epsilon")
+        self.kappa, self.epsilon = check_probability("kappa", kappa), check_probability("epsilon", epsilon)
         if horizon is not None and (isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1):
             raise ValueError(f"horizon must be a positive integer (the time limit in steps), got {horizon!r}")
         if not 0.0 < confidence < 1.0:

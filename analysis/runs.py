@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.steps import drop_incomplete_last, last_episode_complete, validate_steps
+from runlog.checks import check_count, check_probability
 from runlog.manifest import EditedRunError, read_summary, verify_logs
 from runlog.schema import BASE_COLUMNS, BOUND_COLUMNS
 
@@ -90,17 +91,6 @@ def check_gamma(gamma: Any, *, source: str = "gamma") -> float:
     return g
 
 
-def check_probability(value: Any, name: str) -> float:
-    """Return ``value`` as a float, or raise ValueError unless 0 <= value <= 1."""
-    try:
-        p = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in [0, 1], got {value!r}") from None
-    if isinstance(value, bool) or not (0.0 <= p <= 1.0):
-        raise ValueError(f"{name} must be in [0, 1], got {value!r}")
-    return p
-
-
 def _check_config(config: dict[str, Any], path: Path) -> None:
     """Validate the keys of ``config.toml`` that the analysis reads."""
     where = f"{path}"
@@ -112,12 +102,10 @@ def _check_config(config: dict[str, Any], path: Path) -> None:
         raise ValueError(f"{where}: [learner] must be a table")
     for key in ("epsilon", "kappa"):
         if key in human:
-            check_probability(human[key], f"{where}: human.{key}")
+            check_probability(f"{where}: human.{key}", human[key])
     for key in ("delay", "release_after"):
         if key in human:
-            v = human[key]
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"{where}: human.{key} must be an integer >= 0, got {v!r}")
+            check_count(f"{where}: human.{key}", human[key], 0)
     if "kind" in human and human["kind"] not in ("simulated", "keyboard", "gamepad"):
         raise ValueError(
             f"{where}: human.kind must be 'simulated', 'keyboard' or 'gamepad', got {human['kind']!r}"
@@ -236,5 +224,5 @@ def json_safe(obj: Any) -> Any:
 
 
 __all__ = ["DEFAULT_GAMMA", "EVAL_COLUMNS", "STEP_COLUMNS", "BOUND_COLUMNS", "EditedRunError", "Run", "as_run",
-           "check_gamma", "check_probability", "drop_incomplete_last", "json_safe", "last_episode_complete", "load_run",
+           "check_gamma", "drop_incomplete_last", "json_safe", "last_episode_complete", "load_run",
            "numeric_columns", "test_rows", "validate_steps"]

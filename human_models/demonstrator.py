@@ -3,7 +3,9 @@
 ``bc`` collects N demonstration steps with the human driving alone, then trains offline
 (:mod:`pvp_hitl.learners.imitation`). A simulated human's demonstrations are its own actions in
 control: the (profiled, noisy, no-brake) expert's, violating with probability ε (at the step's
-fatigue level: the demonstrator ticks the human's clock).
+fatigue level: the demonstrator ticks the human's clock). HG-DAgger and IWR start with such
+demonstrations: :class:`WarmStartHuman` is the demonstrator for a warm start, then the human
+(:mod:`pvp_hitl.learners.rounds`).
 """
 
 from __future__ import annotations
@@ -70,6 +72,42 @@ class AlwaysIntervene(HumanBase):
 
     def close(self) -> None:
         self.human.close()
+
+
+class WarmStartHuman(HumanBase):
+    """The configured ``human`` after ``warmup_steps`` steps of ``demonstrator`` (in control at every
+    step): the BC warm start's demonstrations, then human-gated collection (HG-DAgger's and IWR's round
+    protocol). Its random state (for a checkpoint) holds both humans' and the step count."""
+
+    def __init__(self, human: Human, demonstrator: Human, warmup_steps: int) -> None:
+        self.human, self.demonstrator, self.warmup_steps = human, demonstrator, warmup_steps
+        self.oracle = human.oracle
+        self.steps = 0
+
+    def bind(self, task: Any) -> None:
+        self.human.bind(task)
+
+    def close(self) -> None:
+        self.human.close()
+
+    def reset(self, *, seed: int | None = None) -> None:
+        self.human.reset(seed=seed)
+        self.demonstrator.reset(seed=seed)
+
+    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
+        self.steps += 1
+        who = self.demonstrator if self.steps <= self.warmup_steps else self.human
+        return who.act(observation, novice_action, state)
+
+    def get_rng_state(self) -> dict | None:
+        return {"steps": self.steps, "human": self.human.get_rng_state(),
+                "demonstrator": self.demonstrator.get_rng_state()}
+
+    def set_rng_state(self, state: dict) -> None:
+        self.steps = int(state["steps"])
+        for name in ("human", "demonstrator"):
+            if state[name] is not None:
+                getattr(self, name).set_rng_state(state[name])
 
 
 def make_demonstrator(human: Any, seed: int | None = None) -> Any:

@@ -9,12 +9,10 @@ bad value; :meth:`HumanParams.check_task` the ones that depend on the task's act
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from dataclasses import dataclass
-from numbers import Integral, Real
 from typing import Any
 
+from human_models.param_spec import Choice, Count, Flag, ParamSpec, Probability, Real, param, param_specs
 from human_models.profiles import PROFILES
 
 PROFILE_NAMES: tuple[str, ...] = tuple(PROFILES)
@@ -23,38 +21,10 @@ TAKEOVER_RULES: tuple[str, ...] = ("oracle", "density")
 DENSITY_THRESHOLD = 0.05  # the authors' FakeHumanEnv: takeover when the density is below 1 - free_level (0.95)
 
 
-def check_probability(name: str, value: Any) -> float:
-    """``value`` as a float in [0, 1], or ValueError naming ``name`` and the value."""
-    if isinstance(value, bool) or not isinstance(value, Real) or math.isnan(value) or not 0 <= value <= 1:
-        raise ValueError(f"{name} must be a probability in [0, 1], got {value!r}")
-    return float(value)
-
-
-def check_count(name: str, value: Any, minimum: int) -> int:
-    """``value`` as an int ≥ ``minimum``, or ValueError naming ``name`` and the value."""
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def check_real(name: str, value: Any, minimum: float, *, strict: bool = False) -> float:
-    """``value`` as a finite float ≥ ``minimum`` (> with ``strict``), or ValueError naming ``name``."""
-    bad = isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value)
-    if bad or value < minimum or (strict and value == minimum):
-        raise ValueError(f"{name} must be a finite number {'>' if strict else '>='} {minimum}, got {value!r}")
-    return float(value)
-
-
-def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
-    """``value`` if it is one of ``choices``, or ValueError naming ``name`` and the value."""
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
-    return value
-
-
 @dataclass
 class HumanParams:
-    """Parameters of :class:`~human_models.SimulatedHuman`.
+    """Parameters of :class:`~human_models.SimulatedHuman`. Each field is declared once, with
+    :func:`~human_models.param_spec.param`: its flag's help, its sweep-id abbreviation and its rule.
 
     Attributes:
         delay: reaction delay d ≥ 0 in steps (a noticed violation at t starts a takeover at t + d).
@@ -79,42 +49,39 @@ class HumanParams:
         density_threshold: the "density" rule's threshold (> 0).
     """
 
-    delay: int = 0
-    epsilon: float = 0.0
-    kappa: float = 0.0
-    release_after: int = 1
-    profile: str = ""
-    action_noise: str = "none"
-    action_sigma: float = 0.0
-    lapse_length: float = 1.0
-    kappa_end: float | None = None
-    epsilon_end: float | None = None
-    delay_end: int | None = None
-    no_brake: bool = False
-    takeover_rule: str = "oracle"
-    density_threshold: float = DENSITY_THRESHOLD
+    delay: int = param(0, help="reaction delay in steps", abbrev="delay", rule=Count(0), in_old_ids=True)
+    epsilon: float = param(0.0, help="error rate ε in [0, 1]", abbrev="eps", rule=Probability(), in_old_ids=True)
+    kappa: float = param(0.0, help="miss rate κ in [0, 1]", abbrev="kappa", rule=Probability(), in_old_ids=True)
+    release_after: int = param(1, help="acceptable novice steps before the human releases", abbrev="rel",
+                               rule=Count(1), in_old_ids=True)
+    profile: str = param("", help="device profile (continuous tasks)", abbrev="prof",
+                         rule=Choice(PROFILE_NAMES, empty=True), in_old_ids=True)
+    action_noise: str = param("none", help="the human's action noise (continuous tasks): gaussian = expert + "
+                              "N(0, σ²), teacher = a draw from the expert's Gaussian", abbrev="noise",
+                              rule=Choice(ACTION_NOISES))
+    action_sigma: float = param(0.0, help="σ of gaussian noise; a deterministic expert's declared std for "
+                                "teacher noise and the density rule", abbrev="sig", rule=Real(0.0))
+    lapse_length: float = param(1.0, help="mean lapse length L >= 1 in steps; 1 = i.i.d. misses", abbrev="lapse",
+                                rule=Real(1.0))
+    kappa_end: float | None = param(None, help="fatigue: κ at the run's last step (default: κ throughout)",
+                                    abbrev="kapend", rule=Probability())
+    epsilon_end: float | None = param(None, help="fatigue: ε at the run's last step (default: ε throughout)",
+                                      abbrev="epsend", rule=Probability())
+    delay_end: int | None = param(None, help="fatigue: the delay at the run's last step (default: the delay)",
+                                  abbrev="delend", rule=Count(0))
+    no_brake: bool = param(False, help="the human never brakes: throttle max(0, ·) (continuous tasks with a "
+                           "throttle axis)", abbrev="nobrake", rule=Flag())
+    takeover_rule: str = param("oracle", help="oracle: take over on violations; density: when the expert's density "
+                               "at the novice's action is below --density-threshold", abbrev="rule",
+                               rule=Choice(TAKEOVER_RULES))
+    density_threshold: float = param(DENSITY_THRESHOLD, help="the density rule's threshold", abbrev="dens",
+                                     rule=Real(0.0, strict=True))
 
     def check(self, prefix: str = "") -> HumanParams:
-        """Validate every field (errors name ``prefix + field`` and the value); returns ``self``."""
-        check_count(f"{prefix}delay", self.delay, 0)
-        check_probability(f"{prefix}epsilon", self.epsilon)
-        check_probability(f"{prefix}kappa", self.kappa)
-        check_count(f"{prefix}release_after", self.release_after, 1)
-        if self.profile not in ("", None, *PROFILE_NAMES):
-            names = ", ".join(PROFILE_NAMES)
-            raise ValueError(f"{prefix}profile must be one of {names} or empty, got {self.profile!r}")
-        check_choice(f"{prefix}action_noise", self.action_noise, ACTION_NOISES)
-        check_real(f"{prefix}action_sigma", self.action_sigma, 0.0)
-        check_real(f"{prefix}lapse_length", self.lapse_length, 1.0)
-        for name in ("kappa_end", "epsilon_end"):
-            if getattr(self, name) is not None:
-                check_probability(f"{prefix}{name}", getattr(self, name))
-        if self.delay_end is not None:
-            check_count(f"{prefix}delay_end", self.delay_end, 0)
-        if not isinstance(self.no_brake, bool):
-            raise ValueError(f"{prefix}no_brake must be true or false, got {self.no_brake!r}")
-        check_choice(f"{prefix}takeover_rule", self.takeover_rule, TAKEOVER_RULES)
-        check_real(f"{prefix}density_threshold", self.density_threshold, 0.0, strict=True)
+        """Validate every field by its declared rule (errors name ``prefix + field`` and the value); returns
+        ``self``."""
+        for spec in PARAMS:
+            spec.check(getattr(self, spec.name), prefix)
         return self
 
     def check_combinations(self, prefix: str = "") -> HumanParams:
@@ -167,8 +134,10 @@ class HumanParams:
         return kwargs
 
 
+#: The declaration of every field of :class:`HumanParams`, in order (flags, sweep ids and checks read it).
+PARAMS: tuple[ParamSpec, ...] = param_specs(HumanParams)
 #: The field names of :class:`HumanParams`, in order.
-PARAM_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(HumanParams))
+PARAM_NAMES: tuple[str, ...] = tuple(spec.name for spec in PARAMS)
 #: The numeric ones (a sweep's report draws the bound against them).
-NUMERIC_PARAM_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(HumanParams)
-                                             if not {"str", "bool"} & {t.strip() for t in str(f.type).split("|")})
+NUMERIC_PARAM_NAMES: tuple[str, ...] = tuple(spec.name for spec in PARAMS
+                                             if isinstance(spec.rule, Count | Probability | Real))

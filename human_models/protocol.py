@@ -119,3 +119,14 @@ class HumanBase:
 
     def set_rng_state(self, state: dict) -> None:
         raise ValueError(f"{type(self).__name__} has no random state to restore")
+
+
+class NoHuman(HumanBase):
+    """A human who never intervenes (and proposes the novice's own action): for the RL baselines
+    and for evaluating the novice alone."""
+
+    def reset(self, *, seed: int | None = None) -> None:
+        pass
+
+    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
+        return Decision(False, novice_action)

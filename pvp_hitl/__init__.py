@@ -12,7 +12,8 @@ Entry points:
 
 from importlib.metadata import PackageNotFoundError, version
 
-from pvp_hitl.envs.novice_env import NoHuman, NoviceEnv, make_novice_env
+from human_models import NoHuman
+from pvp_hitl.envs.novice_env import NoviceEnv, make_novice_env
 from pvp_hitl.envs.registration import env, gym_id, raw_env, register_gym_ids
 from pvp_hitl.envs.shared_env import SharedControlEnv, make_shared_env
 from pvp_hitl.tasks import make_task, register_task, task_ids

@@ -16,34 +16,17 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-from human_models.params import ACTION_NOISES, PARAM_NAMES, PROFILE_NAMES, TAKEOVER_RULES
+from human_models.params import PARAMS
 
-_HUMAN_FLAGS = [(name, f"human.{name}") for name in PARAM_NAMES]
+_HUMAN_FLAGS = [(spec.name, f"human.{spec.name}") for spec in PARAMS]
 
 
 def _add_human_flags(p: argparse.ArgumentParser) -> None:
-    """The simulated human's flags, one per :class:`~human_models.params.HumanParams` field (default: the
-    config's, else the field's default)."""
+    """The simulated human's flags, generated from :data:`~human_models.params.PARAMS`: one per
+    :class:`~human_models.params.HumanParams` field (default: the config's, else the field's default)."""
     g = p.add_argument_group("simulated human (docs/design.md, \"The human model\")")
-    g.add_argument("--epsilon", type=float, help="error rate ε in [0, 1] (default 0)")
-    g.add_argument("--kappa", type=float, help="miss rate κ in [0, 1] (default 0)")
-    g.add_argument("--delay", type=int, help="reaction delay in steps (default 0)")
-    g.add_argument("--release-after", type=int, help="acceptable novice steps before the human releases (default 1)")
-    g.add_argument("--profile", choices=list(PROFILE_NAMES), help="device profile (continuous tasks)")
-    g.add_argument("--action-noise", choices=list(ACTION_NOISES), help="the human's action noise (continuous "
-                   "tasks): gaussian = expert + N(0, σ²), teacher = a draw from the expert's Gaussian (default none)")
-    g.add_argument("--action-sigma", type=float, help="σ of gaussian noise; a deterministic expert's declared std "
-                   "for teacher noise and the density rule (default 0)")
-    g.add_argument("--lapse-length", type=float, help="mean lapse length L >= 1 in steps; 1 = i.i.d. misses "
-                   "(default 1)")
-    g.add_argument("--kappa-end", type=float, help="fatigue: κ at the run's last step (default: κ throughout)")
-    g.add_argument("--epsilon-end", type=float, help="fatigue: ε at the run's last step (default: ε throughout)")
-    g.add_argument("--delay-end", type=int, help="fatigue: the delay at the run's last step (default: the delay)")
-    g.add_argument("--no-brake", action="store_true", default=None, help="the human never brakes: throttle "
-                   "max(0, ·) (continuous tasks with a throttle axis)")
-    g.add_argument("--takeover-rule", choices=list(TAKEOVER_RULES), help="oracle: take over on violations; density: "
-                   "when the expert's density at the novice's action is below --density-threshold (default oracle)")
-    g.add_argument("--density-threshold", type=float, help="the density rule's threshold (default 0.05)")
+    for spec in PARAMS:
+        g.add_argument(spec.flag, **spec.flag_kwargs())
 
 
 def _human_from_flags(args: argparse.Namespace) -> dict:
@@ -103,9 +86,8 @@ def _run_dir(argv: list[str]) -> str | None:
 
 
 # -- rollout ----------------------------------------------------------------------------------------
-def _rollout(argv: list[str]) -> int:
-    """Roll out a fixed novice (random, biased or the expert) with a simulated human."""
-    from pvp_hitl.envs.rollout import NOVICES, rollout_totals
+def _rollout_parser() -> argparse.ArgumentParser:
+    from pvp_hitl.envs.rollout import NOVICES
 
     p = argparse.ArgumentParser(prog="pvp-hitl rollout", description=_rollout.__doc__)
     p.add_argument("--task", default="minigrid-empty")
@@ -113,6 +95,14 @@ def _rollout(argv: list[str]) -> int:
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--seed", type=int, default=0)
     _add_human_flags(p)
+    return p
+
+
+def _rollout(argv: list[str]) -> int:
+    """Roll out a fixed novice (random, biased or the expert) with a simulated human."""
+    from pvp_hitl.envs.rollout import rollout_totals
+
+    p = _rollout_parser()
     args = p.parse_args(argv)
     if args.steps <= 0:
         p.error(f"--steps must be positive, got {args.steps}")
@@ -120,8 +110,7 @@ def _rollout(argv: list[str]) -> int:
         totals = rollout_totals(args.task, human=_human_from_flags(args), novice=args.novice, steps=args.steps,
                                 seed=args.seed, progress=True)
     except ValueError as err:
-        print(f"pvp-hitl rollout: error: {err}", file=sys.stderr)
-        return 2
+        return fail("rollout", err)
     print(json.dumps(totals, indent=2))
     return 0
 
@@ -136,6 +125,7 @@ def _train_parser() -> argparse.ArgumentParser:
     from pvp_hitl.config import RunConfig
     from pvp_hitl.learners.variants import ALGOS
     from pvp_hitl.tasks import task_ids
+    from pvp_hitl.validation import HUMAN_KINDS
 
     d = RunConfig()
     p = argparse.ArgumentParser(
@@ -154,8 +144,7 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="any config key, e.g. --set learner.lr=3e-4 --set human.delay=2 (TOML values)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
-    p.add_argument("--human", choices=["simulated", "keyboard", "gamepad"], help="who shares control "
-                                                                                  f"(default {d.human.kind})")
+    p.add_argument("--human", choices=list(HUMAN_KINDS), help=f"who shares control (default {d.human.kind})")
     _add_human_flags(p)
     p.add_argument("--eval-every", type=int, help=f"evaluate every N steps, 0 = only at the end "
                                                   f"(default {d.eval.every})")

@@ -18,7 +18,6 @@ from human_models.protocol import Decision, HumanBase, StopRequested
 APPROVE, PAUSE, STOP = "approve", "pause", "stop"
 Command = int | str  # an action index (a discrete take-over), APPROVE, PAUSE or STOP
 
-MINIGRID_ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 PAUSE_KEYS = frozenset({pygame.K_F1, pygame.K_PAUSE})
 
 _POLL_HZ = 60
@@ -264,7 +263,7 @@ class DeviceHuman(HumanBase):
             lines.append(f"PAUSED - press {'F1/Pause' if self._discrete else 'P/F1'} to resume, Esc to stop")
         elif self._discrete:
             a = None if self._novice_action is None else int(self._novice_action)
-            names = MINIGRID_ACTION_NAMES if self.task.action_space.n == len(MINIGRID_ACTION_NAMES) else ()
+            names = tuple(getattr(self.task, "action_names", ()))  # Task.action_names: () = unnamed
             proposal = "-" if a is None else f"{names[a]} ({a})" if 0 <= a < len(names) else str(a)
             lines.append(f"novice proposes: {proposal}   - waiting for you")
         else:

@@ -1,7 +1,7 @@
 """Humans from specifications: a mapping of parameters, a name, a callable, or a Human itself.
 
 :func:`resolve_human` is what ``make_novice_env(task, human=...)`` and the trainer use;
-:class:`NoHuman` is the human of the RL baselines and of evaluation (nobody takes over).
+:class:`~human_models.NoHuman` (nobody takes over) is what ``"none"`` resolves to.
 """
 
 from __future__ import annotations
@@ -9,23 +9,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any, Protocol, runtime_checkable
 
-from human_models import Decision, Human, HumanBase, HumanParams, make_simulated_human
+from human_models import Decision, Human, HumanBase, HumanParams, NoHuman, make_simulated_human
 from pvp_hitl.config import HumanConfig
 from pvp_hitl.tasks import Task
 
 HumanSpec = Human | HumanParams | Mapping[str, Any] | Callable[[Task], Human] | str | None
 DEVICE_KINDS = ("keyboard", "gamepad")
-
-
-class NoHuman(HumanBase):
-    """A human who never intervenes (and proposes the novice's own action): for the RL baselines
-    and for evaluating the novice alone."""
-
-    def reset(self, *, seed: int | None = None) -> None:
-        pass
-
-    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
-        return Decision(False, novice_action)
 
 
 @runtime_checkable
@@ -101,6 +90,4 @@ def resolve_human(human: HumanSpec, task: Task, seed: int | None = None) -> Huma
     raise TypeError(f"cannot make a human out of {human!r}")
 
 
-
-
-__all__ = ["DEVICE_KINDS", "HumanSpec", "MinimalHuman", "NoHuman", "as_human", "human_from_config", "resolve_human"]
+__all__ = ["DEVICE_KINDS", "HumanSpec", "MinimalHuman", "as_human", "human_from_config", "resolve_human"]

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from human_models import Human
-from pvp_hitl.envs.humans import HumanSpec, NoHuman, as_human, resolve_human
+from pvp_hitl.envs.humans import HumanSpec, as_human, resolve_human
 from pvp_hitl.envs.shared_control import SharedControl
 from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, present, task_render_mode
 from pvp_hitl.tasks import Task, make_task
@@ -127,4 +127,4 @@ def make_novice_env(
     return NoviceEnv(task_obj, resolve_human(human, task_obj, seed=seed), seeds=seeds, render_mode=render_mode)
 
 
-__all__ = ["NoHuman", "NoviceEnv", "make_novice_env", "resolve_human"]
+__all__ = ["NoviceEnv", "make_novice_env", "resolve_human"]

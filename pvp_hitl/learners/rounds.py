@@ -4,7 +4,7 @@ followed by retraining on the aggregate data set.
 
 It runs inside the ordinary training loop, with no second loop:
 
-* the human is :class:`WarmStartHuman`: during the first ``warmup_steps`` steps it demonstrates (in
+* the human is :class:`~human_models.WarmStartHuman`: during the first ``warmup_steps`` steps it demonstrates (in
   control at every step, as bc's demonstrator), afterwards it is the configured human-gated human;
 * the learner takes no gradient step within a round: :meth:`Learner.updates_at` (the protocol's
   schedule of gradient steps, default "``gradient_steps`` from ``learning_starts`` on") returns 0
@@ -21,9 +21,7 @@ R = 5, L = 5,000 (``steps`` = 30,000 with the warm start as long as a round).
 from __future__ import annotations
 
 import math
-from typing import Any
 
-from human_models.protocol import Decision, HumanBase
 from pvp_hitl.config import LearnerConfig
 
 ROUND_EPOCHS = 20  # passes over the aggregate at each round end (bc's offline budget)
@@ -50,39 +48,3 @@ def retrain_steps(cfg: LearnerConfig, n_data: int) -> int:
     """Gradient steps of one retraining on ``n_data`` transitions: ⌈round_epochs · n / batch⌉."""
     epochs = cfg.round_epochs or ROUND_EPOCHS
     return math.ceil(epochs * n_data / cfg.batch_size)
-
-
-class WarmStartHuman(HumanBase):
-    """The configured ``human`` after ``warmup_steps`` steps of ``demonstrator`` (in control at every
-    step): the BC warm start's demonstrations, then human-gated collection. Its random state (for a
-    checkpoint) holds both humans' and the step count."""
-
-    def __init__(self, human: Any, demonstrator: Any, warmup_steps: int) -> None:
-        self.human, self.demonstrator, self.warmup_steps = human, demonstrator, warmup_steps
-        self.oracle = human.oracle
-        self.steps = 0
-
-    def bind(self, task: Any) -> None:
-        self.human.bind(task)
-
-    def close(self) -> None:
-        self.human.close()
-
-    def reset(self, *, seed: int | None = None) -> None:
-        self.human.reset(seed=seed)
-        self.demonstrator.reset(seed=seed)
-
-    def act(self, observation: Any, novice_action: Any, state: Any) -> Decision:
-        self.steps += 1
-        who = self.demonstrator if self.steps <= self.warmup_steps else self.human
-        return who.act(observation, novice_action, state)
-
-    def get_rng_state(self) -> dict | None:
-        return {"steps": self.steps, "human": self.human.get_rng_state(),
-                "demonstrator": self.demonstrator.get_rng_state()}
-
-    def set_rng_state(self, state: dict) -> None:
-        self.steps = int(state["steps"])
-        for name in ("human", "demonstrator"):
-            if state[name] is not None:
-                getattr(self, name).set_rng_state(state[name])

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.envs.humans import NoHuman
+from human_models import NoHuman
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.tasks import Task
 from runlog.atomic import naming, write_text

@@ -29,9 +29,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from human_models import make_demonstrator
+from human_models import NoHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
-from pvp_hitl.envs.humans import NoHuman, human_from_config
+from pvp_hitl.envs.humans import human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.evaluation import SPLITS, EvalLog, evaluate, run_summary, select_best
 from pvp_hitl.run.threads import one_thread

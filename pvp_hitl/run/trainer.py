@@ -18,13 +18,13 @@ import numpy as np
 import tomli_w
 from tqdm import tqdm
 
-from human_models import Human, StopRequested, make_demonstrator
+from human_models import Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
-from pvp_hitl.envs.humans import DEVICE_KINDS, NoHuman, as_human, human_from_config
+from pvp_hitl.envs.humans import DEVICE_KINDS, as_human, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
-from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
+from pvp_hitl.learners.rounds import round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.eval_pool import EvalPool
 from pvp_hitl.run.evaluation import EvalLog

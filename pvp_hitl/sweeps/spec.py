@@ -58,22 +58,19 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from human_models.params import HumanParams
+from human_models.params import PARAMS as HUMAN_PARAMS
 from pvp_hitl.config import _NESTED, RunConfig, set_key
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.validation import check_values, validate_config
 
 SPEC_KEYS = ("base", "axes", "exclude", "batch")
-_ABBREV = {"human.epsilon": "eps", "human.kappa": "kappa", "human.delay": "delay", "human.release_after": "rel",
-           "human.profile": "prof", "human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr",
-           "human.action_noise": "noise", "human.action_sigma": "sig", "human.lapse_length": "lapse",
-           "human.kappa_end": "kapend", "human.epsilon_end": "epsend", "human.delay_end": "delend",
-           "human.no_brake": "nobrake", "human.takeover_rule": "rule", "human.density_threshold": "dens"}
+# a readable prefix per axis key in run ids; the human's come from its declaration (HumanParams' fields)
+_ABBREV = {"human.kind": "human", "learner.gradient_steps": "gs", "learner.lr": "lr",
+           **{f"human.{p.name}": p.abbrev for p in HUMAN_PARAMS}}
 _FIXED_IN_ID = ("algo", "task", "seed")
 # fields added after sweeps had ids: left out of a run's config (and so of its id) while at their default
 _NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu", ("eval", "workers"): 0,
-                 **{("human", name): getattr(HumanParams(), name) for name in
-                    ("action_noise", "action_sigma", "lapse_length", "no_brake", "takeover_rule", "density_threshold")}}
+                 **{("human", p.name): p.default for p in HUMAN_PARAMS if not p.in_old_ids and p.default is not None}}
 
 
 class SpecError(ValueError):

@@ -46,6 +46,8 @@ class Task(ABC):
         discrete: True for a ``Discrete`` action space.
         throttle_axis: the index of the throttle / acceleration component of a continuous action
             (None: no such axis); a simulated human with ``no_brake`` keeps it >= 0.
+        action_names: the names of a discrete task's actions, by index (a device's HUD shows the novice's
+            proposal by name); () = unnamed.
         observation_space, action_space: declared once per instance (the same objects on every call).
         train_seeds, test_seeds, val_seeds: disjoint episode seeds; training draws from the first,
             evaluation uses the second, model selection (the best checkpoint) the third.
@@ -57,6 +59,7 @@ class Task(ABC):
     id: ClassVar[str]
     discrete: ClassVar[bool]
     throttle_axis: ClassVar[int | None] = None
+    action_names: ClassVar[tuple[str, ...]] = ()
     train_seeds: ClassVar[range]
     test_seeds: ClassVar[range]
     val_seeds: ClassVar[range]

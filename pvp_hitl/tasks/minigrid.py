@@ -35,8 +35,10 @@ from minigrid.core.world_object import Door, Goal
 
 from pvp_hitl.tasks.base import Task, keyword_names, unknown_options
 
-LEFT, RIGHT, FORWARD, PICKUP, DROP, TOGGLE, DONE = range(7)
-N_ACTIONS = 7
+#: MiniGrid's actions by index (what a device's HUD names a proposal by: ``Task.action_names``)
+ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
+LEFT, RIGHT, FORWARD, PICKUP, DROP, TOGGLE, DONE = range(len(ACTION_NAMES))
+N_ACTIONS = len(ACTION_NAMES)
 _DIR_VEC = ((1, 0), (0, 1), (-1, 0), (0, -1))
 _INF = np.iinfo(np.int32).max
 # Among several optimal actions the expert takes the first of this order.
@@ -193,6 +195,7 @@ class MiniGridTask(Task):
 
     gym_id: str
     discrete = True
+    action_names = ACTION_NAMES
     train_seeds = range(0, 100_000)
     test_seeds = range(100_000, 100_200)
     val_seeds = range(100_200, 100_400)

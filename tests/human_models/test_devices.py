@@ -443,3 +443,16 @@ def test_the_hud_shows_the_tasks_line_about_the_state(monkeypatch):
     human.act(None, np.zeros(2, dtype=np.float32), 23.5)
     assert "speed 23.5 m/s" in human._hud_lines()[0]
     human.close()
+
+
+def test_the_hud_names_a_discrete_proposal_by_the_tasks_declared_action_names(devices):
+    from pvp_hitl.tasks.minigrid import ACTION_NAMES, MiniGridTask
+
+    named = FakeDiscreteTask()
+    named.action_names = MiniGridTask.action_names
+    human = devices(task=named, fps=None)
+    human._novice_action = 2
+    assert ACTION_NAMES[2] == "forward" and "novice proposes: forward (2)" in human._hud_lines()[1]
+    human = devices(task=FakeDiscreteTask(), fps=None)  # declares no names: the index alone
+    human._novice_action = 2
+    assert "novice proposes: 2 " in human._hud_lines()[1]

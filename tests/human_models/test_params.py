@@ -1,11 +1,53 @@
-"""HumanParams: the new fields' checks, the combinations that cannot be, and what a task's action space refuses."""
+"""HumanParams: each field declared whole (flags, sweep abbreviation, rule), the new fields' checks, the
+combinations that cannot be, and what a task's action space refuses."""
 
 import numpy as np
 import pytest
 
 from human_models import HumanParams, make_simulated_human
 from human_models.attention import Lapses, Ramp, lapse_transitions
-from pvp_hitl import make_task
+from human_models.param_spec import Choice, Count, Flag, Probability, Real
+from human_models.params import NUMERIC_PARAM_NAMES, PARAMS
+from pvp_hitl import cli, make_task
+from pvp_hitl.sweeps import spec as sweep
+
+
+def _flag_value(param):
+    """A command line setting ``param`` to a valid non-default value, and the value."""
+    rule = param.rule
+    if isinstance(rule, Count):
+        return [param.flag, str(rule.minimum + 2)], rule.minimum + 2
+    if isinstance(rule, Probability):
+        return [param.flag, "0.25"], 0.25
+    if isinstance(rule, Real):
+        return [param.flag, str(rule.minimum + 0.5)], rule.minimum + 0.5
+    if isinstance(rule, Choice):
+        return [param.flag, rule.choices[-1]], rule.choices[-1]
+    assert isinstance(rule, Flag)
+    return [param.flag], True
+
+
+@pytest.mark.parametrize("param", PARAMS, ids=[p.name for p in PARAMS])
+def test_every_field_has_a_train_and_a_rollout_flag_a_sweep_abbreviation_and_a_rule(param, monkeypatch):
+    """A field added to HumanParams cannot be half-declared: its flags, id prefix and check all follow."""
+    monkeypatch.setenv("COLUMNS", "400")  # argparse wraps no help line
+    argv, value = _flag_value(param)
+    train, rollout = cli._train_parser(), cli._rollout_parser()
+    assert getattr(cli.config_from_args(train.parse_args(argv)).human, param.name) == value
+    assert cli._human_from_flags(rollout.parse_args(argv)) == {param.name: value}
+    assert cli._human_from_flags(train.parse_args([])) == cli._human_from_flags(rollout.parse_args([])) == {}
+    for parser in (train, rollout):
+        text = " ".join(parser.format_help().split())
+        assert param.flag in text and " ".join(param.help_text.split()) in text
+    assert sweep._ABBREV[f"human.{param.name}"] == param.abbrev
+    with pytest.raises(ValueError, match=rf"^config key human\.{param.name}\b"):
+        HumanParams(**{param.name: "not-a-value"}).check("config key human.")
+    HumanParams(**{param.name: value}).check()
+
+
+def test_the_numeric_fields_are_those_with_a_numeric_rule():
+    assert NUMERIC_PARAM_NAMES == ("delay", "epsilon", "kappa", "release_after", "action_sigma", "lapse_length",
+                                   "kappa_end", "epsilon_end", "delay_end", "density_threshold")
 
 
 @pytest.mark.parametrize(

@@ -93,3 +93,43 @@ def test_bound_of_a_killed_run_is_checked_against_its_checkpoint(finished, tmp_p
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert f"holds 100 rows but {run / 'checkpoint.pt'} holds 300 steps: the log was cut" in err
+
+
+# -- the human's flags: generated from HumanParams' declaration, as they were on 712bb34 ----------------------
+HELP_712BB34 = {  # pvp_hitl/cli.py's hand-written help of 712bb34, which the declaration generates now
+    "delay": "reaction delay in steps (default 0)",
+    "epsilon": "error rate ε in [0, 1] (default 0)",
+    "kappa": "miss rate κ in [0, 1] (default 0)",
+    "release_after": "acceptable novice steps before the human releases (default 1)",
+    "profile": "device profile (continuous tasks)",
+    "action_noise": "the human's action noise (continuous tasks): gaussian = expert + N(0, σ²), teacher = a draw "
+                    "from the expert's Gaussian (default none)",
+    "action_sigma": "σ of gaussian noise; a deterministic expert's declared std for teacher noise and the density "
+                    "rule (default 0)",
+    "lapse_length": "mean lapse length L >= 1 in steps; 1 = i.i.d. misses (default 1)",
+    "kappa_end": "fatigue: κ at the run's last step (default: κ throughout)",
+    "epsilon_end": "fatigue: ε at the run's last step (default: ε throughout)",
+    "delay_end": "fatigue: the delay at the run's last step (default: the delay)",
+    "no_brake": "the human never brakes: throttle max(0, ·) (continuous tasks with a throttle axis)",
+    "takeover_rule": "oracle: take over on violations; density: when the expert's density at the novice's action is "
+                     "below --density-threshold (default oracle)",
+    "density_threshold": "the density rule's threshold (default 0.05)",
+}
+
+
+def test_the_human_flags_keep_712bb34s_names_and_help():
+    from human_models.params import PARAMS
+
+    assert {p.name: p.help_text for p in PARAMS} == HELP_712BB34
+    assert [p.flag for p in PARAMS] == ["--" + name.replace("_", "-") for name in HELP_712BB34]
+
+
+def test_rollout_takes_release_after_and_profile_and_hands_them_to_the_human(capsys):
+    args = cli._rollout_parser().parse_args(["--release-after", "3", "--profile", "keyboard", "--delay", "1"])
+    assert cli._human_from_flags(args) == {"release_after": 3, "profile": "keyboard", "delay": 1}
+    assert cli.main(["rollout", "--task", "minigrid-empty", "--steps", "50", "--release-after", "3"]) == 0
+    assert '"steps": 50' in capsys.readouterr().out
+    assert cli.main(["rollout", "--task", "minigrid-empty", "--steps", "50", "--profile", "keyboard"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pvp-hitl rollout: error: profile: profile 'keyboard' applies to "
+                                                   "continuous actions; task 'minigrid-empty' is discrete")

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -209,3 +211,13 @@ def test_a_config_file_with_a_bad_key_is_refused_naming_the_file(tmp_path):
     path.write_text('task = "minigrid-empty"\n[learner]\nhidden = "wide"\n')
     with pytest.raises(ValueError, match=rf"config {path}: config key learner.hidden must be list\[int\]"):
         RunConfig.load(path)
+
+
+def test_every_committed_config_toml_loads_as_it_did_on_712bb34():
+    """tests/fixtures/make_ids_and_configs.py loaded them with the code of 712bb34 (before the human was
+    declared once): the same tables, values and types."""
+    root = Path(__file__).resolve().parents[2]
+    before = json.loads((root / "tests" / "fixtures" / "ids_and_configs_712bb34.json").read_text())["configs"]
+    assert len(before) >= 60
+    for path, config in before.items():
+        assert json.dumps(RunConfig.load(root / path).to_dict(), sort_keys=True) == json.dumps(config, sort_keys=True)

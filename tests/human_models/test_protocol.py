@@ -1,0 +1,16 @@
+"""The human protocol's defaults (human_models/protocol.py): HumanBase and NoHuman."""
+
+from human_models import Decision, Human, HumanBase, NoHuman
+
+
+def test_no_human_never_intervenes_proposes_the_novices_action_and_has_no_random_state():
+    human = NoHuman()
+    human.reset(seed=3)
+    assert [human.act(None, a, None) for a in (0, 5)] == [Decision(False, 0), Decision(False, 5)]
+    assert isinstance(human, Human) and isinstance(human, HumanBase) and human.get_rng_state() is None
+
+
+def test_no_human_is_still_pvp_hitls_public_no_human():
+    import pvp_hitl
+
+    assert pvp_hitl.NoHuman is NoHuman
