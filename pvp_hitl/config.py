@@ -29,8 +29,8 @@ class HumanConfig(HumanParams):
 
     Attributes:
         kind: "simulated", "keyboard" or "gamepad" (the RL baselines ignore the human).
-        delay, epsilon, kappa, release_after, profile: the simulated human's parameters
-            (:class:`~human_models.HumanParams`).
+        delay, epsilon, kappa, ...: the simulated human's parameters, every field of
+            :class:`~human_models.HumanParams` (declared there once: flags, sweep ids and checks).
     """
 
     kind: str = "simulated"
