@@ -29,8 +29,8 @@ class HumanConfig(HumanParams):
 
     Attributes:
         kind: "simulated", "keyboard" or "gamepad" (the RL baselines ignore the human).
-        delay, epsilon, kappa, release_after, profile: the simulated human's parameters
-            (:class:`~human_models.HumanParams`).
+        delay, epsilon, kappa, ...: the simulated human's parameters, every field of
+            :class:`~human_models.HumanParams` (declared there once: flags, sweep ids and checks).
     """
 
     kind: str = "simulated"
@@ -144,7 +144,7 @@ PRECISIONS = ("auto", "fp32", "bf16")  # learner.precision
 ADAMS = ("fused", "flat")  # learner.adam
 # A run's own config.toml written before a field's default changed holds no such key; reading it back
 # (resume, checks against the checkpoint) takes the value it ran with, not the new default.
-SAVED_RUN_DEFAULTS: dict[str, dict[str, Any]] = {"learner": {"adam": "flat"}}
+SAVED_RUN_DEFAULTS: dict[str, dict[str, Any]] = {"learner": {"adam": "flat", "precision": "fp32"}}
 
 
 @dataclass

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
+from pathlib import Path
 
 import pytest
 import tomli_w
@@ -226,3 +228,15 @@ def test_a_saved_run_config_without_a_newer_key_keeps_the_value_it_ran_with(tmp_
     new = RunConfig().to_dict()
     new["learner"]["adam"] = "fused"
     assert RunConfig.from_dict(new, saved=True).learner.adam == "fused"  # written by today's code: as written
+
+
+def test_every_committed_config_toml_loads_as_it_did_on_712bb34():
+    """tests/fixtures/make_ids_and_configs.py loaded them with the code of 712bb34 (before the human was
+    declared once): the same tables, values and types."""
+    root = Path(__file__).resolve().parents[2]
+    before = json.loads((root / "tests" / "fixtures" / "ids_and_configs_712bb34.json").read_text())["configs"]
+    assert len(before) >= 60
+    for path, config in before.items():  # as the run's own config: learner.adam came later, and they ran "flat"
+        config = {**config, "learner": {**config["learner"], "adam": "flat"}}
+        loaded = RunConfig.load(root / path, saved=True).to_dict()
+        assert json.dumps(loaded, sort_keys=True) == json.dumps(config, sort_keys=True)
