@@ -12,11 +12,9 @@ with a human of miss rate ε and false-takeover rate κ the discounted intent vi
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pandas as pd
-from tqdm import tqdm
 
 from analysis.bound import check
 from analysis.plots import plot_bound_sweep
@@ -24,6 +22,7 @@ from analysis.tables import reports_frame
 from paper_figures._common import FIVE, commit, write_outputs
 from pvp_hitl.envs.rollout import rollout_log
 from pvp_hitl.tasks import make_task
+from runlog.progress import progress
 
 TASK = "minigrid-tworoom"
 GAMMA = 0.99
@@ -51,8 +50,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     steps, seeds = (800, (0,)) if quick else (20_000, FIVE) if full else (3000, FIVE)  # a cheap task: 5 seeds
     frames, paths = [], []
     horizon = make_task(TASK).max_episode_steps  # the range of the bound's tests
-    bar = tqdm(total=sum(len(v) for v in GRID.values()) * len(seeds), desc="bound sweep", unit="log",
-               file=sys.stderr, dynamic_ncols=True)
+    bar = progress(sum(len(v) for v in GRID.values()) * len(seeds), desc="bound sweep", unit="log", enabled=True)
     for param, values in GRID.items():
         reports, rows = [], []
         for value in values:

@@ -13,9 +13,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
 from pvp_hitl.envs.novice_env import make_novice_env
+from runlog.progress import progress as progress_display
 from runlog.steplog import columns, record_to_row
 
 NovicePolicy = Callable[[Any, np.random.Generator], Any]
@@ -102,7 +102,7 @@ def rollout_totals(task_id: str, *, human: Mapping[str, Any] | Any, novice: str 
     obs, _ = env.reset(seed=seed)
     totals = {"steps": 0, "episodes": 0, "successes": 0, "human_steps": 0, "violations": 0, "cost": 0.0}
     start = time.perf_counter()
-    with tqdm(total=steps, unit="step", dynamic_ncols=True, disable=not progress) as bar:
+    with progress_display(steps, unit="step", desc="rollout", enabled=progress) as bar:
         for _ in range(steps):
             obs, _, terminated, truncated, info = env.step(policy(obs, rng))
             totals["steps"] += 1

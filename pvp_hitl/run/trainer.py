@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 import tomli_w
-from tqdm import tqdm
 
 from human_models import Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
@@ -41,6 +40,7 @@ from pvp_hitl.validation import check_time_limit, validate_config
 from runlog.atomic import write_json, write_text
 from runlog.manifest import UNSEALED
 from runlog.obslog import ObservationLog
+from runlog.progress import progress
 from runlog.steplog import StepLogWriter
 
 TIMING_KEYS = UNSEALED  # how a run ran (timings, group size), not what it learnt
@@ -144,8 +144,7 @@ class Trainer(RunFiles):
             c["episode"] += 1
         self._obs, _ = self.env.reset(seed=cfg.seed) if c["step"] == 0 else self.env.reset()
         self._at_boundary = True
-        self._bar = tqdm(total=cfg.steps, initial=c["step"], unit="step", disable=not cfg.run.progress,
-                         dynamic_ncols=True)
+        self._bar = progress(cfg.steps, initial=c["step"], unit="step", desc="train", enabled=cfg.run.progress)
 
     def _collect(self) -> bool:
         """Act, step the env with the human, log and store the transition; False if the human or a signal stopped."""

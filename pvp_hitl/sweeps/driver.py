@@ -25,6 +25,7 @@ from pvp_hitl.sweeps.backends import make_backend
 from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
 from pvp_hitl.sweeps.spec import SpecError, expand, load_spec
 from runlog.manifest import EditedRunError, read_summary
+from runlog.progress import progress as progress_display
 
 
 def _lock(out: Path) -> Any:
@@ -146,8 +147,7 @@ def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: P
         counts[row["status"]] += 1
     finished_before = counts["done"] + counts["failed"]
     pending, inflight, crashes, checkpointed, stop = deque(groups), {}, set(), 0, None
-    bar = tqdm(total=len(ids), initial=finished_before, unit="run", disable=not progress, dynamic_ncols=True,
-               desc="sweep", file=sys.stderr)
+    bar = progress_display(len(ids), initial=finished_before, unit="run", desc="sweep", enabled=progress)
     try:
         while pending or inflight:
             stop = stop_requested()
