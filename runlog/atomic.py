@@ -9,6 +9,7 @@ mid-write (SIGKILL, power loss) cannot remove it: :func:`leftover_temporaries` f
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -40,11 +41,23 @@ def naming(path: str | os.PathLike[str]) -> Iterator[None]:
         raise named(err, path) from err
 
 
+@functools.cache
+def _umask() -> int:
+    """The process's umask, read once (by setting it and putting it back, the only portable way: once, so
+    that no other thread's file is created in the moment between)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def replace_atomically(path: str | os.PathLike[str], write: Callable[[IO[bytes]], Any]) -> Path:
-    """Call ``write(file)`` on a temporary file beside ``path``, then move it over ``path`` (an OSError names it)."""
+    """Call ``write(file)`` on a temporary file beside ``path``, then move it over ``path`` (an OSError names it).
+    The file gets the mode ``open()`` would give a new file (0666 less the umask), not mkstemp's private 0600,
+    so that a shared results directory stays readable to the colleagues the umask allows."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMP_SUFFIX, dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()

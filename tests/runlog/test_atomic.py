@@ -18,3 +18,21 @@ def test_the_temporary_file_of_a_killed_write_is_a_leftover_and_a_persons_files_
     assert len(found) == 1 and found[0].name.startswith(".summary.json.") and found[0].read_text() == "new"
     assert remove_leftover_temporaries(tmp_path) == [found[0].name]
     assert leftover_temporaries(tmp_path) == [] and (tmp_path / "notes.txt").exists()
+
+
+def test_a_written_file_has_the_mode_a_new_file_would_have_under_the_umask(tmp_path):
+    """Not mkstemp's private 0600: config.toml and summary.json of a shared results directory stay readable."""
+    import os
+    import stat
+
+    from runlog import atomic
+
+    mask = atomic._umask()
+    for name, write in (("config.toml", lambda p: atomic.write_text(p, "x = 1\n")),
+                        ("summary.json", lambda p: atomic.write_json(p, {"a": 1}))):
+        path = tmp_path / name
+        write(path)
+        assert stat.S_IMODE(os.stat(path).st_mode) == 0o666 & ~mask
+        with open(tmp_path / f"plain-{name}", "w"):
+            pass
+        assert stat.S_IMODE(os.stat(path).st_mode) == stat.S_IMODE(os.stat(tmp_path / f"plain-{name}").st_mode)
