@@ -376,11 +376,12 @@ def main(argv: list[str] | None = None) -> int:
 
         print(f"pvp-hitl {__version__}")
         return 0
-    if not argv or argv[0] in ("-h", "--help"):
+    if not argv or argv[0] in ("-h", "--help"):  # asked for: stdout, exit 0; a bare call is a usage error: stderr, 2
+        out = sys.stdout if argv else sys.stderr
         print("usage: pvp-hitl [--version] COMMAND [ARGS]   (pvp-hitl COMMAND --help for a command's flags)"
-              "\n\ncommands:")
+              "\n\ncommands:", file=out)
         for name, (_, help_text) in COMMANDS.items():
-            print(f"  {name:10s} {help_text}")
+            print(f"  {name:10s} {help_text}", file=out)
         return 0 if argv else 2
     if argv[0] not in COMMANDS:
         print(f"pvp-hitl: unknown command {argv[0]!r}; known: {', '.join(COMMANDS)}", file=sys.stderr)

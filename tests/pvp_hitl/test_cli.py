@@ -133,3 +133,12 @@ def test_rollout_takes_release_after_and_profile_and_hands_them_to_the_human(cap
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("pvp-hitl rollout: error: profile: profile 'keyboard' applies to "
                                                    "continuous actions; task 'minigrid-empty' is discrete")
+
+
+def test_a_bare_call_is_a_usage_error_on_stderr_and_help_is_usage_on_stdout(capsys):
+    assert cli.main([]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("usage: pvp-hitl") and "train" in err
+    assert cli.main(["--help"]) == 0
+    out, err = capsys.readouterr()
+    assert err == "" and out.startswith("usage: pvp-hitl")
