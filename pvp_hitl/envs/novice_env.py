@@ -39,6 +39,7 @@ class NoviceEnv(gym.Env):
         if seeds not in ("train", "val", "test"):
             raise ValueError(f"seeds must be 'train', 'val' or 'test', got {seeds!r}")
         self.task = task
+        self.metadata = {**type(self).metadata, "render_fps": task.render_fps}
         self.human = human = as_human(human)
         self.core = SharedControl(task)
         self.observation_space = task.observation_space

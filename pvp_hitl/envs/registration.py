@@ -2,7 +2,10 @@
 
 * ``gym.make("pvp_hitl/MiniGrid-TwoRoom-v0", human={"epsilon": 0.1}, seed=0)``: the novice's env
   (:class:`~pvp_hitl.envs.novice_env.NoviceEnv`) with the human inside, reward 0, the step record in
-  ``info``. Any task id works too: ``gym.make("pvp_hitl/task-v0", task="my-task")``.
+  ``info``. Any task id works too: ``gym.make("pvp_hitl/task-v0", task="my-task")``. In a fresh
+  interpreter ``gym.make("pvp_hitl:pvp_hitl/Highway-v0")`` imports the package first (Gymnasium 1.x has
+  no plugin entry point for ids; its ``module:id`` form is the way). ``metadata["render_fps"]`` is the
+  task's control rate (:attr:`~pvp_hitl.tasks.base.Task.render_fps`).
 * ``pvp_hitl.env("minigrid-tworoom")`` / ``pvp_hitl.raw_env(...)``: the two-agent AEC env, with and
   without PettingZoo's standard wrappers (order enforcement; the bounds assertion needs discrete
   actions for every agent, and the human's action is a dict).
@@ -33,9 +36,14 @@ GYM_NAMES: dict[str, str] = {
 }
 
 
-def make_gym_env(task: str, human: HumanSpec = "simulated", seed: int | None = None,
+def make_gym_env(task: str | None = None, human: HumanSpec = "simulated", seed: int | None = None,
                  render_mode: str | None = None, **task_kwargs: Any) -> NoviceEnv:
     """The entry point of the gymnasium ids (see :func:`~pvp_hitl.envs.novice_env.make_novice_env`)."""
+    if task is None:  # the generic id
+        from pvp_hitl.tasks import task_ids
+
+        raise ValueError(f'gym.make("pvp_hitl/task-v0") needs task=..., e.g. gym.make("pvp_hitl/task-v0", '
+                         f'task="minigrid-tworoom"); known tasks: {", ".join(task_ids())}')
     return make_novice_env(task, human, seed=seed, render_mode=render_mode, **task_kwargs)
 
 

@@ -43,6 +43,7 @@ class SharedControlEnv(AECEnv):
     def __init__(self, task: Task, render_mode: str | None = None) -> None:
         super().__init__()
         self.task = task
+        self.metadata = {**type(self).metadata, "render_fps": task.render_fps}
         self.core = SharedControl(task)
         self.render_mode = check_render_mode(render_mode)
         self._window = FrameWindow(f"pvp-hitl: {task.id}") if render_mode == "human" else None

@@ -155,6 +155,12 @@ class Task(ABC):
         """An RGB frame when made with ``render_mode='rgb_array'``."""
         return None
 
+    @property
+    def render_fps(self) -> int:
+        """Frames per second of a rendered episode, one frame per step (the envs' ``metadata["render_fps"]``):
+        the task's control rate where it has one (MetaDrive 10 Hz, highway its ``policy_frequency``), 10 else."""
+        return 10
+
     def hud(self, state: Any) -> str:
         """One line about ``state`` for a real human's heads-up display (e.g. the speed); "" for none."""
         return ""

@@ -134,6 +134,10 @@ def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
 
 
 class HighwayBase(Task):
+    @property
+    def render_fps(self) -> int:
+        return int(self.config["policy_frequency"])
+
     """A highway task without its success rule and expert: subclasses set :attr:`DEFAULT_CONFIG`,
     :attr:`TASK_KEYS` (config keys of the task, not of highway-env), ``expert``/``oracle`` in
     :meth:`_setup`, and implement ``_step``."""
