@@ -50,7 +50,7 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
         for _ in range(episodes):
             obs, _ = env.reset()
             while True:
-                obs, _, terminated, truncated, info = env.step(policy.predict(obs))
+                obs, _, terminated, truncated, info = env.step(policy(obs))
                 steps += 1
                 takeovers += info["intervene"]
                 totals["episodic_return"] += info["reward"]

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from pvp_hitl.config import RunConfig
@@ -26,7 +27,8 @@ WEIGHT_FILES = {"final": "weights.pt", "best": "best.pt"}
 
 @dataclass
 class Policy:
-    """A trained novice. ``predict(obs)`` is its action (no exploration); ``task`` the task it was trained on."""
+    """A trained novice; ``task`` is the task it was trained on. ``policy(obs)`` is its action for one
+    observation; :meth:`predict` has Stable-Baselines3's signature."""
 
     learner: Learner
     config: RunConfig
@@ -34,11 +36,23 @@ class Policy:
     source: Path
     warnings: list[str] = field(default_factory=list)  # what could not be verified, or was allowed edited
 
-    def predict(self, obs: Any) -> Any:
-        return self.learner.act(obs, explore=False, step=0)
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """``(actions, state)`` as SB3's ``predict``: the action for one observation, or an array of actions for
+        a batch (an array with one more leading axis than the observation space's shape). The novice is
+        deterministic and has no recurrent state: ``deterministic=False`` gives the same actions (as SB3's
+        TD3 does) and ``state`` comes back None."""
+        obs = np.asarray(observation)
+        shape = tuple(self.task.observation_space.shape)
+        if obs.shape == shape:
+            return np.asarray(self(obs)), None
+        if obs.ndim == len(shape) + 1 and obs.shape[1:] == shape:
+            return np.stack([np.asarray(self(o)) for o in obs]), None
+        raise ValueError(f"predict: an observation of shape {shape} or a batch of shape (n, *{shape}) expected, "
+                         f"got {obs.shape}")
 
     def __call__(self, obs: Any) -> Any:
-        return self.predict(obs)
+        return self.learner.act(obs, explore=False, step=0)
 
 
 def load_weights(learner: Learner, weights: dict[str, torch.Tensor], source: Path) -> None:

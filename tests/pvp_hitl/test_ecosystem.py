@@ -68,11 +68,24 @@ def test_render_modes_human_and_rgb_array_on_both_views(monkeypatch):
 def test_a_saved_policy_loads_and_predicts_what_the_run_evaluated(run_dir):
     policy = pvp_hitl.load_policy(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert evaluate(policy.task, policy.predict, 3) == pytest.approx(summary["final_eval"])
+    assert evaluate(policy.task, policy, 3) == pytest.approx(summary["final_eval"])
     obs, _ = policy.task.reset(seed=0)
-    assert policy.predict(obs) in range(policy.task.action_space.n)
+    assert policy(obs) in range(policy.task.action_space.n)
     with pytest.raises(ValueError, match="which must be 'final' or 'best'"):
         pvp_hitl.load_policy(run_dir, "latest")
+
+
+def test_predict_has_sb3s_signature_for_one_observation_and_for_a_batch(run_dir):
+    policy = pvp_hitl.load_policy(run_dir)
+    observations = [policy.task.reset(seed=s)[0] for s in range(3)]
+    action, state = policy.predict(observations[0], deterministic=True)
+    assert state is None and action == policy(observations[0])
+    actions, state = policy.predict(np.stack(observations), state=None, episode_start=np.ones(3, bool))
+    assert state is None and actions.shape == (3,) and list(actions) == [policy(o) for o in observations]
+    same, _ = policy.predict(np.stack(observations), deterministic=False)  # the novice is deterministic
+    assert list(same) == list(actions)
+    with pytest.raises(ValueError, match=r"predict: an observation of shape \(7, 7, 3\)"):
+        policy.predict(np.zeros((2, 3)))
 
 
 def test_a_run_shorter_than_checkpoint_every_leaves_a_final_checkpoint(run_dir):
