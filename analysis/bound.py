@@ -26,8 +26,10 @@
   descriptive only -- no verdict uses them. ``intervals`` says the level and side of each kind.
 
 The tests need the range of a per-episode value, hence the horizon H (the time limit): ``horizon=``,
-else the length of the log's truncated episodes (the time limit ends them), else none is assumed
-(G = 1/(1 − γ), valid for any H, less powerful). ``horizon_source`` says which.
+else the time limit a run directory records (``max_episode_steps`` of its summary.json, written since
+issue #35), else the length of the log's truncated episodes (the time limit ends them), else none is
+assumed (G = 1/(1 − γ), valid for any H, less powerful). ``horizon_source`` says which, and for a run
+that records none (an earlier version's, or a killed one without a summary) that it records none.
 
 The verdicts use the human's configured κ and ε (or the ones passed in); a real human's must be
 passed. Without them ``tight``, ``stated`` and ``conditional`` are None. A simulated human whose actions
@@ -41,12 +43,12 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from analysis.bound_report import FAILED, INTERVALS, NOTE, BoundReport, WeightingReport
 from analysis.conditional import conditional_verdicts
 from analysis.estimators import (
     STATISTICS,
@@ -65,118 +67,12 @@ from analysis.runs import (
     check_gamma,
     check_probability,
     drop_incomplete_last,
-    json_safe,
     load_run,
     validate_steps,
 )
 from analysis.verdicts import VIOLATED, Verdict, effective_and_identities, horizon_weight, tight_and_stated
 
-NOTE = (
-    "Verdict = 'tight': per episode D = sum_t gamma^t (C_t - kappa - epsilon*I_t), the proof's first line "
-    "(PVP appendix D); E[D] <= 0 tested one-sided over the episodes by an anytime-valid betting test (false "
-    "verdicts at most alpha = 1 - confidence per side, at every episode count); margin = -mean D = "
-    "W(kappa + epsilon*psi) - S. 'conditional': P(I=0 | Cn=1) <= kappa and P(Ch=1 | I=1) <= epsilon tested "
-    "per step (the simulated human's model). 'stated' = the theorem's S <= (kappa + epsilon*psi)/(1-gamma), "
-    "slack factor W(1-gamma). 'identities' are algebra (true on any log), shown with their error."
-)
-INTERVALS = {
-    "verdict margins and conditional rates": "each end a one-sided bound at the confidence (together a "
-                                             "two-sided 1 - 2 alpha interval), anytime-valid",
-    "estimates (discounted, uniform, effective)": "two-sided at the confidence, approximate (percentile "
-                                                  "episode bootstrap, or binomial with interval='binomial')",
-    "clopper_pearson": "exact binomial, each end one-sided at the confidence; valid for independent draws "
-                       "with their number fixed in advance only",
-}
-FAILED = {
-    "tight": "the proof's first line: E[sum_t gamma^t (C_t - kappa - epsilon I_t)] <= 0 per episode",
-    "miss": "D.2, joint form: E[(1 - I) Cn] <= kappa (episode-level)",
-    "error": "D.1 in control: E[I Ch] <= epsilon E[I] (episode-level)",
-    "kappa_conditional": "the conditional miss rate P(I = 0 | Cn = 1) <= kappa (per step)",
-    "epsilon_in_control": "the in-control error rate P(Ch = 1 | I = 1) <= epsilon (per step)",
-    "stated": "the stated bound S <= (kappa + epsilon psi)/(1 - gamma)",
-}
-
-
-@dataclass
-class WeightingReport:
-    """The estimates under one weighting; numbers only, no verdict.
-
-    ``bound_measured`` = (κ̂ + ε̂ψ)/(1 − γ) and ``bound_eff`` = (κ_eff + εψ)/(1 − γ) from this block's
-    rates, ``bound_params`` = (κ + εψ)/(1 − γ); ``lhs`` is always the discounted S (the theorem's left side).
-    """
-
-    weighting: str
-    gamma: float
-    S: Estimate
-    W: Estimate
-    psi: Estimate
-    kappa_hat: Estimate
-    epsilon_hat: Estimate
-    kappa_eff: Estimate
-    rate: Estimate
-    lhs: Estimate
-    bound_measured: Estimate
-    bound_params: Estimate
-    bound_eff: Estimate
-    identity_error: float
-    kappa_identity_error: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: v.to_dict() if isinstance(v, Estimate) else json_safe(v) for k, v in self.__dict__.items()}
-
-
-@dataclass
-class BoundReport:
-    """The result of :func:`check` (see the module docstring)."""
-
-    source: str
-    gamma: float
-    confidence: float
-    interval: str
-    epsilon: float | None
-    kappa: float | None
-    delay: int | None
-    profile: str | None
-    n_episodes: int
-    n_steps: int
-    dropped_incomplete_episode: bool
-    horizon: int | None
-    horizon_source: str
-    tight: Verdict | None
-    stated: Verdict | None
-    conditional: dict[str, Verdict] | None
-    failed: dict[str, str]
-    effective: dict[str, Any]
-    identities: dict[str, Any]
-    discounted: WeightingReport
-    uniform: WeightingReport
-    run: dict[str, Any] = field(default_factory=dict)
-    note: str = NOTE
-    intervals: dict[str, str] = field(default_factory=lambda: dict(INTERVALS))
-    notes: list[str] = field(default_factory=list)
-
-    def __getitem__(self, weighting: str) -> WeightingReport:
-        if weighting not in WEIGHTINGS:
-            raise KeyError(weighting)
-        return getattr(self, weighting)
-
-    @property
-    def verdict(self) -> str | None:
-        """The primary verdict (``tight``), or None without κ and ε."""
-        return None if self.tight is None else self.tight.verdict
-
-    def to_dict(self) -> dict[str, Any]:
-        """A strict-JSON-able dict (NaN becomes None) holding every number and both verdicts."""
-        out: dict[str, Any] = {}
-        for k, v in self.__dict__.items():
-            if isinstance(v, WeightingReport | Verdict):
-                out[k] = v.to_dict()
-            elif isinstance(v, dict):
-                out[k] = json_safe({kk: vv.to_dict() if isinstance(vv, Estimate | Verdict) else vv
-                                    for kk, vv in v.items()})
-            else:
-                out[k] = json_safe(v)
-        return out
+__all__ = ["FAILED", "INTERVALS", "NOTE", "BoundReport", "WeightingReport", "check", "resolve_horizon"]
 
 
 def _interval_of(samples: np.ndarray | None, value: float, confidence: float) -> Estimate:
@@ -242,6 +138,7 @@ def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: flo
         notes.append(f"human kind is {kind!r}: its epsilon/kappa are unknown unless passed to check()")
     info = {k: run.config.get(k) for k in ("task", "algo", "seed", "steps") if k in run.config}
     info["verified_by"] = run.verified_by or None
+    info["max_episode_steps"] = (run.summary or {}).get("max_episode_steps")  # the time limit a run records
     info.update({f"human_{k}": v for k, v in human.items() if not isinstance(v, dict | list)})
     return (run.steps, str(run.path), check_gamma(gamma), epsilon, kappa, human.get("delay"),
             human.get("profile") or None, info)
@@ -267,22 +164,35 @@ def _imperfection_notes(info: dict[str, Any]) -> list[str]:
     return notes
 
 
-def resolve_horizon(steps: pd.DataFrame, lengths: np.ndarray, horizon: int | None) -> tuple[int | None, str]:
-    """The horizon H of the tests' range and where it came from (see the module docstring)."""
-    if horizon is not None:
-        if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
-            raise ValueError(f"horizon must be a positive integer (the time limit in steps), got {horizon!r}")
-        longest = int(lengths.max()) if lengths.size else 0
-        if longest > horizon:
-            raise ValueError(f"horizon {horizon} is shorter than an episode of the log ({longest} steps)")
-        return int(horizon), "given"
+RECORDED = "the run's time limit (summary.json max_episode_steps)"
+FROM_LOG = "time limit (the length of the log's truncated episodes)"
+NO_RECORD = "; the run records none (summary.json without max_episode_steps: an earlier version, or no summary yet)"
+
+
+def resolve_horizon(steps: pd.DataFrame, lengths: np.ndarray, horizon: int | None,
+                    recorded: Any = None, run: bool = False) -> tuple[int | None, str]:
+    """The horizon H of the tests' range and where it came from (see the module docstring): ``horizon``, else the
+    time limit the run recorded (``recorded``), else the log's truncated episodes, else none. ``run``: the log
+    is a run directory's, whose missing record the source then mentions."""
+    longest = int(lengths.max()) if lengths.size else 0
+    for value, source in ((horizon, "given"), (recorded, RECORDED)):
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+            raise ValueError(f"horizon must be a positive integer (the time limit in steps), got {value!r}"
+                             + ("" if source == "given" else f" ({source})"))
+        if longest > value:
+            raise ValueError(f"horizon {value} is shorter than an episode of the log ({longest} steps)"
+                             + ("" if source == "given" else f" ({source})"))
+        return int(value), source
+    missing = NO_RECORD if run else ""
     if "truncated" in steps and lengths.size:
         trunc = steps.groupby("episode", sort=False)["truncated"].max().to_numpy()
         if trunc.any():
             limit = int(lengths[trunc == 1].max())
-            if limit >= int(lengths.max()):
-                return limit, "time limit (the length of the log's truncated episodes)"
-    return None, "none known: G = 1/(1 - gamma), valid for any horizon (pass horizon= for more power)"
+            if limit >= longest:
+                return limit, FROM_LOG + missing
+    return None, "none known: G = 1/(1 - gamma), valid for any horizon (pass horizon= for more power)" + missing
 
 
 def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float | None = None,
@@ -351,7 +261,8 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
     lhs = _interval_of(None if d_boot is None else d_boot["S"], points["discounted"]["S"], confidence)
     blocks = {w: _block(w, sums[w], points[w], boots[w], binoms[w], lhs, epsilon, kappa, confidence)
               for w in WEIGHTINGS}
-    horizon, horizon_source = resolve_horizon(steps, sums["uniform"].table[:, 0], horizon)
+    horizon, horizon_source = resolve_horizon(steps, sums["uniform"].table[:, 0], horizon,
+                                              info.get("max_episode_steps"), run=not isinstance(source, pd.DataFrame))
     tight = stated = conditional = None
     if epsilon is not None and kappa is not None:
         tight, stated = tight_and_stated(sums["discounted"], kappa=kappa, epsilon=epsilon, confidence=confidence,

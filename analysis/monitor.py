@@ -116,20 +116,22 @@ class BoundMonitor:
 
     def report(self) -> dict[str, Verdict]:
         """Every test with its interval: episode tests' margins −mean and the rates' margins θ − rate."""
-        out = {}
-        for k in EPISODE_TESTS:
+        return {k: self.test(k) for k in (*EPISODE_TESTS, *STEP_TESTS)}
+
+    def test(self, k: str = "tight") -> Verdict:
+        """One test (a name of :data:`EPISODE_TESTS` or :data:`STEP_TESTS`) with its interval; the bounds are
+        searched over the whole history, so this costs one pass over it per search point."""
+        if k in EPISODE_TESTS:
             seq, x = self._episode[k].state(), self._values[k]
             point = -float(x.mean()) if x.size else math.nan
-            out[k] = Verdict(decide(seq), Estimate(point, -seq.upper, -seq.lower), self.confidence,
-                             {"decided_at": self._decided_at(k), "side": SIDE})
-        for k in STEP_TESTS:
-            seq, x = self._step[k].state(), self._rates[k]
-            theta = self._step[k].theta0
-            rate = Estimate(float(x.mean()) if x.size else math.nan, seq.lower, seq.upper)
-            out[k] = Verdict(decide(seq), Estimate(theta - rate.value, theta - rate.high, theta - rate.low),
-                             self.confidence, {"hypothesis": HYPOTHESES[k], "rate": rate, "n_steps": int(x.size),
-                                               "decided_at": self._decided_at(k), "side": SIDE})
-        return out
+            return Verdict(decide(seq), Estimate(point, -seq.upper, -seq.lower), self.confidence,
+                           {"decided_at": self._decided_at(k), "side": SIDE})
+        seq, x = self._step[k].state(), self._rates[k]
+        theta = self._step[k].theta0
+        rate = Estimate(float(x.mean()) if x.size else math.nan, seq.lower, seq.upper)
+        return Verdict(decide(seq), Estimate(theta - rate.value, theta - rate.high, theta - rate.low),
+                       self.confidence, {"hypothesis": HYPOTHESES[k], "rate": rate, "n_steps": int(x.size),
+                                         "decided_at": self._decided_at(k), "side": SIDE})
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able summary: episodes, every verdict and the episode it was decided at."""

@@ -188,6 +188,7 @@ def report(results: dict, logs: dict, method: str) -> str:
         parts.append(f"\n**{key}: false 'holds' for a dishonest claim**\n\n" + table("setting", wrong))
     if method == "new":
         parts.append(coverage(results, logs))
+        parts.append(ceiling(logs))
     return "\n".join(parts)
 
 
@@ -211,6 +212,38 @@ def coverage(results: dict, logs: dict) -> str:
     outside = sum(sum(r["point_outside"]) for res in results.values() for r in res)
     total = sum(len(r["point_outside"]) for res in results.values() for r in res)
     return out + f"\n\nPoint margin outside its interval: {outside} of {total} (log, N) pairs."
+
+
+def ceiling(logs: dict) -> str:
+    """What other bets reach on the dishonest claims' tight D (the test of E[D] <= 0 at level alpha, looking
+    after every episode up to N): the hindsight-best constant fraction of the largest safe bet (chosen on the
+    log itself: not a valid test, an upper bound for every constant-fraction bettor) and Waudby-Smith &
+    Ramdas' hedged capital sized for a fixed N (lambda_i = sqrt(2 log(1/alpha) / (N var_{i-1})), capped at the
+    largest safe bet): a bet tuned to the number of episodes."""
+    from analysis.betting import predictable_variance
+    from analysis.estimators import episode_sums
+    from analysis.kelly import CAP
+    from analysis.verdicts import episode_values, horizon_weight, ranges
+
+    threshold, fractions, rows = np.log(1 / (1 - CONFIDENCE)), np.linspace(0, 1, 201), {}
+    for name, (_, kappa, epsilon, _, honest) in SETTINGS.items():
+        if honest:
+            continue
+        lo, hi = ranges(kappa, epsilon, GAMMA, horizon_weight(GAMMA, HORIZON))["tight"]
+        best, hedged = np.zeros(len(NS), int), np.zeros(len(NS), int)
+        for df in logs["logs"][name]:
+            d = episode_values(episode_sums(df, gamma=GAMMA, weighting="discounted"), kappa, epsilon)["tight"]
+            for j, n in enumerate(NS):
+                a = d[:n] / -lo  # the payoff per unit of the largest safe bet at 0
+                best[j] += np.cumsum(np.log1p(np.outer(fractions, CAP * a)), axis=1).max() >= threshold
+                y, m = (d[:n] - lo) / (hi - lo), -lo / (hi - lo)
+                lam = np.minimum(np.sqrt(2 * threshold / (n * predictable_variance(y))), CAP / m)
+                hedged[j] += np.cumsum(np.log1p(lam * (y - m))).max() >= threshold
+        total = len(logs["logs"][name])
+        rows[f"{name}: best constant bet in hindsight (not a test)"] = [rate(int(k), total) for k in best]
+        rows[f"{name}: hedged capital sized for N"] = [rate(int(k), total) for k in hedged]
+    return ("\n**tight: power of other bets ('violated' by N; the verdict's own power is above)**\n\n"
+            + table("bets", rows))
 
 
 def main(argv: list[str] | None = None) -> int:

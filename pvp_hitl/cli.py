@@ -129,11 +129,11 @@ def _rollout(argv: list[str]) -> int:
 # -- train ------------------------------------------------------------------------------------------
 _CONFIG_FLAGS = [("task", "task"), ("algo", "algo"), ("steps", "steps"), ("seed", "seed"), ("human", "human.kind"),
                  *_HUMAN_FLAGS, ("eval_every", "eval.every"), ("eval_episodes", "eval.episodes"),
-                 ("tensorboard", "run.tensorboard")]
+                 ("tensorboard", "run.tensorboard"), ("monitor_bound", "run.monitor_bound")]
 
 
 def _train_parser() -> argparse.ArgumentParser:
-    from pvp_hitl.config import RunConfig
+    from pvp_hitl.config import MONITOR_BOUND, RunConfig
     from pvp_hitl.learners.variants import ALGOS
     from pvp_hitl.tasks import task_ids
 
@@ -161,6 +161,11 @@ def _train_parser() -> argparse.ArgumentParser:
                                                   f"(default {d.eval.every})")
     p.add_argument("--eval-episodes", type=int, help=f"test episodes per evaluation (default {d.eval.episodes})")
     p.add_argument("--tensorboard", action="store_true", default=None, help="also write TensorBoard logs")
+    p.add_argument("--monitor-bound", nargs="?", const="log", choices=list(MONITOR_BOUND), default=None,
+                   help="watch the bound as training goes: after every episode the anytime-valid tests of pvp-hitl "
+                        "bound (the task's time limit, the human's kappa and epsilon, confidence 0.99) go to "
+                        "DIR/bound_monitor.csv; 'stop' also stops the run (checkpoint, summary, exit 1) when the "
+                        "tight verdict becomes violated (default: run.monitor_bound, 'off'; the flag alone: log)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--allow-edited", action="store_true", help="with --resume: go on, with a warning, over an "
                                                                "eval.csv that differs from the checkpoint's")
@@ -205,6 +210,7 @@ def _stopped_at_once(command: str, err: BaseException, then: str) -> int:
 
 
 def _train(argv: list[str]) -> int:
+    from pvp_hitl.run.bound_monitor import STOPPED_BY
     from pvp_hitl.run.signals import Interrupted, exit_status, interrupted
     from pvp_hitl.run.trainer import NonFiniteLoss, resume, train
     from pvp_hitl.validation import validate_config
@@ -240,6 +246,12 @@ def _train(argv: list[str]) -> int:
               f"summary.json written in {run_dir}; resume with: {again}", file=sys.stderr)
         return exit_status(summary["stopped_by"])
     print(json.dumps(summary, indent=2))
+    if summary.get("stopped_by") == STOPPED_BY:
+        at = summary["bound_monitor"]["decided_at"]["tight"]
+        print(f"pvp-hitl train: stopped by the bound monitor at step {summary['total_steps']}: the tight verdict "
+              f"became 'violated' at episode {at} of the monitor ({Path(run_dir) / 'bound_monitor.csv'}); checkpoint "
+              f"and summary.json written; {again} trains on to the run's steps", file=sys.stderr)
+        return 1
     return 0
 
 

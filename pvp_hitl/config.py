@@ -161,6 +161,10 @@ class RunOptions:
         log_observations: also keep every observation (``observations.bin``, :mod:`runlog.obslog`),
             which ``pvp-hitl export`` needs.
         progress: show a progress bar.
+        monitor_bound: watch the bound as training goes (docs/design.md, "The bound"): "off" (the default),
+            "log" (each finished episode goes to :class:`analysis.monitor.BoundMonitor` with the run's γ, κ, ε
+            and the task's time limit; its verdicts go to ``bound_monitor.csv``) or "stop" (also stop the run,
+            with a checkpoint and its summary, when the tight verdict becomes "violated").
     """
 
     checkpoint_every: int = 5000
@@ -169,6 +173,10 @@ class RunOptions:
     log_every: int = 100
     log_observations: bool = False
     progress: bool = True
+    monitor_bound: str = "off"
+
+
+MONITOR_BOUND = ("off", "log", "stop")  # run.monitor_bound
 
 
 @dataclass

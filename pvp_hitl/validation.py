@@ -17,6 +17,7 @@ from typing import Any
 from human_models.params import HumanParams
 from pvp_hitl.config import (
     HACO_COSTS,
+    MONITOR_BOUND,
     PRECISIONS,
     TD_LOSSES,
     EvalConfig,
@@ -86,6 +87,7 @@ _RANGES: list[tuple[str, Any, str]] = [
     ("eval.workers", lambda v: 0 <= v <= 64, "between 0 (in the training process) and 64"),
     ("run.checkpoint_every", lambda v: v >= 1, ">= 1"),
     ("run.log_every", lambda v: v >= 1, ">= 1"),
+    ("run.monitor_bound", *_choice(MONITOR_BOUND)),
 ]
 
 
@@ -161,6 +163,20 @@ def _check_sizes(cfg: RunConfig, v: Variant) -> None:
                              "end before its first human-gated round")
 
 
+def _check_monitor(cfg: RunConfig, v: Variant) -> None:
+    """``run.monitor_bound`` needs a simulated human whose κ and ε are the parameters its draws use."""
+    if cfg.run.monitor_bound == "off":
+        return
+    why = ("no human shares control" if not v.human or v.base in ("sb3", "expert") else
+           "the demonstrator takes over at every step" if v.offline else
+           f"a {cfg.human.kind} person's kappa and epsilon are unknown" if cfg.human.kind != "simulated" else
+           f"human.action_noise {cfg.human.action_noise!r} samples the actions: epsilon is no parameter"
+           if cfg.human.action_noise != "none" else None)
+    if why:
+        raise ValueError(f"config key run.monitor_bound must be 'off' for algo {cfg.algo!r} with this human, got "
+                         f"{cfg.run.monitor_bound!r}: {why}, so there is no bound to monitor")
+
+
 def _check_task(cfg: RunConfig, cls: type[Task], v: Variant) -> None:
     """The task's options, time limit, seeds and networks."""
     try:
@@ -214,6 +230,7 @@ def validate_config(cfg: Any) -> RunConfig:
         params.check_task(cfg.task, discrete, getattr(cls, "throttle_axis", None), "config key human.")
     _check_task(cfg, cls, v)
     _check_sizes(cfg, v)
+    _check_monitor(cfg, v)
     check_device(cfg.learner.device)
     return cfg
 

@@ -14,6 +14,7 @@ import torch
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.learners.variants import resolve_run_config
+from pvp_hitl.run.bound_monitor import RunMonitor
 from pvp_hitl.run.checkpoint import (
     complete_interrupted_save,
     last_good_checkpoint,
@@ -35,6 +36,7 @@ from pvp_hitl.run.evaluation import (
 )
 from pvp_hitl.run.rundir import RunDirError, logged_rows
 from pvp_hitl.run.weights import load_weights_file, save_weights
+from pvp_hitl.tasks import Task
 from runlog.manifest import EditedRunError, eval_rows_differences
 from runlog.obslog import truncate_observations
 from runlog.schema import columns
@@ -45,6 +47,8 @@ class RunFiles:
     """Checkpoint, resume, evaluation and summary of a :class:`~pvp_hitl.run.trainer.Trainer`."""
 
     cfg: RunConfig
+    task: Task
+    bound_monitor: RunMonitor | None
     action_dim: int | None
     counters: dict[str, Any]
     evals: list[dict[str, float]]
@@ -145,4 +149,10 @@ class RunFiles:
             save_weights(self.out / "best.pt", state)
 
     def _summary(self, steps_per_second: float, elapsed: float, stopped_by: str | None) -> dict[str, Any]:
-        return run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped_by)
+        """:func:`run_summary` with the task's time limit (``max_episode_steps``: the horizon of the bound's tests,
+        which ``pvp-hitl bound`` reads) and, with ``run.monitor_bound``, the monitor's verdicts."""
+        summary = run_summary(self.cfg, self.counters, self.evals, steps_per_second, elapsed, stopped_by)
+        summary["max_episode_steps"] = self.task.max_episode_steps
+        if self.bound_monitor is not None:
+            summary["bound_monitor"] = self.bound_monitor.summary()
+        return summary

@@ -4,7 +4,8 @@ Each step: the novice proposes, the human decides inside :class:`NoviceEnv`, the
 ``steps.csv`` and the transition to the buffers, then the learner's gradient steps; evaluations on
 the validation and test seeds every ``eval.every`` steps; checkpoints at episode boundaries, so a
 resumed run continues exactly where the killed one was. SIGINT or SIGTERM ends the run early with a
-checkpoint and its summary (docs/design.md, "Stopping a run").
+checkpoint and its summary (docs/design.md, "Stopping a run"); so does ``run.monitor_bound = "stop"`` when the
+bound's tight verdict becomes violated (:mod:`pvp_hitl.run.bound_monitor`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import WarmStartHuman, round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
+from pvp_hitl.run.bound_monitor import RunMonitor, stop_reason
 from pvp_hitl.run.eval_pool import EvalPool
 from pvp_hitl.run.evaluation import EvalLog
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
@@ -79,6 +81,7 @@ class Trainer(RunFiles):
             human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
                                    round_schedule(cfg.learner, cfg.steps)[0])
         self.human = human
+        self.bound_monitor = RunMonitor.of(cfg, self.task.max_episode_steps, self.out)  # run.monitor_bound
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         self._task_given, self.grouped = task, False  # a group's runs evaluate in-process (run/batched.py)
@@ -125,6 +128,8 @@ class Trainer(RunFiles):
         write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))  # on resume: an extension's new step count
         self.tb = make_loggers(out, cfg.to_dict(), tensorboard=cfg.run.tensorboard, wandb=cfg.run.wandb)
         self._log = StepLogWriter(out / "steps.csv", self.action_dim)
+        if self.bound_monitor is not None:
+            self.bound_monitor.open(resume)  # on resume: rebuilt from steps.csv
         if cfg.run.log_observations:
             space = self.task.observation_space
             self.obs_log = ObservationLog(out, space.dtype, space.shape)
@@ -157,6 +162,8 @@ class Trainer(RunFiles):
             self._stopped = stop_requested() or "human"
             return False
         self._log.write(rec, step=c["step"], episode=c["episode"])
+        if self.bound_monitor is not None:
+            self.bound_monitor.record(rec, step=c["step"], episode=c["episode"])
         if self.obs_log is not None:
             self.obs_log.write(obs)
             if terminated or truncated:
@@ -215,8 +222,9 @@ class Trainer(RunFiles):
                 self._last_ckpt = c["step"]
             if c["step"] % 50 == 0 or cfg.eval.every == 0:
                 bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
-            if stop_requested() is not None and c["step"] < cfg.steps:  # before the reset: an exact checkpoint
-                self._stopped = stop_requested()
+            stop = stop_requested() or stop_reason(self.bound_monitor)
+            if stop is not None and c["step"] < cfg.steps:  # before the reset: an exact checkpoint
+                self._stopped = stop
                 return
             self._obs, _ = self.env.reset()
 
@@ -244,6 +252,8 @@ class Trainer(RunFiles):
     def _close_logs(self) -> None:
         self._bar.close()
         self._log.close()
+        if self.bound_monitor is not None:
+            self.bound_monitor.close()
         if self.obs_log is not None:
             self.obs_log.close()
 

@@ -9,8 +9,9 @@ when they are not axes). Per run:
   completion (NaN without an evaluation);
 * the bound check of :func:`analysis.bound.check`, discounted block (the weighting the theorem is
   about): ``S``, ``bound_params`` = (κ + εψ)/(1−γ) with the human's own ε, κ, and the tight verdict
-  ``tight`` (holds / violated / inconclusive, the proof's per-step inequality) with its ``tight_margin``;
-  empty for the RL baselines (``td3``, ``dqn``: no human, so no bound to check).
+  ``tight`` (holds / violated / inconclusive, the proof's per-step inequality) with its ``tight_margin``,
+  tested with the time limit the run records as horizon (``horizon``, ``horizon_source``: see
+  :func:`analysis.bound.check`); empty for the RL baselines (``td3``, ``dqn``: no human, so no bound to check).
 
 Columns: the configuration keys, ``n_runs`` (done), ``n_failed``, ``seeds``, ``{m}_mean`` and ``{m}_std``
 (ddof = 1, NaN for one seed) of each metric, ``tight_holds``, ``tight_violated``, ``tight_inconclusive``
@@ -105,7 +106,8 @@ def _bound(run_dir: Any, algo: str) -> dict[str, Any]:
         return {"bound_error": str(err)}
     tight = report.tight.verdict if report.tight is not None else None
     return {"S": disc.S.value, "bound_params": disc.bound_params.value, "tight": tight,
-            "tight_margin": report.tight.margin.value if report.tight is not None else math.nan}
+            "tight_margin": report.tight.margin.value if report.tight is not None else math.nan,
+            "horizon": report.horizon, "horizon_source": report.horizon_source}
 
 
 def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:

@@ -29,8 +29,8 @@ different id from the DQN default. The run's directory is ``DIR/runs/<id>``, the
 A default of ``RunConfig`` that changes between versions changes the ids of the runs that rely on it,
 so an old spec then runs them again (a different configuration is a different run). Fields added since
 (``learner.precision``, ``learner.device``, the human's ``action_noise``, ``action_sigma``,
-``lapse_length``, ``no_brake``, ``takeover_rule``, ``density_threshold``; the fatigue fields default
-to None and are left out anyway) stay out of the config and the id while at their defaults.
+``lapse_length``, ``no_brake``, ``takeover_rule``, ``density_threshold``, ``run.monitor_bound``; the fatigue
+fields default to None and are left out anyway) stay out of the config and the id while at their defaults.
 
 Index: ``DIR/index.sqlite`` (WAL; only the driver process writes). Table ``runs``: ``id`` (primary key),
 ``config`` (canonical JSON), ``axes`` (JSON of this run's axis values), ``status``
@@ -74,6 +74,7 @@ _FIXED_IN_ID = ("algo", "task", "seed")
 _NEW_DEFAULTS = {("learner", "precision"): "fp32", ("learner", "device"): "cpu", ("eval", "workers"): 0,
                  **{("human", name): getattr(HumanParams(), name) for name in
                     ("action_noise", "action_sigma", "lapse_length", "no_brake", "takeover_rule", "density_threshold")}}
+_NEW_DEFAULTS[("run", "monitor_bound")] = "off"
 
 
 class SpecError(ValueError):

@@ -13,7 +13,7 @@ from analysis_logs import frame_from_arrays, merged_config, simulate_human, writ
 from scipy import stats
 
 from analysis.betting import BettingSequence, sequence
-from analysis.bound import NOTE, check
+from analysis.bound import NO_RECORD, NOTE, RECORDED, check
 from analysis.conditional import clopper_pearson, conditional_verdicts, indicators
 from analysis.estimators import episode_sums
 from analysis.tables import reports_frame
@@ -278,6 +278,25 @@ def test_horizon_is_given_or_the_time_limit_of_truncated_episodes_or_none():
         check(df, gamma=0.9, horizon=5)
     with pytest.raises(ValueError, match="positive integer"):
         check(df, gamma=0.9, horizon=0)
+
+
+def test_a_run_gives_the_time_limit_it_records_as_horizon_and_an_old_run_says_it_records_none(tmp_path):
+    """Issue #35: a run records its task's time limit (summary.json max_episode_steps); check() and so
+    `pvp-hitl bound` and the sweep report test with it. Here no episode reaches the limit, so the log alone
+    cannot tell it, and an old run (no record) falls back to G = 1/(1 - gamma), saying why."""
+    df = simulate_human(n_episodes=12, horizon=12, p_violate=0.3, seed=1)
+    df = df.assign(truncated=0, terminated=df["truncated"])  # ended before the time limit
+    cfg = merged_config(human={"kind": "simulated", "epsilon": 0.1, "kappa": 0.1}, learner={"gamma": 0.9})
+    new = check(write_run(tmp_path / "new", df, config=cfg, summary={"total_steps": len(df), "max_episode_steps": 20}))
+    assert new.horizon == 20 and new.horizon_source == RECORDED and new.run["max_episode_steps"] == 20
+    assert new.tight.extra["range"][1] == pytest.approx(0.9 * horizon_weight(0.9, 20))
+    old = check(write_run(tmp_path / "old", df, config=cfg, summary={"total_steps": len(df)}))
+    assert old.horizon is None and old.horizon_source.endswith(NO_RECORD)
+    assert old.tight.extra["range"][1] == pytest.approx(0.9 / (1 - 0.9))
+    assert check(tmp_path / "new", horizon=30).horizon_source == "given"
+    write_run(tmp_path / "short", df, config=cfg, summary={"total_steps": len(df), "max_episode_steps": 5})
+    with pytest.raises(ValueError, match=r"horizon 5 is shorter than an episode .*summary.json max_episode_steps"):
+        check(tmp_path / "short")
 
 
 def test_the_joint_form_passes_a_human_the_conditional_rate_refutes():

@@ -18,7 +18,7 @@ def reference_wealth(x, lo, hi, theta, alpha, side="above"):
     """log K_n at theta for every n, straight from the module docstring (plain loops, scipy for Kelly)."""
     y = [(v - lo) / (hi - lo) for v in x]
     m = (theta - lo) / (hi - lo)
-    c, kelly_w, plug_w, out = 0.99, 0.8, 0.2, []
+    c, kelly_w, all_in_w, plug_w, out = 0.99, 0.4, 0.4, 0.2, []
     u, mu_m = ([1 - v for v in y], 1 - m) if side == "below" else (y, m)  # the bettor's view
     ss, var_prev = 0.0, 0.25
     for i in range(1, len(y) + 1):
@@ -28,8 +28,9 @@ def reference_wealth(x, lo, hi, theta, alpha, side="above"):
             options={"xatol": 1e-12}).x
         lam = math.sqrt(2 * math.log(1 / alpha) / (var_prev * i * math.log(1 + i)))
         kelly_w *= 1 + f * c * (u[i - 1] / mu_m - 1)
+        all_in_w *= 1 + c * (u[i - 1] / mu_m - 1)  # the largest safe bet at theta, from the first observation
         plug_w *= 1 + min(lam, c / mu_m) * (u[i - 1] - mu_m)
-        out.append(math.log(kelly_w + plug_w))
+        out.append(math.log(kelly_w + all_in_w + plug_w))
         ss += (y[i - 1] - (0.5 + sum(y[:i])) / (i + 1)) ** 2  # the plug-in's running variance of y
         var_prev = (0.25 + ss) / (i + 1)
     return np.array(out)
@@ -42,8 +43,8 @@ def test_wealth_and_first_rejection_match_an_independent_reference(side):
     got = BettingSequence(lo=-2.0, hi=4.0, theta0=0.5, alpha=0.05)
     got.extend(x)
     ref = reference_wealth(x, -2.0, 4.0, 0.5, 0.05, side)
-    k, p = betting.log_factors(got.y, got.m0, side, got.f[side], betting.plug_in_bets(got.y, 0.05))
-    np.testing.assert_allclose(betting.mix(np.cumsum(k), np.cumsum(p)), ref, rtol=1e-6, atol=1e-6)
+    logs = betting.log_factors(got.y, got.m0, side, got.f[side], betting.plug_in_bets(got.y, 0.05), got.m0)
+    np.testing.assert_allclose(betting.mix(*(np.cumsum(x) for x in logs)), ref, rtol=1e-6, atol=1e-6)
     first = int(np.flatnonzero(ref >= math.log(1 / 0.05))[0]) + 1
     assert getattr(got, f"{side}_at") == first
 
@@ -54,7 +55,7 @@ def test_one_sided_level_is_alpha_not_alpha_over_2():
     seq = BettingSequence(lo=0.0, hi=1.0, theta0=0.5, alpha=0.05, binary=True)
     seq.extend(x)
     log_k = betting.mix(*(np.cumsum(a) for a in betting.log_factors(
-        seq.y, 0.5, "above", seq.f["above"], betting.plug_in_bets(seq.y, 0.05))))
+        seq.y, 0.5, "above", seq.f["above"], betting.plug_in_bets(seq.y, 0.05), 0.5)))
     assert math.log(20) <= log_k.max() < math.log(40)
     assert seq.above_at is not None
     assert BettingSequence(lo=0.0, hi=1.0, theta0=0.5, alpha=0.025, binary=True).extend(x)["above"] is None
@@ -116,7 +117,7 @@ def test_the_wealth_is_monotone_in_the_tested_mean():
     lam = betting.plug_in_bets(seq.y, 0.05)
     grid = np.linspace(0.01, 0.99, 50)
     for side, sign in (("above", -1), ("below", 1)):
-        w = [betting.mix(*(np.cumsum(a) for a in betting.log_factors(seq.y, m, side, seq.f[side], lam)))
+        w = [betting.mix(*(np.cumsum(a) for a in betting.log_factors(seq.y, m, side, seq.f[side], lam, seq.m0)))
              for m in grid]
         assert np.all(sign * np.diff(np.array(w), axis=0) >= -1e-12)
 

@@ -53,6 +53,14 @@ REFUSED = [
     ({"task": "highway", "task_options": {"lanes": 3}}, "task 'highway' takes no option 'lanes'"),
     ({"task": "highway", "human": {"delay": 300}}, "human.delay must be < 300 (the time limit of task 'highway'"),
     ({"task": "highway", "task_options": {"duration": 5}, "human": {"delay": 50}}, "human.delay must be < 50 "),
+    ({"run": {"monitor_bound": "yes"}}, "run.monitor_bound must be one of 'off', 'log', 'stop', got 'yes'"),
+    ({"algo": "dqn", "run": {"monitor_bound": "log"}},
+     "run.monitor_bound must be 'off' for algo 'dqn' with this human, got 'log': no human shares control"),
+    ({"algo": "bc", "steps": 100, "learner": {"batch_size": 100}, "run": {"monitor_bound": "log"}},
+     "the demonstrator takes over at every step"),
+    ({"human": {"kind": "keyboard"}, "run": {"monitor_bound": "stop"}}, "a keyboard person's kappa and epsilon"),
+    ({"task": "highway", "human": {"action_noise": "gaussian", "action_sigma": 0.1}, "run": {"monitor_bound": "log"}},
+     "human.action_noise 'gaussian' samples the actions: epsilon is no parameter"),
 ]
 
 
@@ -76,6 +84,8 @@ def test_a_value_without_meaning_is_refused_naming_key_and_value(tmp_path, overr
     {"human": {"delay": 143}},
     {"task_options": {"size": 8}, "human": {"delay": 200}},  # a larger grid has a longer time limit (256)
     {"algo": "bc", "steps": 100, "learner": {"batch_size": 100}},
+    {"run": {"monitor_bound": "stop"}, "human": {"kappa": 0.2, "delay": 3, "kappa_end": 0.5}},  # fatigue: start values
+    {"task": "highway", "algo": "haco", "run": {"monitor_bound": "log"}},
 ])
 def test_meaningful_values_pass(overrides):
     validate_config(_cfg(**overrides))

@@ -384,6 +384,21 @@ def test_the_humans_new_parameters_keep_old_ids_at_their_defaults_and_are_abbrev
     assert run.config["human"]["lapse_length"] == 5.0 and run.config["human"]["no_brake"] is True
 
 
+def test_monitor_bound_keeps_old_ids_when_off_and_a_run_it_stops_is_done(tmp_path):
+    old = {"base": {"task": "minigrid-empty", "steps": 300},
+           "axes": {"human.epsilon": [0.1], "human.kappa": [0.2], "human.release_after": [2], "seed": [0]}}
+    off = {**old, "base": {**old["base"], "run": {"monitor_bound": "off"}}}
+    assert sweep.expand(off)[0].id == "pvp-minigrid-empty-eps0.1-kappa0.2-rel2-s0-99d35ba3"  # the id on c5f2a0f
+    axes = {"run.monitor_bound": ["stop"], "human.delay": [2]}  # kappa = epsilon = 0 with a delay: violated
+    df = driver.run(spec(axes), tmp_path, workers=1, progress=False)
+    (run_id,) = df["id"]
+    assert "monitor_boundstop" in run_id and df["status"].iloc[0] == "done"
+    summary = json.loads((tmp_path / "runs" / run_id / "summary.json").read_text())
+    assert summary["stopped_by"] == "bound_monitor" and summary["total_steps"] < 150
+    again = driver.run(spec(axes), tmp_path, workers=1, progress=False)  # a finding, not a run to resume
+    assert set(again["status"]) == {"done"} and set(again["attempts"]) == {1}
+
+
 # -- results that were edited, and files that name nothing ------------------------------------------------
 def test_the_driver_does_not_adopt_an_edited_summary(tmp_path, capsys):
     out = tmp_path / "out"
