@@ -70,6 +70,7 @@ from analysis.runs import (
     load_run,
     validate_steps,
 )
+from analysis.steps import drop_cut_episodes
 from analysis.verdicts import VIOLATED, Verdict, effective_and_identities, horizon_weight, tight_and_stated
 
 __all__ = ["FAILED", "INTERVALS", "NOTE", "BoundReport", "WeightingReport", "check", "resolve_horizon"]
@@ -214,8 +215,9 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         interval: ``"bootstrap"`` (episode bootstrap, default) or ``"binomial"`` for the estimates' rate
             intervals (see :mod:`analysis.estimators`); no verdict uses them.
         n_resamples, seed: the estimates' bootstrap size and seed (reports are reproducible).
-        incomplete: ``"drop"`` (default) drops a last episode the run stopped inside of; ``"keep"``
-            keeps it as a prefix.
+        incomplete: ``"drop"`` (default) drops a last episode the run stopped inside of, and an earlier one a
+            stop cut and the resumed run abandoned (as the run's bound monitor does); ``"keep"`` keeps them as
+            prefixes.
         delay, profile: the human's, for the report's attribution (default: the config's).
         horizon: the time limit in steps, for the range of the per-episode values (see the module docstring).
     """
@@ -240,6 +242,10 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         steps, dropped = drop_incomplete_last(steps)
         if dropped:
             notes.append("the last episode was incomplete (run stopped inside it) and was dropped")
+        steps, cut = drop_cut_episodes(steps)
+        if cut:
+            notes.append(f"episode(s) {', '.join(map(str, cut))} were cut by a stop and abandoned by the resumed run: "
+                         "dropped, as the run's bound monitor never saw them")
     sums = {w: episode_sums(steps, gamma=gamma, weighting=w, validate=False) for w in WEIGHTINGS}
     n_episodes = sums["discounted"].n_episodes
     points = {w: {k: float(v) for k, v in ratios(s.totals(), n_episodes).items()} for w, s in sums.items()}

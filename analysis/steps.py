@@ -159,3 +159,18 @@ def drop_incomplete_last(steps: pd.DataFrame) -> tuple[pd.DataFrame, bool]:
     if len(kept) == 0:
         return steps, False
     return kept.reset_index(drop=True), True
+
+
+def drop_cut_episodes(steps: pd.DataFrame) -> tuple[pd.DataFrame, list[int]]:
+    """Drop every episode before the log's last one that does not end with ``terminated`` or ``truncated``:
+    an episode a stop cut, which the resumed run abandoned (docs/design.md, "Stopping a run"). Returns
+    ``(steps, their numbers)``. The last episode is :func:`drop_incomplete_last`'s; a log without the
+    columns is returned whole."""
+    if "terminated" not in steps.columns and "truncated" not in steps.columns:
+        return steps, []
+    last = steps.groupby("episode", sort=False).tail(1).iloc[:-1]  # each episode's last row, but the log's last
+    ends = last.reindex(columns=["terminated", "truncated"], fill_value=0).astype(bool).any(axis=1)
+    cut = [int(e) for e in last.loc[~ends, "episode"]]
+    if not cut:
+        return steps, []
+    return steps[~steps["episode"].isin(cut)].reset_index(drop=True), cut

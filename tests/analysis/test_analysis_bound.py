@@ -174,6 +174,16 @@ def test_incomplete_last_episode_is_dropped():
     assert kept.n_episodes == 3 and not kept.dropped_incomplete_episode
 
 
+def test_an_episode_a_stop_cut_mid_log_is_dropped_as_the_monitor_never_saw_it():
+    df = frame_from_arrays([5, 4, 5, 3], np.zeros(17), np.ones(17), np.zeros(17), last_complete=False)
+    df.loc[8, "truncated"] = 0  # episode 1 ends without terminated or truncated: a stop cut it
+    df.loc[8, "terminated"] = 0
+    rep = check(df, gamma=0.9, kappa=0.1, epsilon=0.1)
+    assert rep.n_episodes == 2 and rep.n_steps == 10 and rep.dropped_incomplete_episode
+    assert any("episode(s) 1 were cut by a stop" in n for n in rep.notes)
+    assert check(df, gamma=0.9, incomplete="keep").n_episodes == 4
+
+
 def _boundary_logs(n_logs, n_episodes, kappa=0.0, epsilon=0.3, p_violate=0.5, horizon=15, seed=0):
     """Honest delay-0 humans: each violating proposal missed with probability kappa exactly, each action in
     control erring with probability epsilon exactly. At kappa = 0, E[D] = 0: the tight check's boundary."""

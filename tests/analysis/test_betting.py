@@ -7,11 +7,14 @@ import math
 
 import numpy as np
 import pytest
+from analysis_logs import simulate_human
 from scipy import stats
 from scipy.optimize import minimize_scalar
 
 from analysis import betting
 from analysis.betting import BettingSequence, kelly, kelly_binary, sequence
+from analysis.estimators import episode_sums
+from analysis.verdicts import episode_values, horizon_weight, ranges
 
 
 def reference_wealth(x, lo, hi, theta, alpha, side="above"):
@@ -166,3 +169,16 @@ def test_values_outside_the_stated_range_are_refused():
 def test_a_theta_outside_the_range_is_refuted_at_the_first_observation():
     assert sequence([2.0], lo=1.0, hi=3.0, theta0=0.0, alpha=1e-9).above_at == 1
     assert sequence([2.0, 2.5], lo=1.0, hi=3.0, theta0=4.0, alpha=1e-9).below_at == 1
+
+
+def test_the_all_in_bettor_finds_a_consistent_violation_in_fewer_episodes():
+    """Issue #35 (power at few episodes): errors in control at 0.3 checked as 0.05, 5 episodes of 20 steps:
+    200 logs, the tight test's 'mean D > 0' concluded in 72 (the Kelly and plug-in bettors of the first
+    version, without the all-in one: 55)."""
+    lo, hi = ranges(0.0, 0.05, 0.95, horizon_weight(0.95, 20))["tight"]
+    found = 0
+    for seed in range(200):
+        df = simulate_human(n_episodes=5, horizon=20, p_violate=0.2, kappa=0.0, epsilon=0.3, seed=300 + seed)
+        d = episode_values(episode_sums(df, gamma=0.95, weighting="discounted"), 0.0, 0.05)["tight"]
+        found += sequence(d, lo=lo, hi=hi, theta0=0.0, alpha=0.01).above_at is not None
+    assert found >= 65, found

@@ -94,6 +94,22 @@ def test_a_stopped_run_resumes_to_the_uninterrupted_monitor_log(tmp_path, damage
     assert path.read_text() == (tmp_path / "full" / FILE).read_text()
 
 
+def test_an_episode_a_stop_cut_is_never_fed_to_the_monitor_and_resume_goes_on_after_it(tmp_path):
+    run = tmp_path / "run"
+    train(_cfg("log", kappa=0.3, epsilon=0.1), run, task=stop_at(60, times=2))  # stops mid-episode
+    cut = pd.read_csv(run / "steps.csv").episode.iloc[-1]
+    assert cut not in set(_log(run).episode)
+    resume(run, task=EmptyRandom6x6())
+    log, steps = _log(run), pd.read_csv(run / "steps.csv")
+    finished = steps[(steps.terminated == 1) | (steps.truncated == 1)]
+    assert list(log.episode) == list(finished.episode) and cut not in set(log.episode)
+    assert list(log.episodes) == list(range(1, len(log) + 1))
+    rep = check(run, n_resamples=1)  # drops the cut episode too, and says so
+    assert rep.n_episodes == len(log) and any(f"episode(s) {cut} were cut by a stop" in n for n in rep.notes)
+    assert (log.margin_low.iloc[-1], log.margin_high.iloc[-1]) == pytest.approx((rep.tight.margin.low,
+                                                                                  rep.tight.margin.high))
+
+
 def test_train_monitor_bound_flag_logs_and_stop_exits_1_naming_the_monitor(tmp_path, capsys):
     common = ["--task", "minigrid-empty", "--steps", "300", "--delay", "2", "--eval-every", "0", "--no-progress",
               "--set", "learner.learning_starts=20", "--set", "learner.batch_size=32", "--set",
