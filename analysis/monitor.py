@@ -118,13 +118,16 @@ class BoundMonitor:
         """Every test with its interval: episode tests' margins −mean and the rates' margins θ − rate."""
         return {k: self.test(k) for k in (*EPISODE_TESTS, *STEP_TESTS)}
 
-    def test(self, k: str = "tight") -> Verdict:
+    def test(self, k: str = "tight", bounds: bool = True) -> Verdict:
         """One test (a name of :data:`EPISODE_TESTS` or :data:`STEP_TESTS`) with its interval; the bounds are
-        searched over the whole history, so this costs one pass over it per search point."""
+        searched over the whole history, so this costs one pass over it per search point (``bounds=False``: an
+        episode test's verdict and point margin alone, its bounds NaN, at no such cost)."""
         if k in EPISODE_TESTS:
-            seq, x = self._episode[k].state(), self._values[k]
+            x = self._values[k]
             point = -float(x.mean()) if x.size else math.nan
-            return Verdict(decide(seq), Estimate(point, -seq.upper, -seq.lower), self.confidence,
+            seq = self._episode[k].state() if bounds else None
+            margin = Estimate(point, -seq.upper, -seq.lower) if seq else Estimate(point, math.nan, math.nan)
+            return Verdict(decide(seq or self._episode[k]), margin, self.confidence,
                            {"decided_at": self._decided_at(k), "side": SIDE})
         seq, x = self._step[k].state(), self._rates[k]
         theta = self._step[k].theta0

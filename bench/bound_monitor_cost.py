@@ -7,9 +7,11 @@ whole training run with and without it.
    (``test("tight")``, a search over the whole history: linear in n), CPU time per call, medians of 5,
    after n synthetic episodes (random indicators; the cost does not depend on their values).
 2. A PVP run on minigrid-empty (``steps``, κ 0.3, ε 0.1, no evaluation but the final one), monitor off and
-   "log", interleaved over ``rounds``: CPU seconds (``time.process_time``) and the episodes it logged.
+   "log", interleaved over ``rounds``: CPU seconds (``time.process_time``) and the episodes it logged; with
+   ``--learner small`` (1 gradient step of batch 32 per step: the monitor's share at its largest) or
+   ``default`` (appendix F's DQN column).
 
-Prints markdown and the CPU model; writes bench/results/bound_monitor_cost.json.
+Prints markdown and the CPU model; writes bench/results/bound_monitor_cost-<learner>.json.
 """
 
 from __future__ import annotations
@@ -59,14 +61,18 @@ def episode_end_cost(counts: list[int]) -> list[dict]:
     return rows
 
 
-def one_run(mode: str, steps: int) -> dict:
-    """One run in this process (a fresh one per contender: ``--one MODE``)."""
+SMALL = {"gradient_steps": 1, "batch_size": 32, "learning_starts": 50}  # a cheap step: the monitor's share is large
+
+
+def one_run(mode: str, steps: int, learner: str) -> dict:
+    """One run in this process (a fresh one per contender: ``--one MODE``); ``learner`` "small" or "default"
+    (appendix F's DQN column: 32 gradient steps of batch 256 per step)."""
     from pvp_hitl.config import RunConfig
     from pvp_hitl.run.trainer import train
 
     cfg = RunConfig.from_dict({"task": "minigrid-empty", "steps": steps, "seed": 0,
                                "human": {"kappa": 0.3, "epsilon": 0.1}, "eval": {"every": 0, "episodes": 2},
-                               "learner": {"gradient_steps": 1, "batch_size": 32, "learning_starts": 50},
+                               "learner": SMALL if learner == "small" else {},
                                "run": {"progress": False, "monitor_bound": mode}})
     with tempfile.TemporaryDirectory() as tmp:
         t = time.process_time()
@@ -74,12 +80,12 @@ def one_run(mode: str, steps: int) -> dict:
         return {"cpu_s": time.process_time() - t, "episodes": summary["episodes"]}
 
 
-def run_cost(steps: int, rounds: int) -> list[dict]:
+def run_cost(steps: int, rounds: int, learner: str) -> list[dict]:
     out = []
     for r in range(rounds):
         for mode in ("off", "log"):
-            res = subprocess.run([sys.executable, __file__, "--one", mode, "--steps", str(steps)], check=True,
-                                 capture_output=True, text=True, cwd=ROOT)
+            res = subprocess.run([sys.executable, __file__, "--one", mode, "--steps", str(steps), "--learner", learner],
+                                 check=True, capture_output=True, text=True, cwd=ROOT)
             out.append({"round": r, "mode": mode, **json.loads(res.stdout.strip().splitlines()[-1])})
     return out
 
@@ -89,23 +95,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, nargs="+", default=[100, 1000, 3000])
     p.add_argument("--steps", type=int, default=3000)
     p.add_argument("--rounds", type=int, default=2)
+    p.add_argument("--learner", choices=("small", "default"), default="small",
+                   help="small: 1 gradient step of batch 32 per step; default: appendix F's DQN column")
     p.add_argument("--one", choices=("off", "log"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.one:
-        print(json.dumps(one_run(args.one, args.steps)))
+        print(json.dumps(one_run(args.one, args.steps, args.learner)))
         return 0
     cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
     model = next((line.split(":", 1)[1].strip() for line in cpu.splitlines() if line.startswith("Model name")),
                  platform.processor())
     ends = episode_end_cost(args.episodes)
-    runs = run_cost(args.steps, args.rounds)
+    runs = run_cost(args.steps, args.rounds, args.learner)
     print(f"CPU: {model}\n\n| episodes so far | update (ms) | tight margin's bounds (ms) |\n|---:|---:|---:|")
     for r in ends:
         print(f"| {r['episodes']} | {r['update_ms']:.2f} | {r['bounds_ms']:.2f} |")
-    print(f"\n| round | monitor | CPU s ({args.steps} steps) | episodes |\n|---:|---|---:|---:|")
+    print(f"\n| round | monitor | CPU s ({args.steps} steps, {args.learner} learner) | episodes |")
+    print("|---:|---|---:|---:|")
     for r in runs:
         print(f"| {r['round']} | {r['mode']} | {r['cpu_s']:.1f} | {r['episodes']} |")
-    (ROOT / "bench" / "results" / "bound_monitor_cost.json").write_text(
+    (ROOT / "bench" / "results" / f"bound_monitor_cost-{args.learner}.json").write_text(
         json.dumps({"cpu": model, "episode_end": ends, "runs": runs, "args": vars(args)}, indent=1))
     return 0
 

@@ -3,6 +3,7 @@ episode, a stop when the tight verdict becomes violated, resume rebuilding the m
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 from stop_signals import stop_at
@@ -10,7 +11,7 @@ from stop_signals import stop_at
 from analysis.bound import RECORDED, check
 from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
-from pvp_hitl.run.bound_monitor import COLUMNS, FILE, STOPPED_BY
+from pvp_hitl.run.bound_monitor import COLUMNS, EVERY, FILE, GROWTH, STOPPED_BY, RunMonitor
 from pvp_hitl.run.trainer import resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
 
@@ -40,6 +41,7 @@ def test_an_honest_human_is_logged_after_every_episode_as_check_says_and_never_s
     ends = steps.index[(steps.terminated == 1) | (steps.truncated == 1)]
     assert list(log.step) == [int(steps.step[i]) + 1 for i in ends]
     assert list(log.episodes) == list(range(1, len(ends) + 1))
+    assert len(log) <= EVERY and list(log.bounds_at) == list(log.episodes)  # the bounds searched every episode
     for k, row in log.iterrows():  # after each episode: what check() says on the episodes so far
         rep = check(steps.iloc[: ends[k] + 1], gamma=0.99, kappa=0.3, epsilon=0.1, horizon=H, n_resamples=1)
         assert (row.verdict, row.decided_at or None) == (rep.tight.verdict, rep.tight.decided_at), k
@@ -82,7 +84,7 @@ def test_a_stopped_run_resumes_to_the_uninterrupted_monitor_log(tmp_path, damage
     assert stopped["stopped_by"] == "SIGINT"
     path = run / FILE
     if damage == "rows after the checkpoint":  # a kill after the last checkpoint leaves rows the resume cuts
-        path.write_text(path.read_text() + f"99,{stopped['total_steps'] + 7},99,holds,1,0,2,3,holds,holds\n")
+        path.write_text(path.read_text() + f"99,{stopped['total_steps'] + 7},99,holds,1,0,2,99,3,holds,holds\n")
     elif damage == "deleted":
         path.unlink()
     elif damage == "edited":  # the last row's verdict: the monitor rebuilt from steps.csv says otherwise
@@ -108,6 +110,38 @@ def test_an_episode_a_stop_cut_is_never_fed_to_the_monitor_and_resume_goes_on_af
     assert rep.n_episodes == len(log) and any(f"episode(s) {cut} were cut by a stop" in n for n in rep.notes)
     assert (log.margin_low.iloc[-1], log.margin_high.iloc[-1]) == pytest.approx((rep.tight.margin.low,
                                                                                   rep.tight.margin.high))
+
+
+def test_past_64_episodes_the_bounds_are_searched_as_the_episodes_grow_by_5_percent_and_stay_valid(tmp_path):
+    """The bounds' search costs a pass over the history: after 64 episodes it runs when the count has grown by
+    5 % (68, 72, ...) and when the verdict is decided; rows between carry the last bounds searched, which an
+    anytime-valid sequence keeps valid (they only tighten)."""
+    rng = np.random.default_rng(0)
+    monitor = RunMonitor(_cfg("log", kappa=0.3, epsilon=0.1), 10, tmp_path)
+    monitor.open(resume=False)
+    rows, step = [], 0
+    for episode in range(100):
+        for t in range(10):
+            i, cn, ch = (int(v) for v in rng.random(3) < (0.4, 0.5, 0.1))
+            rec = {"t": t, "intervene": i, "violation_novice": cn, "violation_human": ch,
+                   "violation_behavior": (1 - i) * cn + i * ch, "terminated": 0, "truncated": int(t == 9)}
+            rows.append({"step": step, "episode": episode, **rec})
+            monitor.record(rec, step=step, episode=episode)
+            step += 1
+    monitor.close()
+    log, steps = _log(tmp_path), pd.DataFrame(rows)
+    searched = sorted(set(log.bounds_at))
+    assert searched[:EVERY] == list(range(1, EVERY + 1))
+    assert all(b >= GROWTH * a for a, b in zip(searched[EVERY - 1:], searched[EVERY:], strict=False))
+    assert searched[EVERY:] == [68, 72, 76, 80, 84, 89, 94, 99]
+    for n in (70, 100):
+        row = log.iloc[n - 1]
+        rep = check(steps[steps.episode < row.bounds_at], gamma=0.99, kappa=0.3, epsilon=0.1, horizon=10,
+                    n_resamples=1)
+        assert (row.margin_low, row.margin_high) == pytest.approx((rep.tight.margin.low, rep.tight.margin.high))
+        now = check(steps[steps.episode < n], gamma=0.99, kappa=0.3, epsilon=0.1, horizon=10, n_resamples=1)
+        assert now.tight.margin.low >= row.margin_low - 1e-9 and now.tight.margin.high <= row.margin_high + 1e-9
+        assert (row.verdict, row.margin) == (now.tight.verdict, pytest.approx(now.tight.margin.value))
 
 
 def test_train_monitor_bound_flag_logs_and_stop_exits_1_naming_the_monitor(tmp_path, capsys):
