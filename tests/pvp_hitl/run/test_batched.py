@@ -98,3 +98,20 @@ def test_a_stop_signal_checkpoints_every_run_of_a_group_and_the_resumed_group_en
     for k, cfg in enumerate(cfgs):
         train(cfg, tmp_path / f"s{k}")
         _same_run(outs[k], tmp_path / f"s{k}")
+
+
+def test_the_bound_monitor_stops_one_run_of_a_group_and_its_siblings_train_on_as_single_runs(tmp_path):
+    """run.monitor_bound in a group (a sweep's --batch): the delayed human checked as kappa = 0 is stopped
+    at the episode its tight verdict became violated, the honest one trains to its steps; each run's files,
+    bound_monitor.csv included, are those of its single run."""
+    monitor = {"monitor_bound": "stop", "checkpoint_every": 100, "progress": False}
+    cfgs = [RunConfig.from_dict({**_cfg("minigrid-empty", "pvp", seed, 300, **human).to_dict(), "run": monitor})
+            for seed, human in ((0, {"delay": 2, "epsilon": 0.1}), (1, {"kappa": 0.3, "epsilon": 0.1}))]
+    results = train_group(cfgs, [tmp_path / f"g{k}" for k in range(2)])
+    assert [r["stopped_by"] for r in results] == ["bound_monitor", None]
+    assert results[0]["total_steps"] < 300 == results[1]["total_steps"]
+    for k, cfg in enumerate(cfgs):
+        train(cfg, tmp_path / f"s{k}")
+        _same_run(tmp_path / f"g{k}", tmp_path / f"s{k}")
+        assert (tmp_path / f"g{k}" / "bound_monitor.csv").read_text() == \
+            (tmp_path / f"s{k}" / "bound_monitor.csv").read_text()
