@@ -115,8 +115,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--epsilon", type=float, default=None, help="human error rate (default: [human].epsilon)")
     p.add_argument("--kappa", type=float, default=None, help="human miss rate (default: [human].kappa)")
     p.add_argument("--horizon", type=int, default=None,
-                   help="the time limit in steps, for the tests' range (default: the length of the log's "
-                        "truncated episodes, else none: valid, less powerful)")
+                   help="the time limit in steps, for the tests' range (default: the one the run records in "
+                        "summary.json, else the length of the log's truncated episodes, else none: valid, less "
+                        "powerful)")
     p.add_argument("--confidence", type=float, default=0.99,
                    help="c: each verdict's test is one-sided at 1 - c per side; each end of a margin interval "
                         "a one-sided c bound; the estimates' intervals two-sided c (default 0.99)")
