@@ -19,7 +19,8 @@ signal does at an episode end (no final evaluation; ``weights.pt``, the final ch
 with ``stopped_by`` = :data:`STOPPED_BY`). A decided verdict never changes, so a resumed run goes on to its
 steps (it was stopped once). ``--resume`` rebuilds the monitor from the finished episodes of ``steps.csv``
 (after its truncation to the checkpoint) and continues the file: its rows after the checkpoint are cut, and a
-file that does not hold the rebuilt episodes (deleted, edited) is written again from ``steps.csv``.
+file that does not hold the rebuilt episodes (deleted, rows lost, or a last verdict the rebuilt monitor
+does not reach) is written again from ``steps.csv``; an edit to an earlier row's numbers is not looked for.
 """
 
 from __future__ import annotations
