@@ -13,7 +13,7 @@ from analysis_logs import frame_from_arrays, merged_config, simulate_human, writ
 from scipy import stats
 
 from analysis.betting import BettingSequence, sequence
-from analysis.bound import NOTE, check
+from analysis.bound import NO_RECORD, NOTE, RECORDED, check
 from analysis.conditional import clopper_pearson, conditional_verdicts, indicators
 from analysis.estimators import episode_sums
 from analysis.tables import reports_frame
@@ -174,6 +174,16 @@ def test_incomplete_last_episode_is_dropped():
     assert kept.n_episodes == 3 and not kept.dropped_incomplete_episode
 
 
+def test_an_episode_a_stop_cut_mid_log_is_dropped_as_the_monitor_never_saw_it():
+    df = frame_from_arrays([5, 4, 5, 3], np.zeros(17), np.ones(17), np.zeros(17), last_complete=False)
+    df.loc[8, "truncated"] = 0  # episode 1 ends without terminated or truncated: a stop cut it
+    df.loc[8, "terminated"] = 0
+    rep = check(df, gamma=0.9, kappa=0.1, epsilon=0.1)
+    assert rep.n_episodes == 2 and rep.n_steps == 10 and rep.dropped_incomplete_episode
+    assert any("episode(s) 1 were cut by a stop" in n for n in rep.notes)
+    assert check(df, gamma=0.9, incomplete="keep").n_episodes == 4
+
+
 def _boundary_logs(n_logs, n_episodes, kappa=0.0, epsilon=0.3, p_violate=0.5, horizon=15, seed=0):
     """Honest delay-0 humans: each violating proposal missed with probability kappa exactly, each action in
     control erring with probability epsilon exactly. At kappa = 0, E[D] = 0: the tight check's boundary."""
@@ -278,6 +288,25 @@ def test_horizon_is_given_or_the_time_limit_of_truncated_episodes_or_none():
         check(df, gamma=0.9, horizon=5)
     with pytest.raises(ValueError, match="positive integer"):
         check(df, gamma=0.9, horizon=0)
+
+
+def test_a_run_gives_the_time_limit_it_records_as_horizon_and_an_old_run_says_it_records_none(tmp_path):
+    """Issue #35: a run records its task's time limit (summary.json max_episode_steps); check() and so
+    `pvp-hitl bound` and the sweep report test with it. Here no episode reaches the limit, so the log alone
+    cannot tell it, and an old run (no record) falls back to G = 1/(1 - gamma), saying why."""
+    df = simulate_human(n_episodes=12, horizon=12, p_violate=0.3, seed=1)
+    df = df.assign(truncated=0, terminated=df["truncated"])  # ended before the time limit
+    cfg = merged_config(human={"kind": "simulated", "epsilon": 0.1, "kappa": 0.1}, learner={"gamma": 0.9})
+    new = check(write_run(tmp_path / "new", df, config=cfg, summary={"total_steps": len(df), "max_episode_steps": 20}))
+    assert new.horizon == 20 and new.horizon_source == RECORDED and new.run["max_episode_steps"] == 20
+    assert new.tight.extra["range"][1] == pytest.approx(0.9 * horizon_weight(0.9, 20))
+    old = check(write_run(tmp_path / "old", df, config=cfg, summary={"total_steps": len(df)}))
+    assert old.horizon is None and old.horizon_source.endswith(NO_RECORD)
+    assert old.tight.extra["range"][1] == pytest.approx(0.9 / (1 - 0.9))
+    assert check(tmp_path / "new", horizon=30).horizon_source == "given"
+    write_run(tmp_path / "short", df, config=cfg, summary={"total_steps": len(df), "max_episode_steps": 5})
+    with pytest.raises(ValueError, match=r"horizon 5 is shorter than an episode .*summary.json max_episode_steps"):
+        check(tmp_path / "short")
 
 
 def test_the_joint_form_passes_a_human_the_conditional_rate_refutes():

@@ -237,6 +237,7 @@ def test_every_committed_config_toml_loads_as_it_did_on_712bb34():
     before = json.loads((root / "tests" / "fixtures" / "ids_and_configs_712bb34.json").read_text())["configs"]
     assert len(before) >= 60
     for path, config in before.items():  # as the run's own config: learner.adam came later, and they ran "flat"
-        config = {**config, "learner": {**config["learner"], "adam": "flat"}}
+        config = {**config, "learner": {**config["learner"], "adam": "flat"},  # keys added since, at what
+                  "run": {**config["run"], "monitor_bound": "off"}}  # the run ran with
         loaded = RunConfig.load(root / path, saved=True).to_dict()
         assert json.dumps(loaded, sort_keys=True) == json.dumps(config, sort_keys=True)
