@@ -139,9 +139,9 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None, s
                checkpoint_record: Callable[[Path], dict[str, Any] | None] | None = None) -> int:
     """``pvp-hitl bound DIR [DIR ...]``; returns the exit status.
 
-    0 on success; 1 if some directory could not be checked (its error goes to stderr, one line; the other
-    directories are still checked), or with ``--strict`` if any run's tight verdict is ``violated``;
-    2 for bad arguments. Each run's files are verified first (:func:`analysis.runs.load_run`, a killed run's
+    0 on success; 1 with ``--strict`` if any run's tight verdict is ``violated`` (a verdict, not an error);
+    2 for bad arguments or values, or if some directory could not be checked or its ``bound.json`` not
+    written (its error goes to stderr, one line; the other directories are still checked). Each run's files are verified first (:func:`analysis.runs.load_run`, a killed run's
     against ``checkpoint_record``); what is unverified is a warning line on stderr.
     """
     out = stdout or sys.stdout
@@ -163,7 +163,7 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None, s
                         horizon=args.horizon)
         except (OSError, ValueError, TypeError) as exc:
             print(f"pvp-hitl bound: {d}: {_one_line(exc)}", file=err)
-            status = 1
+            status = 2  # bad input (a directory that holds no readable run): exit 2, as every command
             continue
         if not args.no_write:
             try:
@@ -171,7 +171,7 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None, s
             except OSError as exc:  # a read-only run: its row is still printed
                 print(f"pvp-hitl bound: {d}: cannot write {BOUND_JSON}: {_one_line(exc)} (--no-write checks a run "
                       "without writing it)", file=err)
-                status = 1
+                status = 2
         if not printed_header:
             print(_HEADER, file=out)
             printed_header = True

@@ -61,16 +61,16 @@ def test_bound_main_options_and_errors(tmp_path):
     assert bound_main([str(a), "--no-write", "--strict", "--kappa", "0.9"], stdout=out, stderr=err) == 0
     # a missing directory is reported, the others are still checked
     err = io.StringIO()
-    assert bound_main([str(tmp_path / "missing"), str(a)], stdout=io.StringIO(), stderr=err) == 1
+    assert bound_main([str(tmp_path / "missing"), str(a)], stdout=io.StringIO(), stderr=err) == 2
     assert "missing" in err.getvalue() and (a / "bound.json").exists()
     err = io.StringIO()
-    assert bound_main([str(a), "--gamma", "1.0"], stdout=io.StringIO(), stderr=err) == 1
+    assert bound_main([str(a), "--gamma", "1.0"], stdout=io.StringIO(), stderr=err) == 2
     assert "gamma" in err.getvalue()
     assert bound_main([], stdout=io.StringIO(), stderr=io.StringIO()) == 2
     assert bound_main([str(a), "--horizon", "40"], stdout=io.StringIO(), stderr=io.StringIO()) == 0
     assert json.loads((a / "bound.json").read_text())["horizon"] == 40
     err = io.StringIO()
-    assert bound_main([str(a), "--horizon", "3"], stdout=io.StringIO(), stderr=err) == 1
+    assert bound_main([str(a), "--horizon", "3"], stdout=io.StringIO(), stderr=err) == 2
     assert "horizon 3 is shorter than an episode" in err.getvalue()
 
 
@@ -127,7 +127,7 @@ def test_bound_refuses_edited_intervene_rows_of_a_sealed_run_unless_allowed(tmp_
     steps.loc[same, "intervene"] = 0
     steps.to_csv(d / "steps.csv", index=False)
     status, out, err = _bound(d, "--no-write")
-    assert status == 1 and out == "" and err.count("\n") == 1
+    assert status == 2 and out == "" and err.count("\n") == 1
     assert f"{d / 'steps.csv'} differs from what the run wrote" in err
     status, out, err = _bound(d, "--allow-edited")
     assert status == 0 and "warning:" in err and "--allow-edited" in err and out.splitlines()[1].startswith("sealed")
@@ -138,7 +138,7 @@ def test_bound_refuses_an_edited_kappa_in_config_toml(tmp_path):
     d = _sealed(tmp_path)
     (d / "config.toml").write_text((d / "config.toml").read_text().replace("kappa = 0.1", "kappa = 0.9"))
     status, _, err = _bound(d, "--no-write")
-    assert status == 1 and f"{d / 'config.toml'} differs from what the run wrote" in err
+    assert status == 2 and f"{d / 'config.toml'} differs from what the run wrote" in err
 
 
 def test_bound_of_a_cut_log_without_summary_is_refused_against_the_checkpoint_record(tmp_path):
@@ -151,7 +151,7 @@ def test_bound_of_a_cut_log_without_summary_is_refused_against_the_checkpoint_re
     lines = (d / "steps.csv").read_text().splitlines(keepends=True)
     (d / "steps.csv").write_text("".join(lines[:301]))
     status, _, err = _bound(d, "--no-write", checkpoint_record=lambda p: record)
-    assert status == 1 and f"holds 300 rows but {d / 'checkpoint.pt'} holds {rows} steps: the log was cut" in err
+    assert status == 2 and f"holds 300 rows but {d / 'checkpoint.pt'} holds {rows} steps: the log was cut" in err
 
 
 def test_bound_of_a_run_without_any_record_warns_in_one_line(tmp_path):
@@ -173,6 +173,6 @@ def test_bound_on_a_read_only_run_is_one_line_and_still_prints_the_row(tmp_path,
     monkeypatch.setattr(analysis.cli, "write_json_atomic", read_only)
     status, out, err = _bound(d)
     lines = [line for line in err.splitlines() if "warning" not in line]
-    assert status == 1 and out.splitlines()[1].startswith("ro")
+    assert status == 2 and out.splitlines()[1].startswith("ro")
     assert lines == [f"pvp-hitl bound: {d}: cannot write bound.json: EROFS: Read-only file system "
                      f"({d / 'bound.json'}) (--no-write checks a run without writing it)"]

@@ -89,7 +89,7 @@ def test_bound_of_a_killed_run_is_checked_against_its_checkpoint(finished, tmp_p
     assert capsys.readouterr().err == ""  # the final checkpoint holds every row: all verified
     lines = (run / "steps.csv").read_text().splitlines(keepends=True)
     (run / "steps.csv").write_text("".join(lines[:101]))
-    assert cli.main(["bound", str(run), "--no-write"]) == 1
+    assert cli.main(["bound", str(run), "--no-write"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert f"holds 100 rows but {run / 'checkpoint.pt'} holds 300 steps: the log was cut" in err
