@@ -141,8 +141,9 @@ def bound_main(argv: list[str] | None = None, *, stdout: TextIO | None = None, s
 
     0 on success; 1 with ``--strict`` if any run's tight verdict is ``violated`` (a verdict, not an error);
     2 for bad arguments or values, or if some directory could not be checked or its ``bound.json`` not
-    written (its error goes to stderr, one line; the other directories are still checked). Each run's files are verified first (:func:`analysis.runs.load_run`, a killed run's
-    against ``checkpoint_record``); what is unverified is a warning line on stderr.
+    written (its error goes to stderr, one line; the other directories are still checked). Each run's files
+    are verified first (:func:`analysis.runs.load_run`, a killed run's against ``checkpoint_record``); what
+    is unverified is a warning line on stderr.
     """
     out = stdout or sys.stdout
     err = stderr or sys.stderr
