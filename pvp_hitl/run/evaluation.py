@@ -18,8 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.envs.humans import NoHuman
-from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.tasks import Task
 from runlog.atomic import naming, write_text
 
@@ -39,18 +37,22 @@ def split_seeds(task: Task, split: str) -> range:
 
 def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int, split: str = "test") -> dict[str, float]:
     """Run ``policy`` on the first ``episodes`` seeds of ``split`` of ``task``; mean success rate,
-    episodic task return, episodic cost and final route completion."""
+    episodic task return, episodic cost and final route completion.
+
+    The novice alone: the task's own ``reset`` and ``step``, so no human, no state snapshot and no
+    oracle run (a shared-control step with ``NoHuman`` would build ``task.state()`` and ask the oracle
+    for labels no row reads; issue 29). A policy that needs the snapshot (an expert) asks ``task.state()``
+    itself. The episodes, and so the rows, are those of ``NoviceEnv(task, NoHuman(), seeds=split)``."""
     if episodes <= 0:
         raise ValueError(f"evaluation episodes must be positive, got {episodes}")
     seeds = split_seeds(task, split)
-    env = NoviceEnv(task, NoHuman(), seeds="test")
     returns, costs, successes, completions = [], [], [], []
     for k in range(episodes):
-        obs, _ = env.reset(options={"task_seed": int(seeds[k % len(seeds)])})
+        obs, _ = task.reset(seed=int(seeds[k % len(seeds)]))
         ret = cost = 0.0
         while True:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            ret += info["reward"]
+            obs, reward, terminated, truncated, info = task.step(policy(obs))
+            ret += reward
             cost += info["cost"]
             if terminated or truncated:
                 break

@@ -135,7 +135,7 @@ class MetaDrive(Task):
 
     def __init__(self, *, render_mode: str | None = None, offline: bool | None = None, process: str = "auto",
                  std_floor: Any = DEFAULT_STD_FLOOR, teacher: str = "idm-guard", last_action: bool = False,
-                 **config_overrides: Any) -> None:
+                 fast: bool = True, **config_overrides: Any) -> None:
         global _local_owner
         self._finalizer = weakref.finalize(self, lambda: None)
         super().__init__(render_mode)
@@ -165,8 +165,10 @@ class MetaDrive(Task):
         if local and _local_owner is not None:
             raise RuntimeError("metadrive: another task's simulator already runs in this process; close it or "
                                "use process='subprocess'")
+        if not isinstance(fast, bool):
+            raise ValueError(f"metadrive: fast must be True or False, got {fast!r}")
         sim_cls = Simulator if local else RemoteSimulator
-        self._sim = sim_cls(self.config, self.offline, render_mode is not None)
+        self._sim = sim_cls(self.config, self.offline, render_mode is not None, fast)
         if local:
             _local_owner = self._sim
         self._finalizer = weakref.finalize(self, _shutdown, self._sim)  # also when never closed

@@ -55,12 +55,17 @@ def offline_requested(offline: bool | None = None) -> bool:
 
 
 class Simulator:
-    """A SafeMetaDriveEnv in this process: steps it and builds the info and the state snapshot."""
+    """A SafeMetaDriveEnv in this process: steps it and builds the info and the state snapshot. ``fast``: MetaDrive's
+    same-result fast path (:mod:`pvp_hitl.tasks.metadrive_fast`) while this simulator lives, where it applies."""
 
-    def __init__(self, config: dict[str, Any], offline: bool, render: bool) -> None:
+    def __init__(self, config: dict[str, Any], offline: bool, render: bool, fast: bool = True) -> None:
         if offline:
             enable_offline()
         from metadrive.envs.safe_metadrive_env import SafeMetaDriveEnv
+
+        from pvp_hitl.tasks.metadrive_fast import enable
+
+        self.fast = enable(fast)
 
         self.env = SafeMetaDriveEnv(config)
         self.render_enabled = render
@@ -68,8 +73,6 @@ class Simulator:
         self.idm: Any = None
 
     def reset(self, seed: int) -> tuple[np.ndarray, dict]:
-        from metadrive.policy.idm_policy import IDMPolicy
-
         try:
             obs, _ = self.env.reset(seed=int(seed))
         except (OSError, ValueError) as err:  # the first reset starts the engine, which fetches the assets
@@ -78,7 +81,7 @@ class Simulator:
             raise RuntimeError(f"MetaDrive could not fetch its assets ({err}); on a machine without internet set "
                                f"{OFFLINE_ENV}=1 or pass offline=True (physics only, no rendering)") from err
         self.obs = np.asarray(obs, dtype=np.float32)
-        self.idm = IDMPolicy(self.env.agent, int(seed))  # the teacher's prior, seeded by the scene
+        self.idm, self.scene = None, int(seed)  # the teacher's prior: made when a state is first asked for
         return self._task_obs(), {"cost": 0.0, "success": False, "route_completion": 0.0, "crash": False,
                                   "out_of_road": False}
 
@@ -109,7 +112,12 @@ class Simulator:
         )
 
     def _prior(self) -> np.ndarray:
-        """IDMPolicy's action for the ego now (advances its controllers: call once per step)."""
+        """IDMPolicy's action for the ego now (advances its controllers: call once per step). The policy is made,
+        seeded by the scene, at the episode's first state: an evaluation, which asks none, runs no IDM."""
+        if self.idm is None:
+            from metadrive.policy.idm_policy import IDMPolicy
+
+            self.idm = IDMPolicy(self.env.agent, self.scene)
         return np.clip(np.asarray(self.idm.act(), dtype=np.float64), -1.0, 1.0)
 
     def _others(self, ego: Any, pos: np.ndarray) -> np.ndarray:
@@ -163,12 +171,15 @@ class Simulator:
         return None if frame is None else np.asarray(frame, dtype=np.uint8)
 
     def close(self) -> None:
+        from pvp_hitl.tasks.metadrive_fast import enable
+
         self.env.close()
+        enable(False)
 
 
-def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool) -> None:
+def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool, fast: bool) -> None:
     """The loop of a simulator in a child process: ``(method, args)`` in, ``("ok", result)`` or ``("err", e)`` out."""
-    sim = Simulator(config, offline, render)
+    sim = Simulator(config, offline, render, fast)
     try:
         while True:
             method, args = conn.recv()
@@ -191,10 +202,10 @@ def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool) -> No
 class RemoteSimulator:
     """The same interface as :class:`Simulator`, served by a child process."""
 
-    def __init__(self, config: dict[str, Any], offline: bool, render: bool) -> None:
+    def __init__(self, config: dict[str, Any], offline: bool, render: bool, fast: bool = True) -> None:
         ctx = mp.get_context("spawn")  # a fork would copy this process's engine and threads
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, config, offline, render), daemon=True)
+        self.proc = ctx.Process(target=_serve, args=(child, config, offline, render, fast), daemon=True)
         self.proc.start()
         child.close()
         self._finalizer = weakref.finalize(self, RemoteSimulator._stop, self.conn, self.proc)

@@ -233,6 +233,40 @@ def test_a_second_task_runs_its_simulator_in_a_child_process_with_the_same_resul
         other.close()
 
 
+def test_an_evaluation_builds_no_state_and_plays_the_episodes_of_shared_control_without_a_human(md):
+    from pvp_hitl.envs.humans import NoHuman
+    from pvp_hitl.envs.novice_env import NoviceEnv
+    from pvp_hitl.run.evaluation import evaluate
+
+    def policy(obs):  # steer towards the side with more room, from the observation
+        return np.array([np.clip(4.0 * (obs[0] - obs[1]), -1.0, 1.0), 0.6], dtype=np.float32)
+
+    def forbidden():
+        raise AssertionError("an evaluation step asked for a state snapshot (IDM, road, others)")
+
+    task = make_task("metadrive", horizon=60)
+    try:
+        task.state = forbidden
+        scores = evaluate(task, policy, 2, "val")
+        del task.state  # the class's method again: shared control builds a state on every step
+        env = NoviceEnv(task, NoHuman(), seeds="val")
+        returns, costs, completions = [], [], []
+        for seed in task.val_seeds[:2]:
+            obs, _ = env.reset(options={"task_seed": seed})
+            ret = cost = 0.0
+            done = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(policy(obs))
+                ret, cost, done = ret + info["reward"], cost + info["cost"], terminated or truncated
+            returns.append(ret)
+            costs.append(cost)
+            completions.append(info["route_completion"])
+        assert scores["episodic_return"] == np.mean(returns) and scores["episodic_cost"] == np.mean(costs)
+        assert scores["route_completion"] == np.mean(completions) and 0.0 < scores["route_completion"]
+    finally:
+        task.close()
+
+
 def test_passes_the_pettingzoo_api_test(md):
     from pettingzoo.test import api_test
 
