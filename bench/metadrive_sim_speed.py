@@ -3,26 +3,30 @@
     python bench/metadrive_sim_speed.py                  # 1500 expert steps per contender and round, 3 rounds
     python bench/metadrive_sim_speed.py --steps 600 --rounds 5
 
-Contenders (one simulator, one process: MetaDrive allows one engine per process, so the fast path is switched
-on and off between contenders, :func:`pvp_hitl.tasks.metadrive_fast.enable`):
+Contenders, each run in a fresh child process per round (MetaDrive allows one engine per process, and Bullet
+carries state across resets, so a scene replayed in the same process is not bit-identical to its first play; a
+fresh process replays it exactly):
 
 * ``stock``: metadrive-simulator 0.4.3's own code, and the state snapshot as before issue 29;
 * ``fast``: :mod:`pvp_hitl.tasks.metadrive_fast` (bit-identical, ``tests/pvp_hitl/tasks/test_metadrive_fast.py``).
 
 Each step is a training step's work on the task: ``state()``, the teacher's action, the oracle on it,
 ``task.step``; the teacher drives, from the training scenes ``--seed``, ``--seed + 1``, ... (the same scenes for
-both contenders). Measured with ``time.process_time`` (CPU time), contenders interleaved round by round (the
-order alternates); prints CPU microseconds per step, whole, ``task.step`` alone and ``state()`` alone, per round
-and the median, the paired ratio fast / stock, and the CPU model; checks that both contenders saw the same
-observations (a digest of every step's). Writes ``bench/results/metadrive_sim_speed.json``.
+both contenders). Measured in the child with ``time.process_time`` (CPU time; the engine's start is not timed),
+contenders interleaved round by round (the order alternates); prints CPU microseconds per step, whole,
+``task.step`` alone and ``state()`` alone, per round and the median, the paired ratio fast / stock, and the CPU
+model; checks that both contenders saw the same steps (a digest of every observation, reward and info).
+Writes ``bench/results/metadrive_sim_speed.json``.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -62,34 +66,44 @@ def drive(task, steps: int, seed: int) -> tuple[dict[str, float], str]:
             "state_us": 1e6 * in_state / steps}, digest.hexdigest()
 
 
+def worker(contender: str, steps: int, seed: int) -> None:
+    """In a child process: one contender's drive, printed as JSON."""
+    os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
+    from pvp_hitl.tasks import make_task
+
+    task = make_task("metadrive", process="local", fast=contender == "fast")
+    try:
+        if task._sim.fast != (contender == "fast"):
+            raise SystemExit("the fast path's self-check failed on this machine: it cannot be timed")
+        row, digest = drive(task, steps, seed)
+    finally:
+        task.close()
+    print(json.dumps({"row": row, "digest": digest}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--worker", choices=["stock", "fast"], help=argparse.SUPPRESS)
     args = ap.parse_args()
-    os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
-    from pvp_hitl.tasks import make_task
-    from pvp_hitl.tasks.metadrive_fast import enable
-
+    if args.worker:
+        return worker(args.worker, args.steps, args.seed)
     info = {**machine(), "cpu_model": cpu_model()}
-    task = make_task("metadrive", process="local")
     names = ["stock", "fast"]
     rounds: dict[str, list[dict]] = {name: [] for name in names}
     digests: dict[str, set[str]] = {name: set() for name in names}
-    try:
-        for r in range(args.rounds):
-            for name in names[r % 2:] + names[: r % 2]:  # the order alternates each round
-                if enable(name == "fast") != (name == "fast"):
-                    raise SystemExit("the fast path's self-check failed on this machine: it cannot be timed")
-                row, digest = drive(task, args.steps, args.seed)
-                rounds[name].append(row)
-                digests[name].add(digest)
-                print(f"  round {r + 1}/{args.rounds} {name:6s} {row['us_per_step']:8.0f} us/step CPU "
-                      f"(task.step {row['task_step_us']:6.0f}, state {row['state_us']:5.0f})", file=sys.stderr,
-                      flush=True)
-    finally:
-        task.close()
+    for r in range(args.rounds):
+        for name in names[r % 2:] + names[: r % 2]:  # the order alternates each round
+            out = subprocess.run([sys.executable, __file__, "--worker", name, "--steps", str(args.steps), "--seed",
+                                  str(args.seed)], capture_output=True, text=True, check=True).stdout
+            result = json.loads(out.strip().splitlines()[-1])
+            row = result["row"]
+            rounds[name].append(row)
+            digests[name].add(result["digest"])
+            print(f"  round {r + 1}/{args.rounds} {name:6s} {row['us_per_step']:8.0f} us/step CPU "
+                  f"(task.step {row['task_step_us']:6.0f}, state {row['state_us']:5.0f})", file=sys.stderr, flush=True)
     same = digests["stock"] == digests["fast"] and len(digests["fast"]) == 1
     summary = {name: {**{k: statistics.median(r[k] for r in rounds[name]) for k in KEYS}, "rounds": rounds[name]}
                for name in names}

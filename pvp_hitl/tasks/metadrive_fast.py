@@ -7,7 +7,7 @@ operations (floating-point arithmetic is not associative), the stock ``math`` fu
 queries in the same order -- with less Python around them:
 
 * ``StraightLane`` / ``CircularLane``: ``local_coordinates``, ``position`` and ``is_previous_lane_of`` on
-  Python floats (:mod:`.metadrive_lanes`);
+  Python floats, for the lanes of a built map (:mod:`.metadrive_lanes`; :func:`prepare` after each reset);
 * ``Lidar.get_surrounding_objects`` (the lidar mask's and IDM's broad-phase query): the contacts' objects
   looked up once each (``get_object_from_node`` read each node's tag three times and built a dict per call);
 * ``node_network_navigation.ray_localization``: the lane's local coordinates computed once per hit (the stock
@@ -74,6 +74,12 @@ def applies() -> bool:
 
 def active() -> bool:
     return bool(_saved)
+
+
+def prepare(engine: Any) -> None:
+    """After a reset: the lane constants of the map now loaded (:func:`.metadrive_lanes.prepare`)."""
+    if _saved and engine.current_map is not None:
+        lanes.prepare(engine.current_map.road_network)
 
 
 def _clip01(a: Any) -> Any:

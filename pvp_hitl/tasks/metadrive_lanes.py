@@ -7,9 +7,11 @@ share of a MetaDrive step's Python. The functions here compute the same expressi
 same values held as Python floats. IEEE doubles give the same ``+ - * /`` whatever the wrapper type, ``math``
 functions are those of the stock code, and the two numpy operations whose Python counterpart is a different
 routine -- ``%`` and ``** 2`` of ``np.float64`` -- are checked against Python's once per process
-(:func:`numerics_match`). The constants of a lane are cached on it (``_pvp_geometry``) together with the
-objects they were read from, and re-read whenever one of those attributes has been reassigned (map building
-does that: ``update_properties``, ``reset_start_end``).
+(:func:`numerics_match`). The constants of a lane are cached on it (``_pvp_geometry``) by :func:`prepare`, for
+every lane of a map once it is built (each reset; map building reassigns lane attributes --
+``update_properties``, ``reset_start_end`` -- and a built map's lanes never change; the cache also holds the
+objects it was read from, and ``prepare`` re-reads a lane whose attributes were reassigned since). A lane
+without the cache -- one being built, or a kind not covered here -- runs the stock code.
 """
 
 from __future__ import annotations
@@ -30,10 +32,14 @@ _SCALARS = (float, int, np.float64, np.float32, np.int64)
 
 @functools.cache
 def numerics_match() -> bool:
-    """Whether, here, ``%`` (by 2 pi) and ``** 2`` of ``np.float64`` equal those of Python floats."""
+    """Whether, here, ``%`` (by 2 pi) and ``** 2`` of ``np.float64`` equal those of Python floats, and
+    ``np.linalg.norm`` of a 2-vector is ``math.sqrt(x * x + y * y)``."""
     rng = np.random.default_rng(29)
     x = np.concatenate([rng.uniform(-20.0, 20.0, 500), rng.normal(0.0, 300.0, 500), [0.0, -0.0, PI, -PI, TWO_PI]])
-    return all(float(a % TWO_PI) == b % TWO_PI and float(a**2) == b**2 for a, b in zip(x, x.tolist(), strict=True))
+    ok = all(float(a % TWO_PI) == b % TWO_PI and float(a**2) == b**2 for a, b in zip(x, x.tolist(), strict=True))
+    pairs = np.concatenate([rng.normal(0.0, 1.0, (300, 2)), rng.uniform(-1e-3, 1e-3, (100, 2))])
+    return ok and all(float(np.linalg.norm(np.array(p))) == math.sqrt(p[0] * p[0] + p[1] * p[1])
+                      for p in pairs.tolist())
 
 
 def wrap(a: float) -> float:
@@ -48,7 +54,7 @@ class _Straight:
     __slots__ = ("src", "planar", "sx", "sy", "ex", "ey", "d0", "d1", "l0", "l1")
 
     def __init__(self, lane: StraightLane) -> None:
-        self.src = (lane.start, lane.end, lane.direction, lane.direction_lateral)
+        self.src = _straight_sources(lane)
         self.planar = all(np.shape(a) == (2,) for a in self.src)  # else the stock code runs
         self.sx, self.sy = (float(c) for c in lane.start[:2])
         self.ex, self.ey = (float(c) for c in lane.end[:2])
@@ -72,31 +78,39 @@ class _Circular:
             (float(start[0]), float(start[1]), float(end[0]), float(end[1]))
 
 
+def _straight_sources(lane: StraightLane) -> tuple:
+    return lane.start, lane.end, lane.direction, lane.direction_lateral
+
+
 def _circular_sources(lane: CircularLane) -> tuple:
     d = lane.__dict__
     return (lane.center, lane.radius, lane.start_phase, lane.end_phase, d.get("length"), d.get("start"), d.get("end"))
 
 
-def straight(lane: StraightLane) -> _Straight:
-    """The cached constants of a straight lane, re-read if its arrays were replaced."""
-    g = lane.__dict__.get("_pvp_geometry")
-    if g is None or g.src[0] is not lane.start or g.src[1] is not lane.end or g.src[2] is not lane.direction \
-            or g.src[3] is not lane.direction_lateral:
-        g = lane.__dict__["_pvp_geometry"] = _Straight(lane)
-    return g
-
-
-def circular(lane: CircularLane) -> _Circular:
-    """The cached constants of a circular lane, re-read if one of them was reassigned."""
-    g = lane.__dict__.get("_pvp_geometry")
-    if g is None or any(a is not b for a, b in zip(g.src, _circular_sources(lane), strict=True)):
-        g = lane.__dict__["_pvp_geometry"] = _Circular(lane)
-    return g
+def prepare(network: Any) -> int:
+    """Cache the constants of every straight and circular lane of a built map's road network (re-read where an
+    attribute they come from was reassigned since); returns how many lanes it covers. A lane without them (one
+    being built, or of another map kind) runs the stock code."""
+    count = 0
+    for tos in network.graph.values():
+        for lane_list in tos.values():
+            for lane in lane_list:
+                if isinstance(lane, StraightLane):
+                    make, sources = _Straight, _straight_sources(lane)
+                elif type(lane) is CircularLane:
+                    make, sources = _Circular, _circular_sources(lane)
+                else:
+                    continue
+                g = lane.__dict__.get("_pvp_geometry")
+                if g is None or any(a is not b for a, b in zip(g.src, sources, strict=True)):
+                    lane.__dict__["_pvp_geometry"] = make(lane)
+                count += 1
+    return count
 
 
 def straight_local_coordinates(self: StraightLane, position: Any) -> tuple[float, float]:
-    g = straight(self)
-    if not g.planar:
+    g = self.__dict__.get("_pvp_geometry")
+    if g is None or not g.planar:
         return _STOCK_STRAIGHT_LOCAL(self, position)
     dx = float(position[0]) - g.sx  # float() first: numpy 2 would do np.float32 - float in float32
     dy = float(position[1]) - g.sy
@@ -106,15 +120,17 @@ def straight_local_coordinates(self: StraightLane, position: Any) -> tuple[float
 def straight_position(self: StraightLane, longitudinal: Any, lateral: Any) -> np.ndarray:
     if type(longitudinal) not in _SCALARS or type(lateral) not in _SCALARS:
         return _STOCK_STRAIGHT_POSITION(self, longitudinal, lateral)
-    g = straight(self)
-    if not g.planar:
+    g = self.__dict__.get("_pvp_geometry")
+    if g is None or not g.planar:
         return _STOCK_STRAIGHT_POSITION(self, longitudinal, lateral)
     s, t = float(longitudinal), float(lateral)
     return np.array([g.sx + s * g.d0 + t * g.l0, g.sy + s * g.d1 + t * g.l1])
 
 
 def circular_local_coordinates(self: CircularLane, position: Any) -> tuple[float, float]:
-    g = circular(self)
+    g = self.__dict__.get("_pvp_geometry")
+    if g is None or type(self) is not CircularLane:
+        return _STOCK_CIRCULAR_LOCAL(self, position)
     dx = float(position[0]) - g.cx
     dy = float(position[1]) - g.cy
     phase = wrap(math.atan2(dy, dx))
@@ -128,7 +144,9 @@ def circular_local_coordinates(self: CircularLane, position: Any) -> tuple[float
 def circular_position(self: CircularLane, longitudinal: Any, lateral: Any) -> Vector:
     if type(longitudinal) not in _SCALARS or type(lateral) not in _SCALARS:
         return _STOCK_CIRCULAR_POSITION(self, longitudinal, lateral)
-    g = circular(self)
+    g = self.__dict__.get("_pvp_geometry")
+    if g is None or type(self) is not CircularLane:
+        return _STOCK_CIRCULAR_POSITION(self, longitudinal, lateral)
     phi = g.sign * float(longitudinal) / g.radius + g.start_phase
     k = g.radius + float(lateral) * g.sign
     return Vector((g.cx + math.cos(phi) * k, g.cy + math.sin(phi) * k))
@@ -136,13 +154,12 @@ def circular_position(self: CircularLane, longitudinal: Any, lateral: Any) -> Ve
 
 def ends(lane: Any) -> tuple[float, float, float, float] | None:
     """(start x, start y, end x, end y) of a straight or circular lane as floats; None for another kind."""
-    kind = type(lane)
+    kind, g = type(lane), lane.__dict__.get("_pvp_geometry")
+    if g is None:
+        return None
     if kind is StraightLane:
-        g = straight(lane)
         return (g.sx, g.sy, g.ex, g.ey) if g.planar else None
-    if kind is CircularLane:
-        return circular(lane).ends
-    return None
+    return g.ends if kind is CircularLane else None
 
 
 def is_previous_lane_of(self: Any, target_lane: Any, error_region: float = 1e-1) -> bool:
@@ -155,6 +172,7 @@ def is_previous_lane_of(self: Any, target_lane: Any, error_region: float = 1e-1)
 
 _STOCK_STRAIGHT_LOCAL = StraightLane.local_coordinates
 _STOCK_STRAIGHT_POSITION = StraightLane.position
+_STOCK_CIRCULAR_LOCAL = CircularLane.local_coordinates
 _STOCK_CIRCULAR_POSITION = CircularLane.position
 _STOCK_IS_PREVIOUS = StraightLane.is_previous_lane_of  # AbstractLane's
 PATCHES = [(StraightLane, "local_coordinates", straight_local_coordinates),

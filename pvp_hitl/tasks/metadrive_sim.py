@@ -7,6 +7,7 @@ same interface from a child process through a pipe. See :mod:`pvp_hitl.tasks.met
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import os
 import weakref
@@ -21,6 +22,23 @@ OFFLINE_ENV = "PVP_HITL_METADRIVE_OFFLINE"
 NUM_OTHERS = 4
 _OTHERS = slice(19, 19 + 4 * NUM_OTHERS)  # the 4 nearest vehicles inside the 275-dim observation
 _ROAD_BEHIND, _ROAD_AHEAD, _ROAD_STEP = 4.0, 40.0, 2.0  # the sampled road geometry [m]
+
+
+def _samples(segments: list[tuple[Any, float, float]], long0: float) -> list[tuple[Any, float, float, float]]:
+    """The road's sample points: (lane, longitudinal position on it, lateral range), every _ROAD_STEP metres from
+    _ROAD_BEHIND behind the ego's longitudinal position ``long0`` to _ROAD_AHEAD ahead, over the ``segments``."""
+    out = []
+    s, seg, start = long0 - _ROAD_BEHIND, 0, 0.0
+    while s <= long0 + _ROAD_AHEAD:
+        ln, left, right = segments[seg]
+        local = s - start
+        if local > ln.length and seg + 1 < len(segments):
+            start += ln.length
+            seg += 1
+            continue
+        out.append((ln, local, left, right))
+        s += _ROAD_STEP
+    return out
 
 
 def assets_present() -> bool:
@@ -80,6 +98,10 @@ class Simulator:
                 raise
             raise RuntimeError(f"MetaDrive could not fetch its assets ({err}); on a machine without internet set "
                                f"{OFFLINE_ENV}=1 or pass offline=True (physics only, no rendering)") from err
+        if self.fast:
+            from pvp_hitl.tasks.metadrive_fast import prepare
+
+            prepare(self.env.engine)
         self.obs = np.asarray(obs, dtype=np.float32)
         self.idm, self.scene = None, int(seed)  # the teacher's prior: made when a state is first asked for
         return self._task_obs(), {"cost": 0.0, "success": False, "route_completion": 0.0, "crash": False,
@@ -146,22 +168,25 @@ class Simulator:
         if getattr(nav, "next_ref_lanes", None):
             nxt = nav.next_ref_lanes[0]
             segments.append((nxt, -0.5 * float(nxt.width), (len(nav.next_ref_lanes) - 0.5) * float(nxt.width)))
+        samples = _samples(segments, long0)
+        if self.fast:  # the same floats without a numpy call per sample (metadrive_lanes.numerics_match: the norm)
+            rows = []
+            for ln, local, left, right in samples:
+                p0, p1 = ln.position(local, 0.0), ln.position(local, 1.0)
+                cx, cy = float(p0[0]), float(p0[1])
+                nx, ny = float(p1[0]) - cx, float(p1[1]) - cy
+                norm = max(math.sqrt(nx * nx + ny * ny), 1e-9)
+                rows.append((cx, cy, nx / norm, ny / norm, left, right))
+            table = np.array(rows, dtype=np.float64).reshape(-1, 6)
+            return table[:, :2].copy(), table[:, 2:4].copy(), table[:, 4].copy(), table[:, 5].copy()
         pts, nrm, lo, hi = [], [], [], []
-        s, seg, start = long0 - _ROAD_BEHIND, 0, 0.0
-        while s <= long0 + _ROAD_AHEAD:
-            ln, left, right = segments[seg]
-            local = s - start
-            if local > ln.length and seg + 1 < len(segments):
-                start += ln.length
-                seg += 1
-                continue
+        for ln, local, left, right in samples:
             c = np.asarray(ln.position(local, 0.0), dtype=np.float64)[:2]
             n = np.asarray(ln.position(local, 1.0), dtype=np.float64)[:2] - c
             pts.append(c)
             nrm.append(n / max(float(np.linalg.norm(n)), 1e-9))
             lo.append(left)
             hi.append(right)
-            s += _ROAD_STEP
         return np.array(pts), np.array(nrm), np.array(lo), np.array(hi)
 
     def render(self) -> np.ndarray | None:

@@ -100,6 +100,7 @@ def test_lane_geometry_equals_metadrive_on_every_lane_of_several_maps(md):
         for seed in (100, 1010, 1077):
             task.reset(seed=seed)
             network = task._sim.env.engine.current_map.road_network
+            assert lanes.prepare(network) > 50  # the constants the fast functions read (stock without them)
             all_lanes = [lane for tos in network.graph.values() for ls in tos.values() for lane in ls]
             for lane in all_lanes:
                 kind = type(lane)
