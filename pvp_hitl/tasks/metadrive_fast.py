@@ -18,7 +18,10 @@ queries in the same order -- with less Python around them:
 * ``distance_detector.perceive`` (the lidar's ray loop): the masked-out lasers skipped by index, not tested;
 * ``BaseVehicle.after_step``: the route's lateral distances computed once (``update_dist_to_left_right`` and
   ``_out_of_route`` computed the same), the navigation command's cross product as its one scalar component;
-  ``BaseVehicle._apply_throttle_brake``: the speed read once instead of once per wheel.
+  ``BaseVehicle._apply_throttle_brake``: the speed read once instead of once per wheel;
+* the ``engine`` properties (of objects, managers, navigation, observations, policies, the env: each ran an
+  import statement to call ``get_engine()``) return ``BaseEngine.singleton`` directly; ``BaseObject.position``
+  builds its ``Vector`` without the helper call.
 
 Where an input is not the case these cover (another lane or vehicle class, a 3-D lane, debug colours), the
 replacement calls the stock function. The patches are process-wide, which is the engine's scope: MetaDrive
@@ -36,18 +39,26 @@ from typing import Any
 import metadrive.component.navigation_module.node_network_navigation as navigation_module
 import metadrive.component.sensors.distance_detector as detector_module
 import numpy as np
+from metadrive.base_class.base_object import BaseObject
+from metadrive.base_class.base_runnable import BaseRunnable
 from metadrive.component.lane.abs_lane import AbstractLane
 from metadrive.component.lane.circular_lane import CircularLane
 from metadrive.component.lane.straight_lane import StraightLane
+from metadrive.component.navigation_module.base_navigation import BaseNavigation
 from metadrive.component.navigation_module.node_network_navigation import NodeNetworkNavigation
 from metadrive.component.pg_space import BlockParameterSpace, Parameter
 from metadrive.component.sensors.lidar import Lidar
 from metadrive.component.vehicle.base_vehicle import BaseVehicle
+from metadrive.engine.base_engine import BaseEngine
 from metadrive.engine.engine_utils import get_engine
+from metadrive.envs.base_env import BaseEnv
+from metadrive.manager.base_manager import BaseManager
+from metadrive.obs.observation_base import BaseObservation
+from metadrive.policy.base_policy import BasePolicy
 from metadrive.policy.idm_policy import FrontBackObjects
 from metadrive.type import MetaDriveType
 from metadrive.utils.coordinates_shift import panda_vector
-from metadrive.utils.math import wrap_to_pi
+from metadrive.utils.math import Vector, wrap_to_pi
 from metadrive.version import VERSION
 from panda3d.core import LVector3
 
@@ -80,6 +91,15 @@ def prepare(engine: Any) -> None:
     """After a reset: the lane constants of the map now loaded (:func:`.metadrive_lanes.prepare`)."""
     if _saved and engine.current_map is not None:
         lanes.prepare(engine.current_map.road_network)
+
+
+def _engine(self: Any) -> Any:
+    return BaseEngine.singleton  # get_engine(), without the import statement the stock properties run per call
+
+
+def _position(self: Any) -> Any:
+    p = self.origin.getPos()
+    return Vector((p[0], p[1]))  # metadrive_vector(self.origin.getPos())
 
 
 def _clip01(a: Any) -> Any:
@@ -311,7 +331,10 @@ PATCHES = [*lanes.PATCHES,
            (FrontBackObjects, "get_find_front_back_objs", classmethod(get_find_front_back_objs)),
            (detector_module, "perceive", perceive),
            (BaseVehicle, "after_step", after_step),
-           (BaseVehicle, "_apply_throttle_brake", _apply_throttle_brake)]
+           (BaseVehicle, "_apply_throttle_brake", _apply_throttle_brake),
+           (BaseObject, "position", property(_position)),
+           *((owner, "engine", property(_engine))
+             for owner in (BaseRunnable, BaseManager, BaseNavigation, BaseObservation, BasePolicy, BaseEnv))]
 
 
 def enable(on: bool = True) -> bool:
