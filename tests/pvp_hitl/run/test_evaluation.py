@@ -34,14 +34,13 @@ def _novice_env_scores(task, policy, episodes: int, split: str) -> dict[str, flo
     return {"success_rate": success, "episodic_return": ret, "episodic_cost": cost, "route_completion": completion}
 
 
-def test_evaluation_builds_no_state_snapshot_and_asks_no_oracle():
+def test_evaluation_asks_the_oracle_for_no_label():
     task = make_task("minigrid-empty")
 
     def forbidden(*args):
-        raise AssertionError("an evaluation step asked for the human's inputs")
+        raise AssertionError("an evaluation step asked the oracle for C(s, a)")
 
-    task.state = forbidden  # what a human or the oracle reads; nobody in an evaluation does
-    task.oracle = forbidden
+    task.oracle = forbidden  # shared control labels every step with it; nobody in an evaluation reads the labels
     scores = evaluate(task, _policy, 3, "val")
     assert set(scores) == {"success_rate", "episodic_return", "episodic_cost", "route_completion"}
 

@@ -244,14 +244,14 @@ def test_an_evaluation_builds_no_state_and_plays_the_episodes_of_shared_control_
     def forbidden():
         raise AssertionError("an evaluation step asked for a state snapshot (IDM, road, others)")
 
-    task = make_task("metadrive", horizon=60)
+    # two fresh simulators: Bullet replays a scene bit-identically only with the same history
+    task, shared = make_task("metadrive", horizon=60), make_task("metadrive", horizon=60, process="subprocess")
     try:
         task.state = forbidden
         scores = evaluate(task, policy, 2, "val")
-        del task.state  # the class's method again: shared control builds a state on every step
-        env = NoviceEnv(task, NoHuman(), seeds="val")
+        env = NoviceEnv(shared, NoHuman(), seeds="val")  # shared control builds a state on every step
         returns, costs, completions = [], [], []
-        for seed in task.val_seeds[:2]:
+        for seed in shared.val_seeds[:2]:
             obs, _ = env.reset(options={"task_seed": seed})
             ret = cost = 0.0
             done = False
@@ -265,6 +265,7 @@ def test_an_evaluation_builds_no_state_and_plays_the_episodes_of_shared_control_
         assert scores["route_completion"] == np.mean(completions) and 0.0 < scores["route_completion"]
     finally:
         task.close()
+        shared.close()
 
 
 def test_passes_the_pettingzoo_api_test(md):
