@@ -95,6 +95,18 @@ def print_table(title: str, summary: dict[str, dict], unit: str) -> None:
         print(f"{name:24s} {row['wall_rate']:16.1f} {row['cpu_rate']:16.1f} {rw:>11s} {rc:>10s}  {row.get('vs', '')}")
 
 
+def cpu_model() -> str:
+    """The CPU's model name, as ``lscpu`` prints it ("unknown" without lscpu)."""
+    import subprocess
+
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
+    except OSError:
+        return "unknown"
+    models = [line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")]
+    return models[0] if models else "unknown"
+
+
 def machine() -> dict:
     import numpy as np
 

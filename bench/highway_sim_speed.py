@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -30,7 +29,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import machine, write_json  # noqa: E402
+from _common import cpu_model, machine, write_json  # noqa: E402
 
 from pvp_hitl.tasks import make_task  # noqa: E402
 from pvp_hitl.tasks.highway_road import StraightRoad  # noqa: E402
@@ -71,15 +70,6 @@ def drive(task, steps: int) -> tuple[float, float]:
             seed += 1
             task.reset(seed=seed)
     return clock() - start, in_step
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-    except OSError:
-        return "unknown"
-    models = [line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")]
-    return models[0] if models else "unknown"
 
 
 def main() -> None:

@@ -63,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))
     import psutil
 
+    sys.path.insert(0, str(ROOT / "bench"))
+    from _common import cpu_model
+
     from pvp_hitl.config import RunConfig
     from pvp_hitl.run.trainer import Trainer
 
@@ -84,6 +87,14 @@ def main(argv: list[str] | None = None) -> int:
         clock.wrap(trainer.learner, "update", "TD3 update")
         clock.wrap(trainer.learner, "act", "novice act")
         clock.wrap(trainer, "_evaluate", "final evaluation (parent)")
+        eval_steps = [0]
+        eval_step = trainer.eval_task._step
+
+        def counted_step(action: Any) -> Any:
+            eval_steps[0] += 1
+            return eval_step(action)
+
+        trainer.eval_task._step = counted_step
         child = getattr(trainer.eval_task._sim, "proc", None)
         child_cpu0 = sum(psutil.Process(child.pid).cpu_times()[:2]) if child is not None else 0.0
         w, c = time.perf_counter(), time.thread_time()
@@ -111,13 +122,17 @@ def main(argv: list[str] | None = None) -> int:
     rows["training loop, total"] = (1e3 * train_wall / steps, 1e3 * train_cpu / steps, steps)
     for part, (wms, cms, n) in rows.items():
         print(f"  {part:30s}{wms:14.2f}{cms:13.2f}{n:8d}")
+    n_eval = max(eval_steps[0], 1)
     print(f"  final evaluation: {clock.wall[ev]:.1f} s wall, parent CPU {clock.cpu[ev]:.1f} s, "
-          f"child (simulator) CPU {child_cpu:.1f} s; success {summary['final_eval']['success_rate']:.2f}")
+          f"child (simulator) CPU {child_cpu:.1f} s; {eval_steps[0]} steps: {1e3 * clock.cpu[ev] / n_eval:.2f} ms "
+          f"parent + {1e3 * child_cpu / n_eval:.2f} ms child CPU per step; success "
+          f"{summary['final_eval']['success_rate']:.2f}")
     if args.json:
         Path(args.json).write_text(json.dumps({
             "steps": steps, "eval_episodes": args.eval_episodes, "setup_s": setup, "run_wall_s": total_wall,
             "per_step_ms": {p: {"wall": r[0], "cpu": r[1]} for p, r in rows.items()},
             "eval_wall_s": clock.wall[ev], "eval_parent_cpu_s": clock.cpu[ev], "eval_child_cpu_s": child_cpu,
+            "eval_steps": eval_steps[0], "cpu_model": cpu_model(),
             "load_avg": os.getloadavg()}, indent=2))
     return 0
 

@@ -34,8 +34,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import machine, write_json  # noqa: E402
-from highway_sim_speed import cpu_model  # noqa: E402
+from _common import cpu_model, machine, write_json  # noqa: E402
 
 KEYS = ("us_per_step", "task_step_us", "state_us")
 

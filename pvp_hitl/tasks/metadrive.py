@@ -12,8 +12,10 @@ maps of seeds 1000-1049 (one MetaDrive env holds both: ``start_seed = 100, num_s
 ``reset(seed=k)`` with ``k`` outside both sets plays the training scene ``100 + k % 50`` (:meth:`MetaDrive.scene`).
 Keywords: ``offline`` and ``process`` (below), ``std_floor`` (the oracle's floor on the expert's std,
 default ``DEFAULT_STD_FLOOR``, the authors' simulated-human steering std; see
-:class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveOracle`); any other keyword overrides the MetaDrive
-config (nested dicts merged key by key), e.g. ``traffic_density=0.1`` or ``crash_object_done=True``.
+:class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveOracle`), ``fast`` (default True: MetaDrive's same-result
+fast path, :mod:`pvp_hitl.tasks.metadrive_fast`; False runs MetaDrive's own code, bit for bit the same steps);
+any other keyword overrides the MetaDrive config (nested dicts merged key by key), e.g. ``traffic_density=0.1``
+or ``crash_object_done=True``.
 
 Action: ``[steering, throttle]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`THROTTLE`; MetaDrive's own
 order, as highway's). Observation: MetaDrive's 259-dim state vector (ego state, navigation, 240 lidar
@@ -38,7 +40,8 @@ Expert (the teacher) and oracle: ``teacher="idm-guard"`` (the default) is MetaDr
 ``IDMPolicy`` with a look-ahead braking guard (:class:`~pvp_hitl.tasks.metadrive_planner.GuardedTeacher`);
 ``"idm"`` is IDMPolicy alone; ``"ppo"`` is MetaDrive's shipped PPO expert (``task.prior`` in every case).
 The simulator runs IDMPolicy for the ego inside :meth:`state` (so IDM's controllers advance once per step on
-which the state is asked for, as the simulated human does on every step). The oracle
+which the state is asked for, as the simulated human does on every step; an evaluation asks for none, and
+runs no IDM). The oracle
 (:class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveOracle`) takes over outside the teacher's 95 % ellipse or
 when the look-ahead predicts an accident the teacher's action avoids. ``state()`` returns a
 :class:`MetaDriveState`: the observation, the PPO expert's observation, the ego's pose, the road geometry,

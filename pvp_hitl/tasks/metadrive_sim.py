@@ -1,8 +1,10 @@
 """The simulator behind the MetaDrive task: a ``SafeMetaDriveEnv`` in this process or in a child process.
 
 :class:`Simulator` steps the env and builds the info and the :class:`MetaDriveState` snapshot (including the
-action of MetaDrive's ``IDMPolicy`` for the ego, the teacher's prior); :class:`RemoteSimulator` serves the
-same interface from a child process through a pipe. See :mod:`pvp_hitl.tasks.metadrive`.
+action of MetaDrive's ``IDMPolicy`` for the ego, the teacher's prior, made at an episode's first snapshot);
+:class:`RemoteSimulator` serves the same interface from a child process through a pipe. With ``fast`` (the
+default) a simulator runs MetaDrive's same-result fast path (:mod:`pvp_hitl.tasks.metadrive_fast`) and samples
+the snapshot's road on floats; the numbers are those of MetaDrive's own code. See :mod:`pvp_hitl.tasks.metadrive`.
 """
 
 from __future__ import annotations
@@ -84,8 +86,11 @@ class Simulator:
         from pvp_hitl.tasks.metadrive_fast import enable
 
         self.fast = enable(fast)
-
-        self.env = SafeMetaDriveEnv(config)
+        try:
+            self.env = SafeMetaDriveEnv(config)
+        except BaseException:
+            enable(False)
+            raise
         self.render_enabled = render
         self.obs: np.ndarray | None = None
         self.idm: Any = None
@@ -198,8 +203,10 @@ class Simulator:
     def close(self) -> None:
         from pvp_hitl.tasks.metadrive_fast import enable
 
-        self.env.close()
-        enable(False)
+        try:
+            self.env.close()
+        finally:
+            enable(False)
 
 
 def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool, fast: bool) -> None:
