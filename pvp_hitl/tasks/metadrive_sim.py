@@ -1,12 +1,15 @@
 """The simulator behind the MetaDrive task: a ``SafeMetaDriveEnv`` in this process or in a child process.
 
 :class:`Simulator` steps the env and builds the info and the :class:`MetaDriveState` snapshot (including the
-action of MetaDrive's ``IDMPolicy`` for the ego, the teacher's prior); :class:`RemoteSimulator` serves the
-same interface from a child process through a pipe. See :mod:`pvp_hitl.tasks.metadrive`.
+action of MetaDrive's ``IDMPolicy`` for the ego, the teacher's prior, made at an episode's first snapshot);
+:class:`RemoteSimulator` serves the same interface from a child process through a pipe. With ``fast`` (the
+default) a simulator runs MetaDrive's same-result fast path (:mod:`pvp_hitl.tasks.metadrive_fast`) and samples
+the snapshot's road on floats; the numbers are those of MetaDrive's own code. See :mod:`pvp_hitl.tasks.metadrive`.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
 import os
 import weakref
@@ -21,6 +24,23 @@ OFFLINE_ENV = "PVP_HITL_METADRIVE_OFFLINE"
 NUM_OTHERS = 4
 _OTHERS = slice(19, 19 + 4 * NUM_OTHERS)  # the 4 nearest vehicles inside the 275-dim observation
 _ROAD_BEHIND, _ROAD_AHEAD, _ROAD_STEP = 4.0, 40.0, 2.0  # the sampled road geometry [m]
+
+
+def _samples(segments: list[tuple[Any, float, float]], long0: float) -> list[tuple[Any, float, float, float]]:
+    """The road's sample points: (lane, longitudinal position on it, lateral range), every _ROAD_STEP metres from
+    _ROAD_BEHIND behind the ego's longitudinal position ``long0`` to _ROAD_AHEAD ahead, over the ``segments``."""
+    out = []
+    s, seg, start = long0 - _ROAD_BEHIND, 0, 0.0
+    while s <= long0 + _ROAD_AHEAD:
+        ln, left, right = segments[seg]
+        local = s - start
+        if local > ln.length and seg + 1 < len(segments):
+            start += ln.length
+            seg += 1
+            continue
+        out.append((ln, local, left, right))
+        s += _ROAD_STEP
+    return out
 
 
 def assets_present() -> bool:
@@ -55,21 +75,27 @@ def offline_requested(offline: bool | None = None) -> bool:
 
 
 class Simulator:
-    """A SafeMetaDriveEnv in this process: steps it and builds the info and the state snapshot."""
+    """A SafeMetaDriveEnv in this process: steps it and builds the info and the state snapshot. ``fast``: MetaDrive's
+    same-result fast path (:mod:`pvp_hitl.tasks.metadrive_fast`) while this simulator lives, where it applies."""
 
-    def __init__(self, config: dict[str, Any], offline: bool, render: bool) -> None:
+    def __init__(self, config: dict[str, Any], offline: bool, render: bool, fast: bool = True) -> None:
         if offline:
             enable_offline()
         from metadrive.envs.safe_metadrive_env import SafeMetaDriveEnv
 
-        self.env = SafeMetaDriveEnv(config)
+        from pvp_hitl.tasks.metadrive_fast import enable
+
+        self.fast = enable(fast)
+        try:
+            self.env = SafeMetaDriveEnv(config)
+        except BaseException:
+            enable(False)
+            raise
         self.render_enabled = render
         self.obs: np.ndarray | None = None
         self.idm: Any = None
 
     def reset(self, seed: int) -> tuple[np.ndarray, dict]:
-        from metadrive.policy.idm_policy import IDMPolicy
-
         try:
             obs, _ = self.env.reset(seed=int(seed))
         except (OSError, ValueError) as err:  # the first reset starts the engine, which fetches the assets
@@ -77,8 +103,12 @@ class Simulator:
                 raise
             raise RuntimeError(f"MetaDrive could not fetch its assets ({err}); on a machine without internet set "
                                f"{OFFLINE_ENV}=1 or pass offline=True (physics only, no rendering)") from err
+        if self.fast:
+            from pvp_hitl.tasks.metadrive_fast import prepare
+
+            prepare(self.env.engine)
         self.obs = np.asarray(obs, dtype=np.float32)
-        self.idm = IDMPolicy(self.env.agent, int(seed))  # the teacher's prior, seeded by the scene
+        self.idm, self.scene = None, int(seed)  # the teacher's prior: made when a state is first asked for
         return self._task_obs(), {"cost": 0.0, "success": False, "route_completion": 0.0, "crash": False,
                                   "out_of_road": False}
 
@@ -109,7 +139,12 @@ class Simulator:
         )
 
     def _prior(self) -> np.ndarray:
-        """IDMPolicy's action for the ego now (advances its controllers: call once per step)."""
+        """IDMPolicy's action for the ego now (advances its controllers: call once per step). The policy is made,
+        seeded by the scene, at the episode's first state: an evaluation, which asks none, runs no IDM."""
+        if self.idm is None:
+            from metadrive.policy.idm_policy import IDMPolicy
+
+            self.idm = IDMPolicy(self.env.agent, self.scene)
         return np.clip(np.asarray(self.idm.act(), dtype=np.float64), -1.0, 1.0)
 
     def _others(self, ego: Any, pos: np.ndarray) -> np.ndarray:
@@ -138,22 +173,25 @@ class Simulator:
         if getattr(nav, "next_ref_lanes", None):
             nxt = nav.next_ref_lanes[0]
             segments.append((nxt, -0.5 * float(nxt.width), (len(nav.next_ref_lanes) - 0.5) * float(nxt.width)))
+        samples = _samples(segments, long0)
+        if self.fast:  # the same floats without a numpy call per sample (metadrive_lanes.numerics_match: the norm)
+            rows = []
+            for ln, local, left, right in samples:
+                p0, p1 = ln.position(local, 0.0), ln.position(local, 1.0)
+                cx, cy = float(p0[0]), float(p0[1])
+                nx, ny = float(p1[0]) - cx, float(p1[1]) - cy
+                norm = max(math.sqrt(nx * nx + ny * ny), 1e-9)
+                rows.append((cx, cy, nx / norm, ny / norm, left, right))
+            table = np.array(rows, dtype=np.float64).reshape(-1, 6)
+            return table[:, :2].copy(), table[:, 2:4].copy(), table[:, 4].copy(), table[:, 5].copy()
         pts, nrm, lo, hi = [], [], [], []
-        s, seg, start = long0 - _ROAD_BEHIND, 0, 0.0
-        while s <= long0 + _ROAD_AHEAD:
-            ln, left, right = segments[seg]
-            local = s - start
-            if local > ln.length and seg + 1 < len(segments):
-                start += ln.length
-                seg += 1
-                continue
+        for ln, local, left, right in samples:
             c = np.asarray(ln.position(local, 0.0), dtype=np.float64)[:2]
             n = np.asarray(ln.position(local, 1.0), dtype=np.float64)[:2] - c
             pts.append(c)
             nrm.append(n / max(float(np.linalg.norm(n)), 1e-9))
             lo.append(left)
             hi.append(right)
-            s += _ROAD_STEP
         return np.array(pts), np.array(nrm), np.array(lo), np.array(hi)
 
     def render(self) -> np.ndarray | None:
@@ -163,12 +201,17 @@ class Simulator:
         return None if frame is None else np.asarray(frame, dtype=np.uint8)
 
     def close(self) -> None:
-        self.env.close()
+        from pvp_hitl.tasks.metadrive_fast import enable
+
+        try:
+            self.env.close()
+        finally:
+            enable(False)
 
 
-def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool) -> None:
+def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool, fast: bool) -> None:
     """The loop of a simulator in a child process: ``(method, args)`` in, ``("ok", result)`` or ``("err", e)`` out."""
-    sim = Simulator(config, offline, render)
+    sim = Simulator(config, offline, render, fast)
     try:
         while True:
             method, args = conn.recv()
@@ -191,10 +234,10 @@ def _serve(conn: Any, config: dict[str, Any], offline: bool, render: bool) -> No
 class RemoteSimulator:
     """The same interface as :class:`Simulator`, served by a child process."""
 
-    def __init__(self, config: dict[str, Any], offline: bool, render: bool) -> None:
+    def __init__(self, config: dict[str, Any], offline: bool, render: bool, fast: bool = True) -> None:
         ctx = mp.get_context("spawn")  # a fork would copy this process's engine and threads
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, config, offline, render), daemon=True)
+        self.proc = ctx.Process(target=_serve, args=(child, config, offline, render, fast), daemon=True)
         self.proc.start()
         child.close()
         self._finalizer = weakref.finalize(self, RemoteSimulator._stop, self.conn, self.proc)
