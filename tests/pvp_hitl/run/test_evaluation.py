@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pvp_hitl.envs.humans import NoHuman
+from human_models import NoHuman
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.evaluation import evaluate, split_seeds
 from pvp_hitl.tasks import make_task

@@ -234,7 +234,7 @@ def test_a_second_task_runs_its_simulator_in_a_child_process_with_the_same_resul
 
 
 def test_an_evaluation_builds_no_state_and_plays_the_episodes_of_shared_control_without_a_human(md):
-    from pvp_hitl.envs.humans import NoHuman
+    from human_models import NoHuman
     from pvp_hitl.envs.novice_env import NoviceEnv
     from pvp_hitl.run.evaluation import evaluate
 
