@@ -18,8 +18,8 @@ LOG_EVERY_S = 30.0  # seconds between two progress lines off a terminal
 
 
 class LineProgress:
-    """tqdm's ``update`` / ``set_postfix`` / ``close`` interface, as a line every ``every`` seconds (and one at
-    :meth:`close`) on ``stream``.
+    """tqdm's ``update`` / ``set_postfix`` / ``refresh`` / ``close`` interface, as a line every ``every``
+    seconds (and one at :meth:`close`) on ``stream``.
 
     Args:
         total: the count at completion.
@@ -42,8 +42,15 @@ class LineProgress:
         if time.monotonic() - self._last >= self.every:
             self._write()
 
-    def set_postfix(self, **values: Any) -> None:
+    def set_postfix(self, ordered_dict: dict[str, Any] | None = None, refresh: bool = True, **values: Any) -> None:
+        """tqdm's signature; the values go on the next line written (``refresh`` is tqdm's, ignored)."""
+        values = {**(ordered_dict or {}), **values}
         self._postfix = ", ".join(f"{k}={v}" for k, v in values.items())
+
+    def refresh(self) -> None:
+        """A line now if the interval has passed (tqdm redraws its bar here)."""
+        if time.monotonic() - self._last >= self.every:
+            self._write()
 
     def close(self) -> None:
         if not self._closed:

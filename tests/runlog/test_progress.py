@@ -38,6 +38,20 @@ def test_a_line_is_written_each_time_the_interval_has_passed():
                                                                            for i in range(1, 6)]
 
 
+def test_the_sweep_drivers_calls_work_off_a_terminal():
+    """The sweep driver sets a postfix with tqdm's ``refresh=`` keyword and calls ``refresh()`` on every poll."""
+    out = io.StringIO()
+    bar = LineProgress(4, unit="run", desc="sweep", every=3600.0, stream=out)
+    for _ in range(100):
+        bar.set_postfix(done=1, failed=0, running=1, refresh=False)
+        bar.refresh()
+    assert out.getvalue() == ""  # within the interval: nothing
+    bar.update(3)
+    bar.close()
+    assert out.getvalue() == "sweep: 3/4 runs (75 %), " + out.getvalue().split(", ", 1)[1]
+    assert out.getvalue().rstrip().endswith("done=1, failed=0, running=1") and "refresh" not in out.getvalue()
+
+
 def test_a_resumed_count_starts_from_initial_and_an_idle_close_says_nothing():
     out = io.StringIO()
     LineProgress(10, initial=4, stream=out).close()
