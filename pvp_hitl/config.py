@@ -9,6 +9,7 @@ column of appendix F.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -240,12 +241,28 @@ def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
     return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
 
 
+def _unknown_keys(cls: type, data: dict[str, Any], prefix: str) -> list[tuple[str, str, str | None]]:
+    """Every key of ``data`` (and of its tables) that ``cls`` does not know: (table, key, closest known key)."""
+    known = [f.name for f in dataclasses.fields(cls)]
+    found: list[tuple[str, str, str | None]] = []
+    for key, value in data.items():
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            found.append((prefix.rstrip("."), f"{prefix}{key}", f"{prefix}{close[0]}" if close else None))
+        elif cls is RunConfig and key in _NESTED and isinstance(value, dict):
+            found += _unknown_keys(_NESTED[key], value, f"{prefix}{key}.")
+    return found
+
+
 def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
     known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(data) - set(known)
+    unknown = _unknown_keys(cls, data, prefix)  # every table's in one message, each with a close match
     if unknown:
-        names = ", ".join(prefix + k for k in sorted(unknown))
-        raise ValueError(f"unknown config key(s): {names}; known: {', '.join(prefix + k for k in known)}")
+        keys = ", ".join(key + (f" (did you mean {close}?)" if close else "") for _, key, close in unknown)
+        tables = dict.fromkeys(table for table, _, _ in unknown)
+        listed = "; ".join(f"known in [{t}]: {', '.join(f.name for f in dataclasses.fields(_NESTED[t]))}"
+                           if t in _NESTED else f"known at the top: {', '.join(known)}" for t in tables)
+        raise ValueError(f"unknown config key(s): {keys}; {listed}")
     kwargs = {}
     for name, value in data.items():
         sub = _NESTED.get(known[name].name) if cls is RunConfig else None

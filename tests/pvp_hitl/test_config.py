@@ -99,7 +99,16 @@ def test_several_unknown_keys_are_all_listed():
         RunConfig.from_dict({"learner": {"zeta": 1, "alpha": 2, "gamma": 0.9}})
     msg = str(err.value)
     assert "learner.alpha" in msg and "learner.zeta" in msg
-    assert "learner.gamma" in msg  # the known keys are listed too, with their prefix
+    assert "known in [learner]: gamma, tau, lr" in msg  # the table's known keys are listed too
+
+
+def test_bad_keys_of_several_tables_are_one_message_with_the_closest_known_keys():
+    with pytest.raises(ValueError) as err:
+        RunConfig.from_dict({"stepz": 5, "learner": {"lrr": 1e-3}, "human": {"epsilonn": 0.1, "zzz": 1}})
+    msg = str(err.value)
+    assert msg.startswith("unknown config key(s): stepz (did you mean steps?), learner.lrr (did you mean "
+                          "learner.lr?), human.epsilonn (did you mean human.epsilon?), human.zzz;")
+    assert "known at the top: task" in msg and "known in [learner]:" in msg and "known in [human]:" in msg
 
 
 @pytest.mark.parametrize("data, key, value", [
