@@ -90,10 +90,11 @@ def _rollout_parser() -> argparse.ArgumentParser:
     from pvp_hitl.envs.rollout import NOVICES
 
     p = argparse.ArgumentParser(prog="pvp-hitl rollout", description=_rollout.__doc__)
-    p.add_argument("--task", default="minigrid-empty")
-    p.add_argument("--novice", default="random", choices=NOVICES)
-    p.add_argument("--steps", type=int, default=5000)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--task", default="minigrid-empty", help="a registered task id (default minigrid-empty)")
+    p.add_argument("--novice", default="random", choices=NOVICES,
+                   help="the fixed novice whose proposals the human judges (default random)")
+    p.add_argument("--steps", type=int, default=5000, help="environment steps to roll out (default 5000)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the task, the novice and the human (default 0)")
     _add_human_flags(p)
     return p
 

@@ -142,3 +142,33 @@ def test_a_bare_call_is_a_usage_error_on_stderr_and_help_is_usage_on_stdout(caps
     assert cli.main(["--help"]) == 0
     out, err = capsys.readouterr()
     assert err == "" and out.startswith("usage: pvp-hitl")
+
+
+@pytest.mark.parametrize(("argv", "says"), [
+    (["rollout", "--task", "nope"], "unknown task 'nope'"),
+    (["rollout", "--epsilon", "2"], "epsilon must be a probability in [0, 1], got 2.0"),
+    (["bound", "no_such_run"], "no_such_run"),
+    ([], "usage: pvp-hitl"),
+    (["eval", "no_such_run", "--video", "nodir/x.mp4"], "no_such_run holds no run"),
+    (["train", "--steps", "-5", "--out", "never_made"], "steps"),
+])
+def test_each_bad_command_is_one_line_on_stderr_and_exit_2(argv, says, tmp_path, monkeypatch, capsys):
+    """Issue 34, point 5: every subcommand's bad input is one line on stderr (a bare call: its usage) and exit 2."""
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(argv) == 2
+    out, err = capsys.readouterr()
+    assert says in err and out == ""
+    assert len(err.splitlines()) == 1 or argv == []
+    assert not (tmp_path / "never_made").exists()
+
+
+def test_rollout_help_documents_every_flag_with_its_default(capsys):
+    try:
+        assert cli.main(["rollout", "--help"]) == 0
+    except SystemExit as done:  # argparse's own exit, where the command does not catch it
+        assert done.code == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    for flag in ("--task", "--novice", "--steps", "--seed"):
+        i = next(i for i, ln in enumerate(lines) if ln.strip().startswith(flag))
+        assert "(default " in " ".join(lines[i:i + 3]), flag
