@@ -9,6 +9,7 @@ run's end cut is marked truncated), and in ``infos`` per step: ``action_novice``
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from pathlib import Path
@@ -30,6 +31,19 @@ def _actions(df: pd.DataFrame, name: str, discrete: bool) -> np.ndarray:
         return df[name].to_numpy(dtype=np.int64)
     cols = sorted((c for c in df.columns if c.startswith(f"{name}_")), key=lambda c: int(c.rsplit("_", 1)[1]))
     return df[cols].to_numpy(dtype=np.float32)
+
+
+def env_spec(cfg: RunConfig) -> Any:
+    """The gymnasium spec that remakes the run's environment: its task id, task options and simulated human
+    (a run with a person at the controls gets the same parameters, simulated), with a string entry point, so
+    that Minari's ``recover_environment()`` works in a fresh interpreter (it imports ``pvp_hitl``)."""
+    from gymnasium.envs.registration import EnvSpec
+
+    from pvp_hitl.envs.registration import gym_id
+
+    human = {k: v for k, v in dataclasses.asdict(cfg.human).items() if k != "kind" and v is not None}
+    return EnvSpec(id=gym_id(cfg.task), entry_point="pvp_hitl.envs.registration:make_gym_env",
+                   kwargs={"task": cfg.task, "human": human, **(cfg.task_options or {})})
 
 
 def export_minari(run: str | Path, out: str | Path, *, dataset_id: str | None = None) -> Any:
@@ -69,7 +83,8 @@ def export_minari(run: str | Path, out: str | Path, *, dataset_id: str | None = 
     os.environ["MINARI_DATASETS_PATH"] = str(out.resolve())
     try:
         minari.create_dataset_from_buffers(
-            dataset_id, buffers, observation_space=task.observation_space, action_space=task.action_space,
+            dataset_id, buffers, env=env_spec(cfg), observation_space=task.observation_space,
+            action_space=task.action_space,
             algorithm_name=cfg.algo, author="pvp-hitl", code_permalink="https://github.com/metadriverse/pvp",
             description=f"pvp-hitl run {run.name}: {cfg.algo} on {cfg.task} with a {cfg.human.kind} human "
                         f"(epsilon {cfg.human.epsilon}, kappa {cfg.human.kappa}, delay {cfg.human.delay})")

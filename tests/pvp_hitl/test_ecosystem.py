@@ -2,6 +2,8 @@
 ``pvp-hitl eval``, extending a run, and a conventional CLI."""
 
 import json
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -184,6 +186,13 @@ def test_a_run_exports_to_minari_and_loads_back(tmp_path, capsys):
     assert np.array_equal(episodes[0].observations[0], obs) and len(episodes[0].observations) == len(first) + 1
     with pytest.raises(SystemExit):
         cli(["export", str(out)])  # --out is required
+    code = ("import os, minari; os.environ['MINARI_DATASETS_PATH'] = os.sys.argv[1]; "
+            "env = minari.load_dataset('pvp_hitl/minigrid-empty/run-v0').recover_environment(); "
+            "obs, _ = env.reset(seed=0); print(env.spec.id, env.spec.kwargs['task'], obs.shape)")
+    fresh = subprocess.run([sys.executable, "-c", code, str(tmp_path / "datasets")], capture_output=True, text=True,
+                           timeout=300)  # a fresh interpreter: pvp_hitl is imported by the spec's entry point
+    assert fresh.returncode == 0, fresh.stderr
+    assert fresh.stdout.split() == ["pvp_hitl/MiniGrid-Empty-v0", "minigrid-empty", "(7,", "7,", "3)"]
 
 
 def test_training_metrics_read_the_test_split_and_count_crash_events(run_dir):
