@@ -3,6 +3,7 @@ and an MP4 of the episodes with the takeover steps marked (a red frame)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +46,8 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
     if video is not None:
         writer = imageio.get_writer(video, fps=10, macro_block_size=1)
     totals = {"success_rate": 0.0, "episodic_return": 0.0, "episodic_cost": 0.0, "route_completion": 0.0}
-    steps = takeovers = 0
+    steps = takeovers = frames = 0
+    drawn = False  # some frame has more than one colour
     try:
         for _ in range(episodes):
             obs, _ = env.reset()
@@ -57,6 +59,8 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
                 totals["episodic_cost"] += info["cost"]
                 if writer is not None:
                     frame = task.render()
+                    drawn = drawn or bool(frame.min() != frame.max())
+                    frames += 1
                     writer.append_data(mark_takeover(frame) if info["intervene"] else frame)
                 if terminated or truncated:
                     break
@@ -66,6 +70,10 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
         if writer is not None:
             writer.close()
         env.close()
+    if writer is not None and frames and not drawn:
+        raise RuntimeError(f"--video {video}: all {frames} frames are blank (one colour): the task's renderer drew "
+                           f"nothing (SDL_VIDEODRIVER={os.environ.get('SDL_VIDEODRIVER', 'unset')}); with no display "
+                           "set SDL_VIDEODRIVER=offscreen (the file was written, blank)")
     result: dict[str, Any] = {k: v / episodes for k, v in totals.items()}
     result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=episodes, steps=steps,
                   takeover_rate=takeovers / max(steps, 1))

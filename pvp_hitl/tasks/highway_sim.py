@@ -19,6 +19,7 @@ rule: config merging and validation, spaces, reset, ``state()``.
 
 from __future__ import annotations
 
+import os
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -157,6 +158,11 @@ class HighwayBase(Task):
         if sim_hz % pol_hz:
             raise ValueError(f"{self.id}: simulation_frequency {sim_hz} is not a multiple of policy_frequency {pol_hz}")
         self._validate(self.config)
+        if render_mode == "rgb_array" and os.environ.get("SDL_VIDEODRIVER") == "dummy":
+            # SDL's dummy driver (what a headless user sets) gives highway-env's surfaces all-black frames;
+            # its offscreen driver renders them (measured: pygame-ce 2.5.8, SDL 2.32). Only for rgb_array:
+            # a window cannot open under dummy anyway.
+            os.environ["SDL_VIDEODRIVER"] = "offscreen"
         self.env = _FastHighwayEnv(config=self.config, render_mode=render_mode)
         self.max_episode_steps = int(round(self.config["duration"] * pol_hz))
         obs = self.config["observation"]

@@ -2,6 +2,7 @@
 ``pvp-hitl eval``, extending a run, and a conventional CLI."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -92,6 +93,30 @@ def test_predict_has_sb3s_signature_for_one_observation_and_for_a_batch(run_dir)
 
 def test_a_run_shorter_than_checkpoint_every_leaves_a_final_checkpoint(run_dir):
     assert (run_dir / "checkpoint.pt").exists() and (run_dir / "weights.pt").exists()
+
+
+def test_a_video_of_blank_frames_is_an_error_that_names_the_cause_and_the_fix(run_dir, tmp_path, monkeypatch,
+                                                                              capsys):
+    from pvp_hitl.tasks.minigrid import MiniGridTask
+
+    blank = np.zeros((64, 64, 3), np.uint8)  # a renderer that draws nothing
+    monkeypatch.setattr(MiniGridTask, "render", lambda self: blank)
+    video = tmp_path / "blank.mp4"
+    assert cli(["eval", str(run_dir), "--episodes", "1", "--video", str(video)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "frames are blank" in err and "SDL_VIDEODRIVER=offscreen" in err
+
+
+def test_highway_frames_under_the_dummy_video_driver_are_drawn():
+    """SDL's dummy driver gave highway-env all-black frames; the task renders through the offscreen one then."""
+    code = ("import numpy as np; from pvp_hitl.tasks import make_task; t = make_task('highway', "
+            "render_mode='rgb_array'); t.reset(seed=0); t.step(np.zeros(2, np.float32)); f = t.render(); "
+            "print(int(f.min()), int(f.max()))")
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr
+    low, high = map(int, out.stdout.split())
+    assert low < high
 
 
 def test_pvp_hitl_eval_gives_metrics_and_a_video_with_takeovers_marked(run_dir, tmp_path, capsys):
