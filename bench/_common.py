@@ -15,8 +15,10 @@ import platform
 import statistics
 import sys
 import time
+from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -167,3 +169,31 @@ def synthetic_transitions(n: int, discrete: bool, seed: int = 0, episode_len: in
             o, t, intervening = obs(), 0, False
         else:
             o = nxt
+
+
+class Clock:
+    """Accumulates wall and CPU seconds per part; nested parts are charged to the outermost one only."""
+
+    def __init__(self) -> None:
+        self.wall: dict[str, float] = defaultdict(float)
+        self.cpu: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+        self._depth = 0
+
+    def wrap(self, obj: Any, name: str, part: str) -> None:
+        fn = getattr(obj, name)
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            if self._depth:
+                return fn(*args, **kwargs)
+            self._depth += 1
+            w, c = time.perf_counter(), time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self._depth -= 1
+                self.wall[part] += time.perf_counter() - w
+                self.cpu[part] += time.thread_time() - c
+                self.calls[part] += 1
+
+        setattr(obj, name, timed)

@@ -17,39 +17,12 @@ import os
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-class Clock:
-    """Accumulates wall and CPU seconds per part; nested parts are charged to the outermost one only."""
-
-    def __init__(self) -> None:
-        self.wall: dict[str, float] = defaultdict(float)
-        self.cpu: dict[str, float] = defaultdict(float)
-        self.calls: dict[str, int] = defaultdict(int)
-        self._depth = 0
-
-    def wrap(self, obj: Any, name: str, part: str) -> None:
-        fn = getattr(obj, name)
-
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            if self._depth:
-                return fn(*args, **kwargs)
-            self._depth += 1
-            w, c = time.perf_counter(), time.thread_time()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                self._depth -= 1
-                self.wall[part] += time.perf_counter() - w
-                self.cpu[part] += time.thread_time() - c
-                self.calls[part] += 1
-
-        setattr(obj, name, timed)
+sys.path.insert(0, str(ROOT / "bench"))
+from _common import Clock  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,44 +21,12 @@ import os
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-class Clock:
-    """Accumulates wall and CPU seconds per part; nested parts are charged to the outermost one only."""
-
-    def __init__(self) -> None:
-        self.wall: dict[str, float] = defaultdict(float)
-        self.cpu: dict[str, float] = defaultdict(float)
-        self.calls: dict[str, int] = defaultdict(int)
-        self._depth = 0
-
-    def wrap(self, obj: Any, name: str, part: str) -> None:
-        fn = getattr(obj, name)
-
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            if self._depth:
-                return fn(*args, **kwargs)
-            self._depth += 1
-            w, c = time.perf_counter(), time.thread_time()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                self._depth -= 1
-                self.wall[part] += time.perf_counter() - w
-                self.cpu[part] += time.thread_time() - c
-                self.calls[part] += 1
-
-        setattr(obj, name, timed)
-
-
-def cpu_model() -> str:
-    text = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
-    return next((ln.split(":", 1)[1].strip() for ln in text.splitlines() if ln.startswith("model name")), "unknown")
+sys.path.insert(0, str(ROOT / "bench"))
+from _common import Clock, cpu_model  # noqa: E402
 
 
 def _value(text: str) -> Any:
@@ -142,7 +110,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  final evaluation: {clock.wall[ev]:.1f} s wall, parent CPU {clock.cpu[ev]:.1f} s, "
           f"child (simulator) CPU {child_cpu:.1f} s; success {summary['final_eval']['success_rate']:.2f}")
     if args.json:
-        sys.path.insert(0, str(ROOT / "bench"))
         from _common import machine
 
         Path(args.json).write_text(json.dumps({

@@ -17,16 +17,6 @@ import pytest
 
 from pvp_hitl.tasks import make_task, task_class
 
-OFFLINE = "PVP_HITL_METADRIVE_OFFLINE"
-
-
-@pytest.fixture
-def md(monkeypatch):
-    """The metadrive module, with the offline mode on for every task made in the test."""
-    module = pytest.importorskip("metadrive")
-    monkeypatch.setenv(OFFLINE, "1")
-    return module
-
 
 @pytest.fixture
 def task(md):

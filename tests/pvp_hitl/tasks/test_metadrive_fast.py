@@ -12,15 +12,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-OFFLINE = "PVP_HITL_METADRIVE_OFFLINE"
-
-
-@pytest.fixture
-def md(monkeypatch):
-    module = pytest.importorskip("metadrive")
-    monkeypatch.setenv(OFFLINE, "1")
-    return module
-
 
 def _bytes(value) -> bytes:
     """A value as bytes: arrays by dtype and content, floats as doubles, the rest by repr."""
