@@ -32,8 +32,8 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
+from analysis import estimators
 from analysis.betting import sequence
 from analysis.estimators import Estimate
 from analysis.verdicts import SIDE, Verdict, decide
@@ -59,10 +59,7 @@ def indicators(steps: pd.DataFrame) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def clopper_pearson(k: int, n: int, confidence: float) -> tuple[float, float]:
     """The exact binomial interval at 1 − 2α (each end one-sided at ``confidence``), or NaNs for n = 0."""
-    if n == 0:
-        return (math.nan, math.nan)
-    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=2.0 * confidence - 1.0, method="exact")
-    return (float(ci.low), float(ci.high))
+    return estimators.clopper_pearson(k, n, 2.0 * confidence - 1.0)
 
 
 def rate_test(x: np.ndarray, episode: np.ndarray, theta: float, confidence: float, name: str) -> Verdict:

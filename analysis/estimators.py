@@ -209,7 +209,10 @@ def bootstrap_ratios(sums: Sequence[EpisodeSums], *, n_resamples: int = 2000,
 
 
 def clopper_pearson(k: float, n: float, confidence: float) -> tuple[float, float]:
-    """Exact (Clopper-Pearson) binomial interval for ``k`` successes out of ``n``."""
+    """Exact (Clopper-Pearson) binomial interval for ``k`` successes out of ``n``, two-sided at ``confidence``.
+
+    Not ``scipy.stats.binomtest(k, n).proportion_ci(method="exact")``, which gives the same interval for
+    integers (tested) but takes integers only: callers pass effective, fractional counts (issue 34, point 8)."""
     confidence = check_confidence(confidence)
     if n <= 0:
         return (np.nan, np.nan)
@@ -220,7 +223,10 @@ def clopper_pearson(k: float, n: float, confidence: float) -> tuple[float, float
 
 
 def wilson(p: float, n: float, confidence: float) -> tuple[float, float]:
-    """Wilson score interval for a proportion ``p`` observed on ``n`` (possibly fractional) trials."""
+    """Wilson score interval for a proportion ``p`` observed on ``n`` (possibly fractional) trials.
+
+    Not ``binomtest(...).proportion_ci(method="wilson")``: that needs integer counts, and ``n`` here is
+    Kish's effective sample size or a lag-one corrected count."""
     confidence = check_confidence(confidence)
     if n <= 0 or not np.isfinite(p):
         return (np.nan, np.nan)

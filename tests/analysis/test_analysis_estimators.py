@@ -159,3 +159,16 @@ def test_percentile_interval_is_two_sided_at_the_confidence_and_contains_the_poi
     assert (e.low, e.high) == pytest.approx((0.05, 0.95))  # alpha/2 in each tail, not alpha
     assert percentile_interval(samples, 2.0, 0.9).high == 2.0  # widened to the point value
     assert percentile_interval(samples, -1.0, 0.9).low == -1.0
+
+
+def test_our_clopper_pearson_is_scipys_exact_interval_on_integer_counts():
+    """Kept because callers pass fractional effective counts, which scipy's binomtest refuses."""
+    from scipy import stats
+
+    from analysis.estimators import clopper_pearson
+
+    for k, n in ((0, 10), (3, 10), (10, 10), (17, 250)):
+        ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+        assert clopper_pearson(k, n, 0.95) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    low, high = clopper_pearson(2.5, 7.3, 0.95)  # fractional: defined, inside [0, 1]
+    assert 0 < low < 2.5 / 7.3 < high < 1
