@@ -197,3 +197,19 @@ class Clock:
                 self.calls[part] += 1
 
         setattr(obj, name, timed)
+
+
+def run_timed(trainer) -> tuple[dict, float, float, float]:
+    """``trainer.run()`` timed: (summary, wall s, this thread's CPU s, CPU s of the evaluation task's simulator
+    child process, 0 without one), then both tasks closed."""
+    import psutil
+
+    child = getattr(getattr(trainer.eval_task, "_sim", None), "proc", None)
+    child_cpu0 = sum(psutil.Process(child.pid).cpu_times()[:2]) if child is not None else 0.0
+    w, c = time.perf_counter(), time.thread_time()
+    summary = trainer.run()
+    wall, cpu = time.perf_counter() - w, time.thread_time() - c
+    child_cpu = sum(psutil.Process(child.pid).cpu_times()[:2]) - child_cpu0 if child is not None else 0.0
+    trainer.task.close()
+    trainer.eval_task.close()
+    return summary, wall, cpu, child_cpu

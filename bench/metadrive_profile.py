@@ -22,7 +22,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
-from _common import Clock  # noqa: E402
+from _common import Clock, run_timed  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,7 +34,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
     sys.path.insert(0, str(ROOT))
-    import psutil
 
     sys.path.insert(0, str(ROOT / "bench"))
     from _common import cpu_model
@@ -68,14 +67,7 @@ def main(argv: list[str] | None = None) -> int:
             return eval_step(action)
 
         trainer.eval_task._step = counted_step
-        child = getattr(trainer.eval_task._sim, "proc", None)
-        child_cpu0 = sum(psutil.Process(child.pid).cpu_times()[:2]) if child is not None else 0.0
-        w, c = time.perf_counter(), time.thread_time()
-        summary = trainer.run()
-        total_wall, total_cpu = time.perf_counter() - w, time.thread_time() - c
-        child_cpu = sum(psutil.Process(child.pid).cpu_times()[:2]) - child_cpu0 if child is not None else 0.0
-        trainer.task.close()
-        trainer.eval_task.close()
+        summary, total_wall, total_cpu, child_cpu = run_timed(trainer)
     steps = summary["total_steps"]
     parts = sorted(clock.wall, key=lambda k: -clock.wall[k])
     ev = "final evaluation (parent)"

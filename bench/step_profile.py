@@ -26,7 +26,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
-from _common import Clock, cpu_model  # noqa: E402
+from _common import Clock, cpu_model, run_timed  # noqa: E402
 
 
 def _value(text: str) -> Any:
@@ -50,7 +50,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("PVP_HITL_METADRIVE_OFFLINE", "1")
     sys.path.insert(0, str(ROOT))
-    import psutil
 
     from pvp_hitl.config import RunConfig, set_key
     from pvp_hitl.run.trainer import Trainer
@@ -82,15 +81,7 @@ def main(argv: list[str] | None = None) -> int:
             clock.wrap(trainer._log, "write", "step log")
 
         trainer._open = open_and_wrap_log
-        sim = getattr(trainer.eval_task, "_sim", None)
-        child = getattr(sim, "proc", None)
-        child_cpu0 = sum(psutil.Process(child.pid).cpu_times()[:2]) if child is not None else 0.0
-        w, c = time.perf_counter(), time.thread_time()
-        summary = trainer.run()
-        total_wall, total_cpu = time.perf_counter() - w, time.thread_time() - c
-        child_cpu = sum(psutil.Process(child.pid).cpu_times()[:2]) - child_cpu0 if child is not None else 0.0
-        trainer.task.close()
-        trainer.eval_task.close()
+        summary, total_wall, total_cpu, child_cpu = run_timed(trainer)
     steps = summary["total_steps"]
     ev = "final evaluation (parent)"
     train_wall, train_cpu = total_wall - clock.wall[ev], total_cpu - clock.cpu[ev]

@@ -81,4 +81,5 @@ def test_a_training_piped_to_a_file_logs_a_few_lines(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "\r" not in result.stderr
     lines = result.stderr.splitlines()
-    assert 1 <= len(lines) <= 5 and lines[-1].startswith("train: 120/120 steps (100 %)")
+    assert len(lines) <= 5  # one every 30 s and one at the end: a bar would write one per step
+    assert lines[-1].startswith("train: 120/120 steps (100 %)")
