@@ -14,7 +14,7 @@ Runs offline (``PVP_HITL_METADRIVE_OFFLINE=1`` is set unless already set). Slow;
 background. Running it again on the same ``--out`` resumes a killed run from its last checkpoint.
 
     python bench/metadrive_pvp.py [--steps 40000] [--out bench/results/metadrive-pvp] [--seed 0] [--profile keyboard]
-        [--release-after 1]
+        [--release-after 1] [--eval-workers 0]
 """
 
 from __future__ import annotations
@@ -62,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(ROOT / "bench" / "results" / "metadrive-pvp"))
     parser.add_argument("--eval-every", type=int, default=20_000, help="evaluate every N steps (0: only at the end)")
     parser.add_argument("--eval-episodes", type=int, default=50)
+    parser.add_argument("--eval-workers", type=int, default=0,
+                        help="evaluate in this many worker processes while training goes on (eval.workers)")
     parser.add_argument("--profile", default="", choices=("", "keyboard", "gamepad", "wheel"),
                         help="the simulated human's input device (the paper's MetaDrive row: keyboard)")
     parser.add_argument("--release-after", type=int, default=1,
@@ -83,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             "task": "metadrive", "algo": "pvp", "steps": args.steps, "seed": args.seed,
             "human": {"kind": "simulated", "epsilon": 0.0, "kappa": 0.0, "delay": 0,
                       "release_after": args.release_after, "profile": args.profile},
-            "eval": {"every": args.eval_every, "episodes": args.eval_episodes},
+            "eval": {"every": args.eval_every, "episodes": args.eval_episodes, "workers": args.eval_workers},
             "run": {"progress": False, "checkpoint_every": 2000},
         })
         summary = train(cfg, out)
