@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from analysis.runs import Run, as_run, test_rows
+from runlog.counters import crash_onsets
 
 TABLE_COLUMNS: tuple[str, ...] = (
     "human_data_usage",
@@ -61,9 +62,8 @@ def training_metrics(run: str | os.PathLike[str] | Run) -> dict[str, Any]:
     human = int(steps["intervene"].sum())
     total = int(len(steps))
     cost = float(pd.to_numeric(steps["cost"], errors="raise").sum())
-    hit = pd.to_numeric(steps["cost"], errors="raise").to_numpy() > 0
-    same_episode = np.r_[False, steps["episode"].to_numpy()[1:] == steps["episode"].to_numpy()[:-1]]
-    crashes = int((hit & ~(np.r_[False, hit[:-1]] & same_episode)).sum())  # onsets of cost within an episode
+    crashes = int(crash_onsets(pd.to_numeric(steps["cost"], errors="raise").to_numpy(),
+                               steps["episode"].to_numpy()).sum())  # the run's own rule (runlog.counters)
     out: dict[str, Any] = {
         "run": run.name,
         "task": run.config.get("task"),

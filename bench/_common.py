@@ -39,19 +39,19 @@ def timed(fn: Callable[[], int]) -> tuple[float, float, int]:
 
 
 def time_evaluations(trainer) -> list[float]:
-    """Wrap ``trainer._evaluate`` so that its wall and CPU seconds add up in the returned ``[wall, cpu]``
+    """Wrap ``trainer.evaluator.evaluate`` so that its wall and CPU seconds add up in the returned ``[wall, cpu]``
     (an evaluation is not part of the training loop a bench times)."""
     spent = [0.0, 0.0]
-    evaluate = trainer._evaluate
+    evaluate = trainer.evaluator.evaluate
 
-    def timed_evaluate(writer):
+    def timed_evaluate(*args, **kwargs):
         w, c = time.perf_counter(), time.process_time()
-        row = evaluate(writer)
+        rows = evaluate(*args, **kwargs)
         spent[0] += time.perf_counter() - w
         spent[1] += time.process_time() - c
-        return row
+        return rows
 
-    trainer._evaluate = timed_evaluate
+    trainer.evaluator.evaluate = timed_evaluate
     return spent
 
 

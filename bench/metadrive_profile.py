@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         clock.wrap(type(task.oracle), "__call__", "teacher + oracle")
         clock.wrap(trainer.learner, "update", "TD3 update")
         clock.wrap(trainer.learner, "act", "novice act")
-        clock.wrap(trainer, "_evaluate", "final evaluation (parent)")
+        clock.wrap(trainer.evaluator, "evaluate", "final evaluation (parent)")
         eval_steps = [0]
         eval_step = trainer.eval_task._step
 

@@ -73,14 +73,14 @@ def main(argv: list[str] | None = None) -> int:
         clock.wrap(trainer.sampler, "sample", "batch sampling")
         clock.wrap(trainer.learner, "update", "update")
         clock.wrap(trainer.learner, "act", "novice act")
-        clock.wrap(trainer, "_evaluate", "final evaluation (parent)")
-        opened = trainer._open
+        clock.wrap(trainer.evaluator, "evaluate", "final evaluation (parent)")
+        opened = trainer.open
 
-        def open_and_wrap_log(resume: bool) -> None:
+        def open_and_wrap_log(resume: bool = False) -> None:
             opened(resume)
-            clock.wrap(trainer._log, "write", "step log")
+            clock.wrap(trainer.record.step_log, "write", "step log")
 
-        trainer._open = open_and_wrap_log
+        trainer.open = open_and_wrap_log
         summary, total_wall, total_cpu, child_cpu = run_timed(trainer)
     steps = summary["total_steps"]
     ev = "final evaluation (parent)"

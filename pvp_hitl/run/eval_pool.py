@@ -14,6 +14,7 @@ checkpoint always holds every evaluation up to its step and a resumed run sees w
 from __future__ import annotations
 
 import io
+import math
 import multiprocessing
 import signal
 from collections import deque
@@ -23,7 +24,7 @@ from typing import Any
 
 import torch
 
-from pvp_hitl.run.evaluation import SPLITS
+from pvp_hitl.run.evaluation import SPLITS, evaluate_splits
 
 # per worker process: (config key, (task, learner)) of the last run it evaluated for
 _CACHE: dict[str, Any] = {}
@@ -100,3 +101,50 @@ class EvalPool:
     def close(self) -> None:
         """Stop the workers (pending evaluations are dropped: call ``ready(wait=True)`` first to keep them)."""
         self._executor.shutdown(wait=True, cancel_futures=True)
+
+
+class Evaluator:
+    """A run's evaluations of its novice alone (docs/design.md, "Runs"): played here on ``task``, or, with
+    ``workers`` > 0, handed to an :class:`EvalPool` (started by :meth:`open`, stopped by :meth:`close`).
+
+    Args:
+        cfg_dict: the run's resolved config (``RunConfig.to_dict()``), for the pool's workers.
+        task: the evaluation's own task instance.
+        workers: ``eval.workers`` (0: in this process).
+        make_task: for the workers, a picklable callable building the task (None: the config's).
+    """
+
+    def __init__(self, cfg_dict: dict[str, Any], task: Any, workers: int,
+                 make_task: Callable[[], Any] | None = None) -> None:
+        self.cfg_dict, self.task, self.workers, self.make_task = cfg_dict, task, workers, make_task
+        self.pool: EvalPool | None = None
+
+    def open(self) -> None:
+        """Start the workers (once), if the run has any."""
+        if self.workers and self.pool is None:
+            self.pool = EvalPool(self.cfg_dict, self.workers, self.make_task)
+
+    def evaluate(self, learner: Any, sampler: Any, step: int, episodes: int) -> list[dict[str, Any]] | None:
+        """Evaluate ``learner`` at ``step``: the rows, or None when a worker has it (then they come from
+        :meth:`ready`). The rows carry the mean Q of the behaviour and novice actions on the last 1000
+        transitions of ``sampler.human`` (NaN without any)."""
+        recent = sampler.human.recent(1000)
+        q = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
+        extra = {"q_behavior": q[0], "q_novice": q[1]}
+        if self.pool is not None:
+            self.pool.submit(step, learner.weights(), extra, episodes)
+            return None
+        return evaluate_splits(self.task, lambda o: learner.act(o, explore=False, step=0), episodes, step, extra)
+
+    def ready(self, wait: bool = False) -> list[tuple[list[dict[str, Any]], bytes]]:
+        """The workers' finished evaluations, in order (:meth:`EvalPool.ready`); none without workers."""
+        return [] if self.pool is None else self.pool.ready(wait)
+
+    def close(self) -> None:
+        """Stop the workers, if any."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
+
+
+__all__ = ["EvalPool", "Evaluator"]

@@ -68,6 +68,13 @@ def evaluate(task: Task, policy: Callable[[Any], Any], episodes: int, split: str
     }
 
 
+def evaluate_splits(task: Task, policy: Callable[[Any], Any], episodes: int, step: int,
+                    extra: dict[str, float]) -> list[dict[str, Any]]:
+    """One evaluation's rows of ``eval.csv``: :func:`evaluate` on each split of :data:`SPLITS` (validation first)
+    at training step ``step``, each row with ``extra`` (the Q values)."""
+    return [{"step": step, "split": split, **evaluate(task, policy, episodes, split), **extra} for split in SPLITS]
+
+
 def select_best(evals: list[dict[str, Any]]) -> dict[str, Any] | None:
     """The evaluation chosen on the validation split: the highest (success rate, return) of the
     validation rows, the earliest on ties; returns its step, its test scores and its validation

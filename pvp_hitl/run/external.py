@@ -21,7 +21,6 @@ then evaluates the expert alone (no ε) on the validation and test seeds; ``weig
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -33,77 +32,43 @@ from human_models import NoHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
-from pvp_hitl.run.evaluation import SPLITS, EvalLog, evaluate, run_summary, select_best
+from pvp_hitl.run.evaluation import evaluate_splits
+from pvp_hitl.run.record import RunRecord
 from pvp_hitl.run.threads import one_thread
-from pvp_hitl.run.verify import sealed_summary
-from pvp_hitl.run.weights import save_weights
 from pvp_hitl.tasks import Task, make_task
-from runlog.atomic import write_json
-from runlog.steplog import StepLogWriter
 
 SB3_ALGOS = ("sac", "ppo")
 EXTERNAL_ALGOS = (*SB3_ALGOS, "expert")
 
 
-class _Run:
-    """The bookkeeping shared by the external runs: counters, ``steps.csv``, evaluations, files."""
+def _record(cfg: RunConfig, out: Path, task: Task) -> RunRecord:
+    """The run's record (:class:`~pvp_hitl.run.record.RunRecord`, without checkpoints), opened: a rerun starts over."""
+    for name in ("steps.csv", "eval.csv", "best.pt", "summary.json"):
+        (out / name).unlink(missing_ok=True)
+    record = RunRecord(cfg, out, action_dim=None if task.discrete else int(np.prod(task.action_space.shape)),
+                       loggers=False)
+    record.open(resume=False)
+    return record
 
-    def __init__(self, cfg: RunConfig, out: Path, task: Task) -> None:
-        self.cfg, self.out, self.task = cfg, out, task
-        for name in ("steps.csv", "eval.csv", "best.pt", "summary.json"):  # a rerun starts over
-            (out / name).unlink(missing_ok=True)
-        self.action_dim = None if task.discrete else int(np.prod(task.action_space.shape))
-        self.log = StepLogWriter(out / "steps.csv", self.action_dim)
-        self.eval_log = EvalLog(out / "eval.csv")
-        self.eval_task = make_task(cfg.task, **(cfg.task_options or {}))
-        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "crash_events": 0, "successes": 0,
-                         "episodes_done": 0}
-        self._in_cost = False  # the previous step of this episode had cost (crash events are onsets)
-        self.evals: list[dict[str, Any]] = []
-        self.start = time.perf_counter()
 
-    def record(self, rec: dict, terminated: bool, truncated: bool) -> None:
-        c = self.counters
-        self.log.write(rec, step=c["step"], episode=c["episode"])
-        c["step"] += 1
-        c["human_steps"] += rec["intervene"]
-        c["cost"] += rec["cost"]
-        c["crash_events"] += rec["cost"] > 0 and not self._in_cost
-        self._in_cost = rec["cost"] > 0 and not (terminated or truncated)
-        if terminated or truncated:
-            c["episode"] += 1
-            c["episodes_done"] += 1
-            c["successes"] += rec["success"]
+def _collect(record: RunRecord, rec: dict, terminated: bool, truncated: bool) -> None:
+    """One step of ``rec``, and the end of its episode if it ended one."""
+    record.collect(rec, episode_end=terminated or truncated)
+    if terminated or truncated:
+        record.end_episode(rec["success"])
 
-    def evaluate(self, policy: Any, weights: Any) -> None:
-        """Both splits at the current step; ``best.pt`` = ``weights()`` on a new best validation score."""
-        before = select_best(self.evals)
-        for split in SPLITS:
-            row = {"step": self.counters["step"], "split": split,
-                   **evaluate(self.eval_task, policy, self.cfg.eval.episodes, split),
-                   "q_behavior": float("nan"), "q_novice": float("nan")}
-            self.evals.append(row)
-            self.eval_log.write(row)
-        best = select_best(self.evals)
-        if before is None or best["step"] != before["step"]:
-            save_weights(self.out / "best.pt", weights())
 
-    def finish(self, weights: dict[str, torch.Tensor]) -> dict[str, Any]:
-        self.log.close()
-        self.eval_log.close()
-        elapsed = time.perf_counter() - self.start
-        summary = run_summary(self.cfg, self.counters, self.evals, self.counters["step"] / max(elapsed, 1e-9),
-                              elapsed, None)
-        summary = sealed_summary(summary, self.out, save_weights(self.out / "weights.pt", weights))
-        write_json(self.out / "summary.json", summary)
-        return summary
+def _evaluate(record: RunRecord, task: Task, policy: Any, weights: Any) -> None:
+    """Both splits at the current step; ``best.pt`` = ``weights()`` on a new best validation score."""
+    nan = {"q_behavior": float("nan"), "q_novice": float("nan")}
+    record.evaluated(evaluate_splits(task, policy, record.cfg.eval.episodes, record.counters["step"], nan), weights)
 
 
 class _TaskRewardEnv(gym.Env):
     """The task for an RL baseline: no human, the task reward, every step logged by ``run``."""
 
-    def __init__(self, task: Task, run: _Run) -> None:
-        self.env, self.run = NoviceEnv(task, NoHuman()), run
+    def __init__(self, task: Task, record: RunRecord) -> None:
+        self.env, self.record = NoviceEnv(task, NoHuman()), record
         self.observation_space, self.action_space = task.observation_space, task.action_space
         self.discrete = task.discrete
 
@@ -113,7 +78,7 @@ class _TaskRewardEnv(gym.Env):
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
         action = int(np.asarray(action).reshape(-1)[0]) if self.discrete else np.asarray(action, dtype=np.float32)
         obs, _, terminated, truncated, rec = self.env.step(action)
-        self.run.record(rec, terminated, truncated)
+        _collect(self.record, rec, terminated, truncated)
         return obs, float(rec["reward"]), terminated, truncated, {}
 
 
@@ -128,9 +93,9 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
         from stable_baselines3.common.callbacks import BaseCallback
     except ImportError as err:
         raise ValueError("--algo sac|ppo needs the baselines extra: pip install 'pvp-hitl[baselines]'") from err
-    task = make_task(cfg.task, **(cfg.task_options or {}))
-    run = _Run(cfg, out, task)
-    env = _TaskRewardEnv(task, run)
+    task, eval_task = (make_task(cfg.task, **(cfg.task_options or {})) for _ in range(2))
+    record = _record(cfg, out, task)
+    env = _TaskRewardEnv(task, record)
     kwargs: dict[str, Any] = {"gamma": cfg.learner.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
     if cfg.algo == "ppo":
         model = PPO("MlpPolicy", env, n_steps=min(2048, cfg.steps), **kwargs)
@@ -143,31 +108,32 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
 
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
-            step = run.counters["step"]
+            step = record.counters["step"]
             if cfg.eval.every and step % cfg.eval.every == 0 and step < cfg.steps:
-                run.evaluate(policy, lambda: _sb3_weights(model))
+                _evaluate(record, eval_task, policy, lambda: _sb3_weights(model))
             return True
 
     model.learn(total_timesteps=cfg.steps, callback=Evaluate(), progress_bar=False)
-    run.evaluate(policy, lambda: _sb3_weights(model))
-    return run.finish(_sb3_weights(model))
+    _evaluate(record, eval_task, policy, lambda: _sb3_weights(model))
+    record.close_logs()
+    return record.finish(_sb3_weights(model))
 
 
 def run_expert(cfg: RunConfig, out: Path) -> dict[str, Any]:
     """The expert alone: ``steps`` demonstration steps, then its evaluation (see the module doc)."""
-    task = make_task(cfg.task, **(cfg.task_options or {}))
-    run = _Run(cfg, out, task)
+    task, eval_task = (make_task(cfg.task, **(cfg.task_options or {})) for _ in range(2))
+    record = _record(cfg, out, task)
     env = NoviceEnv(task, make_demonstrator(human_from_config(cfg.human, task, cfg.seed), cfg.seed))
     idle = 0 if task.discrete else np.zeros(task.action_space.shape, dtype=np.float32)  # overridden at every step
     env.reset(seed=cfg.seed)
-    while run.counters["step"] < cfg.steps:
+    while record.counters["step"] < cfg.steps:
         _, _, terminated, truncated, rec = env.step(idle)
-        run.record(rec, terminated, truncated)
+        _collect(record, rec, terminated, truncated)
         if terminated or truncated:
             env.reset()
-    eval_task = run.eval_task
-    run.evaluate(lambda obs: eval_task.expert(eval_task.state()), dict)
-    return run.finish({})
+    _evaluate(record, eval_task, lambda obs: eval_task.expert(eval_task.state()), dict)
+    record.close_logs()
+    return record.finish({})
 
 
 @one_thread()
@@ -178,5 +144,4 @@ def run_external(cfg: RunConfig, out: str | Path, *, rerun: bool = False) -> dic
     if not rerun and (out / "steps.csv").exists():
         raise ValueError(f"{out} already holds a run; use --resume {out} to run it again")
     out.mkdir(parents=True, exist_ok=True)
-    cfg.save(out / "config.toml")
     return run_sb3(cfg, out) if cfg.algo in SB3_ALGOS else run_expert(cfg, out)

@@ -1,4 +1,5 @@
-"""A run directory: refusing someone else's files, and one writer at a time (docs/design.md, "Runs").
+"""A run directory: refusing someone else's files, one writer at a time, its saved configuration (docs/design.md,
+"Runs").
 
 A new run goes only into a missing or empty directory; a directory holding a run is continued with
 ``--resume``, and any other non-empty directory is refused (nothing of it is overwritten). While a
@@ -10,6 +11,7 @@ removed by the next writer, once it holds the lock (:func:`open_run_directory`).
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import os
 from collections.abc import Iterator
@@ -17,6 +19,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
+from pvp_hitl.config import RunConfig
+from pvp_hitl.validation import validate_config
 from runlog.atomic import leftover_temporaries, remove_leftover_temporaries
 
 RUN_FILES = frozenset({"config.toml", "steps.csv", "eval.csv", "summary.json", "checkpoint.pt", "checkpoint.prev.pt",
@@ -136,3 +140,31 @@ class RunLock:
 
     def __exit__(self, *exc: object) -> None:
         self.release()
+
+
+def saved_config(out: str | Path) -> RunConfig:
+    """The configuration of the run in ``out`` (its ``config.toml``, checked); ValueError naming what is wrong."""
+    out = Path(out)
+    if not (out / "config.toml").exists():
+        empty = out.is_dir() and not directory_entries(out)  # e.g. a kill before config.toml was in place
+        raise ValueError(f"{out} holds no run to resume (no config.toml)" +
+                         (f"; start it with pvp-hitl train ... --out {out}" if empty else ""))
+    cfg = RunConfig.load(out / "config.toml", saved=True)
+    try:
+        validate_config(cfg)  # the run's own file: a registered task, every value's meaning
+    except ValueError as err:
+        raise ValueError(f"{out / 'config.toml'}: {err}") from None
+    return cfg
+
+
+def extended_config(cfg: RunConfig, steps: int | None, out: str | Path) -> RunConfig:
+    """``cfg`` extended to ``steps`` in all (None: as it is); a run cannot be shortened, nor a human's fatigue,
+    which ramps over the run's steps, be stretched."""
+    if steps is None or steps == cfg.steps:
+        return cfg
+    if steps < cfg.steps:
+        raise ValueError(f"--steps {steps} is below the run's {cfg.steps} steps; a run cannot be shortened")
+    if cfg.human.kind == "simulated" and cfg.human.params().fatigued:
+        raise ValueError(f"{Path(out) / 'config.toml'}: the human's fatigue (human.kappa_end, epsilon_end, delay_end) "
+                         f"ramps over the run's {cfg.steps} steps; --steps {steps} would change the ramp")
+    return dataclasses.replace(cfg, steps=steps)

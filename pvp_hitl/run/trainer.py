@@ -10,13 +10,11 @@ bound's tight verdict becomes violated (:mod:`pvp_hitl.run.bound_monitor`).
 
 from __future__ import annotations
 
-import dataclasses
-import time
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomli_w
 
 from human_models import Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
@@ -27,29 +25,23 @@ from pvp_hitl.learners.registry import build_learner
 from pvp_hitl.learners.rounds import round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
 from pvp_hitl.run.bound_monitor import RunMonitor, stop_reason
-from pvp_hitl.run.eval_pool import EvalPool
-from pvp_hitl.run.evaluation import EvalLog
+from pvp_hitl.run.eval_pool import Evaluator
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
-from pvp_hitl.run.logger import make_loggers
-from pvp_hitl.run.run_files import RunFiles
-from pvp_hitl.run.rundir import NonFiniteLoss, directory_entries, kept_message, open_run_directory
+from pvp_hitl.run.record import RunParts, RunRecord
+from pvp_hitl.run.rundir import NonFiniteLoss, extended_config, kept_message, open_run_directory, saved_config
 from pvp_hitl.run.signals import interrupting, stop_now, stop_on_signals, stop_requested
 from pvp_hitl.run.threads import one_thread
-from pvp_hitl.run.verify import sealed_summary
-from pvp_hitl.run.weights import save_weights
+from pvp_hitl.run.updates import learn
 from pvp_hitl.tasks import Task, make_task
 from pvp_hitl.validation import check_time_limit, validate_config
-from runlog.atomic import write_json, write_text
 from runlog.manifest import UNSEALED
-from runlog.obslog import ObservationLog
 from runlog.progress import progress
-from runlog.steplog import StepLogWriter
 
 TIMING_KEYS = UNSEALED  # how a run ran (timings, group size), not what it learnt
 STOP_GRACE_STEPS = 200  # after a stop signal, a simulated run plays on this long for an episode end (exact resume)
 
 
-class Trainer(RunFiles):
+class Trainer:
     """One run of ``cfg`` into the directory ``out``.
 
     Args:
@@ -58,10 +50,16 @@ class Trainer(RunFiles):
         task: a task instance to use instead of ``make_task(cfg.task)`` (tests, custom tasks); the
             evaluation then uses a second instance, ``type(task)()``.
         human: a human to use instead of the one ``cfg.human`` describes.
+        group: K for a run of a batched group of K (:mod:`pvp_hitl.run.batched`): it evaluates in this process
+            and records ``group_size`` K; None: a run on its own.
+
+    Its phases, public so that a batched group interleaves K runs (docs/design.md, "The batched engine"):
+    :meth:`open`, then per step :meth:`collect` (False: stop), :meth:`learn` (a group learns stacked instead)
+    and :meth:`after_step`, then :meth:`finish`, or :meth:`abort` after a failure. :meth:`run` calls them in order.
     """
 
     def __init__(self, cfg: RunConfig, out: str | Path, *, task: Task | None = None,
-                 human: Human | None = None) -> None:
+                 human: Human | None = None, group: int | None = None) -> None:
         validate_config(cfg)
         self.out = Path(out)
         device = cfg.human.kind in DEVICE_KINDS  # a real person must see the task: it renders frames
@@ -81,12 +79,11 @@ class Trainer(RunFiles):
         elif self.variant.rounds:  # HG-DAgger, IWR: the BC warm start's demonstrations first
             human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
                                    round_schedule(cfg.learner, cfg.steps)[0])
-        self.group_size = 1  # runs trained in this process (a batched group sets K)
         self.human = human
-        self.bound_monitor = RunMonitor.of(cfg, self.task.max_episode_steps, self.out)  # run.monitor_bound
         self.env = NoviceEnv(self.task, human)
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
-        self._task_given, self.grouped = task, False  # a group's runs evaluate in-process (run/batched.py)
+        workers = 0 if group is not None else cfg.eval.workers  # a group's runs evaluate in-process
+        self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task))
         self.learner = build_learner(cfg, self.variant, self.task.observation_space, self.task.action_space)
         capacity = min(cfg.learner.buffer_size, cfg.steps)
         self.sampler = BalancedSampler(
@@ -94,65 +91,58 @@ class Trainer(RunFiles):
             balanced=self.variant.balanced, use_novice=self.variant.novice_data,
         )
         self.learner.bind(self.sampler)
-        self.action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
-        self.counters = {"step": 0, "episode": 0, "human_steps": 0, "cost": 0.0, "crash_events": 0,
-                         "successes": 0, "episodes_done": 0, "wall_time": 0.0, "cpu_time": 0.0}
-        self.evals: list[dict[str, float]] = []
-        self.tb = None
-        self.obs_log: ObservationLog | None = None
+        action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
+        self.record = RunRecord(cfg, self.out, action_dim=action_dim, parts=self.parts, variant=self.variant,
+                                max_episode_steps=self.task.max_episode_steps,
+                                bound_monitor=RunMonitor.of(cfg, self.task.max_episode_steps, self.out),
+                                observation_space=self.task.observation_space, group_size=group or 1)
+        self._lock: ExitStack | None = None  # the run directory's, from open() to finish() or abort()
+        self._bar: Any = None
+
+    @property
+    def counters(self) -> dict[str, Any]:
+        """The run's counters (:attr:`record`'s)."""
+        return self.record.counters
+
+    def parts(self) -> RunParts:
+        """What a checkpoint holds of this run besides its record (the learner may be a group's view)."""
+        return RunParts(self.env, self.human, self.learner, self.sampler)
 
     # -- the loop ---------------------------------------------------------------------------------
     def run(self, *, resume: bool = False) -> dict[str, Any]:
         """Train to ``cfg.steps`` (from the last checkpoint with ``resume``); returns the summary."""
-        with open_run_directory(self.out, fresh=not resume), one_thread(), stop_on_signals():
-            return self._run(resume)
+        with one_thread(), stop_on_signals():
+            self.open(resume)
+            try:
+                while self.counters["step"] < self.cfg.steps and self.collect():
+                    self.learn()
+                    self.after_step()
+            except BaseException:
+                self.abort()
+                raise
+            return self.finish()
 
-    def _run(self, resume: bool) -> dict[str, Any]:
-        self._open(resume)
+    def open(self, resume: bool = False) -> None:
+        """Everything before the first step: the run directory's lock, the record (its files cut back to the
+        checkpoint on ``resume``), the evaluation workers, the first reset."""
+        self._lock = ExitStack()
+        self._lock.enter_context(open_run_directory(self.out, fresh=not resume))
         try:
-            while self.counters["step"] < self.cfg.steps and self._collect():
-                self._learn()
-                self._after_step()
-            self._end_loop()
+            cfg, c = self.cfg, self.counters
+            self.record.open(resume)
+            self.evaluator.open()
+            self._stopped: str | None = None  # "human" or the signal that stopped the run
+            self._stop_seen: int | None = None  # the step at which a stop signal was first seen
+            self._obs, _ = self.env.reset(seed=cfg.seed) if c["step"] == 0 else self.env.reset()
+            self._at_boundary = True
+            self._bar = progress(cfg.steps, initial=c["step"], unit="step", desc="train", enabled=cfg.run.progress)
         except BaseException:
-            self._close_pool()
+            self.abort()
             raise
-        finally:
-            self._close_logs()
-        return self._finish()
 
-    # One step, in the parts a group of runs interleaves (pvp_hitl.run.batched): collect, learn, after.
-    def _open(self, resume: bool) -> None:
-        """Everything before the first step: the files (truncated to the checkpoint on ``resume``), logs, reset."""
-        cfg, out, c = self.cfg, self.out, self.counters
-        if resume:
-            self._resume_files()
-        write_text(out / "config.toml", tomli_w.dumps(cfg.to_dict()))  # on resume: an extension's new step count
-        self.tb = make_loggers(out, cfg.to_dict(), tensorboard=cfg.run.tensorboard, wandb=cfg.run.wandb)
-        self._log = StepLogWriter(out / "steps.csv", self.action_dim)
-        if self.bound_monitor is not None:
-            self.bound_monitor.open(resume)  # on resume: rebuilt from steps.csv
-        if cfg.run.log_observations:
-            space = self.task.observation_space
-            self.obs_log = ObservationLog(out, space.dtype, space.shape)
-        self._eval_log = EvalLog(out / "eval.csv")
-        if cfg.eval.workers and self.eval_pool is None and not self.grouped:
-            self.eval_pool = EvalPool(cfg.to_dict(), cfg.eval.workers, None if self._task_given is None else
-                                      type(self._task_given))
-        self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
-        self._cpu_start, self._cpu_before = time.process_time(), c.get("cpu_time", 0.0)  # older checkpoints: none
-        self._last_ckpt = c["step"] if (out / "checkpoint.pt").exists() else None
-        self._stopped: str | None = None  # "human" or the signal that stopped the run
-        self._stop_seen: int | None = None  # the step at which a stop signal was first seen
-        self._in_cost = False  # the previous step had cost (crash events are onsets)
-        if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one
-            c["episode"] += 1
-        self._obs, _ = self.env.reset(seed=cfg.seed) if c["step"] == 0 else self.env.reset()
-        self._at_boundary = True
-        self._bar = progress(cfg.steps, initial=c["step"], unit="step", desc="train", enabled=cfg.run.progress)
-
-    def _collect(self) -> bool:
-        """Act, step the env with the human, log and store the transition; False if the human or a signal stopped."""
+    def collect(self) -> bool:
+        """Act, step the env with the human, record and store the transition; False if the human or a signal
+        stopped the run."""
         if self._stop_here():
             return False
         c, obs = self.counters, self._obs
@@ -163,73 +153,91 @@ class Trainer(RunFiles):
         except StopRequested:
             self._stopped = stop_requested() or "human"
             return False
-        self._log.write(rec, step=c["step"], episode=c["episode"])
-        if self.bound_monitor is not None:
-            self.bound_monitor.record(rec, step=c["step"], episode=c["episode"])
-        if self.obs_log is not None:
-            self.obs_log.write(obs)
-            if terminated or truncated:
-                self.obs_log.write(next_obs)
+        self.record.collect(rec, obs=obs, next_obs=next_obs, episode_end=terminated or truncated)
         self.sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
                          action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
                          done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"],
                          cost=rec["cost"])
-        c["step"] += 1
-        c["human_steps"] += rec["intervene"]
-        c["cost"] += rec["cost"]
-        c["crash_events"] += rec["cost"] > 0 and not self._in_cost
-        self._in_cost = rec["cost"] > 0 and not (terminated or truncated)  # a new episode starts fresh
         self._obs, self._rec, self._at_boundary = next_obs, rec, terminated or truncated
         return True
 
-    def _learn(self) -> None:
-        """Up to ``updates_at(step)`` gradient steps, each on a fresh batch; then ``end_of_step``."""
-        learner, n_updates = self.learner, self.learner.updates_at(self.counters["step"])
-        updated = False
-        for _ in range(n_updates):
-            batch = self.sampler.sample(self.cfg.learner.batch_size, learner.generator)
-            if batch is None:
-                break
-            terms = learner.update(batch)
-            if self.tb is not None:
-                self.tb.add_terms(terms)
-            updated = True
-        if updated:
-            learner.end_of_step()
+    def learn(self) -> None:
+        """This step's gradient steps (:func:`pvp_hitl.run.updates.learn`)."""
+        learner = self.learner
+        learn([self], [0], lambda batches: [learner.update(batches[0])],
+              lambda runs: learner.end_of_step() if runs else None)
 
-    def _after_step(self) -> None:
+    def after_step(self) -> None:
         """Progress, loggers, the evaluation if due and, at an episode end, counters, checkpoint and reset."""
-        cfg, c, bar = self.cfg, self.counters, self._bar
+        cfg, c, bar, tb = self.cfg, self.counters, self._bar, self.record.tb
         bar.update(1)
-        if self.tb is not None and c["step"] % cfg.run.log_every == 0:
-            self.tb.flush_terms(c["step"])
-            self.tb.scalar("train/takeover_rate", c["human_steps"] / c["step"], c["step"])
+        if tb is not None and c["step"] % cfg.run.log_every == 0:
+            tb.flush_terms(c["step"])
+            tb.scalar("train/takeover_rate", c["human_steps"] / c["step"], c["step"])
         if cfg.eval.every and c["step"] % cfg.eval.every == 0 and c["step"] < cfg.steps:
-            row = self._evaluate(self._eval_log)
+            row = self._evaluate()
             if row is not None:
                 bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}", eval_success=row["success_rate"])
-        self._collect_evals(self._eval_log)
+        self._collect_evals()
         if self._at_boundary:
-            c["episode"] += 1
-            c["episodes_done"] += 1
-            c["successes"] += self._rec["success"]
-            self._in_cost = False
+            self.record.end_episode(self._rec["success"])
             if bool(self.learner.nonfinite):
                 raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
-                                    f"the run stopped; {kept_message(self._last_ckpt, self.out)}")
-            if c["step"] - (self._last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
-                self._collect_evals(self._eval_log, wait=True)  # a checkpoint holds every evaluation up to it
-                c["wall_time"] = self._time_before + time.perf_counter() - self._start_time
-                c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start
-                self._save_checkpoint(self._log)
-                self._last_ckpt = c["step"]
+                                    f"the run stopped; {kept_message(self.record.last_checkpoint, self.out)}")
+            if self.record.checkpoint_due():
+                self._collect_evals(wait=True)  # a checkpoint holds every evaluation up to it
+                self.record.checkpoint()
             if c["step"] % 50 == 0 or cfg.eval.every == 0:
                 bar.set_postfix(takeover=f"{c['human_steps'] / c['step']:.2f}")
-            stop = stop_requested() or stop_reason(self.bound_monitor)
+            stop = stop_requested() or stop_reason(self.record.bound_monitor)
             if stop is not None and c["step"] < cfg.steps:  # before the reset: an exact checkpoint
                 self._stopped = stop
                 return
             self._obs, _ = self.env.reset()
+
+    def finish(self) -> dict[str, Any]:
+        """The end of the steps: the final evaluation, ``weights.pt``, the final checkpoint and ``summary.json``;
+        returns the summary. The lock is released, also when it raises."""
+        try:
+            try:
+                self.record.step_log.check_intact()
+                if self.record.obs_log is not None and not self._at_boundary:  # the episode the end cut: its last obs
+                    self.record.obs_log.write(self._obs)
+            except BaseException:
+                self.evaluator.close()
+                raise
+            finally:
+                self._bar.close()
+                self.record.close_logs()
+            if bool(self.learner.nonfinite):
+                self.record.eval_log.close()
+                raise NonFiniteLoss(f"a loss became NaN or infinite; "
+                                    f"{kept_message(self.record.last_checkpoint, self.out)}")
+            if not self._stopped:
+                self._evaluate()
+            self._collect_evals(wait=True)
+            self.evaluator.close()
+            return self.record.finish(self._weights(), stopped_by=self._stopped, at_boundary=self._at_boundary)
+        finally:
+            self._release()
+
+    def abort(self) -> None:
+        """After a failure: stop the evaluation workers, close the logs, release the lock (as far as they were
+        opened; errors closing them are not raised over the failure's)."""
+        try:
+            self.evaluator.close()
+            if self._bar is not None:
+                self._bar.close()
+            self.record.close_logs()
+        except Exception:  # noqa: BLE001, S110 - the run already failed; its error is the one to report
+            pass
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
 
     def _stop_here(self) -> bool:
         """Whether a stop signal ends the run before the next step: at once with a person at the controls or
@@ -242,49 +250,22 @@ class Trainer(RunFiles):
                 self._stopped = name  # mid-episode: the resumed run abandons this episode
         return self._stopped is not None
 
-    def _end_loop(self) -> None:
-        self._log.check_intact()
-        if self.obs_log is not None and not self._at_boundary:  # the episode the run's end cut: its last obs
-            self.obs_log.write(self._obs)
+    # -- evaluation -------------------------------------------------------------------------------
+    def _weights(self) -> dict[str, Any]:
+        return {k: v.clone() for k, v in self.learner.weights().items()}  # out of a group's stack
 
-    def _close_pool(self) -> None:
-        if self.eval_pool is not None:
-            self.eval_pool.close()
-            self.eval_pool = None
+    def _evaluate(self) -> dict[str, float] | None:
+        """Evaluate now (or hand it to a worker); the test row of an evaluation made here."""
+        rows = self.evaluator.evaluate(self.learner, self.sampler, self.counters["step"], self.cfg.eval.episodes)
+        if rows is None:
+            return None
+        self.record.evaluated(rows, self._weights)
+        return rows[-1]
 
-    def _close_logs(self) -> None:
-        self._bar.close()
-        self._log.close()
-        if self.bound_monitor is not None:
-            self.bound_monitor.close()
-        if self.obs_log is not None:
-            self.obs_log.close()
-
-    def _finish(self) -> dict[str, Any]:
-        """The final evaluation, ``weights.pt``, the final checkpoint and ``summary.json``; returns the summary."""
-        cfg, out, c, learner, eval_log = self.cfg, self.out, self.counters, self.learner, self._eval_log
-        if bool(learner.nonfinite):
-            eval_log.close()
-            raise NonFiniteLoss(f"a loss became NaN or infinite; {kept_message(self._last_ckpt, out)}")
-        if not self._stopped:
-            self._evaluate(eval_log)
-        self._collect_evals(eval_log, wait=True)
-        self._close_pool()
-        eval_log.close()
-        total = self._time_before + time.perf_counter() - self._start_time  # every segment of a resumed run
-        c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start
-        summary = self._summary(c["step"] / max(total, 1e-9), total, self._stopped)
-        digest = save_weights(out / "weights.pt", {k: v.clone() for k, v in learner.weights().items()})
-        c["wall_time"], c["mid_episode"] = total, not self._at_boundary
-        self._save_checkpoint(self._log)
-        c.pop("mid_episode")  # the final state: `--resume DIR --steps N` extends from it
-        summary = sealed_summary(summary, out, digest)  # the digests of every file it reports on
-        write_json(out / "summary.json", summary)
-        if self.tb is not None:
-            final = summary["final_eval"] or {}
-            self.tb.hparams(cfg.to_dict(), {"intervention_rate": summary["intervention_rate"], **final})
-            self.tb.close()
-        return summary
+    def _collect_evals(self, wait: bool = False) -> None:
+        """Record the workers' finished evaluations in order (all of them with ``wait``)."""
+        for rows, snapshot in self.evaluator.ready(wait):
+            self.record.evaluated(rows, self._weights, snapshot)
 
 
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:
@@ -305,27 +286,12 @@ def resume(out: str | Path, *, steps: int | None = None, task: Task | None = Non
     config depends on the total: buffer capacity ``min(buffer_size, steps)``, DQN's ε schedule, rounds.
     An ``eval.csv`` that differs from the checkpoint's evaluations is refused unless ``allow_edited``.
     """
-    out = Path(out)
-    if not (out / "config.toml").exists():
-        empty = out.is_dir() and not directory_entries(out)  # e.g. a kill before config.toml was in place
-        raise ValueError(f"{out} holds no run to resume (no config.toml)" +
-                         (f"; start it with pvp-hitl train ... --out {out}" if empty else ""))
-    cfg = RunConfig.load(out / "config.toml", saved=True)
-    try:
-        validate_config(cfg)  # the run's own file: a registered task, every value's meaning
-    except ValueError as err:
-        raise ValueError(f"{out / 'config.toml'}: {err}") from None
+    cfg = saved_config(out)
     if cfg.algo in EXTERNAL_ALGOS:  # no checkpoints: run again from the start
         return run_external(cfg, out, rerun=True)
-    if steps is not None and steps != cfg.steps:
-        if steps < cfg.steps:
-            raise ValueError(f"--steps {steps} is below the run's {cfg.steps} steps; a run cannot be shortened")
-        if cfg.human.kind == "simulated" and cfg.human.params().fatigued:
-            raise ValueError(f"{out / 'config.toml'}: the human's fatigue (human.kappa_end, epsilon_end, delay_end) "
-                             f"ramps over the run's {cfg.steps} steps; --steps {steps} would change the ramp")
-        cfg = dataclasses.replace(cfg, steps=steps)
+    cfg = extended_config(cfg, steps, out)
     trainer = Trainer(cfg, out, task=task, human=human)
-    trainer.allow_edited = allow_edited
+    trainer.record.allow_edited = allow_edited
     return trainer.run(resume=True)
 
 

@@ -27,14 +27,14 @@ def finished(tmp_path_factory):
 
 
 def test_out_of_memory_in_train_is_one_line_and_says_the_checkpoint_is_kept(tmp_path, capsys, monkeypatch):
-    learn = Trainer._learn
+    learn = Trainer.learn
 
     def short_of_memory(self):
         if self.counters["step"] >= 150:
             raise MemoryError
         learn(self)
 
-    monkeypatch.setattr(Trainer, "_learn", short_of_memory)
+    monkeypatch.setattr(Trainer, "learn", short_of_memory)
     run = tmp_path / "run"
     assert cli.main(["train", *TRAIN, "--out", str(run)]) == 2
     assert capsys.readouterr().err == (f"pvp-hitl train: error: out of memory; the last checkpoint is kept: "

@@ -1,5 +1,5 @@
-"""A run's resume (pvp_hitl/run/run_files.py): it continues from a checkpoint or refuses, and never replaces
-rows it cannot continue."""
+"""A run's record (pvp_hitl/run/record.py): its counters, and its resume, which continues from a checkpoint or
+refuses and never replaces rows it cannot continue."""
 
 import csv
 import shutil
