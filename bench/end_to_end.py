@@ -68,7 +68,7 @@ def ours(name: str, steps: int, seed: int):
     trainer = Trainer(cfg, out)
     spent = time_evaluations(trainer)  # the final evaluation is not part of the training loop
     parts: dict[str, float] = {}
-    _timed(trainer.task, "_apply", parts, "simulator_s")  # the raw task step inside the shared-control step
+    _timed(trainer.task, "apply_checked", parts, "simulator_s")  # the raw task step inside the shared-control step
     _timed(trainer.env, "step", parts, "env_step_s")  # shared control + human + simulator
     _timed(trainer.learner, "update", parts, "learn_s")
     _timed(trainer.sampler, "sample", parts, "learn_s")

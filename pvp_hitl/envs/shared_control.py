@@ -61,7 +61,7 @@ class SharedControl:
         c_n = self.oracle(state, a_n) if violation_novice is None else violation_novice
         c_h = c_n if _same_action(a_h, a_n) else self.oracle(state, a_h)
         action = a_h if intervene else a_n
-        obs, reward, terminated, truncated, info = task._apply(action)  # both actions are validated above
+        obs, reward, terminated, truncated, info = task.apply_checked(action)  # both actions are validated above
         record = {
             "t": self.t,
             "intervene": intervene,

@@ -94,6 +94,8 @@ class LearnerBase:
                 opt.grad.mul_((max_grad_norm / (norm + 1e-6)).clamp(max=1.0))
         opt.step()
 
-    def _flag_nonfinite(self, *losses: torch.Tensor) -> None:
+    def flag_nonfinite(self, *losses: torch.Tensor) -> None:
+        """Set :attr:`nonfinite` if any of ``losses`` is NaN or infinite (no host sync; the loop reads it at episode
+        ends). Called by the learner's update, or by a stacked group's for each of its runs."""
         for loss in losses:
             self.nonfinite |= ~torch.isfinite(loss)

@@ -1,6 +1,7 @@
 """DQN (Mnih et al., 2015) with PVP as a small extension (paper Eq. 4, appendix F, MiniGrid).
 
-Loss for one batch (the terms are :mod:`pvp_hitl.learners.losses`)::
+Loss for one batch (:func:`~pvp_hitl.learners.objectives.dqn_objective`, shared with the batched engine; the terms
+are :mod:`pvp_hitl.learners.losses`)::
 
     J = J_TD + pv_coefficient · J_PV (or J_CQL),   y = r + γ (1 − done) max_a' Q̂(s', a')
 
@@ -24,8 +25,9 @@ import torch
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import actions_differ, proxy_loss, takeover_label, td_loss, td_target
+from pvp_hitl.learners.losses import actions_differ
 from pvp_hitl.learners.networks import MiniGridCNN, autocast
+from pvp_hitl.learners.objectives import as_stack, dqn_objective
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
 
@@ -74,30 +76,15 @@ class DQNLearner(LearnerBase):
 
     # -- learning ---------------------------------------------------------------------------------
     def loss(self, b: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """J = J_TD + pv_coefficient · (J_PV or J_CQL)."""
-        cfg, v = self.cfg, self.variant
+        """J = J_TD + pv_coefficient · (J_PV or J_CQL) (:func:`dqn_objective`, on a stack of this one run)."""
         q_all = self.q(b.obs)  # (B, n_actions)
-        terms = {}
-        loss = torch.zeros(())
-        if v.td:
+        next_q_all = None
+        if self.variant.td:
             with torch.no_grad():
-                target = td_target(self.q_target(b.next_obs).amax(dim=1), b.done, cfg.gamma,
-                                   b.reward if v.reward else None)
-            q_behavior = q_all.gather(1, b.action[:, None]).squeeze(1)
-            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
-            if v.released:  # the release's DQN: F.smooth_l1_loss, no ½ (metadriverse/pvp, pvp/pvp_dqn.py)
-                terms["td"] = td_loss(q_behavior, target, mask, scale=1.0, kind="huber")
-            else:
-                terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
-            loss = loss + terms["td"]
-        if v.proxy is not None:
-            q_human = q_all.gather(1, b.action_human[:, None]).squeeze(1)
-            q_novice = q_all.gather(1, b.action_novice[:, None]).squeeze(1)
-            label = takeover_label(b.intervene, b.takeover_start) if v.released else b.intervene
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, label, cfg.q_value_bound, len(b),
-                                        actions_differ(b.action_human, b.action_novice))
-            loss = loss + cfg.pv_coefficient * terms[v.proxy]
-        return loss, terms
+                next_q_all = self.q_target(b.next_obs)[None]
+        differ = actions_differ(b.action_human, b.action_novice)[None] if self.variant.proxy is not None else None
+        loss, terms = dqn_objective(self.variant, self.cfg, q_all[None], next_q_all, as_stack(b), differ)
+        return loss[0], {name: t[0] for name, t in terms.items()}
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         b = b.to(self.device)
@@ -105,7 +92,7 @@ class DQNLearner(LearnerBase):
             loss, terms = self.loss(b)
         self._gradient_step(self.opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
-        self._flag_nonfinite(loss)
+        self.flag_nonfinite(loss)
         terms["loss"] = loss.detach()
         return terms
 

@@ -40,12 +40,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import BalancedSampler, Batch
-from pvp_hitl.learners.losses import weighted_mean
+from pvp_hitl.learners.losses import imitation_loss
 from pvp_hitl.learners.networks import Actor, MiniGridCNN
 from pvp_hitl.learners.optim import FlatAdam
 from pvp_hitl.learners.rounds import retrain_steps, round_ends
@@ -129,18 +128,15 @@ class ImitationLearner(LearnerBase):
     def loss(self, b: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """J = Σ w ℓ / Σ w (cross-entropy or squared error to the behaviour action)."""
         out = self._forward(b.obs)
-        if self.discrete:
-            per_step = F.cross_entropy(out, b.action, reduction="none")
-        else:
-            per_step = (out - b.action).pow(2).mean(dim=1)
-        loss = weighted_mean(per_step, iwr_weights(b.intervene, *self.counts(b)) if self.variant.weighted else None)
+        weight = iwr_weights(b.intervene, *self.counts(b)) if self.variant.weighted else None
+        loss = imitation_loss(out, b.action, self.discrete, weight)
         return loss, {"bc": loss.detach()}
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         loss, terms = self.loss(b)
         self._gradient_step(self.opt, loss)
         self.n_updates += 1
-        self._flag_nonfinite(loss)
+        self.flag_nonfinite(loss)
         return terms
 
     def q_values(self, b: Batch) -> tuple[float, float]:

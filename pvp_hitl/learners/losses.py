@@ -155,3 +155,35 @@ def weighted_mean(per_step: torch.Tensor, weight: torch.Tensor | None = None) ->
     """``Σ_i w_i ℓ_i / Σ_i w_i`` (behaviour cloning, HG-DAgger; IWR's weights); the plain mean without ``weight``."""
     w = torch.ones_like(per_step) if weight is None else weight
     return (w * per_step).sum() / w.sum()
+
+
+def imitation_loss(out: torch.Tensor, action: torch.Tensor, discrete: bool,
+                   weight: torch.Tensor | None = None) -> torch.Tensor:
+    """The imitation learners' J = Σ w ℓ / Σ w (:func:`weighted_mean`) with ℓ the cross-entropy of the logits ``out``
+    to the behaviour action (discrete) or the squared error of μ(s) to it, averaged over its dimensions."""
+    if discrete:
+        per_step = F.cross_entropy(out, action, reduction="none")
+    else:
+        per_step = (out - action).pow(2).mean(dim=1)
+    return weighted_mean(per_step, weight)
+
+
+def deterministic_actor_loss(q1: torch.Tensor) -> torch.Tensor:
+    """TD3's actor loss J_π = −mean_i Q_1(s_i, μ(s_i)) over the last axis (one value per stacked run), in fp32."""
+    return -q1.float().mean(dim=-1)
+
+
+def sac_actor_loss(log_prob: torch.Tensor, q: torch.Tensor, alpha: torch.Tensor, cost_q: torch.Tensor | None = None,
+                   lagrange: torch.Tensor | None = None) -> torch.Tensor:
+    """SAC's actor loss J_π = mean[α log π − min_i Q_i + λ min_j Q^C_j] on fresh policy actions (the cost term for
+    HACO and SAC-Lag only): ``q`` and ``cost_q`` are the minima over the critics."""
+    per_step = alpha * log_prob - q
+    if cost_q is not None:
+        per_step = per_step + lagrange * cost_q
+    return per_step.mean()
+
+
+def temperature_loss(log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: float) -> torch.Tensor:
+    """SAC's temperature loss J(α) = −mean[log α · (log π + H̄)] (Haarnoja et al. 2018b), H̄ the target entropy: log π
+    detached, descending it raises α while the policy's entropy is below H̄."""
+    return -(log_alpha * (log_prob + target_entropy)).mean()

@@ -120,12 +120,12 @@ class MiniGridCNN(nn.Module):
         # conv1: only the outputs the max-pool reads, as (window element, pooled cell, patch).
         ph, pw = (h - 1) // 2, (w - 1) // 2
         cells = [(2 * y + dy, 2 * x + dx) for dy in (0, 1) for dx in (0, 1) for y in range(ph) for x in range(pw)]
-        self.register_buffer("_patches1", _patch_index(cells, w, c), persistent=False)
+        self.register_buffer("patches1", _patch_index(cells, w, c), persistent=False)
         cells = [(y, x) for y in range(ph - 1) for x in range(pw - 1)]
-        self.register_buffer("_patches2", _patch_index(cells, pw, 16), persistent=False)
+        self.register_buffer("patches2", _patch_index(cells, pw, 16), persistent=False)
         cells = [(y, x) for y in range(ph - 2) for x in range(pw - 2)]
-        self.register_buffer("_patches3", _patch_index(cells, pw - 1, 16), persistent=False)
-        self._pooled = ph * pw
+        self.register_buffer("patches3", _patch_index(cells, pw - 1, 16), persistent=False)
+        self.pooled = ph * pw  # cells after the max-pool (the patch indices and this: the stacked DQN's layout)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.head(self.encode(obs))
@@ -134,14 +134,10 @@ class MiniGridCNN(nn.Module):
         """The conv stack's flattened output for a batch of uint8 maps (n, h, w, c): ``features``'s values."""
         n = obs.shape[0]
         x = obs.reshape(n, -1).float() * 0.1  # (n, h*w*c): the map, channels last
-        x = _conv2x2(x, self._patches1, self.convs[0], relu=False).view(n, 4, self._pooled, -1)
-        if x.requires_grad:
-            x = _MaxPool2x2.apply(x)  # (n, cells, 16)
-        else:  # no gradient to route: the values alone
-            x = torch.maximum(torch.maximum(x[:, 0], x[:, 1]), torch.maximum(x[:, 2], x[:, 3]))
-        x = x.relu_()  # after the pool, on 1/4 of the values: max and ReLU commute (values and gradients)
-        x = _conv2x2(x.reshape(n, -1), self._patches2, self.convs[1])
-        x = _conv2x2(x.reshape(n, -1), self._patches3, self.convs[2])  # (n, cells, 32)
+        x = _conv2x2(x, self.patches1, self.convs[0], relu=False).view(n, 4, self.pooled, -1)
+        x = max_pool_2x2(x).relu_()  # after the pool, on 1/4 of the values: max and ReLU commute (values and gradients)
+        x = _conv2x2(x.reshape(n, -1), self.patches2, self.convs[1])
+        x = _conv2x2(x.reshape(n, -1), self.patches3, self.convs[2])  # (n, cells, 32)
         return x.transpose(1, 2).reshape(n, -1)  # flattened channels first, as nn.Flatten
 
 
@@ -163,7 +159,15 @@ def _conv2x2(x: torch.Tensor, patches: torch.Tensor | None, conv: nn.Conv2d, rel
     return y.view(x.shape[0], -1, conv.out_channels)
 
 
-class _MaxPool2x2(torch.autograd.Function):
+def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
+    """The 2×2 max-pool of :class:`MiniGridCNN` on (n, 4, cells, channels): :class:`MaxPool2x2` where a gradient
+    flows, the values alone otherwise."""
+    if x.requires_grad:
+        return MaxPool2x2.apply(x)  # (n, cells, channels)
+    return torch.maximum(torch.maximum(x[:, 0], x[:, 1]), torch.maximum(x[:, 2], x[:, 3]))
+
+
+class MaxPool2x2(torch.autograd.Function):
     """Max over the 4 elements of each 2×2 window, given as dim 1 of (n, 4, cells, channels) in
     row-major window order. The gradient goes to the first maximal element, as in ``nn.MaxPool2d``
     (the autograd of ``torch.maximum`` would split it between ties, which these small integer maps

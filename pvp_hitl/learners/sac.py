@@ -59,8 +59,10 @@ from pvp_hitl.learners.losses import (
     intervention_cost,
     lagrange_loss,
     proxy_loss,
+    sac_actor_loss,
     td_loss,
     td_target,
+    temperature_loss,
 )
 from pvp_hitl.learners.networks import TwinCritic, mlp
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
@@ -197,13 +199,10 @@ class SACLearner(LearnerBase):
         min_j Q^C_j (detached) or None)."""
         obs = b.obs.flatten(1).float()
         action, log_prob = self._policy(obs)
-        per_step = self.alpha * log_prob - self.critic(obs, action).min(dim=0).values
-        cost_value = None
-        if self.cost_critic is not None:
-            cost_q = self.cost_critic(obs, action).min(dim=0).values
-            per_step = per_step + self.lagrange * cost_q
-            cost_value = cost_q.detach()
-        return per_step.mean(), log_prob.detach(), cost_value
+        q = self.critic(obs, action).min(dim=0).values
+        cost_q = self.cost_critic(obs, action).min(dim=0).values if self.cost_critic is not None else None
+        loss = sac_actor_loss(log_prob, q, self.alpha, cost_q, self.lagrange if cost_q is not None else None)
+        return loss, log_prob.detach(), None if cost_q is None else cost_q.detach()
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and (stochastic novice) the temperature."""
@@ -215,12 +214,12 @@ class SACLearner(LearnerBase):
             self._gradient_step(self.lagrange_opt, lagrange_loss(self.log_lagrange, cost_value, self.cfg.cost_limit))
             terms["lagrange"] = self.lagrange
         if self.variant.stochastic:
-            alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy)).mean()
+            alpha_loss = temperature_loss(self.log_alpha, log_prob, self.target_entropy)
             self._gradient_step(self.alpha_opt, alpha_loss)
             terms["alpha"] = self.alpha
         polyak(self.critic_opt.params, self._target_flat, self.cfg.tau)
         self.n_updates += 1
-        self._flag_nonfinite(loss, actor_loss)
+        self.flag_nonfinite(loss, actor_loss)
         terms["critic"], terms["actor"] = loss.detach(), actor_loss.detach()
         return terms
 

@@ -3,8 +3,8 @@
 
 The actors are stacked along a leading K axis (one ``baddbmm`` per layer), the twin critics along
 2K. Each run keeps its batches, target noise and generator; its proxy rows are laid out as in the
-single learner (``[s; s_h; s_h]``, padded at the end to the group's longest), and the losses are
-:mod:`pvp_hitl.learners.losses` with ``keep = 1`` (one value per run). Appended zero rows change
+single learner (``[s; s_h; s_h]``, padded at the end to the group's longest), and the objective is the single
+learner's own (:func:`~pvp_hitl.learners.objectives.td3_objective`, one value per run). Appended zero rows change
 neither a matmul's other rows nor its weight gradient, so each run's update is the single run's,
 bit for bit on this CPU (``tests/pvp_hitl/learners/test_stacked.py`` pins it).
 """
@@ -18,7 +18,8 @@ import torch
 import torch.nn.functional as F
 
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import actions_differ, proxy_loss, td_loss, td_target
+from pvp_hitl.learners.losses import actions_differ, deterministic_actor_loss
+from pvp_hitl.learners.objectives import stack_batches, td3_objective
 from pvp_hitl.learners.stacked import RunAdam, RunView, Stack, StackedAdam, check_same, polyak_runs, run_linear
 from pvp_hitl.learners.td3 import TD3Learner
 
@@ -117,10 +118,6 @@ class StackedTD3:
         return x.squeeze(-1)
 
     # -- the update -------------------------------------------------------------------------------
-    def _stack(self, batches: Sequence[Batch | None], get: Any) -> torch.Tensor:
-        ref = get(next(b for b in batches if b is not None))
-        return torch.stack([torch.zeros_like(ref) if b is None else get(b) for b in batches]).to(self.device)
-
     def _proxy_rows(self, batches: Sequence[Batch | None]) -> tuple[Any, ...]:
         """Each run's critic inputs as the single learner lays them out, padded; the positions of
         Q(s, a_h) and Q(s, a_n), I and d on the intervened rows (padding: 0); each run's row count."""
@@ -154,47 +151,36 @@ class StackedTD3:
         cfg, v, runs = self.cfg, self.variant, [k for k, b in enumerate(batches) if b is not None]
         if not runs:
             return [None] * self.k
-        obs = self._stack(batches, lambda b: b.obs.flatten(1).float())
-        next_obs = self._stack(batches, lambda b: b.next_obs.flatten(1).float())
-        done = self._stack(batches, lambda b: b.done)
-        noise = torch.stack([torch.zeros(batches[runs[0]].action.shape) if b is None else
-                             torch.randn(b.action.shape, generator=x.generator) * cfg.target_policy_noise
-                             for b, x in zip(batches, self.learners, strict=True)]).to(self.device)
+        b = stack_batches(batches, self.device)
+        obs, next_obs = b.obs.flatten(2).float(), b.next_obs.flatten(2).float()
+        noise = torch.stack([torch.zeros(batches[runs[0]].action.shape) if x is None else
+                             torch.randn(x.action.shape, generator=learner.generator) * cfg.target_policy_noise
+                             for x, learner in zip(batches, self.learners, strict=True)]).to(self.device)
         with torch.no_grad():
             clip = cfg.target_noise_clip
             next_action = self._actor(self._w(self.actor_target), next_obs).float() + noise.clamp(-clip, clip)
-            next_q = self._critic(self._w(self.critic_target), next_obs, next_action.clamp(-1, 1)).amin(dim=1)
-            reward = self._stack(batches, lambda b: b.reward) if v.reward else None
-            target = td_target(next_q.float(), done, cfg.gamma, reward)
+            next_q = self._critic(self._w(self.critic_target), next_obs, next_action.clamp(-1, 1)).float()
         n_batch, critic = obs.shape[1], self._w(self.critic)
+        q_human = q_novice = intervene = differ = None
         if v.proxy is None:
-            q_behavior = self._critic(critic, obs, self._stack(batches, lambda b: b.action)).float()
+            q_behavior = self._critic(critic, obs, b.action).float()
         else:
             rows, acts, pos_h, pos_n, intervene, differ, lengths = self._proxy_rows(batches)
             q = self._critic(critic, rows, acts, lengths).float()
             q_behavior = q[:, :, :n_batch]
             q_human = q.gather(2, pos_h.unsqueeze(1).expand(self.k, 2, -1))
             q_novice = q.gather(2, pos_n.unsqueeze(1).expand(self.k, 2, -1))
-        terms: dict[str, torch.Tensor] = {}
-        loss = torch.zeros(self.k, device=self.device)
-        if v.td:
-            mask = (1 - self._stack(batches, lambda b: b.takeover_start)).unsqueeze(1) \
-                if cfg.stop_td_at_takeover_start else None
-            terms["td"] = td_loss(q_behavior, target.unsqueeze(1), mask, scale=0.5, kind=cfg.td_loss, keep=1)
-            loss = loss + terms["td"]
-        if v.proxy is not None:
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, intervene.unsqueeze(1), cfg.q_value_bound,
-                                        n_batch, differ.unsqueeze(1), keep=1)
-            loss = loss + cfg.pv_coefficient * terms[v.proxy]
+        loss, terms = td3_objective(v, cfg, next_q=next_q, b=b, n_batch=n_batch, q_behavior=q_behavior,
+                                    q_human=q_human, q_novice=q_novice, label=intervene, differ=differ)
         self.critic_opt.minimize(loss, runs, cfg.max_grad_norm)
         for k in runs:
             self.learners[k].n_updates += 1
-            self.learners[k]._flag_nonfinite(loss[k].detach())
+            self.learners[k].flag_nonfinite(loss[k].detach())
         actors = [k for k in runs if self.learners[k].n_updates % cfg.policy_delay == 0]
         actor_loss = None
         if actors:
             action = self._actor(self._w(self.actor), obs)
-            actor_loss = -self._q1(self._w(self.critic), obs, action).float().mean(dim=-1)
+            actor_loss = deterministic_actor_loss(self._q1(self._w(self.critic), obs, action))
             self.actor_opt.minimize(actor_loss, actors, None, only_self=True)
             polyak_runs(self.critic, self.critic_target, cfg.tau, actors)
             polyak_runs(self.actor, self.actor_target, cfg.tau, actors)

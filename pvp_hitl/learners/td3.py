@@ -1,7 +1,7 @@
 """TD3 (Fujimoto et al., 2018) with PVP as a small extension (paper Eq. 4, appendix F).
 
-Critic loss for one batch, summed over the twin critics Q_i (the terms are
-:mod:`pvp_hitl.learners.losses`; J_TD with the factor ½ of the original TD3)::
+Critic loss for one batch, summed over the twin critics Q_i (:func:`~pvp_hitl.learners.objectives.td3_objective`,
+shared with the batched engine; J_TD with the factor ½ of the original TD3)::
 
     J = J_TD + pv_coefficient · J_PV (or J_CQL),   y = r + γ (1 − done) min_j Q̂_j(s', μ̂(s') + ξ)
 
@@ -21,15 +21,9 @@ import torch
 from pvp_hitl.config import LearnerConfig
 from pvp_hitl.learners.base import LearnerBase
 from pvp_hitl.learners.buffers import Batch
-from pvp_hitl.learners.losses import (
-    actions_differ,
-    proxy_loss,
-    released_proxy_value_loss,
-    takeover_label,
-    td_loss,
-    td_target,
-)
+from pvp_hitl.learners.losses import actions_differ, deterministic_actor_loss, takeover_label
 from pvp_hitl.learners.networks import Actor, TwinCritic, autocast
+from pvp_hitl.learners.objectives import as_stack, td3_objective
 from pvp_hitl.learners.optim import FlatAdam, flat_target, polyak
 from pvp_hitl.learners.variants import Variant
 
@@ -77,18 +71,19 @@ class TD3Learner(LearnerBase):
 
     # -- learning ---------------------------------------------------------------------------------
     def critic_loss(self, b: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """J = J_TD + pv_coefficient · (J_PV or J_CQL), summed over the twin critics."""
+        """J = J_TD + pv_coefficient · (J_PV or J_CQL), summed over the twin critics (:func:`td3_objective`)."""
         cfg, v = self.cfg, self.variant
         obs, next_obs = b.obs.flatten(1).float(), b.next_obs.flatten(1).float()
         with torch.no_grad():
             noise = (torch.randn(b.action.shape, generator=self.generator) * cfg.target_policy_noise).to(self.device)
             next_action = (self.actor_target(next_obs) + noise.clamp(-cfg.target_noise_clip, cfg.target_noise_clip))
-            next_q = self.critic_target(next_obs, next_action.clamp(-1, 1)).amin(dim=0)
-            target = td_target(next_q, b.done, cfg.gamma, b.reward if v.reward else None)
+            next_q = self.critic_target(next_obs, next_action.clamp(-1, 1))
+        q_behavior = q_human = q_novice = label = differ = None
         if v.proxy is None:
             (q_behavior,) = self._q((obs, b.action))
         elif v.released:  # the release's proxy term is on every row: Q(s, a) and Q(s, a_n) for all
             q_behavior, q_novice = self._q((obs, b.action), (obs, b.action_novice))
+            label = takeover_label(b.intervene, b.takeover_start)
         else:  # the proxy term needs Q(s, a_h), Q(s, a_n) only where I = 1 (it is 0 elsewhere)
             human = b.intervene.nonzero().squeeze(1)
             obs_h, a_h, a_n = obs[human], b.action_human[human], b.action_novice[human]
@@ -99,21 +94,12 @@ class TD3Learner(LearnerBase):
                 q_human = q_behavior[:, human]
             else:
                 q_behavior, q_human, q_novice = self._q((obs, b.action), (obs_h, a_h), (obs_h, a_n))
-        terms = {}
-        loss = torch.zeros(())
-        if v.td:
-            mask = 1 - b.takeover_start if cfg.stop_td_at_takeover_start else None
-            terms["td"] = td_loss(q_behavior, target, mask, scale=0.5, kind=cfg.td_loss)
-            loss = loss + terms["td"]
-        if v.released:
-            terms["pv"] = released_proxy_value_loss(q_behavior, q_novice, takeover_label(b.intervene, b.takeover_start),
-                                                    cfg.q_value_bound)
-            loss = loss + cfg.pv_coefficient * terms["pv"]
-        elif v.proxy is not None:  # on the intervened rows only, averaged over the whole batch
-            terms[v.proxy] = proxy_loss(v.proxy, q_human, q_novice, b.intervene[human], cfg.q_value_bound, len(b),
-                                        actions_differ(a_h, a_n))
-            loss = loss + cfg.pv_coefficient * terms[v.proxy]
-        return loss, terms
+            label, differ = b.intervene[human], actions_differ(a_h, a_n)
+        one = lambda x: None if x is None else x.unsqueeze(0)  # noqa: E731 - a stack of one run
+        loss, terms = td3_objective(v, cfg, next_q=one(next_q), b=as_stack(b), n_batch=len(b),
+                                    q_behavior=one(q_behavior), q_human=one(q_human), q_novice=one(q_novice),
+                                    label=one(label), differ=one(differ))
+        return loss[0], {name: t[0] for name, t in terms.items()}
 
     def _q(self, *pairs: tuple[torch.Tensor, torch.Tensor]) -> tuple[torch.Tensor, ...]:
         """The twin critics on several (observations, actions) sets in one batched call; (2, n_i) each."""
@@ -129,11 +115,11 @@ class TD3Learner(LearnerBase):
             loss, terms = self.critic_loss(b)
         self._gradient_step(self.critic_opt, loss, max_grad_norm=self.cfg.max_grad_norm)
         self.n_updates += 1
-        self._flag_nonfinite(loss)
+        self.flag_nonfinite(loss)
         if self.n_updates % self.cfg.policy_delay == 0:
             obs = b.obs.flatten(1).float()
             with autocast(self.cfg.precision, self.device):
-                actor_loss = -self.critic.q1(obs, self.actor(obs)).float().mean()
+                actor_loss = deterministic_actor_loss(self.critic.q1(obs, self.actor(obs)))
             self._gradient_step(self.actor_opt, actor_loss, self._actor_params)  # no critic weight gradients
             terms["actor"] = actor_loss.detach()
             polyak(self.critic_opt.params, self._critic_target_flat, self.cfg.tau)

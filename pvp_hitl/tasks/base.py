@@ -98,9 +98,9 @@ class Task(ABC):
         """Apply ``action``; ``info`` holds ``cost``, ``success`` and ``route_completion``."""
         if self._done:
             raise EpisodeOver(f"task {self.id!r}: step() called after the episode ended; call reset() first")
-        return self._apply(self.check_action(action))
+        return self.apply_checked(self.check_action(action))
 
-    def _apply(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+    def apply_checked(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
         """``step`` for an action already returned by :meth:`check_action` in an episode that is not
         over (the shared-control step validates both actors' actions itself, and calls this)."""
         obs, reward, terminated, truncated, info = self._step(action)
