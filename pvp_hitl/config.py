@@ -311,6 +311,7 @@ def check_types(obj: Any, prefix: str = "") -> None:
 
 
 _NESTED = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "run": RunOptions}
+TABLES = _NESTED  # the tables of a RunConfig by name, for readers of its keys (sweeps.spec)
 
 
 def set_key(data: dict[str, Any], dotted: str, value: Any) -> None:

@@ -26,7 +26,7 @@ from pvp_hitl.config import ADAMS as ADAM_KERNELS
 # Added to v before its square root: this CPU's vectorised sqrt is ~20x slower on zeros and subnormals
 # (v is exactly 0 for every weight of a dead ReLU unit), and sqrt(v + 1e-30) differs from sqrt(v) by at
 # most 1e-15, far below eps.
-_TINY = 1e-30
+TINY = 1e-30
 
 
 def flatten_(params: Iterable[torch.Tensor], *, grads: bool = True) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -62,7 +62,7 @@ def adam_update(params: torch.Tensor, grad: torch.Tensor, m: torch.Tensor, v: to
     b1, b2 = betas
     m.lerp_(grad, 1.0 - b1)
     v.mul_(b2).addcmul_(grad, grad, value=1.0 - b2)
-    torch.add(v, _TINY, out=denom).sqrt_().div_(math.sqrt(1.0 - b2 ** t)).add_(eps)
+    torch.add(v, TINY, out=denom).sqrt_().div_(math.sqrt(1.0 - b2 ** t)).add_(eps)
     params.addcdiv_(m, denom, value=-lr / (1.0 - b1 ** t))
 
 

@@ -18,7 +18,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from pvp_hitl.learners.optim import _TINY, ADAM_KERNELS, adam_update, flatten_, fused_adam_update
+from pvp_hitl.learners.optim import ADAM_KERNELS, TINY, adam_update, flatten_, fused_adam_update
 
 
 class Stack:
@@ -166,7 +166,7 @@ class StackedAdam:
         step = torch.tensor([[-self.lr / (1.0 - b1 ** n)] for n in t], dtype=dtype, device=dev)
         self.m.lerp_(self.grad, 1.0 - b1)
         self.v.mul_(b2).addcmul_(self.grad, self.grad, value=1.0 - b2)
-        torch.add(self.v, _TINY, out=self._denom).sqrt_()
+        torch.add(self.v, TINY, out=self._denom).sqrt_()
         for o, n in zip(st.offsets, st.sizes, strict=True):
             self._denom[o:o + st.k * n].view(st.k, n).div_(root)
         self._denom.add_(self.eps)

@@ -29,7 +29,7 @@ from typing import Any
 
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.sweeps.orphans import die_with_parent, watch_driver
-from pvp_hitl.sweeps.worker import _crashed, execute, execute_group
+from pvp_hitl.sweeps.worker import crashed_result, execute, execute_group
 
 CONNECT_TIMEOUT = 3.0
 DEFAULT_RAY_PORT = 6379
@@ -84,7 +84,7 @@ class LocalBackend:
         try:
             return handle.result()
         except Exception as err:  # BrokenProcessPool: a worker died
-            return [_crashed(task_id, err) for task_id in task_ids]
+            return [crashed_result(task_id, err) for task_id in task_ids]
 
     def stop(self, name: str, now: bool = False) -> bool:
         """Ask the running runs to stop as a signal ``name`` asks a single run (``now``: as a second one)."""
@@ -173,7 +173,7 @@ class RayBackend:
         try:
             return self.ray.get(handle)
         except Exception as err:  # a worker or node died (Ray already retried once)
-            return [{**_crashed(task_id, err), "crashed": False} for task_id in task_ids]
+            return [{**crashed_result(task_id, err), "crashed": False} for task_id in task_ids]
 
     def stop(self, name: str, now: bool = False) -> bool:
         """Cancel the running tasks (they resume from their last periodic checkpoints); False: not a clean stop."""

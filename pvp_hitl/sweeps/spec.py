@@ -59,7 +59,7 @@ from pathlib import Path
 from typing import Any
 
 from human_models.params import PARAMS as HUMAN_PARAMS
-from pvp_hitl.config import _NESTED, RunConfig, set_key
+from pvp_hitl.config import TABLES, RunConfig, set_key
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.validation import check_values, validate_config
 
@@ -86,9 +86,9 @@ def config_keys() -> dict[str, Any]:
     """Every dotted config key with its default (``learner.batch_size`` -> None, ...)."""
     out: dict[str, Any] = {}
     for f in dataclasses.fields(RunConfig):
-        if f.name in _NESTED:
-            for sub in dataclasses.fields(_NESTED[f.name]):
-                out[f"{f.name}.{sub.name}"] = getattr(_NESTED[f.name](), sub.name)
+        if f.name in TABLES:
+            for sub in dataclasses.fields(TABLES[f.name]):
+                out[f"{f.name}.{sub.name}"] = getattr(TABLES[f.name](), sub.name)
         else:
             out[f.name] = getattr(RunConfig(), f.name)
     return out
@@ -98,7 +98,7 @@ def _check_key(key: Any, where: str, *, tables: bool = True) -> None:
     known = config_keys()
     if isinstance(key, str) and key.startswith("task_options.") and len(key) > len("task_options."):
         return  # a keyword of the task's constructor: the task checks it when the run starts
-    if not isinstance(key, str) or (key not in known and not (tables and key in (*_NESTED, "task_options"))):
+    if not isinstance(key, str) or (key not in known and not (tables and key in (*TABLES, "task_options"))):
         raise SpecError(f"{where}: unknown config key {key!r}; known keys: {', '.join(known)}")
 
 

@@ -170,11 +170,12 @@ def execute_group(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [_ended(r, start) for r in results]
 
 
-def _crashed(task_id: str, err: BaseException) -> dict[str, Any]:
+def crashed_result(task_id: str, err: BaseException) -> dict[str, Any]:
+    """The result of a run whose worker died or could not run it (the backends record it failed)."""
     now = time.time()
     tb = "".join(traceback.format_exception(err))
     return {"id": task_id, "status": "failed", "crashed": True, "ended_at": now, "summary": None,
             "error": f"the worker running {task_id} died or could not run it:\n{tb}"}
 
 
-__all__ = ["execute", "execute_group"]
+__all__ = ["crashed_result", "execute", "execute_group"]

@@ -6,10 +6,13 @@ import shutil
 
 import pandas as pd
 import pytest
+import torch
 
 from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
+from pvp_hitl.run.record import RunRecord
 from pvp_hitl.run.trainer import resume, train
+from pvp_hitl.run.weights import load_weights_file
 
 
 def small(steps=300, eval_every=0) -> RunConfig:
@@ -139,3 +142,28 @@ def test_an_extension_over_intact_files_seals_its_new_summary(run):
     files = summary["files"]
     assert files["steps.csv"]["rows"] == 500 and files["eval.csv"]["rows"] == 6
     assert set(files) == {"config.toml", "steps.csv", "eval.csv", "weights.pt", "best.pt"} and summary["sha256"]
+
+
+# -- the record's own phases, without a trainer --------------------------------------------------------------
+def _row(step, split, success):
+    return {"step": step, "split": split, "success_rate": success, "episodic_return": 0.0, "episodic_cost": 0.0,
+            "route_completion": 0.0, "q_behavior": 0.0, "q_novice": 0.0}
+
+
+def test_a_record_writes_best_pt_only_at_a_new_best_on_validation(tmp_path):
+    record = RunRecord(small(), tmp_path, action_dim=None, loggers=False)
+    record.open(resume=False)
+    saved = []
+    weights = lambda: saved.append(len(saved)) or {"w": torch.full((1,), float(len(saved)))}  # noqa: E731
+    record.evaluated([_row(100, "val", 0.5), _row(100, "test", 0.0)], weights)
+    record.evaluated([_row(200, "val", 0.5), _row(200, "test", 1.0)], weights)  # a tie on validation: not better
+    record.evaluated([_row(300, "val", 0.9), _row(300, "test", 0.1)], weights)
+    assert saved == [0, 1] and load_weights_file(tmp_path / "best.pt")[0]["w"].item() == 2.0
+    assert [r["step"] for r in record.evals] == [100, 100, 200, 200, 300, 300]
+
+
+def test_a_record_without_checkpoints_refuses_to_resume(tmp_path):
+    record = RunRecord(small(), tmp_path, action_dim=None, loggers=False)
+    with pytest.raises(ValueError, match="keeps no checkpoints"):
+        record.open(resume=True)
+    assert not record.checkpoint_due()
