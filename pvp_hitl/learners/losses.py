@@ -27,6 +27,8 @@ equality, also for continuous actions: :func:`actions_differ`). HACO's intervent
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 import torch.nn.functional as F
 
@@ -173,14 +175,19 @@ def deterministic_actor_loss(q1: torch.Tensor) -> torch.Tensor:
     return -q1.float().mean(dim=-1)
 
 
-def sac_actor_loss(log_prob: torch.Tensor, q: torch.Tensor, alpha: torch.Tensor, cost_q: torch.Tensor | None = None,
-                   lagrange: torch.Tensor | None = None) -> torch.Tensor:
+def sac_actor_loss(log_prob: torch.Tensor, alpha: torch.Tensor, q: Callable[[], torch.Tensor],
+                   cost_q: Callable[[], torch.Tensor] | None = None,
+                   lagrange: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
     """SAC's actor loss J_π = mean[α log π − min_i Q_i + λ min_j Q^C_j] on fresh policy actions (the cost term for
-    HACO and SAC-Lag only): ``q`` and ``cost_q`` are the minima over the critics."""
-    per_step = alpha * log_prob - q
+    HACO and SAC-Lag only); returns J_π and min_j Q^C_j (None without it). ``q`` and ``cost_q`` compute the minima
+    over the critics when called, after α log π, in the order the autograd graph was always built (a gradient that
+    several branches feed is summed in the order they were built)."""
+    per_step = alpha * log_prob - q()
+    cost = None
     if cost_q is not None:
-        per_step = per_step + lagrange * cost_q
-    return per_step.mean()
+        cost = cost_q()
+        per_step = per_step + lagrange * cost
+    return per_step.mean(), cost
 
 
 def temperature_loss(log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: float) -> torch.Tensor:

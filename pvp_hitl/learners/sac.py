@@ -199,10 +199,10 @@ class SACLearner(LearnerBase):
         min_j Q^C_j (detached) or None)."""
         obs = b.obs.flatten(1).float()
         action, log_prob = self._policy(obs)
-        q = self.critic(obs, action).min(dim=0).values
-        cost_q = self.cost_critic(obs, action).min(dim=0).values if self.cost_critic is not None else None
-        loss = sac_actor_loss(log_prob, q, self.alpha, cost_q, self.lagrange if cost_q is not None else None)
-        return loss, log_prob.detach(), None if cost_q is None else cost_q.detach()
+        cost_q = None if self.cost_critic is None else lambda: self.cost_critic(obs, action).min(dim=0).values
+        loss, cost = sac_actor_loss(log_prob, self.alpha, lambda: self.critic(obs, action).min(dim=0).values, cost_q,
+                                    self.lagrange if cost_q is not None else None)
+        return loss, log_prob.detach(), None if cost is None else cost.detach()
 
     def update(self, b: Batch) -> dict[str, torch.Tensor]:
         """One gradient step of the critics, the actor and (stochastic novice) the temperature."""

@@ -12,8 +12,8 @@ applies too), ``steps.csv`` (with ``observations.bin`` and the bound monitor's l
 * :meth:`collect` after each step (the record's row and the counters), :meth:`log_terms` after each update,
   :meth:`evaluated` with each evaluation's rows, and at an episode end :meth:`end_episode`, then
   :meth:`checkpoint` when :meth:`checkpoint_due`.
-* :meth:`close_logs` when the steps end (also after a failure), then :meth:`finish`: ``weights.pt``, the final
-  checkpoint and the sealed summary.
+* :meth:`close_logs` when the steps end, then :meth:`finish`: ``weights.pt``, the final checkpoint and the sealed
+  summary; or :meth:`abort` after a failure.
 
 A record built without ``parts`` (the SB3 and expert runs) neither checkpoints nor resumes.
 """
@@ -199,6 +199,12 @@ class RunRecord:
             self.bound_monitor.close()
         if self.obs_log is not None:
             self.obs_log.close()
+
+    def abort(self) -> None:
+        """After a failure: close every log this record opened (what they hold stays)."""
+        self.close_logs()
+        if self.eval_log is not None:
+            self.eval_log.close()
 
     def finish(self, weights: dict[str, torch.Tensor], *, stopped_by: str | None = None,
                at_boundary: bool = True) -> dict[str, Any]:

@@ -203,9 +203,6 @@ class Trainer:
                 self.record.step_log.check_intact()
                 if self.record.obs_log is not None and not self._at_boundary:  # the episode the end cut: its last obs
                     self.record.obs_log.write(self._obs)
-            except BaseException:
-                self.evaluator.close()
-                raise
             finally:
                 self._bar.close()
                 self.record.close_logs()
@@ -218,6 +215,9 @@ class Trainer:
             self._collect_evals(wait=True)
             self.evaluator.close()
             return self.record.finish(self._weights(), stopped_by=self._stopped, at_boundary=self._at_boundary)
+        except BaseException:
+            self.evaluator.close()
+            raise
         finally:
             self._release()
 
@@ -228,7 +228,7 @@ class Trainer:
             self.evaluator.close()
             if self._bar is not None:
                 self._bar.close()
-            self.record.close_logs()
+            self.record.abort()
         except Exception:  # noqa: BLE001, S110 - the run already failed; its error is the one to report
             pass
         finally:

@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
-from pettingzoo.test import api_test
+from pettingzoo.test import api_test, seed_test
 
 from pvp_hitl import make_shared_env
 from pvp_hitl.tasks import EpisodeOver
@@ -19,6 +19,14 @@ def test_passes_the_pettingzoo_api_test(task_id):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # advisory warnings about Dict spaces (a design choice)
         api_test(env, num_cycles=200, verbose_progress=False)
+
+
+@pytest.mark.parametrize("task_id", ALL_TASKS)
+def test_passes_the_pettingzoo_seed_test(task_id):
+    """Two environments reset with the same seed and given the same actions step alike (PettingZoo's seed_test)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        seed_test(lambda: make_shared_env(task_id), num_cycles=100)
 
 
 def test_agents_take_turns_and_the_human_sees_the_novice_proposal():
