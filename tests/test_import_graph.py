@@ -67,3 +67,23 @@ def test_the_training_loop_probes_nothing():
     for path in ("pvp_hitl/run/trainer.py", "pvp_hitl/envs/novice_env.py", "pvp_hitl/run/checkpoint.py"):
         text = (ROOT / path).read_text()
         assert "hasattr(" not in text and "getattr(" not in text, path
+
+
+def _modules(package: str) -> list[str]:
+    base = ROOT / package.replace(".", "/")
+    return sorted(".".join(p.relative_to(ROOT).with_suffix("").parts) for p in base.rglob("*.py")
+                  if p.name != "__main__.py" and "devices" not in p.parts)  # devices: pygame, a person's machine
+
+
+def test_every_module_the_design_calls_torch_free_loads_no_torch():
+    """docs/design.md, "Import rules": pvp_hitl, its envs and tasks, the CLI, human_models, analysis, runlog and the
+    sweep spec, driver and report import no torch (every module of the torch-free packages, imported in turn in one
+    process: the first that brings torch in is named)."""
+    names = [*_modules("analysis"), *_modules("runlog"), *_modules("human_models"), *_modules("pvp_hitl.envs"),
+             "pvp_hitl", "pvp_hitl.tasks", "pvp_hitl.cli", "pvp_hitl.config", "pvp_hitl.validation",
+             "pvp_hitl.sweeps.spec", "pvp_hitl.sweeps.driver", "pvp_hitl.sweeps.report"]
+    code = ("import importlib, sys\nfor name in sys.argv[1:]:\n    importlib.import_module(name)\n"
+            "    if 'torch' in sys.modules:\n        print(name)\n        break\n")
+    out = subprocess.run([sys.executable, "-c", code, *[n.removesuffix(".__init__") for n in names]],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == ""  # the first module whose import brought torch in

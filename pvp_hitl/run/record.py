@@ -1,21 +1,17 @@
 """A run's record (docs/design.md, "Runs"): what a run counts and writes, the same for the trainer, each run of
-a batched group and the SB3 and expert runs (:mod:`pvp_hitl.run.external`).
+a batched group and the SB3 and expert runs (:mod:`pvp_hitl.run.external`, which keep no checkpoints).
 
 :class:`RunRecord` owns the counters (:class:`runlog.counters.StepCounter`, the crash-onset rule ``analysis``
 applies too), ``steps.csv`` (with ``observations.bin`` and the bound monitor's log where the run keeps them),
-``eval.csv`` and the evaluations so far, ``best.pt``, the loggers, the checkpoint and its resume, and the sealed
-``summary.json``. A run calls its phases in this order:
+``eval.csv`` and the evaluations, ``best.pt``, the loggers, the checkpoint and its resume, the sealed ``summary.json``.
+A run calls its phases in this order:
 
-* :meth:`open`, before the first step: on resume the files are checked against the last checkpoint and cut
-  back to it, and its state is loaded into the run's :class:`RunParts`; ``config.toml`` is written, the logs
-  opened and the clocks started.
-* :meth:`collect` after each step (the record's row and the counters), :meth:`log_terms` after each update,
-  :meth:`evaluated` with each evaluation's rows, and at an episode end :meth:`end_episode`, then
-  :meth:`checkpoint` when :meth:`checkpoint_due`.
-* :meth:`close_logs` when the steps end, then :meth:`finish`: ``weights.pt``, the final checkpoint and the sealed
-  summary; or :meth:`abort` after a failure.
-
-A record built without ``parts`` (the SB3 and expert runs) neither checkpoints nor resumes.
+* :meth:`open`, before the first step: on resume the files are checked against the last checkpoint and cut back
+  to it, and its state is loaded into the run's :class:`RunParts`; ``config.toml``, the logs, the clocks.
+* :meth:`collect` after each step, :meth:`log_terms` after each update, :meth:`evaluated` with each evaluation's
+  rows, and at an episode end :meth:`end_episode`, then :meth:`checkpoint` when :meth:`checkpoint_due`.
+* :meth:`close_logs` when the steps end, then :meth:`finish` (``weights.pt``, the final checkpoint, the sealed
+  summary); or :meth:`abort` after a failure.
 """
 
 from __future__ import annotations
@@ -92,6 +88,7 @@ class RunRecord:
         observation_space: with ``run.log_observations``, the observations' space (None: no observation log).
         loggers: TensorBoard and W&B as ``run.tensorboard`` and ``run.wandb`` say.
         group_size: the runs trained in this process (K of a batched group), recorded in the summary.
+        checkpoint_every: the steps between checkpoints (None: ``run.checkpoint_every``).
     """
 
     allow_edited = False  # resume over an eval.csv that differs from the checkpoint's evaluations (warned)
@@ -99,10 +96,12 @@ class RunRecord:
     def __init__(self, cfg: RunConfig, out: str | Path, *, action_dim: int | None,
                  parts: Callable[[], RunParts] | None = None, variant: Variant | None = None,
                  max_episode_steps: int | None = None, bound_monitor: RunMonitor | None = None,
-                 observation_space: Any = None, loggers: bool = True, group_size: int = 1) -> None:
+                 observation_space: Any = None, loggers: bool = True, group_size: int = 1,
+                 checkpoint_every: int | None = None) -> None:
         self.cfg, self.out, self.action_dim, self.parts, self.variant = cfg, Path(out), action_dim, parts, variant
         self.max_episode_steps, self.bound_monitor, self.group_size = max_episode_steps, bound_monitor, group_size
         self.observation_space, self.loggers = observation_space, loggers
+        self.checkpoint_every = cfg.run.checkpoint_every if checkpoint_every is None else checkpoint_every
         self.counters: dict[str, Any] = new_counters()
         self.counter = StepCounter(self.counters)
         self.evals: list[dict[str, float]] = []
@@ -177,10 +176,10 @@ class RunRecord:
             save_weights(self.out / "best.pt", state)
 
     def checkpoint_due(self) -> bool:
-        """Whether this episode end is due a checkpoint: ``run.checkpoint_every`` steps since the last, not the last
+        """Whether this episode end is due a checkpoint: :attr:`checkpoint_every` steps since the last, not the last
         step."""
         step = self.counters["step"]
-        return self.parts is not None and step - (self.last_checkpoint or 0) >= self.cfg.run.checkpoint_every \
+        return self.parts is not None and step - (self.last_checkpoint or 0) >= self.checkpoint_every \
             and step < self.cfg.steps
 
     def checkpoint(self) -> None:
