@@ -14,7 +14,7 @@ The two protocols (``PROTOCOLS``):
 The methods are Table 1's rows: PVP (the paper's equation), PVP-released (the NeurIPS release's loss,
 ``losses.released_proxy_value_loss``), HACO, HG-DAgger, IWR, BC (30K demonstration steps of the protocol's
 human) and TD3 (40K, no human: one row for both protocols). Every run takes an actor snapshot every 2K
-steps and evaluates it on 20 validation and 20 test scenes, so ``summary.json`` carries the final, the
+steps and evaluates it on 10 validation and 10 test scenes, so ``summary.json`` carries the final, the
 val-selected and the best-on-test (the paper's statistic, optimistic) scores. The stages come in the order
 that answers the issue's question first: PVP under both protocols, then the baselines at seed 0, then
 the remaining seeds (PVP 3, the others 2).
@@ -40,7 +40,10 @@ PROTOCOLS: dict[str, dict] = {
     "authors": {"task_options.teacher": "ppo", "human.takeover_rule": "density", "human.action_noise": "teacher"},
     "idm-guard": {"task_options.teacher": "idm-guard", "human.takeover_rule": "oracle", "human.action_noise": "none"},
 }
-BASE = {"task": "metadrive", "steps": 40_000, "eval": {"every": 2_000, "episodes": 20}}
+# 20 snapshots of 10 validation + 10 test scenes: a stuck novice plays every scene to MetaDrive's time limit, so
+# an evaluation costs up to ~2 CPU-s a scene (issue 29's whole-run timing): 400 scenes a run is about as much
+# as its training; the final and val-selected scores pool the seeds' scenes
+BASE = {"task": "metadrive", "steps": 40_000, "eval": {"every": 2_000, "episodes": 10}}
 STEPS = {"bc": 30_000}  # BC: Table 1's 30K demonstration steps
 # (methods, seeds, protocols) in the order that answers the question first; a stage is one sweep (its runs
 # go in parallel with --workers), so each keeps one step budget and at least two runs where it can
