@@ -11,6 +11,8 @@ pandas DataFrames; never imports torch or :mod:`pvp_hitl`.
 * :mod:`analysis.conditional` -- the per-step tests of the human's conditional miss and error rates
 * :mod:`analysis.monitor`    -- :class:`BoundMonitor`: the same tests as episodes arrive
 * :mod:`analysis.metrics`    -- :func:`training_metrics` (the paper's Table-1 columns)
+* :mod:`analysis.seeds`      -- statistics over seeds: bootstrap intervals, IQM, comparisons, cell text
+* :mod:`analysis.tables`     -- :func:`markdown` (every Markdown table) and bound reports as a frame
 * :mod:`analysis.plots`      -- PNG figures (Agg canvas)
 * :mod:`analysis.human_fit`  -- estimators of the simulated human's parameters from a log
 * :mod:`analysis.fit_human`  -- :func:`fit_human_main` (``pvp-hitl fit-human RUN ...``)

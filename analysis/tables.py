@@ -1,4 +1,5 @@
-"""Bound reports as tables: :func:`reports_frame` (one row per checked run)."""
+"""Tables: :func:`markdown` (every Markdown table of the project) and :func:`reports_frame` (one row per
+checked bound report)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,13 @@ import pandas as pd
 from analysis.bound import BoundReport
 from analysis.estimators import WEIGHTINGS, Estimate
 from analysis.verdicts import Verdict
+
+
+def markdown(frame: pd.DataFrame) -> str:
+    """``frame`` as a GitHub Markdown table: pandas' ``to_markdown`` (``tabulate``'s pipe format, columns padded
+    to line up), without the index, each cell as ``str`` writes it (no number re-formatting), missing ones empty."""
+    cells = frame.astype(object).where(frame.notna(), None)
+    return cells.to_markdown(index=False, missingval="", disable_numparse=True)
 
 
 def reports_frame(reports: list[BoundReport]) -> pd.DataFrame:

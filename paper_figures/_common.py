@@ -6,9 +6,8 @@ environment step instead of appendix F's 32), ``standard`` (the default: the com
 hours to days). Every run goes through :func:`pvp_hitl.sweeps.driver.run` into one sweep directory per
 tier, ``RUNS_DIR/<tier>`` (resumable; a run shared by two artefacts, e.g. PVP on highway, runs once).
 
-Statistics: 95 % percentile-bootstrap intervals (``scipy.stats.bootstrap``) over seeds, and the IQM
-(25 % trimmed mean) with its bootstrap interval. ``rliable`` was not used: it installs against our pins,
-but its dependency ``arch`` fails to import with pandas 3 (``deprecate_kwarg`` signature), so it cannot run.
+Statistics over seeds (bootstrap intervals, IQM, comparisons, cell text) are :mod:`analysis.seeds`'s, and
+Markdown tables :func:`analysis.tables.markdown`; both are re-exported here under the names the artefacts use.
 """
 
 from __future__ import annotations
@@ -24,10 +23,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from scipy import stats
 
 from analysis.metrics import training_metrics
 from analysis.runs import load_run, test_rows
+from analysis.seeds import INTERVAL, bootstrap_ci, compare, finite, fmt_ci, iqm
+from analysis.tables import markdown as markdown_table
 from runlog.atomic import write_text
 
 RUNS_DIR = Path(__file__).resolve().parent / "runs"
@@ -140,38 +140,7 @@ def done_dirs(frame: pd.DataFrame) -> list[Path]:
     return [Path(d) for d, s in zip(frame["dir"], frame["status"], strict=True) if s == "done"]
 
 
-# -- statistics -----------------------------------------------------------------------------------
-
-
-def bootstrap_ci(values: Iterable[float], statistic: Any = np.mean, level: float = 0.95) -> tuple[float, float, float]:
-    """(statistic, low, high): the 95 % percentile-bootstrap interval over ``values`` (seeds).
-
-    With fewer than two finite values, or all equal, the interval is the point itself (one seed has no
-    spread to resample); NaN when there is no value."""
-    x = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
-    if len(x) == 0:
-        return (float("nan"),) * 3
-    point = float(statistic(x))
-    if len(x) < 2 or np.ptp(x) == 0:
-        return point, point, point
-    res = stats.bootstrap((x,), statistic, confidence_level=level, n_resamples=2000, method="percentile",
-                          random_state=np.random.default_rng(0))
-    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
-def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Interquartile mean: the mean of the middle 50 % (``scipy.stats.trim_mean`` at 25 %)."""
-    return stats.trim_mean(x, 0.25, axis=axis)
-
-
-def fmt_ci(point: float, low: float, high: float, digits: int = 2) -> str:
-    """``0.50 [0.30, 0.70]``; a single value when the interval is the point; ``–`` for NaN."""
-    if not np.isfinite(point):
-        return "–"
-    p, lo, hi = (f"{v:.{digits}f}" for v in (point, low, high))
-    if lo == hi == p or not (np.isfinite(low) and np.isfinite(high)):
-        return p
-    return f"{p} [{lo}, {hi}]"
+# -- per-run numbers ------------------------------------------------------------------------------
 
 
 def per_run_metrics(dirs: Iterable[Path]) -> pd.DataFrame:
@@ -225,15 +194,6 @@ def save_figure(fig: Figure, path: Path) -> list[Path]:
     return [path, path.with_suffix(".pdf")]
 
 
-def markdown_table(frame: pd.DataFrame) -> str:
-    """``frame`` as a GitHub Markdown table (no ``tabulate`` needed)."""
-    cols = [str(c) for c in frame.columns]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-    for _, row in frame.iterrows():
-        lines.append("| " + " | ".join("" if pd.isna(v) else str(v) for v in row.tolist()) + " |")
-    return "\n".join(lines)
-
-
 def write_outputs(out: Path, name: str, frame: pd.DataFrame, title: str, notes: Sequence[str]) -> list[Path]:
     """Write ``name.csv`` and ``name.md`` (a title, the table, then ``notes`` as a list) into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -257,17 +217,6 @@ def commit() -> str:
     return head + ("+dirty" if lines else "")
 
 
-def compare(ours: Sequence[float], theirs: Sequence[float], higher_is_better: bool = True) -> str:
-    """``"better"`` / ``"worse"`` when the 95 % bootstrap intervals of the two means are disjoint in that
-    direction, ``"tied"`` when they overlap; with one seed on a side there is no interval, and the result is
-    ``"higher (1 seed)"`` / ``"lower (1 seed)"`` / ``"equal (1 seed)"``; ``"n/a"`` without a finite value."""
-    a, b = bootstrap_ci(ours), bootstrap_ci(theirs)
-    if not (np.isfinite(a[0]) and np.isfinite(b[0])):
-        return "n/a"
-    if min(np.isfinite(np.asarray(ours, dtype=float)).sum(), np.isfinite(np.asarray(theirs, dtype=float)).sum()) < 2:
-        return ("higher" if a[0] > b[0] else "lower" if a[0] < b[0] else "equal") + " (1 seed)"
-    if a[1] > b[2]:
-        return "better" if higher_is_better else "worse"
-    if a[2] < b[1]:
-        return "worse" if higher_is_better else "better"
-    return "tied"
+__all__ = ["BUDGETS", "INTERVAL", "MINIGRID", "RESULTS_DIR", "RUNS_DIR", "TIERS", "bootstrap_ci", "budget_text",
+           "commit", "compare", "curves", "done_dirs", "finite", "fmt_ci", "grid_specs", "iqm", "markdown_table",
+           "new_figure", "per_run_metrics", "run_grid", "save_figure", "set_workers", "tier", "write_outputs"]

@@ -23,7 +23,6 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import numpy as np
 import pandas as pd
 
 from human_models.params import HumanParams
@@ -193,7 +192,3 @@ def setting_order(*frames: pd.DataFrame) -> list[str]:
     return sorted(orders, key=lambda name: (orders[name], name))
 
 
-def finite(values: Iterable[float]) -> np.ndarray:
-    """The finite values of ``values`` as a float array."""
-    x = np.asarray(list(values), dtype=float)
-    return x[np.isfinite(x)]

@@ -32,12 +32,12 @@ import pandas as pd
 from matplotlib import colormaps
 from matplotlib.patches import Rectangle
 
+from analysis.seeds import finite
 from paper_figures import _common as c
 from paper_figures.human_settings import (
     KEYS,
     NO_HUMAN,
     cpu_hours,
-    finite,
     read_runs,
     run_dirs,
     setting_order,
@@ -50,7 +50,7 @@ COMMITTED = c.RESULTS_DIR / "human_sweep"
 PVP = "pvp"
 LABELS = {"pvp": "PVP", "hg-dagger": "HG-DAgger", "iwr": "IWR", "haco": "HACO", "bc": "BC", "td3": "TD3",
           "dqn": "DQN"}
-INTERVAL = "95 % percentile-bootstrap interval over seeds (2000 resamples)"
+INTERVAL = c.INTERVAL
 #: the quick tier's study: c.run_grid's arguments
 QUICK = {"task": "minigrid-tworoom", "algos": ("pvp", "hg-dagger"), "axes": {"human.kappa": [0.0, 0.5]},
          "seeds": (0, 1), "batch": 4}

@@ -2,20 +2,20 @@
 
 A new run goes only into a missing or empty directory; a directory holding a run is continued with
 ``--resume``, and any other non-empty directory is refused (nothing of it is overwritten). While a
-run writes, it holds an exclusive ``flock`` on ``DIR/.lock``: a second writer (another ``train
---resume`` of the same directory, or a sweep worker) is refused with the holder's pid. The temporary
-files of writes a kill cut short (:func:`runlog.atomic.leftover_temporaries`) count as nothing and are
-removed by the next writer, once it holds the lock (:func:`open_run_directory`).
+run writes, it holds an exclusive lock on ``DIR/.lock`` (``filelock``: an ``flock`` on Unix): a second
+writer (another ``train --resume`` of the same directory, or a sweep worker) is refused with the holder's
+pid. The temporary files of writes a kill cut short (:func:`runlog.atomic.leftover_temporaries`) count as
+nothing and are removed by the next writer, once it holds the lock (:func:`open_run_directory`).
 """
 
 from __future__ import annotations
 
-import fcntl
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO
+
+from filelock import FileLock, Timeout
 
 from runlog.atomic import leftover_temporaries, remove_leftover_temporaries
 
@@ -103,32 +103,24 @@ def kept_message(last_checkpoint: int | None, out: Path) -> str:
 
 
 class RunLock:
-    """An exclusive lock on ``DIR/.lock`` for as long as the run writes ``DIR``."""
+    """An exclusive lock on ``DIR/.lock`` for as long as the run writes ``DIR``; the file holds the writer's pid."""
 
     def __init__(self, out: Path) -> None:
         self.path = out / LOCK
-        self._file: IO[str] | None = None
+        self._lock = FileLock(self.path, timeout=0)  # one try: a second writer is refused, not queued
 
     def acquire(self) -> None:
-        f = open(self.path, "a+")  # noqa: SIM115 - held until release()
         try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.seek(0)
-            holder = f.read().strip() or "?"
-            f.close()
+            self._lock.acquire()
+        except Timeout:
+            holder = (self.path.read_text().strip() if self.path.exists() else "") or "?"
             raise RunDirError(f"another process (pid {holder}) is writing the run in {self.path.parent}; "
                               "wait for it to finish or stop it first") from None
-        f.seek(0)
-        f.truncate()
-        f.write(str(os.getpid()))
-        f.flush()
-        self._file = f
+        self.path.write_text(str(os.getpid()))  # the lock is on the file, not its contents
 
     def release(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        if self._lock.is_locked:
+            self._lock.release()
 
     def __enter__(self) -> RunLock:
         self.acquire()

@@ -9,7 +9,6 @@ the driver's stop request) and stay pending, and :func:`run` raises :class:`~pvp
 
 from __future__ import annotations
 
-import fcntl
 import json
 import sys
 from collections import deque
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from filelock import FileLock, Timeout
 from tqdm import tqdm
 
 from pvp_hitl.learners.variants import ALGOS
@@ -28,14 +28,14 @@ from runlog.manifest import EditedRunError, read_summary
 from runlog.progress import progress as progress_display
 
 
-def _lock(out: Path) -> Any:
-    f = open(out / ".sweep.lock", "w")  # noqa: SIM115 - held for the driver's lifetime
+def _lock(out: Path) -> FileLock:
+    """The driver's lock on ``out/.sweep.lock``, held for its lifetime (one try: a second driver is refused)."""
+    lock = FileLock(out / ".sweep.lock", timeout=0)
     try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        f.close()
+        lock.acquire()
+    except Timeout:
         raise RuntimeError(f"another sweep driver is running on {out}") from None
-    return f
+    return lock
 
 
 def _reconcile(index: Index, runs: list[Run], out: Path, retry_failed: bool) -> list[tuple[Run, bool]]:
@@ -116,7 +116,7 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
             finally:
                 index.close()
         finally:
-            lock.close()
+            lock.release()
     finally:
         be.shutdown(abort=aborted)
 

@@ -1,4 +1,4 @@
-"""``pvp-hitl report DIR``: one row per configuration of a sweep, mean ± std over seeds.
+"""``pvp-hitl report DIR``: one row per configuration of a sweep, the mean over seeds and its interval.
 
 The runs are those of the last spec run into DIR (``meta`` table of the index), the done ones are
 aggregated; a configuration is the values of every axis but ``seed`` (``task`` and ``algo`` are added
@@ -13,11 +13,13 @@ when they are not axes). Per run:
   tested with the time limit the run records as horizon (``horizon``, ``horizon_source``: see
   :func:`analysis.bound.check`); empty for the RL baselines (``td3``, ``dqn``: no human, so no bound to check).
 
-Columns: the configuration keys, ``n_runs`` (done), ``n_failed``, ``seeds``, ``{m}_mean`` and ``{m}_std``
-(ddof = 1, NaN for one seed) of each metric, ``tight_holds``, ``tight_violated``, ``tight_inconclusive``
-(runs with each verdict) and ``tight_n`` (runs with a verdict). Written to ``DIR/report.csv`` and
-``DIR/report.md``; ``--plot`` adds ``DIR/plots/``: the bound against each swept human parameter (per
-algo when algo is swept), learning curves and intervention rate.
+Columns: the configuration keys, ``n_runs`` (done), ``n_failed``, ``seeds``, ``{m}_mean``, ``{m}_std``
+(ddof = 1, NaN for one seed) and ``{m}_low`` / ``{m}_high`` (the 95 % percentile-bootstrap interval of the
+mean over seeds, :func:`analysis.seeds.summary`; the point itself for one seed) of each metric,
+``tight_holds``, ``tight_violated``, ``tight_inconclusive`` (runs with each verdict) and ``tight_n`` (runs with
+a verdict). Written to ``DIR/report.csv`` and ``DIR/report.md`` (each metric ``mean [low, high]``); ``--plot``
+adds ``DIR/plots/``: the bound against each swept human parameter (per algo when algo is swept), learning
+curves and intervention rate.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from analysis.seeds import INTERVAL, fmt_ci, summary
 from human_models.params import NUMERIC_PARAM_NAMES
 from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.index import Index
@@ -111,7 +114,7 @@ def _bound(run_dir: Any, algo: str) -> dict[str, Any]:
 
 
 def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
-    """One row per configuration: counts, seeds, mean and std over seeds."""
+    """One row per configuration: counts, seeds, and each metric's mean, std and interval over seeds."""
     from analysis.metrics import TABLE_COLUMNS
 
     metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
@@ -128,9 +131,8 @@ def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
         row.update(n_runs=len(done), n_failed=int(sub["status"].isin(("failed", "broken")).sum()),
                    seeds=" ".join(str(s) for s in sorted(done["seed"].tolist())))
         for m in metrics:
-            col = pd.to_numeric(done[m], errors="coerce")
-            row[f"{m}_mean"] = col.mean() if len(col) else math.nan
-            row[f"{m}_std"] = col.std(ddof=1) if len(col) > 1 else math.nan
+            stats = summary(pd.to_numeric(done[m], errors="coerce"))
+            row.update({f"{m}_{k}": stats[k] for k in ("mean", "std", "low", "high")})
         verdicts = [v for v in done["tight"] if isinstance(v, str)]
         for name in VERDICTS:
             row[f"tight_{name}"] = sum(v == name for v in verdicts)
@@ -139,29 +141,25 @@ def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def _cell(mean: float, std: float) -> str:
-    if not math.isfinite(mean):
-        return "–"
-    digits = ".3g" if abs(mean) < 1000 else ".0f"
-    return f"{mean:{digits}}" + (f" ± {std:{digits}}" if math.isfinite(std) else "")
-
-
 def to_markdown(table: pd.DataFrame, group: list[str], broken: pd.DataFrame | None = None) -> str:
+    """The report as Markdown: one row per configuration, each metric ``mean [low, high]`` over seeds."""
     from analysis.metrics import TABLE_COLUMNS
+    from analysis.tables import markdown
 
     metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
-    header = [*group, "runs", "failed", *metrics, "tight (holds/violated/inconclusive)"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = []
     for _, r in table.iterrows():
-        holds = "–" if not r["tight_n"] else "/".join(str(int(r[f"tight_{v}"])) for v in VERDICTS)
-        cells = [str(r[k]) for k in group] + [str(r["n_runs"]), str(r["n_failed"])]
-        cells += [_cell(r[f"{m}_mean"], r[f"{m}_std"]) for m in metrics] + [holds]
-        lines.append("| " + " | ".join(cells) + " |")
-    note = ("Mean ± std (ddof = 1) over seeds of the done runs. Metrics: analysis.metrics.training_metrics; "
-            "S, bound_params = (κ + εψ)/(1−γ), tight_margin and the tight verdict counts (runs that hold / are "
-            "violated / are inconclusive): "
-            "analysis.bound.check, discounted weighting.")
-    return "\n".join(["# Sweep report", "", *lines, "", note, "", *_broken_lines(broken)])
+        row = {k: str(r[k]) for k in group} | {"runs": int(r["n_runs"]), "failed": int(r["n_failed"])}
+        for m in metrics:
+            spec = ".3g" if not math.isfinite(r[f"{m}_mean"]) or abs(r[f"{m}_mean"]) < 1000 else ".0f"
+            row[m] = fmt_ci(r[f"{m}_mean"], r[f"{m}_low"], r[f"{m}_high"], spec=spec)
+        row["tight (holds/violated/inconclusive)"] = (
+            "–" if not r["tight_n"] else "/".join(str(int(r[f"tight_{v}"])) for v in VERDICTS))
+        rows.append(row)
+    note = (f"Mean [{INTERVAL}] of the done runs; report.csv also has the std (ddof = 1). Metrics: "
+            "analysis.metrics.training_metrics; S, bound_params = (κ + εψ)/(1−γ), tight_margin and the tight verdict "
+            "counts (runs that hold / are violated / are inconclusive): analysis.bound.check, discounted weighting.")
+    return "\n".join(["# Sweep report", "", markdown(pd.DataFrame(rows)), "", note, "", *_broken_lines(broken)])
 
 
 def _broken_lines(broken: pd.DataFrame | None) -> list[str]:

@@ -8,7 +8,6 @@ is deleted: one that cannot be resumed is moved to ``runs/<id>.damaged-N`` and t
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import re
@@ -18,6 +17,8 @@ import traceback
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
+
+from filelock import FileLock
 
 from runlog.manifest import read_summary
 
@@ -76,8 +77,7 @@ def _prepare(task: dict[str, Any], locks: ExitStack) -> tuple[str, Any, str | No
 
     out = Path(task["dir"])
     Path(task["lock"]).parent.mkdir(parents=True, exist_ok=True)
-    lock = locks.enter_context(open(task["lock"], "w"))  # noqa: SIM115 - closed by the ExitStack
-    fcntl.flock(lock, fcntl.LOCK_EX)  # waits for a worker orphaned by a killed driver
+    locks.enter_context(FileLock(task["lock"]))  # waits for a worker orphaned by a killed driver
     summary = _read_summary(out)
     if summary is not None and not interrupted(summary) and not task["fresh"]:
         return "existing", read_summary(out / "summary.json"), None  # an edited summary fails the run

@@ -8,7 +8,10 @@ from human_models import HumanParams, make_simulated_human
 from human_models.attention import Lapses, Ramp, lapse_transitions
 from human_models.param_spec import Choice, Count, Flag, Probability, Real
 from human_models.params import NUMERIC_PARAM_NAMES, PARAMS
-from pvp_hitl import cli, make_task
+from pvp_hitl import make_task
+from pvp_hitl.commands import rollout as rollout_cmd
+from pvp_hitl.commands import train as train_cmd
+from pvp_hitl.commands.human_flags import human_from_flags
 from pvp_hitl.sweeps import spec as sweep
 
 
@@ -32,10 +35,10 @@ def test_every_field_has_a_train_and_a_rollout_flag_a_sweep_abbreviation_and_a_r
     """A field added to HumanParams cannot be half-declared: its flags, id prefix and check all follow."""
     monkeypatch.setenv("COLUMNS", "400")  # argparse wraps no help line
     argv, value = _flag_value(param)
-    train, rollout = cli._train_parser(), cli._rollout_parser()
-    assert getattr(cli.config_from_args(train.parse_args(argv)).human, param.name) == value
-    assert cli._human_from_flags(rollout.parse_args(argv)) == {param.name: value}
-    assert cli._human_from_flags(train.parse_args([])) == cli._human_from_flags(rollout.parse_args([])) == {}
+    train, rollout = train_cmd.parser(), rollout_cmd.parser()
+    assert getattr(train_cmd.config_from_args(train.parse_args(argv)).human, param.name) == value
+    assert human_from_flags(rollout.parse_args(argv)) == {param.name: value}
+    assert human_from_flags(train.parse_args([])) == human_from_flags(rollout.parse_args([])) == {}
     for parser in (train, rollout):
         text = " ".join(parser.format_help().split())
         assert param.flag in text and " ".join(param.help_text.split()) in text

@@ -8,6 +8,8 @@ import shutil
 import pytest
 
 from pvp_hitl import cli
+from pvp_hitl.commands import rollout as rollout_cmd
+from pvp_hitl.commands.human_flags import human_from_flags
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.trainer import Trainer, train
 
@@ -125,8 +127,8 @@ def test_the_human_flags_keep_712bb34s_names_and_help():
 
 
 def test_rollout_takes_release_after_and_profile_and_hands_them_to_the_human(capsys):
-    args = cli._rollout_parser().parse_args(["--release-after", "3", "--profile", "keyboard", "--delay", "1"])
-    assert cli._human_from_flags(args) == {"release_after": 3, "profile": "keyboard", "delay": 1}
+    args = rollout_cmd.parser().parse_args(["--release-after", "3", "--profile", "keyboard", "--delay", "1"])
+    assert human_from_flags(args) == {"release_after": 3, "profile": "keyboard", "delay": 1}
     assert cli.main(["rollout", "--task", "minigrid-empty", "--steps", "50", "--release-after", "3"]) == 0
     assert '"steps": 50' in capsys.readouterr().out
     assert cli.main(["rollout", "--task", "minigrid-empty", "--steps", "50", "--profile", "keyboard"]) == 2
@@ -172,3 +174,22 @@ def test_rollout_help_documents_every_flag_with_its_default(capsys):
     for flag in ("--task", "--novice", "--steps", "--seed"):
         i = next(i for i, ln in enumerate(lines) if ln.strip().startswith(flag))
         assert "(default " in " ".join(lines[i:i + 3]), flag
+
+
+def test_the_top_level_parser_is_argparse_s_usage_errors_on_stderr_help_and_version_on_stdout(capsys):
+    """Issue 34, point 8: argparse subparsers dispatch; an unknown command is its usage error (stderr, exit 2)."""
+    assert cli.main(["nope"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("usage: pvp-hitl") and "invalid choice: 'nope'" in err
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out and help_text in out for name, (_, help_text) in cli.COMMANDS.items())
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("pvp-hitl ")
+
+
+def test_a_command_gets_the_rest_of_the_line_verbatim(monkeypatch):
+    seen = []
+    monkeypatch.setitem(cli.COMMANDS, "report", (lambda argv: seen.append(argv) or 0, "aggregate"))
+    assert cli.main(["report", "-h", "--plot", "DIR", "--version"]) == 0
+    assert seen == [["-h", "--plot", "DIR", "--version"]]

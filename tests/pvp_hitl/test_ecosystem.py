@@ -154,7 +154,8 @@ def test_resume_refuses_flags_that_would_change_the_run(run_dir, capsys):
 
 
 def test_set_reaches_any_config_key_and_version_and_help_are_there(tmp_path, capsys):
-    from pvp_hitl.cli import _train_parser, config_from_args
+    from pvp_hitl.commands.train import config_from_args
+    from pvp_hitl.commands.train import parser as _train_parser
 
     args = _train_parser().parse_args(["--set", "learner.lr=3e-4", "--set", "human.delay=2", "--set",
                                        "learner.hidden=[64, 64]", "--set", "task=minigrid-fourroom"])

@@ -1,6 +1,13 @@
 """Run directories (pvp_hitl/run/rundir.py): what counts as empty, and what the next writer cleans up."""
 
+import os
+import subprocess
+import sys
+
+import pytest
+
 from pvp_hitl.config import RunConfig
+from pvp_hitl.run.rundir import RunDirError, RunLock
 from pvp_hitl.run.trainer import resume, train
 
 
@@ -31,3 +38,18 @@ def test_resume_removes_the_temporary_files_of_killed_writes_and_nothing_else(tm
     resume(run)
     assert (run / "summary.json").exists()
     assert sorted(p.name for p in run.iterdir() if p.name in leftovers + kept) == sorted(kept)
+
+
+def test_a_run_locked_by_another_process_is_refused_naming_its_pid_and_free_once_it_exits(tmp_path):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from pathlib import Path; from pvp_hitl.run.rundir import RunLock; "
+         f"lock = RunLock(Path({str(tmp_path)!r})); lock.acquire(); print('held', flush=True); sys.stdin.read()"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(RunDirError, match=rf"another process \(pid {holder.pid}\) is writing the run in "):
+            RunLock(tmp_path).acquire()
+    finally:
+        holder.communicate("")  # its stdin closed: it exits, and the kernel drops its lock
+    with RunLock(tmp_path) as lock:
+        assert (tmp_path / ".lock").read_text() == str(os.getpid()) and lock is not None

@@ -375,7 +375,8 @@ def test_a_fatigued_lapsing_human_resumes_to_the_uninterrupted_run(tmp_path):
 
 
 def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, capsys):
-    from pvp_hitl.cli import _train_parser, config_from_args
+    from pvp_hitl.commands.train import config_from_args
+    from pvp_hitl.commands.train import parser as _train_parser
 
     flags = ["--task", "highway", "--out", "X", "--kappa", "0.2", "--lapse-length", "5", "--kappa-end", "0.4",
              "--epsilon-end", "0.1", "--delay-end", "3", "--no-brake", "--action-noise", "teacher", "--action-sigma",

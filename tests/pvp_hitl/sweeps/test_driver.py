@@ -75,3 +75,18 @@ def test_a_stop_signal_checkpoints_the_running_runs_and_the_next_invocation_resu
     assert {(r["status"], r["mode"]) for r in index.values()} == {("done", "resumed")}
     for run_id in index:
         assert list(pd.read_csv(out / "runs" / run_id / "steps.csv").step) == list(range(STEPS))  # each step once
+
+
+def test_a_second_driver_on_the_same_sweep_directory_is_refused_and_runs_nothing(tmp_path):
+    import tomllib
+
+    from pvp_hitl.sweeps import driver
+
+    (tmp_path / "runs").mkdir()
+    first = driver._lock(tmp_path)
+    try:
+        with pytest.raises(RuntimeError, match=f"another sweep driver is running on {tmp_path}"):
+            driver.run(tomllib.loads(SPEC), tmp_path, workers=1, progress=False)
+    finally:
+        first.release()
+    assert not list((tmp_path / "runs").iterdir())

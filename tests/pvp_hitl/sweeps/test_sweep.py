@@ -173,13 +173,19 @@ def test_report_aggregates_over_seeds(grid):
     rates = [training_metrics(out / "runs" / r.id)["intervention_rate"] for r in sweep.expand(spec(GRID))
              if r.config["algo"] == "pvp" and r.config["human"]["epsilon"] == 0.1]
     assert pvp["intervention_rate_mean"] == pytest.approx(sum(rates) / 2)
+    from analysis.seeds import bootstrap_ci, fmt_ci
+
+    _, low, high = bootstrap_ci(rates)  # the interval over seeds is analysis.seeds', as in paper_figures
+    assert (pvp["intervention_rate_low"], pvp["intervention_rate_high"]) == pytest.approx((low, high))
+    cell = fmt_ci(pvp["intervention_rate_mean"], low, high, spec=".3g")
     dqn = table[table["algo"] == "dqn"]  # no human: no bound columns (S would be the novice's violations)
     assert dqn["S_mean"].isna().all() and (dqn["tight_n"] == 0).all()
     assert pvp["tight_n"] == 2 and pvp["S_mean"] == pvp["S_mean"]
     per_run, _ = report_mod.run_rows(out)
     assert per_run[per_run["algo"] == "dqn"]["bound_error"].str.contains("no human").all()
     assert pd.read_csv(out / "report.csv").shape[0] == 4
-    assert "± " in (out / "report.md").read_text()
+    md = (out / "report.md").read_text()
+    assert f"| {cell} " in md and "95 % percentile-bootstrap interval over seeds" in md
     assert {p.name for p in (out / "plots").glob("*.png")} >= {"bound_epsilon_pvp.png", "learning_curves.png"}
 
 
