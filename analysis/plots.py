@@ -44,11 +44,19 @@ def _save(fig: Figure, path: PathLike) -> Path:
 
 
 def _band(ax: Any, grid: np.ndarray, mean: np.ndarray, std: np.ndarray, color: Any, rate: bool) -> None:
-    """mean ± std, clipped to [0, 1] for a rate (a success rate has no values outside it)."""
+    """mean ± std, clipped to [0, 1] for a rate (a success rate has no values outside it); the legend's title
+    says so (:func:`_legend_title`)."""
     low, high = mean - std, mean + std
     if rate:
         low, high = np.clip(low, 0.0, 1.0), np.clip(high, 0.0, 1.0)
     ax.fill_between(grid, low, high, color=color, alpha=0.2, lw=0)
+
+
+def _legend_title(group_by: str | None, groups: dict[str, list[Any]]) -> str | None:
+    """The legend's title: what the lines are grouped by and, where a group has several runs, what its
+    shaded band is."""
+    band = "line: mean over runs; shaded: ± std (ddof 1)" if any(len(g) > 1 for g in groups.values()) else None
+    return "; ".join(t for t in (group_by, band) if t) or None
 
 
 def _as_reports_frame(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport], **check_kwargs: Any
@@ -62,7 +70,7 @@ def _as_reports_frame(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport
 
 
 def plot_bound_sweep(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport], x: str, path: PathLike,
-                     *, logy: bool = False, **check_kwargs: Any) -> Path:
+                     *, logy: bool = False, context: str | None = None, **check_kwargs: Any) -> Path:
     """S (discounted, with its interval) against the bounds over a sweep of ``x``.
 
     Args:
@@ -70,11 +78,14 @@ def plot_bound_sweep(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport]
             returned by :func:`analysis.tables.reports_frame`.
         x: the swept column: ``"epsilon"``, ``"kappa"``, ``"delay"`` or any column of the frame
             (``human_<key>`` columns hold the rest of the config's ``[human]`` table).
-        path: the PNG to write.
+        path: the PNG to write (and the PDF beside it).
+        context: a line under the title saying what was swept on what (task, novice, seeds, the other
+            parameters).
 
     Each run is a point with its interval; lines join the means over the runs at each ``x``: the
     params bound (kappa, epsilon of the human), the effective-miss bound, and the measured bounds
-    under the discounted and the uniform weighting.
+    under the discounted and the uniform weighting, each in its own colour, dash and marker, and the
+    later ones drawn thinner over the earlier, so that a bound equal to another still shows.
     """
     df = _as_reports_frame(data, **check_kwargs)
     if x not in df.columns and f"human_{x}" in df.columns:
@@ -91,26 +102,27 @@ def plot_bound_sweep(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport]
     err = np.vstack([s - df["discounted_S_low"].to_numpy(dtype=float),
                      df["discounted_S_high"].to_numpy(dtype=float) - s])
     ax.errorbar(xs, s, yerr=np.nan_to_num(np.abs(err)), fmt="o", color="black", ms=4, capsize=2,
-                label="S (discounted)", zorder=3)
+                label="S (discounted) per run, with its interval", zorder=3)
     means = df.groupby(x, sort=True).mean(numeric_only=True)
-    lines = [
-        ("discounted_bound_params", "(κ + εψ)/(1−γ), human's params", "tab:red", "-"),
-        ("discounted_bound_eff", "(κ_eff + εψ)/(1−γ)", "tab:orange", "-."),
-        ("discounted_bound_measured", "(κ̂ + ε̂ψ)/(1−γ), discounted", "tab:blue", "-"),
-        ("uniform_bound_measured", "(κ̂ + ε̂ψ)/(1−γ), uniform", "tab:blue", "--"),
+    lines = [  # (column, label, colour, dash, marker, width): widest first, so that equal lines both show
+        ("discounted_bound_params", "(κ + εψ)/(1−γ), the human's parameters", "tab:red", "-", "s", 3.5),
+        ("discounted_bound_eff", "(κ_eff + εψ)/(1−γ), effective miss rate", "tab:orange", "-.", "^", 2.5),
+        ("discounted_bound_measured", "(κ̂ + ε̂ψ)/(1−γ), measured, discounted", "tab:blue", "--", "D", 1.8),
+        ("uniform_bound_measured", "(κ̂ + ε̂ψ)/(1−γ), measured, uniform weights", "tab:green", ":", "x", 1.4),
     ]
-    for col, label, color, style in lines:
+    for col, label, color, style, marker, width in lines:
         if col in means.columns and means[col].notna().any():
-            ax.plot(means.index.to_numpy(dtype=float), means[col].to_numpy(dtype=float), style,
-                    color=color, label=label)
-    ax.plot(means.index.to_numpy(dtype=float), means["discounted_S"].to_numpy(dtype=float), ":",
-            color="black", lw=1)
+            ax.plot(means.index.to_numpy(dtype=float), means[col].to_numpy(dtype=float), style, color=color,
+                    marker=marker, ms=5, mfc="none", lw=width, alpha=0.9, label=label)
+    ax.plot(means.index.to_numpy(dtype=float), means["discounted_S"].to_numpy(dtype=float), "-",
+            color="black", lw=0.8, label="S, mean over runs")
     ax.set_xlabel(x.removeprefix("human_"))
     ax.set_ylabel("discounted intent violation")
     if logy:
         ax.set_yscale("symlog", linthresh=1e-2)
-    ax.legend(fontsize="small")
-    ax.set_title("Intent-violation bound (PVP, appendix D)")
+    ax.legend(fontsize="x-small")
+    ax.set_title("Intent-violation bound (PVP, appendix D): S against its bounds"
+                 + (f"\n{context}" if context else ""), fontsize=9)
     return _save(fig, path)
 
 
@@ -169,7 +181,7 @@ def plot_learning_curves(runs: Sequence[PathLike | Run], path: PathLike, *, metr
     ax.set_ylabel(metric.replace("_", " "))
     if metric in RATES:
         ax.set_ylim(0.0, 1.02)
-    ax.legend(fontsize="small", title=group_by)
+    ax.legend(fontsize="small", title=_legend_title(group_by, groups))
     return _save(fig, path)
 
 
@@ -199,5 +211,5 @@ def plot_intervention_rate(runs: Sequence[PathLike | Run], path: PathLike, *, wi
     ax.set_xlabel("training step")
     ax.set_ylabel(f"intervention rate (rolling mean, {window} steps)")
     ax.set_ylim(0.0, 1.02)
-    ax.legend(fontsize="small", title=group_by)
+    ax.legend(fontsize="small", title=_legend_title(group_by, groups))
     return _save(fig, path)

@@ -31,8 +31,10 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m paper_figures", description=__doc__)
     p.add_argument("names", nargs="*", help=f"which to make (default all): {', '.join(FIGURES)}")
     p.add_argument("--out", default="paper_figures/out", help="output directory")
-    p.add_argument("--runs-dir", default=None, help="sweep directories (default paper_figures/runs/<tier>)")
-    p.add_argument("--workers", type=int, default=1, help="runs at once in the standard and full tiers (default 1)")
+    p.add_argument("--runs-dir", default=None, help="sweep directories (default ./paper_figures/runs/<tier>, "
+                                                     "relative to the working directory)")
+    p.add_argument("--workers", type=int, default=None, help="runs at once, in every tier (default: 2 in the quick "
+                                                             "tier, 1 otherwise)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="tiny budgets (CI: all artefacts in minutes)")
     mode.add_argument("--full", action="store_true", help="the paper's budgets (hours to days)")
@@ -42,10 +44,11 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unknown figure(s) {', '.join(sorted(unknown))}; known: {', '.join(FIGURES)}")
     from paper_figures._common import commit, set_workers, tier
 
-    try:
-        set_workers(args.workers)
-    except ValueError as err:
-        p.error(str(err))
+    if args.workers is not None:
+        try:
+            set_workers(args.workers)
+        except ValueError as err:
+            p.error(str(err))
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,10 @@ Tiers: ``quick`` (CI: every artefact in minutes, tiny budgets, MiniGrid with 2 g
 environment step instead of appendix F's 32), ``standard`` (the default: the committed results in
 ``paper_figures/results/``, small but real budgets on 2 CPU cores) and ``full`` (the paper's budgets:
 hours to days). Every run goes through :func:`pvp_hitl.sweeps.driver.run` into one sweep directory per
-tier, ``RUNS_DIR/<tier>`` (resumable; a run shared by two artefacts, e.g. PVP on highway, runs once).
+tier, ``RUNS_DIR/<tier>`` (resumable; a run shared by two artefacts, e.g. PVP on highway, runs once), with
+:data:`RUNS_DIR` relative to the working directory, never inside the installed package.
+
+Figures say what they show in words (never a tex label), and what their shaded bands are (:data:`BAND`).
 
 Statistics over seeds (bootstrap intervals, IQM, comparisons, cell text) are :mod:`analysis.seeds`'s, and
 Markdown tables :func:`analysis.tables.markdown`; both are re-exported here under the names the artefacts use.
@@ -30,16 +33,22 @@ from analysis.seeds import INTERVAL, bootstrap_ci, compare, finite, fmt_ci, iqm
 from analysis.tables import markdown as markdown_table
 from runlog.atomic import write_text
 
-RUNS_DIR = Path(__file__).resolve().parent / "runs"
+#: the default of ``--runs-dir``: relative to the working directory (from the repository's root, where
+#: ``.gitignore`` keeps it out of git); never inside the installed package
+RUNS_DIR = Path("paper_figures") / "runs"
 RESULTS_DIR = Path(__file__).resolve().parent / "results"
 TIERS = ("quick", "standard", "full")
 MINIGRID = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
 #: algos whose paper defaults wait ``learning_starts`` = 10K random steps (TD3 column of appendix F)
 RANDOM_WARMUP = ("td3", "sac-lag")
-#: the quick tier (CI) runs two runs at a time; the others one (the machine of the committed results is shared)
+#: without ``--workers`` the quick tier (CI) runs two runs at a time, the others one (the machine of the
+#: committed results is shared)
 QUICK_WORKERS = min(2, os.cpu_count() or 1)
-#: runs at once in the standard and full tiers (``python -m paper_figures --workers N``; :func:`set_workers`)
-WORKERS = 1
+#: runs at once in every tier (``python -m paper_figures --workers N``; :func:`set_workers`); None: the
+#: tier's default (:func:`workers`)
+WORKERS: int | None = None
+#: what the shaded band around a curve or the error bar on a bar is, said on every figure that has one
+BAND = "95 % bootstrap interval of the mean over seeds"
 
 FIVE = (0, 1, 2, 3, 4)  # the cheap tasks (MiniGrid) run 5 seeds outside the quick tier, the others 3
 # task -> (steps, seeds, eval every, eval episodes) per tier
@@ -83,12 +92,17 @@ def _base(task: str, level: str, algo: str) -> dict[str, Any]:
 
 
 def set_workers(n: int) -> None:
-    """Run ``n`` runs at once outside the quick tier (each run is seeded and single-threaded: the results do
-    not depend on ``n``)."""
+    """Run ``n`` runs at once, in every tier (each run is seeded and single-threaded: the results do not
+    depend on ``n``)."""
     global WORKERS
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"workers must be a positive integer, got {n!r}")
     WORKERS = n
+
+
+def workers(level: str) -> int:
+    """Runs at once in tier ``level``: ``--workers`` if given, else :data:`QUICK_WORKERS` (quick) or 1."""
+    return WORKERS if WORKERS is not None else QUICK_WORKERS if level == "quick" else 1
 
 
 def grid_specs(task: str, algos: Sequence[str], level: str, axes: dict[str, list[Any]] | None = None,
@@ -118,15 +132,15 @@ def run_grid(task: str, algos: Sequence[str], level: str, runs_dir: Path | None 
 
     Columns: ``algo``, ``seed``, the axis keys, ``status`` (done/failed), ``dir`` (the run directory),
     ``error`` (last line of the traceback of a failed run). Runs go through the sweep engine into
-    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), :data:`WORKERS` at a time (quick: :data:`QUICK_WORKERS`),
-    ``batch`` runs per process where the algorithm allows (:func:`grid_specs`).
+    ``runs_dir/<level>`` (default :data:`RUNS_DIR`), :func:`workers` at a time, ``batch`` runs per process
+    where the algorithm allows (:func:`grid_specs`).
     """
     from pvp_hitl.sweeps.driver import run as run_sweep
 
     out = (runs_dir or RUNS_DIR) / level
     frames = []
     for spec in grid_specs(task, algos, level, axes, base, seeds, batch):
-        frame = run_sweep(spec, out, workers=QUICK_WORKERS if level == "quick" else WORKERS, progress=True)
+        frame = run_sweep(spec, out, workers=workers(level), progress=True)
         frame["dir"] = [str(out / "runs" / i) for i in frame["id"]]
         frames.append(frame)
     frame = pd.concat(frames, ignore_index=True)
@@ -186,6 +200,37 @@ def new_figure(figsize: tuple[float, float] = (6.0, 4.0)) -> Figure:
     return fig
 
 
+def band_legend(ax: Any, what: str = BAND, **kwargs: Any) -> None:
+    """``ax``'s legend with one more entry: a grey patch that says what the shaded bands are."""
+    from matplotlib.patches import Patch
+
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend([*handles, Patch(facecolor="gray", alpha=0.25, lw=0)], [*labels, f"shaded: {what}"], **kwargs)
+
+
+def bar_panel(ax: Any, bars: Sequence[tuple[float, Iterable[float], str, str | None]], *, rate: bool,
+              width: float = 0.8) -> None:
+    """Bars ``(x, values over seeds, colour, legend label or None)``: the mean with its bootstrap interval as
+    an error bar, each seed a dot, the mean written above the bar (a bar of 0 is seen as one) and "no run"
+    where there are no values. The y axis starts at 0 and ends above the largest value: 1.12 for a rate, at
+    least 1 for a count (so an all-zero count axis is 0 to 1, not matplotlib's -0.04 to 0.04)."""
+    top = 0.0
+    for x, values, color, label in bars:
+        y = finite(values)
+        m, lo, hi = bootstrap_ci(y)
+        if not np.isfinite(m):
+            ax.text(x, 0.02, "no run", transform=ax.get_xaxis_transform(), ha="center", va="bottom",
+                    rotation=90, fontsize=7, color="gray")
+            continue
+        ax.bar(x, m, width, color=color, label=label)
+        ax.errorbar(x, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
+        ax.scatter(np.full(len(y), x), y, s=8, color="k", zorder=3)
+        ax.annotate(f"{m:.2f}" if rate else f"{m:.3g}", (x, max(hi, float(y.max()))), xytext=(0, 2),
+                    textcoords="offset points", ha="center", va="bottom", fontsize=6)
+        top = max(top, hi, float(y.max()))
+    ax.set_ylim(0, 1.12 if rate else max(1.0, 1.15 * top))
+
+
 def save_figure(fig: Figure, path: Path) -> list[Path]:
     """Save ``fig`` as ``path`` (``.png``) and the PDF beside it; returns both paths."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -217,6 +262,7 @@ def commit() -> str:
     return head + ("+dirty" if lines else "")
 
 
-__all__ = ["BUDGETS", "INTERVAL", "MINIGRID", "RESULTS_DIR", "RUNS_DIR", "TIERS", "bootstrap_ci", "budget_text",
-           "commit", "compare", "curves", "done_dirs", "finite", "fmt_ci", "grid_specs", "iqm", "markdown_table",
-           "new_figure", "per_run_metrics", "run_grid", "save_figure", "set_workers", "tier", "write_outputs"]
+__all__ = ["BAND", "BUDGETS", "INTERVAL", "MINIGRID", "RESULTS_DIR", "RUNS_DIR", "TIERS", "band_legend", "bar_panel",
+           "bootstrap_ci", "budget_text", "commit", "compare", "curves", "done_dirs", "finite", "fmt_ci", "grid_specs",
+           "iqm", "markdown_table", "new_figure", "per_run_metrics", "run_grid", "save_figure", "set_workers", "tier",
+           "workers", "write_outputs"]

@@ -41,23 +41,38 @@ def _band(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+TITLE = "PVP against its RL counterpart (TD3; DQN on MiniGrid) with a simulated human"
+
+
 def _plot(band: pd.DataFrame, out: Path, level: str) -> list[Path]:
-    fig = c.new_figure((4.0 * len(TASKS), 5.5))
+    """Success (top) and PVP's takeover rate (bottom) per task; this tier's runs drawn bold over the thin
+    committed bench curves, on a log step axis where the tier's budget is under 1/20 of the bench's."""
+    fig = c.new_figure((4.0 * len(TASKS), 5.8))
     axes = fig.subplots(2, len(TASKS), sharex="col", height_ratios=[2, 1], squeeze=False)
-    for j, task in enumerate(TASKS):
+    for j, (task, rl) in enumerate(TASKS.items()):
         top, bottom = axes[0][j], axes[1][j]
-        for algo, g in band[band.task == task].groupby("algo"):
+        here = band[band.task == task]
+        for algo, g in here.groupby("algo"):
             g = g.sort_values("step")
-            color = COLORS.get(algo, "gray")
-            top.plot(g.step, g.success_mean, marker="o", ms=3, color=color, label=f"{algo} (n={g.n_seeds.max()})")
+            color, ours = COLORS.get(algo, "gray"), algo in ("pvp", rl)
+            style = {"marker": "o", "ms": 6 if ours else 2, "lw": 2.0 if ours else 1.0, "zorder": 4 if ours else 2}
+            label = f"{algo}, {level} tier (n={g.n_seeds.max()})" if ours else f"{algo} (n={g.n_seeds.max()})"
+            top.plot(g.step, g.success_mean, color=color, label=label, **style)
             top.fill_between(g.step, g.success_low, g.success_high, color=color, alpha=0.2, lw=0)
             if algo == "pvp":
-                bottom.plot(g.step, g.human_rate_mean, marker="o", ms=3, color=color, label="takeover rate")
+                bottom.plot(g.step, g.human_rate_mean, color=color, label="PVP takeover rate", **style)
+        mine = here[here.algo.isin(("pvp", rl))].step
+        log = bool(len(mine)) and mine.max() > 0 and here.step.max() > 20 * mine.max()
         top.set(title=f"{task} ({c.budget_text(task, level)})", ylabel="test success", ylim=(-0.02, 1.02))
-        top.legend(fontsize=7)
-        bottom.set(xlabel="total environment steps", ylabel="human data / total", ylim=(-0.02, 1.02))
-        bottom.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}K" if x >= 1000 else f"{x:g}"))
-    fig.suptitle(f"{MAIN_RESULT_LABEL}: PVP vs the RL counterpart, simulated human ({level} budget)")
+        c.band_legend(top, fontsize=7)
+        bottom.set(xlabel="total environment steps" + (" (log scale)" if log else ""), ylabel="human data / total",
+                   ylim=(-0.02, 1.02))
+        if log:
+            bottom.set_xscale("log")
+        else:
+            bottom.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}K" if x >= 1000 else f"{x:g}"))
+    fig.suptitle(f"{TITLE} ({level} budget)\nbold: this tier's runs; thin: committed bench runs; lines: mean over "
+                 f"seeds; shaded: {c.BAND}", fontsize=10)
     return c.save_figure(fig, out / "main_curves.png")
 
 
@@ -68,7 +83,8 @@ def _profile(final: pd.DataFrame, out: Path) -> list[Path]:
     for family, g in final.groupby("family"):
         x = g["value"].to_numpy()
         ax.plot(taus, [(x > t).mean() for t in taus], label=f"{family} ({len(x)} runs)")
-    ax.set(xlabel="test success τ", ylabel="fraction of runs with success > τ", title="performance profile")
+    ax.set(xlabel="test success τ", ylabel="fraction of runs with success > τ",
+           title="Performance profile: final test success over every task and seed")
     ax.legend()
     return c.save_figure(fig, out / "main_curves_profile.png")
 
@@ -140,6 +156,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     notes += [f"run failed: {f}" for f in failed]
     band.to_csv(out / "main_curves_band.csv", index=False)
     notes.append(f"commit {c.commit()}; per-step curve values: main_curves_band.csv")
+    notes.append(f"the paper's figure {MAIN_RESULT_LABEL}")
     return paths + c.write_outputs(out, "main_curves", pd.DataFrame(rows),
-                                   f"{MAIN_RESULT_LABEL}: final test success, PVP vs the RL counterpart "
-                                   f"({level} budget)", notes) + [out / "main_curves_band.csv"]
+                                   f"Final test success: {TITLE} ({level} budget)", notes) \
+        + [out / "main_curves_band.csv"]

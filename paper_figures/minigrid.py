@@ -14,6 +14,7 @@ import pandas as pd
 from paper_figures import _common as c
 
 LABEL = "fig:minigrid-extra"
+TITLE = "MiniGrid: PVP against DQN with a simulated human"
 TASKS = ("minigrid-empty", "minigrid-tworoom", "minigrid-fourroom")
 ALGOS = ("pvp", "dqn")
 
@@ -33,9 +34,9 @@ def _plot(curves: pd.DataFrame, out: Path, level: str) -> list[Path]:
             if algo == "pvp":
                 axes[1][j].plot(step, human, marker="o", ms=3, color=color)
         axes[0][j].set(title=f"{task} ({c.budget_text(task, level)})", ylabel="test success", ylim=(-0.02, 1.02))
-        axes[0][j].legend(fontsize=7)
+        c.band_legend(axes[0][j], fontsize=7)
         axes[1][j].set(xlabel="environment steps", ylabel="PVP takeover rate", ylim=(-0.02, 1.02))
-    fig.suptitle(f"{LABEL}: MiniGrid, PVP vs DQN ({level} budget)")
+    fig.suptitle(f"{TITLE} ({level} budget)\nlines: mean over seeds; shaded: {c.BAND}", fontsize=10)
     return c.save_figure(fig, out / "minigrid.png")
 
 
@@ -67,4 +68,5 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     notes += ["better: disjoint 95 % bootstrap CIs over seeds", f"commit {c.commit()}"]
     if level == "quick":
         notes.append("quick tier: 2 gradient steps per environment step instead of appendix F's 32")
-    return paths + c.write_outputs(out, "minigrid", pd.DataFrame(rows), f"{LABEL} ({level} budget)", notes)
+    return paths + c.write_outputs(out, "minigrid", pd.DataFrame(rows), f"{TITLE} ({level} budget)",
+                                   [*notes, f"the paper's figure {LABEL}"])

@@ -18,6 +18,7 @@ import pandas as pd
 from paper_figures import _common as c
 
 LABEL = "figure:evolution-values"
+TITLE = "Proxy values Q(s, a) of the human's and the novice's actions during training"
 TASKS = ("highway", "minigrid-fourroom")
 ALGOS = ("pvp", "pvp-cql")
 
@@ -72,8 +73,8 @@ def _plot(stats: pd.DataFrame, out: Path) -> list[Path]:
         ax.axhline(0, color="k", lw=0.5)
         ax.set_yscale("symlog", linthresh=1.0)  # PVP's values lie in [-1, 1]; CQL's can grow by orders
         ax.set(title=task, xlabel="training step", ylabel="proxy Q (mean over recent takeovers)")
-        ax.legend(fontsize=7)
-    fig.suptitle(f"{LABEL}: proxy values of the human's and the novice's actions")
+        c.band_legend(ax, fontsize=7)
+    fig.suptitle(f"{TITLE}\nlines: mean over seeds; shaded: {c.BAND}", fontsize=10)
     return c.save_figure(fig, out / "proxy_values.png")
 
 
@@ -88,5 +89,6 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     table, verdicts = summarise(stats)
     notes = [*verdicts, "budgets: " + ", ".join(f"{t} {c.budget_text(t, level)}" for t in TASKS),
              f"commit {c.commit()}; per-evaluation values: proxy_values_curves.csv"]
-    return (c.write_outputs(out, "proxy_values", table, f"{LABEL} ({level} budget)", notes) + _plot(stats, out)
+    return (c.write_outputs(out, "proxy_values", table, f"{TITLE} ({level} budget)",
+                            [*notes, f"the paper's figure {LABEL}"]) + _plot(stats, out)
             + [out / "proxy_values_curves.csv"])

@@ -65,21 +65,19 @@ def rows_for(metrics: pd.DataFrame, task: str, budget: str) -> tuple[list[dict[s
     return rows, verdicts
 
 
+TITLE = "Ablations of PVP: test success per variant"
+
+
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
-    fig = c.new_figure((4.5 * len(TASKS), 3.6))
+    fig = c.new_figure((4.5 * len(TASKS), 3.8))
     axes = fig.subplots(1, len(TASKS), squeeze=False)[0]
     for ax, task in zip(axes, TASKS, strict=True):
         g = metrics[metrics.task == task]
-        for i, algo in enumerate(ALGOS):
-            y = g[g.algo == algo].test_success_rate.to_numpy()
-            m, lo, hi = c.bootstrap_ci(y)
-            ax.bar(i, m, color="tab:red" if algo == "pvp" else "tab:gray")
-            if np.isfinite(m):
-                ax.errorbar(i, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
-            ax.scatter(np.full(len(y), i), y, s=8, color="k", zorder=3)
+        c.bar_panel(ax, [(i, g[g.algo == algo].test_success_rate, "tab:red" if algo == "pvp" else "tab:gray", None)
+                         for i, algo in enumerate(ALGOS)], rate=True)
         ax.set_xticks(range(len(ALGOS)), ALGOS, rotation=45, ha="right", fontsize=8)
-        ax.set(title=task, ylabel="test success", ylim=(0, 1.05))
-    fig.suptitle(f"{TABLE_ABLATIONS_LABEL}: ablations (mean, 95 % CI, seeds)")
+        ax.set(title=task, ylabel="test success")
+    fig.suptitle(f"{TITLE}\nbars: mean over seeds; error bars: {c.BAND}; dots: seeds", fontsize=10)
     return c.save_figure(fig, out / "table_ablations.png")
 
 
@@ -100,5 +98,6 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
               "(for w/ reward, the paper's claim is no significant gain: PVP not worse)",
               "paper: CARLA with a wheel and real humans; ours: simulated perfect human", f"commit {c.commit()}"]
     metrics = pd.concat(frames, ignore_index=True)
-    return (c.write_outputs(out, "table_ablations", pd.DataFrame(rows), f"{TABLE_ABLATIONS_LABEL} ({level} budget)",
-                            notes) + _plot(metrics, out))
+    notes.append(f"the paper's table {TABLE_ABLATIONS_LABEL}")
+    return (c.write_outputs(out, "table_ablations", pd.DataFrame(rows), f"{TITLE} ({level} budget)", notes)
+            + _plot(metrics, out))

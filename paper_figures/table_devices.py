@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
@@ -91,21 +90,20 @@ def bench_rows() -> tuple[list[dict[str, str]], list[str]]:
     return rows, notes
 
 
+TITLE = f"Simulated input devices on {TASK}: test success per device profile"
+
+
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
-    fig = c.new_figure((6.0, 3.6))
+    fig = c.new_figure((6.0, 3.9))
     ax = fig.subplots()
     width = 0.38
-    for k, algo in enumerate(ALGOS):
-        for i, profile in enumerate(SHOWN):
-            y = metrics[(metrics.profile == profile) & (metrics.algo == algo)].test_success_rate.to_numpy()
-            m, lo, hi = c.bootstrap_ci(y)
-            x = i + (k - 0.5) * width
-            ax.bar(x, m, width, color=["tab:gray", "tab:red"][k], label=algo if i == 0 else None)
-            if np.isfinite(m):
-                ax.errorbar(x, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
-    ax.set_xticks(range(len(SHOWN)), SHOWN)
-    ax.set(ylabel="test success", ylim=(0, 1.05), title=f"{TABLE_DEVICES_LABEL}: device profiles on {TASK}")
-    ax.legend()
+    c.bar_panel(ax, [(i + (k - 0.5) * width, metrics[(metrics.profile == profile) & (metrics.algo == algo)]
+                      .test_success_rate, ["tab:gray", "tab:red"][k], algo if profile == "none" else None)
+                     for k, algo in enumerate(ALGOS) for i, profile in enumerate(SHOWN)], rate=True, width=width)
+    ax.set_xticks(range(len(SHOWN)), [f"{p} (undistorted)" if p == "none" else p for p in SHOWN])
+    ax.set(ylabel="test success", title=TITLE)
+    ax.title.set_fontsize(9)
+    ax.legend(title="bars: mean over seeds; error bars: 95 % bootstrap CI", title_fontsize=7, fontsize=7)
     return c.save_figure(fig, out / "table_devices.png")
 
 
@@ -125,5 +123,6 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     notes += verdicts + bench_notes + ["better/worse: disjoint 95 % bootstrap CIs; tied: overlapping",
                          "paper: MetaDrive, real humans on real devices; ours: highway, the simulated expert "
                          "through each device profile", f"commit {c.commit()}"]
-    return (c.write_outputs(out, "table_devices", pd.DataFrame(rows + extra), f"{TABLE_DEVICES_LABEL} ({level} budget)",
-                            notes) + _plot(metrics, out))
+    notes.append(f"the paper's table {TABLE_DEVICES_LABEL}")
+    return (c.write_outputs(out, "table_devices", pd.DataFrame(rows + extra), f"{TITLE} ({level} budget)", notes)
+            + _plot(metrics, out))

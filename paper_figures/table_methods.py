@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
@@ -90,26 +89,24 @@ def bench_verdicts(bench: pd.DataFrame, task: str, pvp_label: str) -> list[str]:
     return verdicts(bench, f"{task} (bench)", pvp_label, pvp_label) if (bench.algo == pvp_label).any() else []
 
 
+TITLE = "Test success and training crashes per method"
+
+
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
     tasks = list(dict.fromkeys(metrics.task))
-    fig = c.new_figure((5.0 * len(tasks), 6.0))
+    fig = c.new_figure((5.0 * len(tasks), 6.2))
     axes = fig.subplots(2, len(tasks), squeeze=False)
     for j, task in enumerate(tasks):
         g = metrics[metrics.task == task]
         algos = [a for a in (HIGHWAY if task == "highway" else METADRIVE) if a in set(g.algo)]
         for row, (col, label) in enumerate((("test_success_rate", "test success"),
-                                            ("crash_events", "training crashes"))):
+                                            ("crash_events", "training crashes (events)"))):
             ax = axes[row][j]
-            for i, algo in enumerate(algos):
-                y = g[g.algo == algo][col].to_numpy(dtype=float)
-                m, lo, hi = c.bootstrap_ci(y)
-                ax.bar(i, m, color="tab:red" if algo.startswith("pvp") else "tab:gray")
-                ax.errorbar(i, m, yerr=[[m - lo], [hi - m]], color="k", capsize=3)
-                ax.scatter(np.full(len(y), i), y, s=8, color="k", zorder=3)
+            c.bar_panel(ax, [(i, g[g.algo == algo][col], "tab:red" if algo.startswith("pvp") else "tab:gray", None)
+                             for i, algo in enumerate(algos)], rate=row == 0)
             ax.set_xticks(range(len(algos)), algos, rotation=60, ha="right", fontsize=7)
             ax.set(title=task, ylabel=label)
-        axes[0][j].set_ylim(0, 1.05)
-    fig.suptitle(f"{TABLE_METHODS_LABEL}: test success and training crashes per method (mean, 95 % CI, seeds)")
+    fig.suptitle(f"{TITLE}\nbars: mean over seeds; error bars: {c.BAND}; dots: seeds", fontsize=10)
     return c.save_figure(fig, out / "table_methods.png")
 
 
@@ -152,5 +149,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
               "human, perfect: epsilon = kappa = 0)", f"commit {c.commit()}"]
     table = pd.DataFrame(rows)
     metrics.drop(columns=["mismatches"], errors="ignore").to_csv(out / "table_methods_runs.csv", index=False)
-    return (c.write_outputs(out, "table_methods", table, f"{TABLE_METHODS_LABEL} ({level} budget)", notes)
+    notes.append(f"the paper's table {TABLE_METHODS_LABEL}")
+    return (c.write_outputs(out, "table_methods", table, f"Methods compared: the paper's columns, ours beside "
+                            f"the paper's ({level} budget)", notes)
             + _plot(metrics, out) + [out / "table_methods_runs.csv"])

@@ -25,6 +25,7 @@ from pvp_hitl.tasks.highway_obs import LANE_OBS_SIZE
 from runlog.obslog import read_observations
 
 LABEL = "figure:trajectory-main"
+TITLE = "Shared-control episodes of PVP and HACO on highway, early, middle and late in training"
 TASK = "highway"
 ALGOS = ("haco", "pvp")
 STAGES = ("early", "middle", "late")
@@ -46,17 +47,27 @@ def ego_path(obs: np.ndarray, lanes: int) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
+def stage_picks(complete: list[int], every: list[int]) -> dict[str, int]:
+    """The episode shown at each stage: the first, middle and last of the ``complete`` episodes, never one
+    episode twice. With fewer than three complete episodes the unfinished ones of ``every`` (in order) are
+    drawn from too; with fewer than three episodes in all, the stages shown are fewer (``early`` and
+    ``late``, or ``early`` alone)."""
+    pool = complete if len(complete) >= len(STAGES) else every
+    if len(pool) >= len(STAGES):
+        return dict(zip(STAGES, (pool[0], pool[len(pool) // 2], pool[-1]), strict=True))
+    return dict(zip(("early", "late")[:len(pool)], pool, strict=False))
+
+
 def episodes(run_dir: Path) -> dict[str, pd.DataFrame]:
-    """The complete training episodes at the early, middle and late stages, each with the ego's path (a run
-    too short to finish an episode gives its unfinished one)."""
+    """Distinct training episodes at the early, middle and late stages (:func:`stage_picks`), each with the
+    ego's path."""
     run = load_run(run_dir)
     steps = run.steps.reset_index(drop=True)
     obs = read_observations(run_dir)
     ordinal = steps["episode"].rank(method="dense").astype(int).to_numpy() - 1
     steps["obs_row"] = np.arange(len(steps)) + ordinal  # each earlier episode adds its final observation
     ends = steps.groupby("episode")[["terminated", "truncated"]].max().sum(axis=1) > 0
-    complete = [e for e in ends.index if ends[e]] or list(ends.index)  # a short run: its unfinished episode
-    picks = dict(zip(STAGES, (complete[0], complete[len(complete) // 2], complete[-1]), strict=True))
+    picks = stage_picks([e for e in ends.index if ends[e]], list(ends.index))
     lanes = int(run.config.get("task_options", {}).get("lanes_count", 3))
     out = {}
     for stage, ep in picks.items():
@@ -91,14 +102,16 @@ def _plot(found: dict[str, dict[str, pd.DataFrame]], out: Path) -> list[Path]:
             length = 1.0 + e["action_behavior_1"].to_numpy()[every]
             ax.quiver(e.x.to_numpy()[every], e.y.to_numpy()[every], length * np.cos(angle), length * np.sin(angle),
                       angles="xy", scale_units="xy", scale=0.25, width=0.002, color="k", alpha=0.6)
-            ax.set(ylabel="y (m)", title=f"{algo}, {stage} episode {int(e.episode.iloc[0])}: {len(e)} steps, "
-                   f"takeover {human.mean():.2f}, success {int(e.success.max())}", ylim=(-3, 11))
+            done = "" if bool(e.terminated.max() or e.truncated.max()) else " (unfinished)"
+            ax.set(ylabel="y (m)", title=f"{algo}, {stage} in training: episode {int(e.episode.iloc[0])}{done}, "
+                   f"{len(e)} steps, takeover rate {human.mean():.2f}, success {int(e.success.max())}", ylim=(-3, 11))
             ax.invert_yaxis()
             ax.title.set_fontsize(8)
     if axes[0].get_legend_handles_labels()[0]:
         axes[0].legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("x along the road (m)")
-    fig.suptitle(f"{LABEL}: shared-control episodes on {TASK} during training")
+    fig.suptitle(f"{TITLE}\nblue: the novice in control; gold: the human's takeovers; arrows: the applied "
+                 "steering (angle) and acceleration (length), every 5th step", fontsize=10)
     return c.save_figure(fig, out / "trajectories.png")
 
 
@@ -121,4 +134,5 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         notes.insert(0, f"mean novice |Δ steering| over the three stages: PVP {s['pvp']:.4f}, HACO {s['haco']:.4f}; "
                         "claim (PVP smoother) " + ("reproduces" if s["pvp"] < s["haco"] else "does not reproduce")
                         + " (one seed: no interval)")
-    return c.write_outputs(out, "trajectories", table, f"{LABEL} ({level} budget)", notes) + _plot(found, out)
+    notes.append(f"the paper's figure {LABEL}")
+    return c.write_outputs(out, "trajectories", table, f"{TITLE} ({level} budget)", notes) + _plot(found, out)

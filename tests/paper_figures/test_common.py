@@ -1,5 +1,7 @@
 """What every artefact shares: tiers, budgets, workers (the statistics: tests/analysis/test_seeds.py)."""
 
+from pathlib import Path
+
 import pytest
 
 from paper_figures import _common as c
@@ -27,6 +29,39 @@ def test_workers_must_be_a_positive_integer_and_name_the_bad_value(monkeypatch):
         with pytest.raises(ValueError, match=repr(bad).replace("(", r"\(").replace(".", r"\.")):
             c.set_workers(bad)
     assert c.WORKERS == 2
+
+
+def test_workers_are_honoured_in_the_quick_tier_too(monkeypatch):
+    monkeypatch.setattr(c, "WORKERS", None)
+    assert (c.workers("quick"), c.workers("standard")) == (c.QUICK_WORKERS, 1)  # without --workers
+    c.set_workers(1)
+    assert (c.workers("quick"), c.workers("standard")) == (1, 1)
+
+
+def test_the_default_runs_directory_is_under_the_working_directory_not_the_package(tmp_path, monkeypatch):
+    import paper_figures
+
+    monkeypatch.chdir(tmp_path)
+    where = c.RUNS_DIR.resolve()
+    assert where.is_relative_to(tmp_path) and not where.is_relative_to(Path(paper_figures.__file__).parent)
+
+
+def test_bars_of_zero_are_drawn_and_an_all_zero_count_axis_runs_from_0_to_1():
+    fig = c.new_figure()
+    ax = fig.subplots()
+    c.bar_panel(ax, [(0, [0.0, 0.0], "tab:red", None), (1, [], "tab:gray", None)], rate=False)
+    assert ax.get_ylim() == (0.0, 1.0)
+    assert [t.get_text() for t in ax.texts] == ["0", "no run"]  # the zero bar's mean, the group without runs
+    rates = c.new_figure().subplots()
+    c.bar_panel(rates, [(0, [0.5, 1.0], "tab:red", "pvp")], rate=True)
+    assert rates.get_ylim() == (0.0, 1.12) and rates.get_legend_handles_labels()[1] == ["pvp"]
+
+
+def test_the_band_legend_says_what_the_shaded_band_is():
+    ax = c.new_figure().subplots()
+    ax.plot([0, 1], [0, 1], label="pvp")
+    c.band_legend(ax)
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["pvp", f"shaded: {c.BAND}"]
 
 
 def test_the_cli_rejects_zero_workers(capsys):

@@ -2,11 +2,18 @@
 paper's columns beside ours (the CI run of issue 21)."""
 
 import json
+import re
+from pathlib import Path
 
 import pandas as pd
 import pytest
+from matplotlib.collections import PolyCollection
+from matplotlib.figure import Figure
+from matplotlib.text import Text
 
+from analysis import plots
 from paper_figures import FIGURES
+from paper_figures import _common as c
 from paper_figures.__main__ import main
 
 FILES = {
@@ -25,11 +32,23 @@ FILES = {
 }
 
 
+DRAWN: dict[str, Figure] = {}  # every figure the quick run saved, by file name
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out, runs = tmp_path_factory.mktemp("out"), tmp_path_factory.mktemp("runs")
-    assert main(["--quick", "--out", str(out), "--runs-dir", str(runs)]) == 0
+    save_figure, save = c.save_figure, plots._save
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(c, "save_figure", lambda fig, path: DRAWN.setdefault(path.name, fig) and save_figure(fig, path))
+        mp.setattr(plots, "_save", lambda fig, path: DRAWN.setdefault(Path(path).name, fig) and save(fig, path))
+        assert main(["--quick", "--out", str(out), "--runs-dir", str(runs)]) == 0
     return out
+
+
+def _texts(fig: Figure) -> list[str]:
+    """Every text of a figure: its title, the axes' titles and labels, legends, annotations."""
+    return [t.get_text() for t in fig.findobj(Text)]
 
 
 def test_every_artefact_is_registered_and_made(quick):
@@ -61,3 +80,28 @@ def test_tables_carry_the_papers_columns_beside_ours(quick):
     assert "paper's claim" in pd.read_csv(quick / "main_curves.csv").columns
     assert set(pd.read_csv(quick / "minigrid.csv").task) == {"minigrid-empty", "minigrid-tworoom",
                                                                "minigrid-fourroom"}
+
+
+def test_every_figure_is_a_png_and_a_pdf_in_the_manifest(quick):
+    manifest = json.loads((quick / "manifest.json").read_text())
+    for name, entry in manifest.items():
+        pngs = [f for f in entry["files"] if f.endswith(".png")]
+        assert pngs and all(f[:-4] + ".pdf" in entry["files"] for f in pngs), name
+
+
+def test_figures_are_titled_in_words_and_say_what_their_bands_are(quick):
+    """Issue 34, point 6: no tex label on a figure; a figure with a shaded band says what the band is."""
+    assert set(DRAWN) >= {f for files in FILES.values() for f in files if f.endswith(".png")}
+    for name, fig in DRAWN.items():
+        texts = _texts(fig)
+        assert not [t for t in texts if re.search(r"\b(fig|figure|tab|table):[a-z]", t)], name
+        if any(isinstance(a, PolyCollection) for ax in fig.axes for a in ax.collections):
+            assert any("shaded" in t for t in texts), name
+
+
+def test_the_quick_tiers_runs_are_seen_beside_the_committed_bench_curves(quick):
+    """Highway's quick runs (150 steps) beside the 30K bench curves: a log step axis and bold markers."""
+    top = next(ax for ax in DRAWN["main_curves.png"].axes if ax.get_title().startswith("highway"))
+    assert top.get_xscale() == "log"
+    ours = [ln for ln in top.get_lines() if "quick tier" in ln.get_label()]
+    assert ours and all(ln.get_markersize() >= 6 for ln in ours)
