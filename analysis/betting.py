@@ -20,7 +20,7 @@ The bets. f_i is the Kelly (growth-rate optimal) fraction at the tested θ0, fit
 (f_1 = 1/2; :mod:`analysis.kelly`). The all-in bettor stakes the largest safe bet at θ0 from the first
 observation on (f = 1): it wins the few-episode tests where the evidence is consistent, which a learning
 bettor reaches only after its first, cautious bets (issue #35: at 10 episodes, the delay-2 and ε-0.3-as-0.05
-claims of bench/bound_calibration.py); where an episode falls near the bottom of the range it loses almost
+claims of bench/diagnostics/bound_calibration.py); where an episode falls near the bottom of the range it loses almost
 all of its share, and the Kelly bettor carries the test. λ_i = sqrt(2 log(1/α) / (σ̂²_{i−1} i log(1 + i))),
 σ̂² a running variance with prior 1/4, is the predictable plug-in bet of Waudby-Smith & Ramdas: it makes the
 interval informative away from θ0. No bet depends on the θ being tested (the all-in and plug-in bets are only

@@ -199,6 +199,43 @@ class Clock:
         setattr(obj, name, timed)
 
 
+def teacher_of(run_dir: Path) -> str:
+    """Whom the simulated human of the run in ``run_dir`` follows: its task's ``teacher`` option (MetaDrive;
+    the option's default where ``config.toml`` sets none), else the class of the task's expert."""
+    import inspect
+    import tomllib
+
+    from pvp_hitl.tasks import make_task, task_class
+
+    cfg = tomllib.loads((Path(run_dir) / "config.toml").read_text())
+    options = cfg.get("task_options", {})
+    param = inspect.signature(task_class(cfg["task"]).__init__).parameters.get("teacher")
+    if param is not None:
+        return str(options.get("teacher", param.default))
+    task = make_task(cfg["task"], **options)
+    try:
+        return type(task.expert).__name__
+    finally:
+        getattr(task, "close", lambda: None)()
+
+
+def record_provenance(run_dir: Path, *, label: str, experiment: str, **extra: Any) -> Path:
+    """Write the finished run's ``provenance.json`` (:mod:`runlog.provenance`): this script's command line as
+    run from the repository's root, the commit, the human of its ``config.toml``, its teacher
+    (:func:`teacher_of`) and the date. ``{commit}`` in ``label`` is replaced by the commit."""
+    import shlex
+    from datetime import UTC, datetime
+
+    from runlog.provenance import git_commit, write_provenance
+
+    script = Path(sys.argv[0]).resolve()
+    where = script.relative_to(ROOT) if script.is_relative_to(ROOT) else script
+    commit = git_commit(ROOT)
+    return write_provenance(run_dir, label=label.replace("{commit}", commit), command=shlex.join(
+        ["python", str(where), *sys.argv[1:]]), commit=commit, commit_source="recorded", teacher=teacher_of(run_dir),
+        experiment=experiment, date=datetime.now(UTC).isoformat(timespec="seconds"), **extra)
+
+
 def run_timed(trainer) -> tuple[dict, float, float, float]:
     """``trainer.run()`` timed: (summary, wall s, this thread's CPU s, CPU s of the evaluation task's simulator
     child process, 0 without one), then both tasks closed."""

@@ -48,11 +48,9 @@ def human_text(out: Path) -> str:
     as read from its ``config.toml``."""
     import tomllib
 
-    human = tomllib.loads((out / "config.toml").read_text()).get("human", {})
-    parts = [human["profile"]] if human.get("profile") else []
-    if human.get("release_after", 1) != 1:
-        parts.append(f"release after {human['release_after']}")
-    return "".join(f", {p}" for p in parts)
+    from runlog.provenance import human_text as describe
+
+    return describe(tomllib.loads((out / "config.toml").read_text()).get("human", {}))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,6 +87,12 @@ def main(argv: list[str] | None = None) -> int:
             "run": {"progress": False, "checkpoint_every": 2000},
         })
         summary = train(cfg, out)
+    if not (out / "provenance.json").exists():  # how the run was made, for paper_figures/bench_runs.py
+        sys.path.insert(0, str(ROOT / "bench"))
+        from _common import record_provenance, teacher_of
+
+        label = f"pvp bench {summary['total_steps'] // 1000}K ({teacher_of(out)}{human_text(out)}, code {{commit}})"
+        record_provenance(out, label=label, experiment="metadrive_pvp")
     final = summary["final_eval"] or {}
     rows = [
         ("test success rate", f"{final.get('success_rate', float('nan')):.3f}", f"{PAPER['success_rate']:.3f}"),

@@ -1,88 +1,79 @@
 """The committed benchmark runs that the paper figures show beside their own (``bench/results``): the
-MetaDrive PVP runs of ``bench/metadrive_pvp.py`` and the learning benchmark's runs of ``bench/learning.py``."""
+MetaDrive PVP runs of ``bench/metadrive_pvp.py`` and the learning benchmark's runs of
+``bench/experiments/learning.py``.
+
+A committed run is found by its ``provenance.json`` (:mod:`runlog.provenance`: label, command, commit,
+human, teacher), never by a list typed here or by its directory's name: :func:`committed_runs` globs them.
+The teacher is the run's ``config.toml`` ``task_options.teacher`` where it sets one, else the teacher its
+provenance recorded (the task's default), with the version its provenance names (``v2``: MetaDrive's pinned
+escape and the novice without its previous action, a code change no config shows) and the human's device
+and release rule from ``config.toml``.
+"""
 
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from analysis.runs import test_rows
+from runlog.provenance import FILE, human_text, read_provenance
 
 BENCH_DIR = Path(__file__).resolve().parents[1] / "bench" / "results"
-
-#: committed MetaDrive PVP runs of ``bench/metadrive_pvp.py`` (40K steps; run dir -> how it was made)
-BENCH_METADRIVE = {
-    "metadrive-pvp-s0": "python bench/metadrive_pvp.py --seed 0 --out bench/results/metadrive-pvp-s0 (idm-guard "
-                        "teacher, commit f88b2ce)",
-    "metadrive-pvp-s1": "python bench/metadrive_pvp.py --seed 1 --out bench/results/metadrive-pvp-s1 (idm-guard "
-                        "teacher, commit f88b2ce)",
-    "metadrive-pvp-ppo-teacher-s0": "pvp-hitl train --task metadrive --algo pvp --steps 40000 --seed 0, PPO teacher "
-                                    "(commit bfb13dd)",
-    "metadrive-pvp-v2-s0": "python bench/metadrive_pvp.py --seed 0 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 442636e)",
-    "metadrive-pvp-v2-s1": "python bench/metadrive_pvp.py --seed 1 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 442636e)",
-    "metadrive-pvp-v2-s2": "python bench/metadrive_pvp.py --seed 2 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 879ec7f, the task code of 442636e)",
-    "metadrive-pvp-v2-s3": "python bench/metadrive_pvp.py --seed 3 --eval-every 0 (idm-guard teacher with the pinned "
-                           "escape, the novice without its previous action; commit 12575f3, the task code of 442636e; "
-                           "alone on the quiet machine: 15 min 50 s)",
-    **{f"metadrive-pvp-kb-s{s}": f"python bench/metadrive_pvp.py --seed {s} --eval-every 0 --profile keyboard (v2 "
-                                 "teacher; the simulated human on the keyboard profile; commit 96a6b08)"
-       for s in (0, 1)},
-    **{f"metadrive-pvp-rel5-s{s}": f"python bench/metadrive_pvp.py --seed {s} --eval-every 0 --release-after 5 (v2 "
-                                   "teacher; the human releases after 5 acceptable proposals; commit ce6287f)"
-       for s in (0, 1)},
-}
+#: the experiments whose runs the figures show: MetaDrive PVP at 40K, and the learning benchmark
+METADRIVE, LEARNING = "metadrive_pvp", "learning"
+#: the learning benchmark's suites beside the main figure (PVP against RL); ``highway-hl`` feeds table_methods
+MAIN_SUITES = ("minigrid", "highway", "highway-td3-300k")
 
 
-def _teacher(name: str) -> str:
-    if "ppo" in name:
-        return "ppo"
-    if "-kb-" in name:
-        return "idm-guard v2, keyboard"
-    if "-rel5-" in name:
-        return "idm-guard v2, release after 5"
-    return "idm-guard v2" if "-v2-" in name else "idm-guard"
+def committed_runs(root: Path = BENCH_DIR) -> pd.DataFrame:
+    """One row per run directory under ``root`` with a ``provenance.json``, in the order they were recorded:
+    ``name`` (the directory under ``root``), ``dir``, ``task``, ``algo``, ``seed`` (from ``config.toml``),
+    ``label``, ``experiment``, ``suite``, ``teacher`` (the module docstring), ``command``, ``commit``,
+    ``how`` (command, note and commit in one line)."""
+    rows = []
+    for path in sorted(root.glob(f"**/{FILE}")):
+        d = path.parent
+        prov, cfg = read_provenance(d), tomllib.loads((d / "config.toml").read_text())
+        teacher = cfg.get("task_options", {}).get("teacher", prov["teacher"])
+        version = f" {prov['teacher_version']}" if prov.get("teacher_version") else ""
+        note = f"{prov['note']}; " if prov.get("note") else ""
+        rows.append({"name": str(d.relative_to(root)), "dir": d, "task": cfg["task"], "algo": cfg["algo"],
+                     "seed": cfg["seed"], "label": prov["label"], "experiment": prov.get("experiment", ""),
+                     "suite": prov.get("suite", ""), "teacher": teacher + version + human_text(cfg.get("human", {})),
+                     "command": prov["command"], "commit": prov["commit"], "date": prov.get("date", ""),
+                     "how": f"{prov['command']} ({note}commit {prov['commit']})"})
+    columns = ["name", "dir", "task", "algo", "seed", "label", "experiment", "suite", "teacher", "command", "commit",
+               "date", "how"]
+    return pd.DataFrame(rows, columns=columns).sort_values(["date", "name"], kind="stable", ignore_index=True)
 
 
-def bench_metadrive_label(name: str) -> str:
-    """The curve label of a committed MetaDrive bench run: its teacher (v2: the pinned escape, and the novice
-    without its previous action)."""
-    return f"pvp bench 40K ({_teacher(name)}{' teacher' if 'ppo' in name else ''})"
+def metadrive_runs() -> pd.DataFrame:
+    """:func:`committed_runs` of ``bench/metadrive_pvp.py`` (40K steps)."""
+    runs = committed_runs()
+    return runs[runs.experiment == METADRIVE].reset_index(drop=True)
 
 
-#: the committed runs of ``bench/learning.py`` at the learning benchmark's budgets (10K MiniGrid, 30K and 300K
-#: highway; 3 seeds except TD3 at 300K): task -> curve label -> (run directories under bench/results/learning, how)
-BENCH_LEARNING = {
-    "minigrid-tworoom": {
-        "pvp bench 10K": ([f"minigrid-tworoom-pvp-s{s}" for s in range(3)], "python bench/learning.py minigrid"),
-        "dqn bench 10K": ([f"minigrid-tworoom-dqn-appendix-s{s}" for s in range(3)],
-                          "python bench/learning.py minigrid (DQN, appendix schedule)"),
-    },
-    "highway": {
-        "pvp bench 30K": ([f"highway-pvp-30k-s{s}" for s in range(3)], "python bench/learning.py highway"),
-        "td3 bench 30K": ([f"highway-td3-30k-s{s}" for s in range(3)], "python bench/learning.py highway"),
-        "td3 bench 300K": (["highway-td3-300k-s0"], "python bench/learning.py highway-td3-300k"),
-    },
-}
+def learning_runs(suites: tuple[str, ...] | None = None) -> pd.DataFrame:
+    """:func:`committed_runs` of the learning benchmark (all suites, or ``suites``)."""
+    runs = committed_runs()
+    runs = runs[runs.experiment == LEARNING]
+    return runs[runs.suite.isin(suites)].reset_index(drop=True) if suites else runs.reset_index(drop=True)
 
-#: the committed imitation-baseline runs of ``bench/learning.py highway-hl`` (table_methods only: the paper's
-#: main figure compares PVP with RL)
-BENCH_HL = {
-    "highway": {
-        f"{algo} bench 30K": ([f"highway-{algo}-30k-s{s}" for s in range(3)], "python bench/learning.py highway-hl")
-        for algo in ("hg-dagger", "iwr", "haco")
-    },
-}
+
+def sources(runs: pd.DataFrame) -> list[tuple[str, str, list[str], str]]:
+    """``(task, label, run names, how)`` per label of ``runs``, for a figure's notes."""
+    return [(g.task.iloc[0], label, list(g.name), "; ".join(dict.fromkeys(g.how)))
+            for label, g in runs.groupby("label", sort=False)]
+
 
 COLUMNS = ["task", "algo", "seed", "step", "value", "human_rate"]
 
 
-def _eval_rows(d: Path, task: str, label: str, with_human_rate: bool) -> list[dict]:
+def _eval_rows(d: Path, task: str, label: str, name: str, with_human_rate: bool) -> list[dict]:
     """One curve row per test evaluation in ``d/eval.csv`` (none if the run is not there); ``human_rate`` is the
     whole run's, from ``summary.json``, when asked for."""
     if not (d / "eval.csv").exists():
@@ -90,24 +81,25 @@ def _eval_rows(d: Path, task: str, label: str, with_human_rate: bool) -> list[di
     rate = np.nan
     if with_human_rate and (d / "summary.json").exists():
         rate = json.loads((d / "summary.json").read_text()).get("intervention_rate", np.nan)
-    return [{"task": task, "algo": label, "seed": d.name, "step": int(r["step"]), "value": float(r["success_rate"]),
+    return [{"task": task, "algo": label, "seed": name, "step": int(r["step"]), "value": float(r["success_rate"]),
              "human_rate": rate} for _, r in test_rows(pd.read_csv(d / "eval.csv")).iterrows()]
 
 
-def bench_learning_curves() -> pd.DataFrame:
-    """Test success per evaluation of the committed learning-benchmark runs, one row per (task, label, run,
-    step); ``human_rate`` for PVP's runs."""
-    rows = [row for task, groups in BENCH_LEARNING.items() for label, (names, _) in groups.items()
-            for name in names
-            for row in _eval_rows(BENCH_DIR / "learning" / name, task, label, label.startswith("pvp"))]
+def _curves(runs: pd.DataFrame, with_human_rate: bool) -> pd.DataFrame:
+    rows = [row for r in runs.itertuples() for row in _eval_rows(r.dir, r.task, r.label, Path(r.name).name,
+                                                                 with_human_rate and r.algo == "pvp")]
     return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def bench_learning_curves() -> pd.DataFrame:
+    """Test success per evaluation of the committed learning-benchmark runs beside the main figure (suites
+    :data:`MAIN_SUITES`), one row per (task, label, run, step); ``human_rate`` for PVP's runs."""
+    return _curves(learning_runs(MAIN_SUITES), True)
 
 
 def bench_metadrive_curves() -> pd.DataFrame:
     """Test success per evaluation of the committed MetaDrive bench runs (no human rate: one value per run)."""
-    rows = [row for name in BENCH_METADRIVE
-            for row in _eval_rows(BENCH_DIR / name, "metadrive", bench_metadrive_label(name), False)]
-    return pd.DataFrame(rows, columns=COLUMNS)
+    return _curves(metadrive_runs(), False)
 
 
 def _summary_row(d: Path, name: str, how: str) -> dict | None:
@@ -125,16 +117,16 @@ def _summary_row(d: Path, name: str, how: str) -> dict | None:
 
 def bench_metadrive_rows() -> pd.DataFrame:
     """The Table-1 columns of the committed MetaDrive bench runs; ``teacher`` and ``source`` say how each was made."""
-    rows = [{**row, "teacher": _teacher(name)} for name, how in BENCH_METADRIVE.items()
-            if (row := _summary_row(BENCH_DIR / name, name, how)) is not None]
+    rows = [{**row, "teacher": r.teacher} for r in metadrive_runs().itertuples()
+            if (row := _summary_row(r.dir, Path(r.name).name, r.how)) is not None]
     return pd.DataFrame(rows)
 
 
 def bench_highway_rows() -> pd.DataFrame:
-    """The Table-1 columns of the committed highway learning-benchmark runs (PVP and TD3 of
-    :data:`BENCH_LEARNING`, the imitation baselines of :data:`BENCH_HL`); ``label`` is the curve label, e.g.
+    """The Table-1 columns of the committed highway learning-benchmark runs (PVP and TD3 beside the main
+    figure, the imitation baselines of ``highway-hl``); ``label`` is the curve label, e.g.
     ``"hg-dagger bench 30K"``."""
-    groups = {**BENCH_LEARNING["highway"], **BENCH_HL["highway"]}
-    rows = [{**row, "label": label} for label, (names, how) in groups.items() for name in names
-            if (row := _summary_row(BENCH_DIR / "learning" / name, name, how)) is not None]
+    runs = learning_runs()
+    rows = [{**row, "label": r.label} for r in runs[runs.task == "highway"].itertuples()
+            if (row := _summary_row(r.dir, Path(r.name).name, r.how)) is not None]
     return pd.DataFrame(rows)

@@ -148,11 +148,9 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         x = final[final.family == family]["value"]
         notes.append(f"IQM of the final test success over all tasks and seeds, {family}: "
                      f"{c.fmt_ci(*c.bootstrap_ci(x, statistic=c.iqm))} ({len(x)} runs; scipy bootstrap)")
-    for name, how in bench_runs.BENCH_METADRIVE.items():
-        notes.append(f"MetaDrive panel, 'pvp bench 40K': bench/results/{name}, made by `{how}`")
-    for task, groups in bench_runs.BENCH_LEARNING.items():
-        for label, (names, how) in groups.items():
-            notes.append(f"{task} panel, '{label}': bench/results/learning/{{{', '.join(names)}}}, made by `{how}`")
+    for task, label, names, how in bench_runs.sources(pd.concat(
+            [bench_runs.metadrive_runs(), bench_runs.learning_runs(bench_runs.MAIN_SUITES)], ignore_index=True)):
+        notes.append(f"{task} panel, '{label}': bench/results/{{{', '.join(names)}}}, made by `{how}`")
     notes += [f"run failed: {f}" for f in failed]
     band.to_csv(out / "main_curves_band.csv", index=False)
     notes.append(f"commit {c.commit()}; per-step curve values: main_curves_band.csv")

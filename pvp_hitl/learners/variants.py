@@ -159,7 +159,7 @@ def variant(algo: str, discrete: bool) -> Variant:
 # ``learner.precision = "auto"``: the matrix products' precision, chosen per CPU and learner (issue 29).
 #
 # bf16 autocast pays where the CPU multiplies bf16 faster than fp32 and the products are large enough to
-# outweigh the casts. Measured (``bench/update_throughput.py --precision``, bench/README.md, "Precision"):
+# outweigh the casts. Measured (``bench/perf/update_throughput.py --precision``, bench/README.md, "Precision"):
 # on an AMD EPYC (Zen 4: AVX-512 bf16, no AMX) a PVP-TD3 update takes 0.63x its fp32 time on MetaDrive's
 # 257-float observation and 0.82x on highway's 35, TD3 0.85x, HACO (SAC) 0.86x, while the MiniGrid CNN's
 # DQN update takes 1.6x; on an Intel Xeon with AMX a single learner's bf16 update was slower than fp32

@@ -23,7 +23,7 @@ leaving the road; the episode then terminates. ``route_completion`` is the fract
 ``destination`` covered (clipped to [0, 1]). A crash or leaving the road terminates the episode (cost
 1.0); reaching the time limit first is a failure, so a car that stops or crawls fails. The default
 destination is set so that the expert arrives in about three quarters of the time limit (50 test
-episodes, ``bench/highway_expert.py``: success 0.98, arrival at 0.71 of the limit (median), 1.6 lane
+episodes, ``bench/diagnostics/highway_expert.py``: success 0.98, arrival at 0.71 of the limit (median), 1.6 lane
 changes per episode); a braking car never arrives (0.00) and the lane-keeping IDM expert of
 ``highway-easy``, which never overtakes, arrives in 0.50 of them.
 

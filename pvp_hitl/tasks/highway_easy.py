@@ -13,7 +13,7 @@ simulator are for speed only, with identical results: highway-env builds the Kin
 with pandas (~70 % of a step), :class:`~pvp_hitl.tasks.highway_sim._NumpyKinematics` computes the same
 array with numpy; and the traffic runs on :class:`~pvp_hitl.tasks.highway_fast.FastRoad` (issue 29,
 the same floats as highway-env's code). Measured on the 2-core dev machine (load ~8,
-``bench/highway_sim_speed.py --task highway-easy``): ~1,000 us of CPU per expert step, ``state()``,
+``bench/perf/highway_sim_speed.py --task highway-easy``): ~1,000 us of CPU per expert step, ``state()``,
 expert and oracle included, a quarter of highway-env's own.
 
 Action: ``[steering, acceleration]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`ACCEL`: the order of

@@ -20,7 +20,7 @@ time limit (the teacher's one failure on the test scenes before, and ~1,000 stan
 PVP run's buffers late in training: ``bench/README.md``); the teacher then steers around: the smallest
 offset from IDM's steering in :data:`ESCAPE_STEERS` (left first) that, at :data:`ESCAPE_THROTTLE`, neither
 touches an object nor leaves the road over the look-ahead. It creeps round in short stop-and-go steps
-(IDM steers back towards its lane and the guard brakes again). ``bench/metadrive_expert.py`` measures the
+(IDM steers back towards its lane and the guard brakes again). ``bench/diagnostics/metadrive_expert.py`` measures the
 teacher (and IDM alone, and the PPO expert) on the 50 test scenes.
 """
 

@@ -25,7 +25,7 @@ def test_bench_rows_compare_final_success_and_can_say_no():
 
 def test_the_committed_learning_runs_are_read():
     frame = bench_runs.bench_learning_curves()
-    for task, groups in bench_runs.BENCH_LEARNING.items():
-        for label, (names, _) in groups.items():
-            got = frame[(frame.task == task) & (frame.algo == label)]
-            assert set(got.seed) == set(names), (task, label)
+    runs = bench_runs.learning_runs(bench_runs.MAIN_SUITES)
+    for (task, label), g in runs.groupby(["task", "label"]):
+        got = frame[(frame.task == task) & (frame.algo == label)]
+        assert set(got.seed) == {name.split("/")[-1] for name in g.name}, (task, label)

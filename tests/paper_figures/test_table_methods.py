@@ -34,8 +34,8 @@ def test_a_bench_row_carries_the_papers_numbers_of_its_method():
 
 def test_every_committed_highway_bench_run_is_read():
     frame = bench_runs.bench_highway_rows()
-    groups = {**bench_runs.BENCH_LEARNING["highway"], **bench_runs.BENCH_HL["highway"]}
-    for label, (names, _) in groups.items():
-        present = {n for n in names if (bench_runs.BENCH_DIR / "learning" / n / "summary.json").exists()}
+    runs = bench_runs.learning_runs()
+    for label, g in runs[runs.task == "highway"].groupby("label"):
+        present = {n.split("/")[-1] for n, d in zip(g.name, g.dir, strict=True) if (d / "summary.json").exists()}
         assert set(frame[frame.label == label].run) == present, label
     assert {"pvp bench 30K", "td3 bench 30K"} <= set(frame.label)  # committed since session 5
