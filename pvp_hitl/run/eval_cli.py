@@ -1,28 +1,18 @@
 """``pvp-hitl eval RUN``: a saved policy's metrics on a seed split, optionally with a human in the loop
-and an MP4 of the episodes with the takeover steps marked (a red frame)."""
+and an MP4 of the episodes (:mod:`pvp_hitl.run.video`: cropped to the scene, an episode/step overlay, the
+takeover steps framed red)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from pvp_hitl.envs.humans import resolve_human
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.policy import load_policy
 from pvp_hitl.run.verify import warn
+from pvp_hitl.run.video import EpisodeVideo
 from pvp_hitl.tasks import make_task
-
-BORDER = 6  # pixels of the takeover frame
-
-
-def mark_takeover(frame: np.ndarray) -> np.ndarray:
-    """``frame`` with a red border (a step the human controlled)."""
-    out = frame.copy()
-    out[:BORDER], out[-BORDER:], out[:, :BORDER], out[:, -BORDER:] = (255, 0, 0), (255, 0, 0), (255, 0, 0), (255, 0, 0)
-    return out
 
 
 def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, seeds: str = "test",
@@ -32,36 +22,31 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
     files are verified first (:func:`~pvp_hitl.run.policy.load_policy`); what is unverified goes to stderr."""
     if episodes <= 0:
         raise ValueError(f"--episodes must be positive, got {episodes}")
-    writer = None
     if video is not None:
-        try:
-            import imageio.v2 as imageio
-        except ImportError as err:
-            raise RuntimeError("--video needs the video extra: pip install 'pvp-hitl[video]'") from err
+        EpisodeVideo.check_installed()
     policy = load_policy(run, which, allow_edited=allow_edited)
     warn("pvp-hitl eval", policy.warnings)
     task = make_task(policy.config.task, render_mode="rgb_array" if video or human in ("keyboard", "gamepad")
                      else None, **(policy.config.task_options or {}))
     env = NoviceEnv(task, resolve_human(human, task, seed=policy.config.seed), seeds=seeds)
-    if video is not None:
-        writer = imageio.get_writer(video, fps=10, macro_block_size=1)
+    writer = EpisodeVideo(video) if video is not None else None
     totals = {"success_rate": 0.0, "episodic_return": 0.0, "episodic_cost": 0.0, "route_completion": 0.0}
-    steps = takeovers = frames = 0
-    drawn = False  # some frame has more than one colour
+    steps = takeovers = 0
     try:
-        for _ in range(episodes):
+        for episode in range(episodes):
             obs, _ = env.reset()
+            if writer is not None:
+                writer.new_episode()
+            t = 0
             while True:
                 obs, _, terminated, truncated, info = env.step(policy(obs))
                 steps += 1
                 takeovers += info["intervene"]
                 totals["episodic_return"] += info["reward"]
                 totals["episodic_cost"] += info["cost"]
+                t += 1
                 if writer is not None:
-                    frame = task.render()
-                    drawn = drawn or bool(frame.min() != frame.max())
-                    frames += 1
-                    writer.append_data(mark_takeover(frame) if info["intervene"] else frame)
+                    writer.add(task.render(), episode=episode + 1, step=t, takeover=bool(info["intervene"]))
                 if terminated or truncated:
                     break
             totals["success_rate"] += float(info["success"])
@@ -70,10 +55,8 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
         if writer is not None:
             writer.close()
         env.close()
-    if writer is not None and frames and not drawn:
-        raise RuntimeError(f"--video {video}: all {frames} frames are blank (one colour): the task's renderer drew "
-                           f"nothing (SDL_VIDEODRIVER={os.environ.get('SDL_VIDEODRIVER', 'unset')}); with no display "
-                           "set SDL_VIDEODRIVER=offscreen (the file was written, blank)")
+    if writer is not None:
+        writer.check_drawn()
     result: dict[str, Any] = {k: v / episodes for k, v in totals.items()}
     result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=episodes, steps=steps,
                   takeover_rate=takeovers / max(steps, 1))
