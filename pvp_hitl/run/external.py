@@ -1,7 +1,9 @@
 """Runs of policies that our training loop does not train: Stable-Baselines3's SAC and PPO (Table 1's
 RL rows, ``--algo sac|ppo``, the optional ``baselines`` extra) and the task's expert alone (Table 1's
 "Human Demo." row, ``--algo expert``). Each writes an ordinary run directory: ``config.toml``,
-``steps.csv``, ``eval.csv`` (validation and test rows), ``summary.json``, ``weights.pt`` and ``best.pt``.
+``steps.csv``, ``eval.csv`` (validation and test rows), ``summary.json``, ``weights.pt`` and ``best.pt``;
+an SB3 run also ``model.zip``, SB3's own save of the trained model (``PPO.load`` reads it; so do
+``load_policy`` and ``pvp-hitl eval``, :mod:`pvp_hitl.run.sb3_policy`).
 
 Why a separate runner and not the Learner protocol: SB3's algorithms own their collection loop
 (PPO's on-policy rollouts, SAC's replay and update schedule); wrapping them step by step behind
@@ -34,6 +36,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.evaluation import SPLITS, EvalLog, evaluate, run_summary, select_best
+from pvp_hitl.run.sb3_policy import MODEL, sb3_class
 from pvp_hitl.run.threads import one_thread
 from pvp_hitl.run.verify import sealed_summary
 from pvp_hitl.run.weights import save_weights
@@ -123,19 +126,15 @@ def _sb3_weights(model: Any) -> dict[str, torch.Tensor]:
 
 def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
     """Train SB3's ``cfg.algo`` (sac or ppo) on the task reward into ``out``."""
-    try:
-        from stable_baselines3 import PPO, SAC
-        from stable_baselines3.common.callbacks import BaseCallback
-    except ImportError as err:
-        raise ValueError("--algo sac|ppo needs the baselines extra: pip install 'pvp-hitl[baselines]'") from err
+    cls = sb3_class(cfg.algo)  # ValueError naming the extra when SB3 is missing
+    from stable_baselines3.common.callbacks import BaseCallback
     task = make_task(cfg.task, **(cfg.task_options or {}))
     run = _Run(cfg, out, task)
     env = _TaskRewardEnv(task, run)
     kwargs: dict[str, Any] = {"gamma": cfg.learner.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
     if cfg.algo == "ppo":
-        model = PPO("MlpPolicy", env, n_steps=min(2048, cfg.steps), **kwargs)
-    else:
-        model = SAC("MlpPolicy", env, **kwargs)
+        kwargs["n_steps"] = min(2048, cfg.steps)
+    model = cls("MlpPolicy", env, **kwargs)
 
     def policy(obs: Any) -> Any:
         action = model.predict(obs, deterministic=True)[0]
@@ -150,6 +149,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
 
     model.learn(total_timesteps=cfg.steps, callback=Evaluate(), progress_bar=False)
     run.evaluate(policy, lambda: _sb3_weights(model))
+    model.save(out / MODEL)  # SB3's own file: PPO.load / SAC.load read it (pvp_hitl.run.sb3_policy)
     return run.finish(_sb3_weights(model))
 
 

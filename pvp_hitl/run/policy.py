@@ -2,8 +2,9 @@
 
 A run directory holds ``weights.pt`` (the final policy) and, when the run evaluated on validation
 seeds, ``best.pt`` (the policy selected there). :func:`load_policy` rebuilds the run's learner from
-its ``config.toml``, loads the weights (``weights_only=True``) and returns a :class:`Policy` whose
-``predict(obs)`` is the novice's deterministic action.
+its ``config.toml`` (an SB3 baseline: its ``model.zip``, :mod:`pvp_hitl.run.sb3_policy`), loads the
+weights (``weights_only=True``) and returns a :class:`Policy` whose ``predict(obs)`` is the novice's
+deterministic action.
 """
 
 from __future__ import annotations
@@ -57,7 +58,11 @@ class Policy:
 
 def load_weights(learner: Learner, weights: dict[str, torch.Tensor], source: Path) -> None:
     """Copy ``weights`` (a ``weights.pt``) into the learner's networks; the names must match exactly."""
-    own = learner.weights()  # views of the parameters: copying into them sets the networks
+    copy_weights(learner.weights(), weights, source)  # views of the parameters: copying into them sets the networks
+
+
+def copy_weights(own: dict[str, torch.Tensor], weights: dict[str, torch.Tensor], source: Path) -> None:
+    """Copy ``weights`` into the tensors ``own`` (same names, same shapes, else ValueError naming ``source``)."""
     if set(own) != set(weights):
         missing, extra = sorted(set(own) - set(weights)), sorted(set(weights) - set(own))
         raise ValueError(f"{source} does not hold this learner's weights (missing {missing[:3]}, "
@@ -96,6 +101,11 @@ def load_policy(run_dir: str | Path, which: str = "final", *, task: Task | None 
     except ValueError as err:
         raise ValueError(f"{run_dir / 'config.toml'}: {err}") from None
     v = variant(cfg.algo, task.discrete)
+    if v.base == "sb3":  # a Stable-Baselines3 baseline: its model.zip, with the verified weights
+        from pvp_hitl.run.sb3_policy import sb3_learner
+
+        return Policy(sb3_learner(run_dir, cfg.algo, weights, path, task.discrete), cfg, task, path,
+                      checked.warnings + warnings)
     cfg = resolve_run_config(cfg, v)
     learner = build_learner(cfg, v, task.observation_space, task.action_space)
     load_weights(learner, weights, path)

@@ -186,6 +186,7 @@ def test_report_aggregates_over_seeds(grid):
     assert pd.read_csv(out / "report.csv").shape[0] == 4
     md = (out / "report.md").read_text()
     assert f"| {cell} " in md and "95 % percentile-bootstrap interval over seeds" in md
+    assert "\n|:--" in md  # analysis.tables.markdown's table (tabulate), not a hand-written one
     assert {p.name for p in (out / "plots").glob("*.png")} >= {"bound_epsilon_pvp.png", "learning_curves.png"}
 
 
