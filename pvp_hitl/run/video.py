@@ -1,11 +1,12 @@
 """The MP4 of ``pvp-hitl eval --video``: each frame cropped to the scene, a small episode/step overlay, the
 steps the human controlled framed red, and a check that the frames are not blank.
 
-The scene is what is not background: a task can draw its world into a corner of a larger canvas (MiniGrid
-renders the whole grid, most of it black outside the rooms). Each episode's box is found on its first
-frame (the rooms move from seed to seed) and every frame of the episode is cut to it, then fitted, aspect
-kept, into the video's size: the first episode's box (a video has one size), at least :data:`MIN_SIDE`
-pixels on its longer side.
+A renderer clears its canvas to black; where most of a frame is black, the scene is the rest: MiniGrid
+renders its whole grid, most of it black outside the rooms (a frame whose most common colour is not
+black, as highway's road, is the scene whole). Each episode's box is found on its first frame (the rooms
+move from seed to seed) and every frame of the episode is cut to it, then fitted, aspect kept, into the
+video's size: the first episode's box (a video has one size), at least :data:`MIN_SIDE` pixels on its
+longer side, both sides even (H.264's yuv420p).
 """
 
 from __future__ import annotations
@@ -28,20 +29,30 @@ def mark_takeover(frame: np.ndarray) -> np.ndarray:
     return out
 
 
+def background(frame: np.ndarray) -> np.ndarray:
+    """The frame's most common colour (every 4th pixel each way counted): what is not the scene."""
+    colours, counts = np.unique(frame[::4, ::4].reshape(-1, frame.shape[-1]), axis=0, return_counts=True)
+    return colours[np.argmax(counts)]
+
+
 def scene_box(frame: np.ndarray) -> tuple[int, int, int, int]:
-    """``(top, bottom, left, right)`` of the pixels that differ from the frame's corner colour (the
-    background), with :data:`MARGIN` pixels around; the whole frame when every pixel is background."""
+    """``(top, bottom, left, right)`` of the 2x2 blocks of pixels that are all not black, on a frame whose
+    :func:`background` is black (a 1-pixel line, as MiniGrid's grid over its empty canvas, is not scene),
+    with :data:`MARGIN` pixels around; the whole frame otherwise, or when nothing is scene."""
     h, w = frame.shape[:2]
-    drawn = np.any(frame != frame[0, 0], axis=-1)
+    if np.any(background(frame) != 0):  # not a black canvas: the frame is the scene
+        return 0, h, 0, w
+    d = np.any(frame != 0, axis=-1)
+    drawn = d[:-1, :-1] & d[1:, :-1] & d[:-1, 1:] & d[1:, 1:]
     rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
     if rows.size == 0:
         return 0, h, 0, w
-    return (max(rows[0] - MARGIN, 0), min(rows[-1] + 1 + MARGIN, h), max(cols[0] - MARGIN, 0),
-            min(cols[-1] + 1 + MARGIN, w))
+    return (int(max(rows[0] - MARGIN, 0)), int(min(rows[-1] + 2 + MARGIN, h)), int(max(cols[0] - MARGIN, 0)),
+            int(min(cols[-1] + 2 + MARGIN, w)))
 
 
-def _fit(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """``frame`` scaled, aspect kept, into a ``size`` (height, width) canvas of its background colour."""
+def _fit(frame: np.ndarray, size: tuple[int, int], fill: np.ndarray) -> np.ndarray:
+    """``frame`` scaled, aspect kept, into a ``size`` (height, width) canvas of colour ``fill``."""
     from PIL import Image
 
     h, w = size
@@ -50,7 +61,7 @@ def _fit(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     scaled = np.asarray(Image.fromarray(frame).resize((fw, fh), Image.NEAREST)) if (fh, fw) != frame.shape[:2] \
         else frame
     out = np.empty((h, w, 3), np.uint8)
-    out[:] = frame[0, 0]
+    out[:] = fill
     top, left = (h - fh) // 2, (w - fw) // 2
     out[top:top + fh, left:left + fw] = scaled
     return out
@@ -89,6 +100,7 @@ class EpisodeVideo:
         self._writer: Any = imageio.get_writer(self.path, fps=fps, macro_block_size=1)
         self._size: tuple[int, int] | None = None
         self._box: tuple[int, int, int, int] | None = None
+        self._fill = np.zeros(3, np.uint8)
         self.frames, self._drawn = 0, False
 
     def new_episode(self) -> None:
@@ -101,13 +113,13 @@ class EpisodeVideo:
         frame = np.asarray(frame, np.uint8)[..., :3]
         self._drawn = self._drawn or bool(frame.min() != frame.max())
         if self._box is None:
-            self._box = scene_box(frame)
+            self._box, self._fill = scene_box(frame), background(frame)
         top, bottom, left, right = self._box
         scene = frame[top:bottom, left:right]
         if self._size is None:
             grow = max(1.0, MIN_SIDE / max(scene.shape[:2]))
-            self._size = (round(scene.shape[0] * grow), round(scene.shape[1] * grow))
-        out = overlay(_fit(scene, self._size), f"episode {episode}  step {step}")
+            self._size = (2 * round(scene.shape[0] * grow / 2), 2 * round(scene.shape[1] * grow / 2))  # even: yuv420p
+        out = overlay(_fit(scene, self._size, self._fill), f"episode {episode}  step {step}")
         self._writer.append_data(mark_takeover(out) if takeover else out)
         self.frames += 1
 

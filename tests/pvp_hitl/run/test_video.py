@@ -14,7 +14,7 @@ def _scene(h, w, top, left, size):
 
 
 def test_the_scene_box_is_what_differs_from_the_background_with_a_margin():
-    assert scene_box(_scene(800, 800, 10, 20, (96, 128))) == (10, 106 + MARGIN, 20 - MARGIN, 148 + MARGIN)
+    assert scene_box(_scene(800, 800, 10, 20, (96, 128))) == (10 - MARGIN, 106 + MARGIN, 20 - MARGIN, 148 + MARGIN)
     assert scene_box(np.zeros((64, 64, 3), np.uint8)) == (0, 64, 0, 64)  # all background: the whole frame
 
 
