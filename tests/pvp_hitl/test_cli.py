@@ -182,7 +182,7 @@ def test_the_top_level_parser_is_argparse_s_usage_errors_on_stderr_help_and_vers
     out, err = capsys.readouterr()
     assert out == "" and err.startswith("usage: pvp-hitl") and "invalid choice: 'nope'" in err
     assert cli.main(["--help"]) == 0
-    out = capsys.readouterr().out
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps the help lines
     assert all(name in out and help_text in out for name, (_, help_text) in cli.COMMANDS.items())
     assert cli.main(["--version"]) == 0
     assert capsys.readouterr().out.startswith("pvp-hitl ")
