@@ -1,6 +1,7 @@
 """``python -m paper_figures human_sweep``: cells, verdicts, the bound and the files (issue #31)."""
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -63,7 +64,8 @@ def test_cells_the_specs_plan_without_runs_are_no_runs_and_the_others_not_in_stu
     out = tmp_path / "out"
     report(run_dirs(tmp_path / "runs"), [spec], out, "hand-made")
     md = (out / "human_sweep.md").read_text()
-    assert "| HG-DAgger | no runs |" in md and "0.45 [0.40, 0.50] (n=2)" in md and "not in study" in md
+    assert re.search(r"\| HG-DAgger +\| no runs +\|", md)  # a padded table (analysis.tables.markdown)
+    assert "0.45 [0.40, 0.50] (n=2)" in md and "not in study" in md
 
 
 def test_the_bound_comes_from_a_committed_bound_json_or_is_not_checked(tmp_path, study_run):

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
+from matplotlib.quiver import Quiver
 from matplotlib.text import Text
 
 from analysis import plots
@@ -95,7 +96,7 @@ def test_figures_are_titled_in_words_and_say_what_their_bands_are(quick):
     for name, fig in DRAWN.items():
         texts = _texts(fig)
         assert not [t for t in texts if re.search(r"\b(fig|figure|tab|table):[a-z]", t)], name
-        if any(isinstance(a, PolyCollection) for ax in fig.axes for a in ax.collections):
+        if any(isinstance(a, PolyCollection) and not isinstance(a, Quiver) for ax in fig.axes for a in ax.collections):
             assert any("shaded" in t for t in texts), name
 
 
