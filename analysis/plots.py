@@ -7,6 +7,7 @@ nothing is ever shown and no global backend is switched. Every function returns 
 from __future__ import annotations
 
 import os
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -122,7 +123,7 @@ def plot_bound_sweep(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport]
         ax.set_yscale("symlog", linthresh=1e-2)
     ax.legend(fontsize="x-small")
     ax.set_title("Intent-violation bound (PVP, appendix D): S against its bounds"
-                 + (f"\n{context}" if context else ""), fontsize=9)
+                 + (f"\n{textwrap.fill(context, 90)}" if context else ""), fontsize=9)
     return _save(fig, path)
 
 

@@ -200,6 +200,14 @@ def new_figure(figsize: tuple[float, float] = (6.0, 4.0)) -> Figure:
     return fig
 
 
+def title(fig: Figure, *lines: str, fontsize: float = 10) -> None:
+    """``fig``'s title: ``lines``, each wrapped to the figure's width (a narrow figure keeps its words)."""
+    import textwrap
+
+    width = max(40, int(fig.get_figwidth() * 72 / (0.55 * fontsize)))  # characters of ~0.55 em on one line
+    fig.suptitle("\n".join(textwrap.fill(line, width) for line in lines), fontsize=fontsize)
+
+
 def band_legend(ax: Any, what: str = BAND, **kwargs: Any) -> None:
     """``ax``'s legend with one more entry: a grey patch that says what the shaded bands are."""
     from matplotlib.patches import Patch
@@ -265,4 +273,4 @@ def commit() -> str:
 __all__ = ["BAND", "BUDGETS", "INTERVAL", "MINIGRID", "RESULTS_DIR", "RUNS_DIR", "TIERS", "band_legend", "bar_panel",
            "bootstrap_ci", "budget_text", "commit", "compare", "curves", "done_dirs", "finite", "fmt_ci", "grid_specs",
            "iqm", "markdown_table", "new_figure", "per_run_metrics", "run_grid", "save_figure", "set_workers", "tier",
-           "workers", "write_outputs"]
+           "title", "workers", "write_outputs"]

@@ -71,8 +71,8 @@ def _plot(band: pd.DataFrame, out: Path, level: str) -> list[Path]:
             bottom.set_xscale("log")
         else:
             bottom.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}K" if x >= 1000 else f"{x:g}"))
-    fig.suptitle(f"{TITLE} ({level} budget)\nbold: this tier's runs; thin: committed bench runs; lines: mean over "
-                 f"seeds; shaded: {c.BAND}", fontsize=10)
+    c.title(fig, f"{TITLE} ({level} budget)", f"bold: this tier's runs; thin: committed bench runs; lines: mean over "
+            f"seeds; shaded: {c.BAND}")
     return c.save_figure(fig, out / "main_curves.png")
 
 

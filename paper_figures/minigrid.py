@@ -36,7 +36,7 @@ def _plot(curves: pd.DataFrame, out: Path, level: str) -> list[Path]:
         axes[0][j].set(title=f"{task} ({c.budget_text(task, level)})", ylabel="test success", ylim=(-0.02, 1.02))
         c.band_legend(axes[0][j], fontsize=7)
         axes[1][j].set(xlabel="environment steps", ylabel="PVP takeover rate", ylim=(-0.02, 1.02))
-    fig.suptitle(f"{TITLE} ({level} budget)\nlines: mean over seeds; shaded: {c.BAND}", fontsize=10)
+    c.title(fig, f"{TITLE} ({level} budget)", f"lines: mean over seeds; shaded: {c.BAND}")
     return c.save_figure(fig, out / "minigrid.png")
 
 

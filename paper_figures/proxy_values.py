@@ -74,7 +74,7 @@ def _plot(stats: pd.DataFrame, out: Path) -> list[Path]:
         ax.set_yscale("symlog", linthresh=1.0)  # PVP's values lie in [-1, 1]; CQL's can grow by orders
         ax.set(title=task, xlabel="training step", ylabel="proxy Q (mean over recent takeovers)")
         c.band_legend(ax, fontsize=7)
-    fig.suptitle(f"{TITLE}\nlines: mean over seeds; shaded: {c.BAND}", fontsize=10)
+    c.title(fig, TITLE, f"lines: mean over seeds; shaded: {c.BAND}")
     return c.save_figure(fig, out / "proxy_values.png")
 
 

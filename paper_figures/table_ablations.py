@@ -77,7 +77,7 @@ def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
                          for i, algo in enumerate(ALGOS)], rate=True)
         ax.set_xticks(range(len(ALGOS)), ALGOS, rotation=45, ha="right", fontsize=8)
         ax.set(title=task, ylabel="test success")
-    fig.suptitle(f"{TITLE}\nbars: mean over seeds; error bars: {c.BAND}; dots: seeds", fontsize=10)
+    c.title(fig, TITLE, f"bars: mean over seeds; error bars: {c.BAND}; dots: seeds")
     return c.save_figure(fig, out / "table_ablations.png")
 
 

@@ -106,7 +106,7 @@ def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
                              for i, algo in enumerate(algos)], rate=row == 0)
             ax.set_xticks(range(len(algos)), algos, rotation=60, ha="right", fontsize=7)
             ax.set(title=task, ylabel=label)
-    fig.suptitle(f"{TITLE}\nbars: mean over seeds; error bars: {c.BAND}; dots: seeds", fontsize=10)
+    c.title(fig, TITLE, f"bars: mean over seeds; error bars: {c.BAND}; dots: seeds")
     return c.save_figure(fig, out / "table_methods.png")
 
 

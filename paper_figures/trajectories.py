@@ -110,8 +110,8 @@ def _plot(found: dict[str, dict[str, pd.DataFrame]], out: Path) -> list[Path]:
     if axes[0].get_legend_handles_labels()[0]:
         axes[0].legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("x along the road (m)")
-    fig.suptitle(f"{TITLE}\nblue: the novice in control; gold: the human's takeovers; arrows: the applied "
-                 "steering (angle) and acceleration (length), every 5th step", fontsize=10)
+    c.title(fig, TITLE, "blue: the novice in control; gold: the human's takeovers; arrows: the applied steering "
+            "(angle) and acceleration (length), every 5th step")
     return c.save_figure(fig, out / "trajectories.png")
 
 
