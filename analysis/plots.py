@@ -123,7 +123,7 @@ def plot_bound_sweep(data: pd.DataFrame | Sequence[PathLike | Run | BoundReport]
         ax.set_yscale("symlog", linthresh=1e-2)
     ax.legend(fontsize="x-small")
     ax.set_title("Intent-violation bound (PVP, appendix D): S against its bounds"
-                 + (f"\n{textwrap.fill(context, 90)}" if context else ""), fontsize=9)
+                 + "".join(f"\n{textwrap.fill(line, 90)}" for line in (context or "").splitlines()), fontsize=9)
     return _save(fig, path)
 
 

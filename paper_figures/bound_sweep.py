@@ -67,7 +67,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         others = ", ".join(f"{k} = 0" for k in GRID if k != param)
         png = plot_bound_sweep(frame, param, out / f"bound_{param}.png",
                                context=f"{TASK}, a random novice, {len(seeds)} seed{'s' if len(seeds) > 1 else ''} x "
-                                       f"{steps} steps per value; {others}; γ = {GAMMA}")
+                                       f"{steps} steps per value\nthe other parameters: {others}; γ = {GAMMA}")
         paths += [png, png.with_suffix(".pdf")]
     bar.close()
     table = pd.concat(frames, ignore_index=True)
