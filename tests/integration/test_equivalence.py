@@ -3,11 +3,15 @@ cases, whose fingerprints ``tests/fixtures/equivalence_seals.json`` keeps per CP
 
 A run's seal (``summary.json``'s ``sha256``, docs/design.md "Runs") covers its counters and evaluations and the
 digests of ``steps.csv``, ``eval.csv``, ``config.toml``, ``weights.pt`` and ``best.pt``: any change of what a run
-does changes it. Floating point differs between CPU families (docs/design.md, "Bit for bit"), so the seals are
-kept per CPU model; on a CPU without recorded seals the runs are checked to be deterministic instead (the same
-seal twice), and ``python bench/equivalence.py OUT.json`` records that CPU's (see the fixture's ``how``).
+does changes it. Floating point differs between CPU families (docs/design.md, "Bit for bit") and the simulators'
+floats between releases of numpy and the task libraries, which pyproject pins only from below, so the seals
+are kept per environment: the CPU model and the versions in ``ENVIRONMENT``. In an environment without
+recorded seals (another CPU, a fresh install that drew newer releases) the runs are checked to be
+deterministic instead (the same seal twice), and ``python bench/equivalence.py OUT.json`` records that
+environment's (see the fixture's ``how``).
 """
 
+import importlib.metadata
 import json
 from pathlib import Path
 
@@ -29,7 +33,15 @@ def _cpu_model() -> str:
     return "unknown"
 
 
-SEALS = json.loads(FIXTURE.read_text())["seals"].get(_cpu_model())
+ENVIRONMENT = ("torch", "numpy", "gymnasium", "highway-env", "minigrid")
+
+
+def environment() -> str:
+    """The key of this environment's seals: ``"AMD EPYC | torch 2.13.0+cpu | numpy 2.4.6 | ..."``."""
+    return " | ".join([_cpu_model(), *(f"{p} {importlib.metadata.version(p)}" for p in ENVIRONMENT)])
+
+
+SEALS = json.loads(FIXTURE.read_text())["seals"].get(environment())
 
 
 def _cfg(task: str, algo: str, seed: int = 0) -> RunConfig:
