@@ -16,4 +16,5 @@ FIGURES = {
     "bound": "paper_figures.bound_sweep",
     "minigrid": "paper_figures.minigrid",
     "human_sweep": "paper_figures.human_sweep",
+    "metadrive_table1": "paper_figures.metadrive_table1",
 }

@@ -5,8 +5,9 @@ the same run), as the reference PVP is compared with: the CPU budget of the comm
 
 A profile distorts the simulated expert's action as the device would (appendix E). Columns as in the
 paper (human data usage with rate, total data, training crashes, test return, test cost, test success),
-mean [95 % bootstrap CI] over seeds. Below them, the committed 40K-step MetaDrive PVP bench runs with the
-simulated human undistorted and through the keyboard profile (the paper's task and budget; PVP only).
+mean [95 % bootstrap CI] over seeds. Below them, MetaDrive at 40K (the paper's task and budget): without a
+profile the committed Table 1 study's PVP and HACO runs per human protocol (issue 30) where there are any,
+else the committed PVP bench runs; through the keyboard profile the PVP bench runs.
 Writes ``table_devices.{csv,md,png,pdf}``.
 """
 
@@ -18,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
-from paper_figures import bench_runs
+from paper_figures import bench_runs, metadrive_runs
 from paper_figures.paper_numbers import TABLE_DEVICES, TABLE_DEVICES_LABEL
 
 TASK = "highway"
@@ -72,16 +73,25 @@ def rows_and_verdicts(metrics: pd.DataFrame, budget: str) -> tuple[list[dict[str
 BENCH_DEVICES = {"none": "idm-guard v2", "keyboard": "idm-guard v2, keyboard"}
 
 
-def bench_rows() -> tuple[list[dict[str, str]], list[str]]:
-    """Rows of the committed 40K MetaDrive PVP bench runs per device (the paper's task and budget; no HACO run
-    there, so no ordering), and a note naming their runs."""
-    bench = bench_runs.bench_metadrive_rows()
-    if bench.empty:
-        return [], []
+def bench_rows(study: pd.DataFrame | None = None) -> tuple[list[dict[str, str]], list[str]]:
+    """MetaDrive's 40K rows per device and their notes: without a profile, the committed Table 1 study's PVP and
+    HACO runs per human protocol (``study``, default :func:`paper_figures.metadrive_runs.table1_rows`), with PVP's
+    ordering against HACO, where it has any, else the committed PVP bench runs; on the keyboard the bench runs
+    (the study has no device profile; no HACO at 40K there, so no ordering)."""
+    study = metadrive_runs.table1_rows() if study is None else study
     rows, notes = [], []
-    for profile, teacher in BENCH_DEVICES.items():
-        g = bench[bench.teacher == teacher]
+    for protocol in ("authors", "idm-guard"):
+        g = study[(study.protocol == protocol) & study.algo.isin(ALGOS)] if len(study) else study
         if g.empty:
+            continue
+        found, verdicts = rows_and_verdicts(g.assign(profile="none"), "40000 steps (study, metadrive)")
+        rows += [{**row, "method": f"{row['method']} (metadrive study, {protocol} human)"} for row in found]
+        notes += [f"metadrive study, {protocol} human: {v}" for v in verdicts] or [
+            f"metadrive study, {protocol} human: {', '.join(g.run)}; PVP and HACO not both run, so no ordering"]
+    bench = bench_runs.bench_metadrive_rows()
+    for profile, teacher in BENCH_DEVICES.items():
+        g = bench[bench.teacher == teacher] if len(bench) else bench
+        if g.empty or (profile == "none" and rows):  # the study's rows replace the bench's without a profile
             continue
         g = g.assign(profile=profile, algo="pvp")
         (row,), _ = rows_and_verdicts(g, "40000 steps (bench, metadrive)")

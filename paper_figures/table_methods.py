@@ -3,7 +3,9 @@ MetaDrive-Keyboard numbers.
 
 Highway: SAC, PPO, TD3, SAC-Lag (no human), BC, HG-DAgger, IWR, HACO, PVP w/o TD, PVP w/ reward, PVP
 and the expert alone ("Human Demo."). MetaDrive: PVP, TD3, HACO, IWR, HG-DAgger and the expert at the
-tier's budget, plus the committed 40K-step PVP bench runs (read from ``bench/results``). Every row of the
+tier's budget, plus MetaDrive's 40K rows: the committed runs of the Table 1 study (issue 30,
+``paper_figures/results/metadrive_table1/runs``, per human protocol and method) where there are any, else the
+committed 40K-step PVP bench runs (read from ``bench/results``). Every row of the
 tier is at the same step budget (the paper gives the RL rows 1M steps, 25x the human-in-the-loop ones: not
 affordable here). Below them, the committed highway learning-benchmark runs at highway's real budget
 (``bench/results/learning``: PVP, TD3, HG-DAgger, IWR and HACO at 30K, TD3 at 300K), with their own verdicts.
@@ -21,13 +23,13 @@ import numpy as np
 import pandas as pd
 
 from paper_figures import _common as c
-from paper_figures import bench_runs
+from paper_figures import bench_runs, metadrive_runs
 from paper_figures.paper_numbers import TABLE_METHODS, TABLE_METHODS_LABEL
 
 HIGHWAY = ("sac", "ppo", "td3", "sac-lag", "bc", "hg-dagger", "iwr", "haco", "pvp-no-td", "pvp-reward", "pvp",
            "expert")
 METADRIVE = ("td3", "hg-dagger", "iwr", "haco", "pvp", "expert")
-HUMAN = ("bc", "hg-dagger", "iwr", "haco", "pvp-no-td", "pvp-reward", "pvp", "expert")
+HUMAN = ("bc", "hg-dagger", "iwr", "haco", "pvp-no-td", "pvp-reward", "pvp", "pvp-released", "expert")
 COLUMNS = ("Human Data Usage (rate)", "Total Data Usage", "Total Safety Cost (crashes)", "Test Episodic Return",
            "Test Episodic Safety Cost", "Test Success Rate")
 
@@ -90,6 +92,32 @@ def bench_verdicts(bench: pd.DataFrame, task: str, pvp_label: str) -> list[str]:
     return verdicts(bench, f"{task} (bench)", pvp_label, pvp_label) if (bench.algo == pvp_label).any() else []
 
 
+def metadrive_40k(study: pd.DataFrame | None = None) -> tuple[list[dict[str, str]], list[str]]:
+    """MetaDrive's 40K rows and their notes: the committed Table 1 study's runs (``study``, default
+    :func:`paper_figures.metadrive_runs.table1_rows`) per protocol and method where it has any, with
+    :func:`verdicts` of PVP under the authors' human; else the committed 40K PVP bench runs."""
+    study = metadrive_runs.table1_rows() if study is None else study
+    if not study.empty:
+        ours = study.label[(study.protocol == "authors") & (study.algo == "pvp")]
+        pvp = ours.iloc[0] if len(ours) else metadrive_runs.label("authors", "pvp", 40_000)
+        study = study.assign(task="metadrive", algo=study.label)
+        rows = [row for name, g in study.groupby("label", sort=False)
+                for row in table_rows(g, "metadrive", [name], f"{g.steps.iloc[0]} steps (study)")]
+        authors = study[study.protocol.isin(["authors", "none"])]
+        return rows, [f"metadrive rows '(study ...)': {len(study)} committed runs of "
+                      "paper_figures/studies/metadrive_table1.py (paper_figures/results/metadrive_table1/runs; "
+                      "final checkpoint; the val-selected and best-on-test ones in metadrive_table1.md)",
+                      *verdicts(authors, "metadrive (study, authors human)", pvp, pvp)]
+    bench = bench_runs.bench_metadrive_rows()
+    if bench.empty:
+        return [], []
+    bench["task"] = "metadrive"
+    bench["algo"] = [f"pvp (bench 40K, teacher {t})" for t in bench.teacher]
+    rows = [row for algo in dict.fromkeys(bench.algo)
+            for row in table_rows(bench[bench.algo == algo], "metadrive", [algo], "40000 steps (bench)")]
+    return rows, [f"metadrive row '{a}': {s}" for a, s in zip(bench.algo, bench.source, strict=True)]
+
+
 def _plot(metrics: pd.DataFrame, out: Path) -> list[Path]:
     tasks = list(dict.fromkeys(metrics.task))
     fig = c.new_figure((5.0 * len(tasks), 6.0))
@@ -124,11 +152,8 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
         frames.append(c.per_run_metrics(c.done_dirs(frame)))
     metrics = pd.concat(frames, ignore_index=True)
     bench_hw = bench_runs.bench_highway_rows()
-    bench = bench_runs.bench_metadrive_rows()
-    if not bench.empty:
-        bench["task"] = "metadrive"
-        bench["algo"] = [f"pvp (bench 40K, teacher {t})" for t in bench.teacher]
-        notes += [f"metadrive row '{a}': {s}" for a, s in zip(bench.algo, bench.source, strict=True)]
+    md_rows, md_notes = metadrive_40k()
+    notes += md_notes
     rows = table_rows(metrics[metrics.task == "highway"], "highway", HIGHWAY, c.budget_text("highway", level))
     if not bench_hw.empty:
         bench_hw["algo"] = bench_hw["label"]
@@ -139,9 +164,7 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
                   zip(bench_hw.algo, bench_hw.seed, bench_hw.source, strict=True)]
         notes += bench_verdicts(bench_hw, "highway", "pvp bench 30K")
     rows += table_rows(metrics[metrics.task == "metadrive"], "metadrive", METADRIVE, c.budget_text("metadrive", level))
-    if not bench.empty:
-        for algo in dict.fromkeys(bench.algo):
-            rows += table_rows(bench[bench.algo == algo], "metadrive", [algo], "40000 steps (bench)")
+    rows += md_rows
     if level == "quick":
         rows.append({"task": "metadrive", "method": "td3, hg-dagger, iwr, haco", "budget": "not run in quick mode"})
     for task in ("highway", "metadrive"):

@@ -26,3 +26,79 @@ def write_run(d: Path, algo: str = "pvp", seed: int = 0, human: dict | None = No
 def study_run():
     """:func:`write_run`: write a hand-made study run directory."""
     return write_run
+
+
+@pytest.fixture(scope="session")
+def metadrive_quick(tmp_path_factory):
+    """``python -m paper_figures metadrive_table1 --quick``, once: (its output directory, its run directories),
+    three tiny real MetaDrive runs (PVP under both protocols, HG-DAgger under the authors' human)."""
+    from paper_figures.human_settings import run_dirs
+    from paper_figures.metadrive_table1 import make
+
+    out, runs = tmp_path_factory.mktemp("md-out"), tmp_path_factory.mktemp("md-runs")
+    make(out, quick=True, runs_dir=runs)
+    return out, run_dirs(runs)
+
+
+def clone_run(src: Path, d: Path, algo: str | None = None, seed: int | None = None, episodes: int = 20,
+              summary: dict | None = None) -> Path:
+    """A copy of the real run ``src`` in ``d``: its ``config.toml`` with ``algo``, ``seed`` and ``eval.episodes``
+    changed, its ``summary.json`` with the keys of ``summary`` replaced (a fresh digest), its ``eval.csv``."""
+    import shutil
+    import tomllib
+
+    d.mkdir(parents=True)
+    cfg = tomllib.loads((src / "config.toml").read_text())
+    cfg.update({k: v for k, v in (("algo", algo), ("seed", seed)) if v is not None})
+    cfg["eval"]["episodes"] = episodes
+    (d / "config.toml").write_text(tomli_w.dumps(cfg))
+    s = {**json.loads((src / "summary.json").read_text()), **(summary or {}), "sha256": str(d)}
+    (d / "summary.json").write_text(json.dumps(s))
+    shutil.copy(src / "eval.csv", d / "eval.csv")
+    return d
+
+
+@pytest.fixture
+def md_clone():
+    """:func:`clone_run`: a hand-edited copy of a real tiny MetaDrive run."""
+    return clone_run
+
+
+def md_scores(test: float, val: float | None = None, final: float | None = None, rate: float = 0.2,
+              steps: int = 60) -> dict:
+    """The summary keys of the three successes (best-on-test ``test``, val-selected, final) and the human data."""
+    def ev(x, **extra):
+        return {"success_rate": x, "episodic_return": 10.0, "episodic_cost": 0.0, "route_completion": x, **extra}
+    return {"final_eval": ev(test if final is None else final), "best_eval": ev(test if val is None else val, step=30),
+            "best_on_test": ev(test, step=30, optimistic=True), "intervention_rate": rate,
+            "human_steps": round(rate * steps)}
+
+
+@pytest.fixture(scope="session")
+def md_templates(metadrive_quick):
+    """protocol -> the directory of the quick tier's real PVP run under it."""
+    from paper_figures.metadrive_runs import read_study
+
+    runs, _ = read_study(metadrive_quick[1])
+    pvp = runs[runs.algo == "pvp"]
+    return dict(zip(pvp.protocol, map(Path, pvp.dir), strict=True))
+
+
+@pytest.fixture
+def md_study(md_templates):
+    """Build a study directory from ``[(protocol, algo, [(best-on-test, val-selected, human rate) per seed])]``,
+    each run a hand-edited copy of a real quick-tier run (TD3's of the authors' one: its protocol is "none")."""
+    def build(root: Path, cases: list) -> list[Path]:
+        for protocol, algo, seeds in cases:
+            src = md_templates["authors" if protocol == "none" else protocol]
+            for seed, (test, val, rate) in enumerate(seeds):
+                clone_run(src, root / f"{protocol}-{algo}-s{seed}", algo=algo, seed=seed,
+                          summary=md_scores(test, val, rate=rate))
+        return sorted(root.iterdir())
+    return build
+
+
+@pytest.fixture
+def md_scores_of():
+    """:func:`md_scores`."""
+    return md_scores

@@ -22,6 +22,7 @@ FILES = {
     "human_sweep": ["human_sweep.png", "human_sweep.pdf", "human_sweep.csv", "human_sweep.md",
                     "human_sweep_verdicts.csv", "human_sweep_verdicts.md", "human_sweep_bound.csv",
                     "human_sweep_runs.csv"],
+    "metadrive_table1": ["metadrive_table1.md", "metadrive_table1.csv", "metadrive_table1.png", "metadrive_table1.pdf"],
 }
 
 

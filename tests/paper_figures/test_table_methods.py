@@ -2,8 +2,8 @@
 
 import pandas as pd
 
-from paper_figures import bench_runs
-from paper_figures.table_methods import bench_verdicts, table_rows
+from paper_figures import bench_runs, metadrive_runs
+from paper_figures.table_methods import bench_verdicts, metadrive_40k, table_rows
 
 
 def _bench(values: dict[str, list[tuple[float, float, float]]]) -> pd.DataFrame:
@@ -39,3 +39,30 @@ def test_every_committed_highway_bench_run_is_read():
         present = {n for n in names if (bench_runs.BENCH_DIR / "learning" / n / "summary.json").exists()}
         assert set(frame[frame.label == label].run) == present, label
     assert {"pvp bench 30K", "td3 bench 30K"} <= set(frame.label)  # committed since session 5
+
+
+HIGH = [(1.0, 1.0, 0.20), (1.0, 0.95, 0.22)]
+LOW = [(0.10, 0.10, 0.50), (0.15, 0.15, 0.56)]
+
+
+def test_metadrive_40k_rows_come_from_the_study_where_it_has_runs(tmp_path, md_study):
+    dirs = md_study(tmp_path, [("authors", "pvp", HIGH), ("authors", "pvp-released", LOW), ("authors", "haco", LOW),
+                               ("none", "td3", [(0.0, 0.0, 0.0), (0.05, 0.05, 0.0)]), ("idm-guard", "pvp", LOW)])
+    rows, notes = metadrive_40k(metadrive_runs.table1_rows(dirs))
+    by = {r["method"]: r for r in rows}
+    assert list(by) == [f"{a} (study 60 steps, {h})" for a, h in (("pvp", "authors human"), ("pvp-released",
+                        "authors human"), ("haco", "authors human"), ("pvp", "idm-guard human"), ("td3", "no human"))]
+    pvp = by["pvp (study 60 steps, authors human)"]
+    assert (pvp["seeds"], pvp["Test Success Rate"], pvp["paper: Test Success Rate"]) == ("2", "1.00", "0.857")
+    assert by["pvp-released (study 60 steps, authors human)"]["Human Data Usage (rate)"].endswith("(0.53)")
+    assert by["td3 (study 60 steps, no human)"]["Human Data Usage (rate)"] == "–"
+    shown = "metadrive (study, authors human): pvp (study 60 steps, authors human) vs"
+    assert f"{shown} haco (study 60 steps, authors human): success better, human data better" in notes
+    assert not any("idm-guard" in n for n in notes[1:])  # the ordering is the authors' protocol's
+
+
+def test_without_study_runs_the_metadrive_40k_rows_are_the_bench_runs():
+    rows, notes = metadrive_40k(pd.DataFrame())
+    bench = bench_runs.bench_metadrive_rows()
+    assert {r["method"] for r in rows} == {f"pvp (bench 40K, teacher {t})" for t in bench.teacher}
+    assert len(notes) == len(bench)
