@@ -115,8 +115,9 @@ def read_study(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:
 
 
 def _order_key(col: pd.Series) -> pd.Series:
+    """Protocols and methods in the table's order (unknown ones after, by name); other columns as they are."""
     order = {"protocol": PROTOCOL_ORDER, "algo": METHODS}.get(str(col.name))
-    return col.map(lambda v: (order.index(v) if v in order else len(order), str(v))) if order else col
+    return col.map(lambda v: f"{order.index(v) if v in order else len(order):02d} {v}") if order else col
 
 
 def planned(specs: Sequence[dict[str, Any]] | None = None) -> pd.DataFrame:
@@ -148,7 +149,8 @@ def group_table(runs: pd.DataFrame, plan: pd.DataFrame | None = None) -> pd.Data
             row[f"{col}_mean"], row[f"{col}_low"], row[f"{col}_high"] = c.bootstrap_ci(g[col])
         row["status"] = "runs" if len(g) else "not run"
         rows.append(row)
-    return pd.DataFrame(rows)
+    stats = [f"{col}_{s}" for col in (*SUCCESS, *OTHER) for s in ("mean", "low", "high")]
+    return pd.DataFrame(rows, columns=["protocol", "algo", "steps", "n", "planned", "seeds", *stats, "status"])
 
 
 def label(protocol: str, algo: str, steps: int) -> str:
