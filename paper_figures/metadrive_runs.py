@@ -43,8 +43,8 @@ RUN_COLUMNS = ["protocol", "algo", "seed", "steps", "episodes", *SUCCESS, "val_s
                "group_size", "snapshots", "eval_workers", "eval_bound_s", "dir"]
 STUDY_INTERVAL = ("two-stage bootstrap (4000 resamples): the seeds resampled with replacement, then each resampled "
                   "seed's success drawn from the Jeffreys Beta(k + 1/2, m - k + 1/2) of its k successes in m test "
-                  "scenes; it counts both the seed-to-seed spread and the finite scenes (with one seed: the scenes "
-                  "only)")
+                  "scenes, widened to the observed mean where it excludes it (all or no scenes succeeded); it counts "
+                  "both the seed-to-seed spread and the finite scenes (with one seed: the scenes only)")
 
 
 def success_ci(rates: Sequence[float], episodes: Sequence[int], level: float = 0.95,
@@ -60,7 +60,10 @@ def success_ci(rates: Sequence[float], episodes: Sequence[int], level: float = 0
     idx = rng.integers(0, len(r), size=(resamples, len(r)))
     draws = rng.beta(k[idx] + 0.5, m[idx] - k[idx] + 0.5).mean(axis=1)
     low, high = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
-    return float(r.mean()), float(low), float(high)
+    point = float(r.mean())
+    # Jeffreys' interval does not reach 0 at k = 0 (nor 1 at k = m); as in its usual modification, widen it to
+    # the observed mean there
+    return point, min(float(low), point), max(float(high), point)
 
 
 def _success(summary: dict[str, Any], key: str) -> float:

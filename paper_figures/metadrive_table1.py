@@ -57,7 +57,8 @@ def _row(table: pd.DataFrame, protocol: str, algo: str) -> pd.Series | None:
 
 def goal_verdicts(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     """Per PVP row of the two human protocols: the goal's three conditions by the means, "yes" / "no" (or
-    "not run"), and whether the intervals agree ("clear") or straddle a threshold; and the overall verdict:
+    "not run"), and whether the intervals agree ("clear") or straddle a threshold (a human rate of one seed has
+    no interval: never clear); and the overall verdict:
     "yes" if one row reaches it, "no" if none of the rows run does, "not run" without a PVP row."""
     rows = []
     for protocol in ("authors", "idm-guard"):
@@ -72,7 +73,7 @@ def goal_verdicts(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
                 sure = (r[f"{col}_low"] >= threshold if at_least else r[f"{col}_high"] <= threshold) if ok else \
                     (r[f"{col}_high"] < threshold if at_least else r[f"{col}_low"] > threshold)
                 met.append(bool(ok))
-                clear.append(bool(sure))
+                clear.append(bool(sure) and (col in mr.SUCCESS or r.n >= 2))  # one seed: no spread over seeds
             reached = all(met)
             # a "yes" is clear when every interval is on the right side; a "no" when one failed condition's is
             sure = all(clear) if reached else any(s for m, s in zip(met, clear, strict=True) if not m)
@@ -217,6 +218,7 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
     table = mr.group_table(runs, mr.planned() if plan is None else plan)
     goal, goal_all = goal_verdicts(table)
     order, order_all = order_verdicts(table)
+    times = time_table(table, runs)
     out.mkdir(parents=True, exist_ok=True)
     files = plot(table, out, title)
     files.append(write_text(out / f"{NAME}.csv", table.to_csv(index=False)))
@@ -234,7 +236,7 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
             c.markdown_table(order) + "\n",
             "- above / below: disjoint intervals; overlap: they overlap; n < 2: a side with one seed (no verdict).\n",
             f"## Table 1 beside the paper (`{TABLE_METHODS_LABEL}`)\n", c.markdown_table(shown_table(table)) + "\n",
-            "## Time\n", c.markdown_table(time_table(table, runs)) + "\n", "## Notes\n"]
+            "## Time\n", (c.markdown_table(times) if len(times) else "no finished runs") + "\n", "## Notes\n"]
     body += [f"- {n}" for n in [
         "paper columns: Table 1 of the paper (pvp_neurips2023.tex, `tab:comparing-hl-methods`, MetaDrive with real "
         "humans on the keyboard; its RL rows at 1M steps, TD3 here at 40K), typed once in "
@@ -259,9 +261,11 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
                   for protocol, algos in QUICK.items()]
         plan = pd.DataFrame([{"protocol": p, "algo": a, "seed": 0, "steps": c.BUDGETS["quick"]["metadrive"][0]}
                              for p, algos in QUICK.items() for a in algos])
+        failed = [f"{a} {i} failed: {e}" for f in frames
+                  for a, i, e, st in zip(f.algo, f.id, f.error, f.status, strict=True) if st != "done"]
         return report([d for f in frames for d in c.done_dirs(f)], out,
-                      "MetaDrive Table 1, quick tier (CI, not results)", ["quick tier: 60 steps, 1 scene per split"],
-                      plan)
+                      "MetaDrive Table 1, quick tier (CI, not results)",
+                      ["quick tier: 60 steps, 1 scene per split", *failed], plan)
     root = runs_dir or mr.COMMITTED
     return report(run_dirs(root), out, f"MetaDrive Table 1 at 40K under two human protocols ({level} tier: read "
                   "from run files)", [f"runs: {root}"])

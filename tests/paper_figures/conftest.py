@@ -36,7 +36,9 @@ def metadrive_quick(tmp_path_factory):
     from paper_figures.metadrive_table1 import make
 
     out, runs = tmp_path_factory.mktemp("md-out"), tmp_path_factory.mktemp("md-runs")
-    make(out, quick=True, runs_dir=runs)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("PVP_HITL_METADRIVE_OFFLINE", "1")  # physics only: no assets to fetch (a machine offline)
+        make(out, quick=True, runs_dir=runs)
     return out, run_dirs(runs)
 
 

@@ -27,7 +27,7 @@ def test_the_quick_runs_are_read_with_their_protocols_and_three_statistics(metad
 def test_the_three_statistics_are_the_summarys_final_val_selected_and_best_on_test(tmp_path, md_templates, md_clone,
                                                                                       md_scores_of):
     md_clone(md_templates["authors"], tmp_path / "a", summary=md_scores_of(test=0.7, val=0.5, final=0.3, rate=0.25))
-    (r,), _ = read_study([tmp_path / "a"])[0].iterrows()
+    r = read_study([tmp_path / "a"])[0].iloc[0]
     assert (r.final, r.val_selected, r.best_on_test, r.human_rate, r.human_steps) == (0.3, 0.5, 0.7, 0.25, 15)
     assert (r.val_step, r.test_step) == (30, 30)
     row = table1_rows([tmp_path / "a"]).iloc[0]  # the other tables show the final checkpoint
@@ -68,7 +68,7 @@ def test_unfinished_stopped_and_repeated_runs_are_left_out_with_a_note(tmp_path,
 
 
 def test_the_success_interval_counts_the_scenes_and_the_seeds():
-    assert success_ci([0.0], [20])[:2] == (0.0, pytest.approx(0.0, abs=1e-3))
+    assert success_ci([0.0], [20])[:2] == (0.0, 0.0)  # the interval holds the observed mean
     assert success_ci([0.0], [20])[2] > 0.05  # 0 of 20 scenes does not exclude a success rate of 5 %
     assert success_ci([1.0, 1.0, 1.0], [20, 20, 20])[1] < 0.99
     width = lambda ci: ci[2] - ci[1]  # noqa: E731

@@ -37,6 +37,8 @@ def test_the_goal_is_not_reached_when_one_condition_fails(tmp_path, md_study):
     assert goal.set_index(["protocol", "method"]).loc[("idm-guard", "PVP-released"), "goal"] == "no"
     edge = goal_verdicts(_table(md_study(tmp_path / "edge", [("authors", "pvp", [(0.9, 0.8, 0.2)])])))[0]
     assert edge.iloc[0][["goal", "by the intervals"]].tolist() == ["yes", "within the intervals"]  # one seed
+    one = goal_verdicts(_table(md_study(tmp_path / "one", [("authors", "pvp", [(0.95, 0.95, 0.6)])])))[0]
+    assert one.iloc[0][["goal", "by the intervals"]].tolist() == ["no", "within the intervals"]  # no seed spread
     assert goal_verdicts(group_table(read_study([])[0], planned()))[1] == "not run"
 
 

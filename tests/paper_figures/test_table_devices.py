@@ -24,7 +24,7 @@ def test_the_study_replaces_the_bench_row_without_a_profile_and_orders_pvp_again
                                ("idm-guard", "pvp", [(0.3, 0.3, 0.2)]), ("authors", "iwr", [(0.5, 0.5, 0.8)])])
     rows, notes = bench_rows(metadrive_runs.table1_rows(dirs))
     none = [r["method"] for r in rows if r["device"] == "none"]
-    assert none == ["pvp (metadrive study, authors human)", "haco (metadrive study, authors human)",
+    assert none == ["haco (metadrive study, authors human)", "pvp (metadrive study, authors human)",
                     "pvp (metadrive study, idm-guard human)"]  # no bench row without a profile, no IWR
     assert "metadrive study, authors human: none: PVP success 1.00 vs HACO 0.12 (better)" in notes[0]
     assert notes[0].endswith("-> reproduces")
