@@ -7,9 +7,9 @@ A run's protocol comes from its ``config.toml`` through the study plan's
 runs in the columns of ``table_methods`` and ``table_devices`` (which show them as their MetaDrive 40K
 rows where the committed study has runs).
 
-Intervals (95 %): the three test successes (final, val-selected, best-on-test) by a two-stage bootstrap
-(:func:`success_ci`) that counts both the seeds and each seed's finite test scenes; every other column
-by the percentile bootstrap over seeds of :func:`paper_figures._common.bootstrap_ci`.
+Intervals (95 %): the three test successes (final, val-selected, best-on-test) by the two-stage bootstrap
+of :func:`analysis.seeds.success_ci`, which counts both the seeds and each seed's finite test scenes; every
+other column by the percentile bootstrap over seeds of :func:`analysis.seeds.bootstrap_ci`.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
+from analysis.seeds import success_ci
 from paper_figures import _common as c
 from paper_figures.human_settings import run_dirs
 from paper_figures.studies.metadrive_table1 import all_specs, protocol_of
@@ -41,31 +41,6 @@ OTHER = ("human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "c
 RUN_COLUMNS = ["protocol", "algo", "seed", "steps", "episodes", *SUCCESS, "val_step", "test_step", "test_return",
                "test_cost", "human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h",
                "group_size", "snapshots", "eval_workers", "eval_bound_s", "dir"]
-STUDY_INTERVAL = ("two-stage bootstrap (4000 resamples): the seeds resampled with replacement, then each resampled "
-                  "seed's success drawn from the Jeffreys Beta(k + 1/2, m - k + 1/2) of its k successes in m test "
-                  "scenes, widened to the observed mean where it excludes it (all or no scenes succeeded); it counts "
-                  "both the seed-to-seed spread and the finite scenes (with one seed: the scenes only)")
-
-
-def success_ci(rates: Sequence[float], episodes: Sequence[int], level: float = 0.95,
-               resamples: int = 4000) -> tuple[float, float, float]:
-    """(mean, low, high) of per-seed success rates, each over ``episodes`` test scenes: the two-stage bootstrap
-    of :data:`STUDY_INTERVAL` (fixed generator: the same rows give the same interval); NaN without a rate."""
-    pairs = [(r, int(m)) for r, m in zip(rates, episodes, strict=True) if np.isfinite(r) and m > 0]
-    if not pairs:
-        return (math.nan,) * 3
-    r, m = (np.asarray(v, dtype=float) for v in zip(*pairs, strict=True))
-    k = np.round(r * m)
-    rng = np.random.default_rng(0)
-    idx = rng.integers(0, len(r), size=(resamples, len(r)))
-    draws = rng.beta(k[idx] + 0.5, m[idx] - k[idx] + 0.5).mean(axis=1)
-    low, high = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
-    point = float(r.mean())
-    # Jeffreys' interval does not reach 0 at k = 0 (nor 1 at k = m); as in its usual modification, widen it to
-    # the observed mean there
-    return point, min(float(low), point), max(float(high), point)
-
-
 def _success(summary: dict[str, Any], key: str) -> float:
     return float((summary.get(key) or {}).get("success_rate", math.nan))
 

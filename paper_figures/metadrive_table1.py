@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from analysis.seeds import SUCCESS_INTERVAL
 from paper_figures import _common as c
 from paper_figures import metadrive_runs as mr
 from paper_figures.human_settings import run_dirs
@@ -226,8 +227,8 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
             "`paper_figures/studies/metadrive_table1.py`. Protocols: **authors** = the authors' simulated human "
             f"({', '.join(f'{k} = {v}' for k, v in PROTOCOLS['authors'].items())}); **idm-guard** = this framework's "
             "default MetaDrive human; **none** = TD3, no human.\n",
-            f"Intervals (95 %): test success: {mr.STUDY_INTERVAL}; every other column: percentile bootstrap over "
-            "seeds (2000 resamples; with 2–3 seeds about their range, with one the value itself). Best-on-test is "
+            f"Intervals (95 %): test success: {SUCCESS_INTERVAL}; every other column: {c.INTERVAL} (with one seed "
+            "the value itself). Best-on-test is "
             "the paper's statistic (\"the performance of the best checkpoint\", §5) and optimistic: it selects "
             "on the test scenes it reports, and its interval treats the selected checkpoint as fixed.\n",
             f"## Goal: PVP ≥ 0.857 best-on-test with ≤ 0.37 human data and ≥ 0.75 val-selected: **{goal_all}**\n",

@@ -1,38 +1,10 @@
-"""The statistics and table helpers every artefact uses."""
+"""What every artefact shares: tiers, budgets, workers (the statistics: tests/analysis/test_seeds.py)."""
 
-import numpy as np
-import pandas as pd
+from pathlib import Path
+
 import pytest
 
 from paper_figures import _common as c
-
-
-def test_bootstrap_interval_brackets_the_mean_and_collapses_without_spread():
-    m, lo, hi = c.bootstrap_ci([0.0, 0.2, 0.4, 0.6, 1.0])
-    assert m == pytest.approx(0.44) and lo < m < hi and 0.0 <= lo and hi <= 1.0
-    assert c.bootstrap_ci([0.5]) == (0.5, 0.5, 0.5)  # one seed: no spread to resample
-    assert c.bootstrap_ci([1.0, 1.0, 1.0]) == (1.0, 1.0, 1.0)
-    assert all(np.isnan(v) for v in c.bootstrap_ci([float("nan")]))
-
-
-def test_iqm_ignores_the_outer_quartiles():
-    assert c.iqm(np.array([0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 100.0])) == pytest.approx(1.0)
-
-
-def test_compare_needs_disjoint_intervals_and_flags_single_seeds():
-    assert c.compare([0.9, 1.0, 0.95], [0.0, 0.05, 0.1]) == "better"
-    assert c.compare([0.0, 0.05, 0.1], [0.9, 1.0, 0.95]) == "worse"
-    assert c.compare([5, 6, 7], [50, 60, 70], higher_is_better=False) == "better"  # fewer crashes
-    assert c.compare([0.0, 1.0, 0.5], [0.2, 0.6, 0.4]) == "tied"
-    assert c.compare([0.3], [0.1]) == "higher (1 seed)"
-
-
-def test_fmt_ci_and_markdown_table():
-    assert c.fmt_ci(0.5, 0.3, 0.7) == "0.50 [0.30, 0.70]"
-    assert c.fmt_ci(0.181, 0.179, 0.182) == "0.18"  # the interval rounds to the point
-    assert c.fmt_ci(float("nan"), float("nan"), float("nan")) == "–"
-    md = c.markdown_table(pd.DataFrame({"a": [1, None], "b": ["x", "y"]}))
-    assert md.splitlines() == ["| a | b |", "|---|---|", "| 1.0 | x |", "|  | y |"]
 
 
 def test_tiers():
@@ -57,6 +29,39 @@ def test_workers_must_be_a_positive_integer_and_name_the_bad_value(monkeypatch):
         with pytest.raises(ValueError, match=repr(bad).replace("(", r"\(").replace(".", r"\.")):
             c.set_workers(bad)
     assert c.WORKERS == 2
+
+
+def test_workers_are_honoured_in_the_quick_tier_too(monkeypatch):
+    monkeypatch.setattr(c, "WORKERS", None)
+    assert (c.workers("quick"), c.workers("standard")) == (c.QUICK_WORKERS, 1)  # without --workers
+    c.set_workers(1)
+    assert (c.workers("quick"), c.workers("standard")) == (1, 1)
+
+
+def test_the_default_runs_directory_is_under_the_working_directory_not_the_package(tmp_path, monkeypatch):
+    import paper_figures
+
+    monkeypatch.chdir(tmp_path)
+    where = c.RUNS_DIR.resolve()
+    assert where.is_relative_to(tmp_path) and not where.is_relative_to(Path(paper_figures.__file__).parent)
+
+
+def test_bars_of_zero_are_drawn_and_an_all_zero_count_axis_runs_from_0_to_1():
+    fig = c.new_figure()
+    ax = fig.subplots()
+    c.bar_panel(ax, [(0, [0.0, 0.0], "tab:red", None), (1, [], "tab:gray", None)], rate=False)
+    assert ax.get_ylim() == (0.0, 1.0)
+    assert [t.get_text() for t in ax.texts] == ["0", "no run"]  # the zero bar's mean, the group without runs
+    rates = c.new_figure().subplots()
+    c.bar_panel(rates, [(0, [0.5, 1.0], "tab:red", "pvp")], rate=True)
+    assert rates.get_ylim() == (0.0, 1.12) and rates.get_legend_handles_labels()[1] == ["pvp"]
+
+
+def test_the_band_legend_says_what_the_shaded_band_is():
+    ax = c.new_figure().subplots()
+    ax.plot([0, 1], [0, 1], label="pvp")
+    c.band_legend(ax)
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["pvp", f"shaded: {c.BAND}"]
 
 
 def test_the_cli_rejects_zero_workers(capsys):

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from paper_figures.metadrive_runs import group_table, planned, read_study, success_ci, table1_rows
+from paper_figures.metadrive_runs import group_table, planned, read_study, table1_rows
 
 
 def test_the_quick_runs_are_read_with_their_protocols_and_three_statistics(metadrive_quick):
@@ -65,17 +65,6 @@ def test_unfinished_stopped_and_repeated_runs_are_left_out_with_a_note(tmp_path,
     assert len(runs) == 1
     assert [n.split(":")[0] for n in notes] == ["b", "cut", "stopped", "bad"]
     assert "unfinished (30 of 60 steps" in notes[1] and "stopped by SIGTERM" in notes[2]
-
-
-def test_the_success_interval_counts_the_scenes_and_the_seeds():
-    assert success_ci([0.0], [20])[:2] == (0.0, 0.0)  # the interval holds the observed mean
-    assert success_ci([0.0], [20])[2] > 0.05  # 0 of 20 scenes does not exclude a success rate of 5 %
-    assert success_ci([1.0, 1.0, 1.0], [20, 20, 20])[1] < 0.99
-    width = lambda ci: ci[2] - ci[1]  # noqa: E731
-    assert width(success_ci([0.5], [200])) < width(success_ci([0.5], [20]))  # more scenes, narrower
-    assert width(success_ci([0.2, 0.8], [20, 20])) > width(success_ci([0.5, 0.5], [20, 20]))  # seeds that differ
-    assert success_ci([0.3, 0.6], [20, 20]) == success_ci([0.3, 0.6], [20, 20])  # a fixed generator
-    assert all(v != v for v in success_ci([], []))  # NaN without a rate
 
 
 def test_the_plan_lays_out_every_row_and_rows_without_runs_are_not_run(metadrive_quick):
