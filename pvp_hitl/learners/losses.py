@@ -27,6 +27,8 @@ equality, also for continuous actions: :func:`actions_differ`). HACO's intervent
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 import torch.nn.functional as F
 
@@ -155,3 +157,40 @@ def weighted_mean(per_step: torch.Tensor, weight: torch.Tensor | None = None) ->
     """``Σ_i w_i ℓ_i / Σ_i w_i`` (behaviour cloning, HG-DAgger; IWR's weights); the plain mean without ``weight``."""
     w = torch.ones_like(per_step) if weight is None else weight
     return (w * per_step).sum() / w.sum()
+
+
+def imitation_loss(out: torch.Tensor, action: torch.Tensor, discrete: bool,
+                   weight: torch.Tensor | None = None) -> torch.Tensor:
+    """The imitation learners' J = Σ w ℓ / Σ w (:func:`weighted_mean`) with ℓ the cross-entropy of the logits ``out``
+    to the behaviour action (discrete) or the squared error of μ(s) to it, averaged over its dimensions."""
+    if discrete:
+        per_step = F.cross_entropy(out, action, reduction="none")
+    else:
+        per_step = (out - action).pow(2).mean(dim=1)
+    return weighted_mean(per_step, weight)
+
+
+def deterministic_actor_loss(q1: torch.Tensor) -> torch.Tensor:
+    """TD3's actor loss J_π = −mean_i Q_1(s_i, μ(s_i)) over the last axis (one value per stacked run), in fp32."""
+    return -q1.float().mean(dim=-1)
+
+
+def sac_actor_loss(log_prob: torch.Tensor, alpha: torch.Tensor, q: Callable[[], torch.Tensor],
+                   cost_q: Callable[[], torch.Tensor] | None = None,
+                   lagrange: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """SAC's actor loss J_π = mean[α log π − min_i Q_i + λ min_j Q^C_j] on fresh policy actions (the cost term for
+    HACO and SAC-Lag only); returns J_π and min_j Q^C_j (None without it). ``q`` and ``cost_q`` compute the minima
+    over the critics when called, after α log π, in the order the autograd graph was always built (a gradient that
+    several branches feed is summed in the order they were built)."""
+    per_step = alpha * log_prob - q()
+    cost = None
+    if cost_q is not None:
+        cost = cost_q()
+        per_step = per_step + lagrange * cost
+    return per_step.mean(), cost
+
+
+def temperature_loss(log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: float) -> torch.Tensor:
+    """SAC's temperature loss J(α) = −mean[log α · (log π + H̄)] (Haarnoja et al. 2018b), H̄ the target entropy: log π
+    detached, descending it raises α while the policy's entropy is below H̄."""
+    return -(log_alpha * (log_prob + target_entropy)).mean()
