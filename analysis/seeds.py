@@ -9,7 +9,9 @@ One place for the across-seed numbers of every table and figure (issues 32 and 3
 * :func:`summary` -- n, mean, std (ddof 1) and the bootstrap interval of the mean, the columns of
   ``report.csv``;
 * :func:`compare` -- better / worse / tied from two sets of seeds (disjoint intervals or not);
-* :func:`fmt_ci` -- ``0.50 [0.30, 0.70]``, the cell text of every Markdown table.
+* :func:`fmt_ci` -- ``0.50 [0.30, 0.70]``, the cell text of every Markdown table;
+* :func:`success_ci` -- the mean of per-seed success rates, each over a finite number of scenes, and a
+  two-stage bootstrap interval that counts both the seeds and the scenes (MetaDrive's Table 1 study, issue 30).
 
 With 2 or 3 seeds a percentile-bootstrap "95 %" interval is close to the range of the seeds: it describes
 them, it does not promise coverage; :data:`INTERVAL` says so wherever a table states its interval.
@@ -101,4 +103,30 @@ def compare(ours: Sequence[float], theirs: Sequence[float], higher_is_better: bo
     return "tied"
 
 
-__all__ = ["INTERVAL", "LEVEL", "RESAMPLES", "bootstrap_ci", "compare", "finite", "fmt_ci", "iqm", "summary"]
+SUCCESS_INTERVAL = ("two-stage bootstrap (4000 resamples): the seeds resampled with replacement, then each resampled "
+                    "seed's success drawn from the Jeffreys Beta(k + 1/2, m - k + 1/2) of its k successes in m test "
+                    "scenes, widened to the observed mean where it excludes it (all or no scenes succeeded); it counts "
+                    "both the seed-to-seed spread and the finite scenes (with one seed: the scenes only)")
+
+
+def success_ci(rates: Sequence[float], episodes: Sequence[int], level: float = LEVEL,
+               resamples: int = 4000) -> tuple[float, float, float]:
+    """(mean, low, high) of per-seed success rates, each over ``episodes`` test scenes: the two-stage bootstrap
+    of :data:`SUCCESS_INTERVAL` (fixed generator: the same rows give the same interval); NaN without a rate."""
+    pairs = [(r, int(m)) for r, m in zip(rates, episodes, strict=True) if np.isfinite(r) and m > 0]
+    if not pairs:
+        return (float("nan"),) * 3
+    r, m = (np.asarray(v, dtype=float) for v in zip(*pairs, strict=True))
+    k = np.round(r * m)
+    rng = np.random.default_rng(0)
+    idx = rng.integers(0, len(r), size=(resamples, len(r)))
+    draws = rng.beta(k[idx] + 0.5, m[idx] - k[idx] + 0.5).mean(axis=1)
+    low, high = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
+    point = float(r.mean())
+    # Jeffreys' interval does not reach 0 at k = 0 (nor 1 at k = m); as in its usual modification, widen it to
+    # the observed mean there
+    return point, min(float(low), point), max(float(high), point)
+
+
+__all__ = ["INTERVAL", "LEVEL", "RESAMPLES", "SUCCESS_INTERVAL", "bootstrap_ci", "compare", "finite", "fmt_ci", "iqm",
+           "success_ci", "summary"]

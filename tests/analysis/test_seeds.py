@@ -57,3 +57,15 @@ def test_paper_figures_and_the_sweep_report_use_these_functions_not_their_own():
     assert (c.bootstrap_ci, c.iqm, c.compare, c.fmt_ci, c.finite) == (
         seeds.bootstrap_ci, seeds.iqm, seeds.compare, seeds.fmt_ci, seeds.finite)
     assert report.summary is seeds.summary and report.fmt_ci is seeds.fmt_ci
+
+
+def test_the_success_interval_counts_the_scenes_and_the_seeds():
+    success_ci = seeds.success_ci
+    assert success_ci([0.0], [20])[:2] == (0.0, 0.0)  # the interval holds the observed mean
+    assert success_ci([0.0], [20])[2] > 0.05  # 0 of 20 scenes does not exclude a success rate of 5 %
+    assert success_ci([1.0, 1.0, 1.0], [20, 20, 20])[1] < 0.99
+    width = lambda ci: ci[2] - ci[1]  # noqa: E731
+    assert width(success_ci([0.5], [200])) < width(success_ci([0.5], [20]))  # more scenes, narrower
+    assert width(success_ci([0.2, 0.8], [20, 20])) > width(success_ci([0.5, 0.5], [20, 20]))  # seeds that differ
+    assert success_ci([0.3, 0.6], [20, 20]) == success_ci([0.3, 0.6], [20, 20])  # a fixed generator
+    assert all(v != v for v in success_ci([], []))  # NaN without a rate
