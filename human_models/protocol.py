@@ -69,7 +69,31 @@ class Decision:
 
 
 class StopRequested(Exception):
-    """Raised by a real human's device (Esc) to end the run cleanly; what was logged is kept."""
+    """Raised by a real human's device to end the run cleanly; what was logged is kept.
+
+    ``stopped_by`` says how (the run's ``summary.json`` records it): ``"human"`` (Esc),
+    ``"window_closed"`` (the window's close button), ``"window_destroyed"`` (another client destroyed
+    the window) or ``"display_lost"`` (the connection to the display server ended).
+    """
+
+    def __init__(self, message: str = "", stopped_by: str = "human") -> None:
+        super().__init__(message)
+        self.stopped_by = stopped_by
+
+
+@runtime_checkable
+class Attending(Protocol):
+    """The optional part of a person's device: what it does while nobody asks it to act.
+
+    ``idle()`` is called by the trainer between gradient steps (the window redraws at its own rate
+    while the novice learns); ``episode_end(record)`` by the novice env after an episode's last step
+    (the device shows how it ended). Neither may raise: a stop asked for then is raised by the next
+    ``act``.
+    """
+
+    def idle(self) -> None: ...
+
+    def episode_end(self, record: dict) -> None: ...
 
 
 @runtime_checkable

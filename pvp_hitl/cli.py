@@ -118,8 +118,9 @@ def _rollout(argv: list[str]) -> int:
 
 # -- train ------------------------------------------------------------------------------------------
 _CONFIG_FLAGS = [("task", "task"), ("algo", "algo"), ("steps", "steps"), ("seed", "seed"), ("human", "human.kind"),
-                 *_HUMAN_FLAGS, ("eval_every", "eval.every"), ("eval_episodes", "eval.episodes"),
-                 ("tensorboard", "run.tensorboard"), ("monitor_bound", "run.monitor_bound")]
+                 ("human_rate", "human.rate"), *_HUMAN_FLAGS, ("eval_every", "eval.every"),
+                 ("eval_episodes", "eval.episodes"), ("tensorboard", "run.tensorboard"),
+                 ("monitor_bound", "run.monitor_bound")]
 
 
 def _train_parser() -> argparse.ArgumentParser:
@@ -146,6 +147,8 @@ def _train_parser() -> argparse.ArgumentParser:
                    help="any config key, e.g. --set learner.lr=3e-4 --set human.delay=2 (TOML values)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
     p.add_argument("--human", choices=list(HUMAN_KINDS), help=f"who shares control (default {d.human.kind})")
+    p.add_argument("--human-rate", type=float, metavar="HZ", help="a person at a keyboard or gamepad, continuous "
+                   "tasks: steps per second (default 5: highway at half its real time)")
     _add_human_flags(p)
     p.add_argument("--eval-every", type=int, help=f"evaluate every N steps, 0 = only at the end "
                                                   f"(default {d.eval.every})")
@@ -199,6 +202,10 @@ def _stopped_at_once(command: str, err: BaseException, then: str) -> int:
     return exit_status(name)
 
 
+PERSON_STOPS = {"human": "the person pressed Esc", "window_closed": "the person closed the window",
+                "window_destroyed": "the window was destroyed", "display_lost": "the display was lost"}
+
+
 def _train(argv: list[str]) -> int:
     from pvp_hitl.run.bound_monitor import STOPPED_BY
     from pvp_hitl.run.signals import Interrupted, exit_status, interrupted
@@ -231,11 +238,17 @@ def _train(argv: list[str]) -> int:
         has_ckpt = run_dir is not None and (Path(run_dir) / "checkpoint.pt").exists()
         return _stopped_at_once("train", err, f"resume from its last checkpoint with: {again}" if has_ckpt else
                                 f"no checkpoint was written in {run_dir}")
+    if not interrupted(summary):
+        print(json.dumps(summary, indent=2))
+    if summary.get("stopped_by") in PERSON_STOPS:  # Esc, the close button, a lost display or window
+        how = summary["stopped_by"]
+        print(f"pvp-hitl train: stopped at step {summary['total_steps']}: {PERSON_STOPS[how]}; checkpoint and "
+              f"summary.json (\"stopped_by\": \"{how}\") written in {run_dir}; resume with: {again}", file=sys.stderr)
+        return 0 if how in ("human", "window_closed") else 1
     if interrupted(summary):
         print(f"pvp-hitl train: stopped by {summary['stopped_by']} at step {summary['total_steps']}; checkpoint and "
               f"summary.json written in {run_dir}; resume with: {again}", file=sys.stderr)
         return exit_status(summary["stopped_by"])
-    print(json.dumps(summary, indent=2))
     if summary.get("stopped_by") == STOPPED_BY:
         at = summary["bound_monitor"]["decided_at"]["tight"]
         print(f"pvp-hitl train: stopped by the bound monitor at step {summary['total_steps']}: the tight verdict "
@@ -269,6 +282,11 @@ def _eval(argv: list[str]) -> int:
     except (ValueError, RuntimeError, OSError) as err:
         return fail("eval", err)
     print(json.dumps(result, indent=2))
+    if result.get("stopped_by"):
+        print(f"pvp-hitl eval: stopped after {result['episodes']} of {args.episodes} episodes: "
+              f"{PERSON_STOPS.get(result['stopped_by'], result['stopped_by'])}; the metrics are of those episodes",
+              file=sys.stderr)
+        return 0 if result["stopped_by"] in ("human", "window_closed") else 1
     return 0
 
 

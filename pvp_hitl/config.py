@@ -30,11 +30,14 @@ class HumanConfig(HumanParams):
 
     Attributes:
         kind: "simulated", "keyboard" or "gamepad" (the RL baselines ignore the human).
+        rate: a person's device on a continuous task: steps per second it paces the run to (None: the
+            devices' default, 5; highway's simulator then runs at half its real time).
         delay, epsilon, kappa, ...: the simulated human's parameters, every field of
             :class:`~human_models.HumanParams` (declared there once: flags, sweep ids and checks).
     """
 
     kind: str = "simulated"
+    rate: float | None = None
 
     def params(self) -> HumanParams:
         """The simulated human's parameters alone."""
@@ -169,6 +172,8 @@ class EvalConfig:
 class RunOptions:
     """Attributes:
         checkpoint_every: write a checkpoint at the first episode end after this many steps.
+        person_checkpoint_every: the same with a person at a device (human.kind keyboard or gamepad);
+            None = at every episode end (a person's steps are slow and cannot be replayed).
         tensorboard: also write TensorBoard logs (loss terms, Q values, takeover rate, evaluations,
             hparams; needs the ``tensorboard`` extra; :mod:`pvp_hitl.run.logger`).
         wandb: also log to Weights & Biases, offline, under ``DIR/wandb`` (the ``wandb`` extra).
@@ -183,12 +188,18 @@ class RunOptions:
     """
 
     checkpoint_every: int = 5000
+    person_checkpoint_every: int | None = None
     tensorboard: bool = False
     wandb: bool = False
     log_every: int = 100
     log_observations: bool = False
     progress: bool = True
     monitor_bound: str = "off"
+
+
+    def checkpoint_interval(self, person: bool) -> int:
+        """Steps between checkpoints (each at an episode end): a person's run's, or any other's."""
+        return (self.person_checkpoint_every or 1) if person else self.checkpoint_every
 
 
 MONITOR_BOUND = ("off", "log", "stop")  # run.monitor_bound

@@ -88,6 +88,8 @@ _RANGES: list[tuple[str, Any, str]] = [
     ("eval.episodes", lambda v: v >= 1, ">= 1"),
     ("eval.workers", lambda v: 0 <= v <= 64, "between 0 (in the training process) and 64"),
     ("run.checkpoint_every", lambda v: v >= 1, ">= 1"),
+    ("run.person_checkpoint_every", lambda v: v >= 1, ">= 1 (leave it out: every episode end)"),
+    ("human.rate", lambda v: 0.5 <= v <= 100, "in [0.5, 100] steps per second"),
     ("run.log_every", lambda v: v >= 1, ">= 1"),
     ("run.monitor_bound", *_choice(MONITOR_BOUND)),
 ]

@@ -1,57 +1,78 @@
-"""The part every device shares: the pygame window and HUD, pause, emergency stop, the two act modes.
+"""The part every device shares: the window, pause, the stops, pacing, the two act modes.
 
 pygame is imported here (and by the device modules) only; see :mod:`human_models.devices` for the
-key map.
+key map and the pacing.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from human_models.devices.display import check_display, pygame, restore_default_sigterm
+from human_models.devices import x11
+from human_models.devices.display import check_display, pygame
+from human_models.devices.window import NOVICE, PERSON, DeviceWindow, arrow
 from human_models.protocol import Decision, HumanBase, StopRequested
 
-APPROVE, PAUSE, STOP = "approve", "pause", "stop"
-Command = int | str  # an action index (a discrete take-over), APPROVE, PAUSE or STOP
+APPROVE, PAUSE, PAUSE_AT_END, STOP = "approve", "pause", "pause_at_end", "stop"
+Command = int | str  # an action index (a discrete take-over), APPROVE, PAUSE, PAUSE_AT_END or STOP
 
+#: keys no task uses for an action: the same on every task
 PAUSE_KEYS = frozenset({pygame.K_F1, pygame.K_PAUSE})
+PAUSE_AT_END_KEYS = frozenset({pygame.K_F2})
 
 _POLL_HZ = 60
-_FRAME_W, _FRAME_H, _LINE_H, _HUD_LINES = 720, 420, 22, 4
+IDLE_HZ = 30  # the window's redraw rate while the novice learns (:meth:`DeviceHuman.idle`)
+RATE = 5.0  # continuous tasks: steps per second by default (module docstring, "Pacing")
+_STOP_MESSAGES = {"human": "pressed Esc", "window_closed": "closed the window",
+                  x11.WINDOW_DESTROYED: "lost its window (destroyed by another client)",
+                  x11.DISPLAY_LOST: "lost the display (the connection to the display server ended)"}
 
 
 class DeviceHuman(HumanBase):
-    """The window, HUD, pause and stop shared by the devices; subclasses read their input.
+    """The window, HUD, pause, stops and pacing shared by the devices; subclasses read their input.
 
     Raises RuntimeError at construction when pygame has no real display (its dummy or offscreen
-    driver), unless ``allow_headless=True`` (tests, scripted input).
+    driver), unless ``allow_headless=True`` (tests, scripted input), and when the window, once open,
+    is not mapped or sends no event (:class:`~human_models.devices.window.DeviceWindow`).
+
+    Args (beside the subclasses' own):
+        fps: continuous tasks: steps per second ``act`` paces the loop to (default 5); None = no pacing.
+        countdown: continuous tasks: seconds of "get ready" before an episode's first step (0 = none).
+        end_hold: seconds an episode's last frame stays up, with how it ended (0 = none).
     """
 
     kind = "device"
 
-    def __init__(self, task: Any = None, *, fps: float | None = 10.0, steering_index: int = 0,
-                 allow_headless: bool = False) -> None:
+    def __init__(self, task: Any = None, *, fps: float | None = RATE, steering_index: int = 0,
+                 countdown: float = 2.0, end_hold: float = 1.0, allow_headless: bool = False) -> None:
         check_display(self.kind, allow_headless)
         self.allow_headless = bool(allow_headless)
         if fps is not None and not fps > 0:
             raise ValueError(f"fps must be > 0 or None, got {fps!r}")
         if steering_index not in (0, 1):
             raise ValueError(f"steering_index must be 0 or 1, got {steering_index!r}")
-        self.fps = fps
-        self.steering_index = steering_index
+        for name, value in (("countdown", countdown), ("end_hold", end_hold)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0 seconds, got {value!r}")
+        self.fps, self.steering_index = fps, steering_index
+        self.countdown, self.end_hold = float(countdown), float(end_hold)
         self.task: Any = None
+        self.window = DeviceWindow(self.kind)
         self._discrete = True
-        self._screen: Any = None
-        self._font: Any = None
-        self._clock: Any = None
-        self._frame: Any = None
         self._paused = False
+        self._pause_at_end = False
+        self._stop: str | None = None  # a stop asked for where act() is not running: raised by the next act()
         self._novice_action: Any = None
+        self._state: Any = None
         self._state_line = ""
+        self._banner: str | None = None
+        self._learning = False  # idle() since the last act(): the novice is learning
         self._current = np.zeros(2)  # continuous: the device's action in [-1, 1]^2 (steering, throttle)
         self._intervening = False
         self.episode, self.steps, self.takeovers = 0, 0, 0
@@ -71,7 +92,7 @@ class DeviceHuman(HumanBase):
             raise ValueError(f"{self.kind} human: unsupported action space {space} (need Discrete or a "
                              "bounded Box of shape (2,) = [steering, acceleration])")
         self.task = task
-        self._start()
+        self._start(verify=True)
 
     def reset(self, *, seed: int | None = None) -> None:
         """Start an episode (``seed`` is ignored: a person has no random stream to re-seed)."""
@@ -84,10 +105,13 @@ class DeviceHuman(HumanBase):
         """Ask the person: blocks for discrete tasks, returns at once (paced to ``fps``) otherwise."""
         if self.task is None:
             raise RuntimeError(f"{self.kind} human: call bind(task) first (make_novice_env does it)")
+        self._raise_if_stopped()
         self._start()
-        self._novice_action = novice_action
+        self._novice_action, self._state, self._learning = novice_action, state, False
         self._state_line = self.task.hud(state)
         self._grab_frame()
+        if self._ep_steps == 0 and not self._discrete and self.countdown > 0:
+            self._hold(self.countdown, lambda left: f"get ready  {math.ceil(left)}")
         decision = self._act_discrete(novice_action) if self._discrete else self._act_continuous()
         self._intervening = decision.intervene
         self.steps += 1
@@ -96,11 +120,46 @@ class DeviceHuman(HumanBase):
         self._ep_takeovers += decision.intervene
         return decision
 
+    # -- the optional hooks (human_models.protocol.Attending): they never raise ------------------
+    def idle(self) -> None:
+        """Redraw (at most :data:`IDLE_HZ`) while the novice learns between steps; input waits for act()."""
+        if self.task is None or self._stop is not None or not self.window.is_open:
+            return
+        times = self.window.frame_times
+        if times and time.perf_counter() - times[-1] < 1.0 / IDLE_HZ:
+            return
+        try:
+            if not self._learning:  # the state the next act() is about
+                self._learning = True
+                self._grab_frame()
+            pygame.event.pump()
+            self._draw()
+            self._check_window()
+        except StopRequested as stop:
+            self._stop = stop.stopped_by
+
+    def episode_end(self, record: dict) -> None:
+        """Show the episode's last frame and how it ended for ``end_hold`` s; then wait if F2 asked to."""
+        if self.task is None or self._stop is not None:
+            return
+        outcome = "SUCCESS" if record.get("success") else "CRASH" if record.get("cost", 0) > 0 else \
+            "TIME UP" if record.get("truncated") else "EPISODE OVER"
+        try:
+            self._grab_frame()
+            if self.end_hold > 0:
+                self._hold(self.end_hold, lambda _left: outcome)
+            if self._pause_at_end:
+                self._pause_at_end = False
+                self._banner = f"{outcome} - paused"
+                self._pause()
+        except StopRequested as stop:
+            self._stop = stop.stopped_by
+        finally:
+            self._banner = None
+
     def close(self) -> None:
         """Close the window."""
-        if pygame.display.get_init():
-            pygame.display.quit()
-        self._screen = self._font = None
+        self.window.close()
 
     @property
     def takeover_rate(self) -> float:
@@ -110,7 +169,7 @@ class DeviceHuman(HumanBase):
     @property
     def frame_available(self) -> bool:
         """Whether the last ``task.render()`` gave an RGB frame (else the window shows a placeholder)."""
-        return self._frame is not None
+        return self.window.frame is not None
 
     # -- the two modes --------------------------------------------------------------------------
     def _act_discrete(self, novice_action: Any) -> Decision:
@@ -122,7 +181,7 @@ class DeviceHuman(HumanBase):
                 return Decision(False, int(novice_action))
             if isinstance(choice, int) and 0 <= choice < n:
                 return Decision(True, choice)
-            self._clock.tick(_POLL_HZ)
+            self.window.clock.tick(_POLL_HZ)
 
     def _act_continuous(self) -> Decision:
         self._handle()
@@ -130,8 +189,24 @@ class DeviceHuman(HumanBase):
         self._intervening = self._taking_over()
         self._draw()
         if self.fps is not None:
-            self._clock.tick(self.fps)
+            self.window.clock.tick(self.fps)
         return Decision(self._intervening, self._to_space(self._current))
+
+    def _hold(self, seconds: float, banner: Any) -> None:
+        """Show ``banner(seconds_left)`` for ``seconds``, handling Esc and pause meanwhile."""
+        end = time.monotonic() + seconds
+        try:
+            while (left := end - time.monotonic()) > 0:
+                self._banner = banner(left)
+                self._draw()
+                for command in self._commands():
+                    if command == STOP:
+                        self._stop_now("human")
+                    if command == PAUSE:
+                        self._pause()
+                self.window.clock.tick(_POLL_HZ)
+        finally:
+            self._banner = None
 
     def _to_space(self, value: np.ndarray) -> np.ndarray:
         """Map (steering, throttle) in [-1, 1]^2 to the task's Box."""
@@ -140,27 +215,37 @@ class DeviceHuman(HumanBase):
         out = space.low + (ordered + 1.0) / 2.0 * (space.high - space.low)
         return np.clip(out, space.low, space.high).astype(space.dtype)
 
+    def _from_space(self, action: Any) -> np.ndarray:
+        """The inverse of :meth:`_to_space`: a task action as (steering, throttle) in [-1, 1]^2."""
+        space = self.task.action_space
+        value = 2.0 * (np.asarray(action, dtype=float) - space.low) / (space.high - space.low) - 1.0
+        return value if self.steering_index == 0 else value[::-1]
+
     # -- input ----------------------------------------------------------------------------------
     def _commands(self) -> Iterator[Command]:
         """Commands from the pending events (one event at a time), then from polling the device."""
         while (event := pygame.event.poll()).type != pygame.NOEVENT:
-            if event.type == pygame.QUIT:
+            key = getattr(event, "key", None) if event.type == pygame.KEYDOWN else None
+            if event.type == pygame.QUIT or getattr(event, "type", None) == getattr(pygame, "WINDOWCLOSE", -1):
+                self._stop_now("window_closed")
+            elif key == pygame.K_ESCAPE:
                 yield STOP
-            elif event.type == pygame.KEYDOWN and getattr(event, "key", None) == pygame.K_ESCAPE:
-                yield STOP
-            elif event.type == pygame.KEYDOWN and getattr(event, "key", None) in self._pause_keys():
+            elif key in PAUSE_KEYS:
                 yield PAUSE
+            elif key in PAUSE_AT_END_KEYS:
+                self._pause_at_end = not self._pause_at_end
             else:
                 command = self._on_event(event)
                 if command is not None:
                     yield command
+        self._check_window()
         yield from self._poll_device()
 
     def _handle(self) -> Command | None:
         """Process the pending input (pausing if asked); return the first discrete choice, if any."""
         for command in self._commands():
             if command == STOP:
-                raise StopRequested(f"{self.kind} human pressed Esc (emergency stop)")
+                self._stop_now("human")
             if command == PAUSE:
                 self._pause()
             elif self._discrete:
@@ -168,22 +253,32 @@ class DeviceHuman(HumanBase):
         return None
 
     def _pause(self) -> None:
-        """Block until the pause key is pressed again; Esc still raises StopRequested."""
+        """Block until the pause key is pressed again; Esc still stops."""
         self._paused = True
         try:
             while True:
                 self._draw()
                 for command in self._commands():
                     if command == STOP:
-                        raise StopRequested(f"{self.kind} human pressed Esc (emergency stop) while paused")
+                        self._stop_now("human")
                     if command == PAUSE:
                         return
-                self._clock.tick(_POLL_HZ)
+                self.window.clock.tick(_POLL_HZ)
         finally:
             self._paused = False
 
-    def _pause_keys(self) -> frozenset[int]:
-        return PAUSE_KEYS
+    def _stop_now(self, how: str) -> None:
+        raise StopRequested(f"{self.kind} human {_STOP_MESSAGES[how]}", stopped_by=how)
+
+    def _raise_if_stopped(self) -> None:
+        if self._stop is not None:
+            how, self._stop = self._stop, None
+            self._stop_now(how)
+
+    def _check_window(self) -> None:
+        """StopRequested if the display or the window was lost (:mod:`~human_models.devices.x11`)."""
+        if x11.lost() is not None and self.window.watched:
+            self._stop_now(x11.lost())
 
     def _on_event(self, event: Any) -> Command | None:
         """A subclass hook: handle one pygame event, maybe returning a command."""
@@ -200,84 +295,77 @@ class DeviceHuman(HumanBase):
         raise NotImplementedError
 
     # -- window ---------------------------------------------------------------------------------
-    def _start(self) -> None:
-        """Open the window, or reopen it if something (e.g. a simulator's viewer) shut pygame down."""
-        if self._screen is not None and pygame.display.get_init() and pygame.font.get_init():
-            if pygame.display.get_surface() is not None:
-                return
-        try:
-            pygame.display.init()
-            pygame.font.init()
-            self._screen = pygame.display.set_mode((_FRAME_W, _FRAME_H + _LINE_H * _HUD_LINES + 10))
-            restore_default_sigterm()
-        except pygame.error as err:
-            raise RuntimeError(
-                f"{self.kind} human: cannot open a pygame window ({err}); a real human needs a display "
-                "(for headless tests set SDL_VIDEODRIVER=dummy and pass allow_headless=True)"
-            ) from err
-        self._font = pygame.font.Font(None, 22)
-        self._clock = pygame.time.Clock()
-        self._set_caption()
+    def _start(self, verify: bool = False) -> None:
+        """Open the window (verified when first opened), or reopen it if a simulator shut pygame down."""
+        self.window.open(self._title(), verify=verify)
+        self._check_window()
 
-    def _set_caption(self) -> None:
-        title = f"pvp-hitl: {self.kind} human - {getattr(self.task, 'id', 'task')}"
-        if pygame.display.get_caption()[:1] != (title,):
-            pygame.display.set_caption(title)
+    def _title(self) -> str:
+        return f"pvp-hitl: {self.kind} human - {getattr(self.task, 'id', 'task')}"
 
     def _grab_frame(self) -> None:
         try:
             frame = self.task.render()
         except Exception:  # a task without rgb rendering may raise instead of returning None
             frame = None
-        self._set_caption()  # a simulator's own viewer may rename the window
-        if not (isinstance(frame, np.ndarray) and frame.ndim == 3 and frame.shape[2] >= 3):
-            self._frame = None
-            return
-        rgb = np.ascontiguousarray(frame[:, :, :3].swapaxes(0, 1), dtype=np.uint8)
-        surface = pygame.surfarray.make_surface(rgb)
-        scale = min(_FRAME_W / surface.get_width(), _FRAME_H / surface.get_height())
-        size = (max(1, int(surface.get_width() * scale)), max(1, int(surface.get_height() * scale)))
-        self._frame = pygame.transform.scale(surface, size)
+        self.window.caption(self._title())  # a simulator's own viewer may rename the window
+        self.window.set_frame(frame)
 
     def _draw(self) -> None:
-        screen, font = self._screen, self._font
-        screen.fill((20, 20, 20))
-        if self._frame is not None:
-            w, h = self._frame.get_size()
-            screen.blit(self._frame, ((_FRAME_W - w) // 2, (_FRAME_H - h) // 2))
-        else:
-            pygame.draw.rect(screen, (60, 60, 60), (20, 20, _FRAME_W - 40, _FRAME_H - 40))
-            text = font.render("no frame: make the task with render_mode='rgb_array'", True, (230, 230, 230))
-            screen.blit(text, text.get_rect(center=(_FRAME_W // 2, _FRAME_H // 2)))
-        for i, line in enumerate(self._hud_lines()):
-            highlight = i == 1 and (self._paused or (self._intervening and not self._discrete))
-            color = (255, 200, 60) if highlight else (230, 230, 230)
-            screen.blit(font.render(line, True, color), (10, _FRAME_H + 5 + i * _LINE_H))
-        pygame.display.flip()
+        lit = self._paused or (self._intervening and not self._discrete)
+        hud = [(line, i == 1 and lit) for i, line in enumerate(self._hud_lines())]
+        self.window.draw(hud, banner="PAUSED" if self._paused and not self._banner else self._banner,
+                         overlay=self._overlay)
+
+    def _overlay(self, screen: Any, rect: tuple[int, int, int, int]) -> None:
+        """The novice's proposal drawn where the agent is: an arrow on the grid, a ghost of steering and throttle
+        on the road (with the person's own in yellow while they drive)."""
+        pose = getattr(self.task, "screen_pose", lambda _s: None)(self._state) if self._state is not None else None
+        if pose is None or self._novice_action is None or self._learning:
+            return
+        x, y, w, h = rect
+        at, heading, cell = (x + pose[0] * w, y + pose[1] * h), pose[2], min(w, h) / 8
+        if self._discrete:
+            a = int(self._novice_action)
+            turns = {0: -math.pi / 2, 1: math.pi / 2, 2: 0.0}
+            if a in turns:
+                arrow(screen, NOVICE, at, heading + turns[a], cell * 0.9)
+            else:
+                pygame.draw.circle(screen, NOVICE, at, cell * 0.45, 3)
+            return
+        for value, color in ((self._from_space(self._novice_action), NOVICE), (self._current, PERSON)):
+            if color is PERSON and not self._intervening:
+                continue
+            length = cell * (1.2 + 0.8 * float(value[1]))  # longer = more throttle
+            arrow(screen, color, at, heading + 0.6 * float(value[0]), max(length, cell * 0.3), 3)
 
     def _hud_lines(self) -> list[str]:
         ep_rate = self._ep_takeovers / self._ep_steps if self._ep_steps else 0.0
-        lines = [f"episode {self.episode}: {self._ep_steps} steps, takeover rate {ep_rate:.0%}   "
-                 f"all: {self.steps} steps, takeover rate {self.takeover_rate:.0%}   {self._state_line}"]
+        lines = [f"episode {self.episode}: {self._ep_steps} steps, takeover {ep_rate:.0%}   "
+                 f"all: {self.steps} steps, takeover {self.takeover_rate:.0%}   {self._state_line}"]
         if self._paused:
-            lines.append(f"PAUSED - press {'F1/Pause' if self._discrete else 'P/F1'} to resume, Esc to stop")
+            lines.append("PAUSED - F1/Pause resumes, Esc stops")
+        elif self._learning:
+            lines.append("the novice is learning ...")
         elif self._discrete:
             a = None if self._novice_action is None else int(self._novice_action)
             names = tuple(getattr(self.task, "action_names", ()))  # Task.action_names: () = unnamed
             proposal = "-" if a is None else f"{names[a]} ({a})" if 0 <= a < len(names) else str(a)
-            lines.append(f"novice proposes: {proposal}   - waiting for you")
+            lines.append(f"novice proposes (blue): {proposal}   - waiting for you")
         else:
             novice = np.asarray([] if self._novice_action is None else self._novice_action, dtype=float)
             novice_text = " ".join(f"{v:+.2f}" for v in novice.ravel()) or "-"
-            mode = "YOU DRIVE" if self._intervening else "novice drives"
+            mode = "YOU DRIVE (yellow)" if self._intervening else "novice drives (blue)"
             lines.append(f"{mode}   you: steer {self._current[0]:+.2f} throttle {self._current[1]:+.2f}"
                          f"   novice: [{novice_text}]")
-        lines.append(self._help())
-        if self._frame is None:
+        lines.append(self._help() + "   F1/Pause pause   F2 pause at episode end" +
+                     (" (on)" if self._pause_at_end else "") + "   Esc stop")
+        if self.window.frame is None:
             lines.append("(no rgb rendering: the task was not made with render_mode='rgb_array')")
         return lines
 
     def _help(self) -> str:
-        return "Esc stop  F1/Pause pause"
+        return ""
 
 
+__all__ = ["APPROVE", "PAUSE", "PAUSE_AT_END", "PAUSE_KEYS", "RATE", "STOP", "DeviceHuman", "check_display"]

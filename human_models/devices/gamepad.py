@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from human_models.devices.base import APPROVE, PAUSE, Command, DeviceHuman, check_display, pygame
+from human_models.devices.base import APPROVE, PAUSE, RATE, Command, DeviceHuman, check_display, pygame
 
 # gamepad inputs, as ("button", index) or ("dir", "left" | "right" | "up") -> discrete command
 GAMEPAD_DISCRETE: dict[tuple[str, Any], Command] = {
@@ -23,7 +23,7 @@ class GamepadHuman(DeviceHuman):
 
     Args:
         task: bind to this task now (else ``bind`` or ``make_novice_env`` does it).
-        fps: continuous tasks: steps per second ``act`` paces the loop to; None = no pacing.
+        fps: continuous tasks: steps per second ``act`` paces the loop to (default 5); None = no pacing.
         index: which connected joystick to use.
         steer_axis, throttle_axis: stick axes; the throttle axis is inverted (pushed up = +).
         dead_zone: stick values below this magnitude count as 0 (the rest is rescaled to [0, 1]).
@@ -32,15 +32,17 @@ class GamepadHuman(DeviceHuman):
         button_map: discrete tasks: ("button", i) / ("dir", "left"|"right"|"up") -> action or "approve".
         joystick: use this joystick object (get_axis / get_button / get_hat / get_num*) instead.
         steering_index: which action component is steering (the other is acceleration).
+        countdown, end_hold: seconds of "get ready" before a continuous episode, of its last frame after any.
         allow_headless: accept pygame's dummy/offscreen driver (tests); otherwise that is an error.
     """
 
     kind = "gamepad"
 
-    def __init__(self, task: Any = None, *, fps: float | None = 10.0, index: int = 0, steer_axis: int = 0,
+    def __init__(self, task: Any = None, *, fps: float | None = RATE, index: int = 0, steer_axis: int = 0,
                  throttle_axis: int = 1, dead_zone: float = 0.1, takeover_buttons: Sequence[int] = (0, 5),
                  pause_button: int = 7, button_map: Mapping[tuple[str, Any], Command] | None = None,
-                 joystick: Any = None, steering_index: int = 0, allow_headless: bool = False) -> None:
+                 joystick: Any = None, steering_index: int = 0, countdown: float = 2.0, end_hold: float = 1.0,
+                 allow_headless: bool = False) -> None:
         check_display(self.kind, allow_headless)  # before looking for a joystick
         if not 0 <= dead_zone < 1:
             raise ValueError(f"dead_zone must be in [0, 1), got {dead_zone!r}")
@@ -60,7 +62,8 @@ class GamepadHuman(DeviceHuman):
         self.pause_button = pause_button
         self.button_map = dict(GAMEPAD_DISCRETE if button_map is None else button_map)
         self._prev: set[tuple[str, Any]] = set()
-        super().__init__(task, fps=fps, steering_index=steering_index, allow_headless=allow_headless)
+        super().__init__(task, fps=fps, steering_index=steering_index, countdown=countdown, end_hold=end_hold,
+                         allow_headless=allow_headless)
 
     def _axis(self, i: int) -> float:
         js = self.joystick
@@ -100,5 +103,5 @@ class GamepadHuman(DeviceHuman):
 
     def _help(self) -> str:
         if self._discrete:
-            return "D-pad turn/fwd  A approve  X toggle  Y pickup  B drop  Start pause  Esc stop"
-        return "left stick drive  hold A/RB take over  Start pause  Esc stop"
+            return "D-pad turn/forward   A approve   X toggle   Y pickup   B drop   Start pause"
+        return "left stick drive   HOLD A or RB to take over   Start pause"

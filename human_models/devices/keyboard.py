@@ -6,17 +6,18 @@ from typing import Any
 
 import numpy as np
 
-from human_models.devices.base import APPROVE, PAUSE_KEYS, Command, DeviceHuman, pygame
+from human_models.devices.base import APPROVE, RATE, Command, DeviceHuman, pygame
 
+# One key map for every task: a key means one thing, or nothing, on each (the module docstring's table).
 DISCRETE_KEYS: dict[int, Command] = {
-    pygame.K_RETURN: APPROVE, pygame.K_KP_ENTER: APPROVE, pygame.K_a: APPROVE,
+    pygame.K_RETURN: APPROVE, pygame.K_KP_ENTER: APPROVE,
     pygame.K_LEFT: 0, pygame.K_RIGHT: 1, pygame.K_UP: 2,
-    pygame.K_p: 3, pygame.K_d: 4, pygame.K_t: 5, pygame.K_SPACE: 5,
+    pygame.K_p: 3, pygame.K_d: 4, pygame.K_t: 5,
 }  # fmt: skip
-STEER_LEFT_KEYS = frozenset({pygame.K_LEFT, pygame.K_a})
-STEER_RIGHT_KEYS = frozenset({pygame.K_RIGHT, pygame.K_d})
-THROTTLE_UP_KEYS = frozenset({pygame.K_UP, pygame.K_w})
-THROTTLE_DOWN_KEYS = frozenset({pygame.K_DOWN, pygame.K_s})
+STEER_LEFT_KEYS = frozenset({pygame.K_LEFT})
+STEER_RIGHT_KEYS = frozenset({pygame.K_RIGHT})
+THROTTLE_UP_KEYS = frozenset({pygame.K_UP})
+THROTTLE_DOWN_KEYS = frozenset({pygame.K_DOWN})
 TAKEOVER_KEYS = frozenset({pygame.K_SPACE, pygame.K_LSHIFT, pygame.K_RSHIFT})
 
 
@@ -25,24 +26,24 @@ class KeyboardHuman(DeviceHuman):
 
     Args:
         task: bind to this task now (else ``bind`` or ``make_novice_env`` does it).
-        fps: continuous tasks: steps per second ``act`` paces the loop to; None = no pacing.
+        fps: continuous tasks: steps per second ``act`` paces the loop to (default 5); None = no pacing.
         increment: continuous tasks: how far a held key moves its axis per step (ramping).
         steering_index: which action component is steering (the other is acceleration).
+        countdown, end_hold: seconds of "get ready" before a continuous episode, of its last frame after any.
         allow_headless: accept pygame's dummy/offscreen driver (tests); otherwise that is an error.
     """
 
     kind = "keyboard"
 
-    def __init__(self, task: Any = None, *, fps: float | None = 10.0, increment: float = 0.25,
-                 steering_index: int = 0, allow_headless: bool = False) -> None:
+    def __init__(self, task: Any = None, *, fps: float | None = RATE, increment: float = 0.25,
+                 steering_index: int = 0, countdown: float = 2.0, end_hold: float = 1.0,
+                 allow_headless: bool = False) -> None:
         if not 0 < increment <= 2:
             raise ValueError(f"increment must be in (0, 2], got {increment!r}")
         self.increment = float(increment)
         self._held: set[int] = set()
-        super().__init__(task, fps=fps, steering_index=steering_index, allow_headless=allow_headless)
-
-    def _pause_keys(self) -> frozenset[int]:
-        return PAUSE_KEYS if self._discrete else PAUSE_KEYS | {pygame.K_p}
+        super().__init__(task, fps=fps, steering_index=steering_index, countdown=countdown, end_hold=end_hold,
+                         allow_headless=allow_headless)
 
     def _on_event(self, event: Any) -> Command | None:
         key = getattr(event, "key", None)
@@ -68,6 +69,5 @@ class KeyboardHuman(DeviceHuman):
 
     def _help(self) -> str:
         if self._discrete:
-            return ("Enter/A approve  Left/Right turn  Up fwd  T/Space toggle  P pickup  D drop  "
-                    "F1 pause  Esc stop")
-        return "arrows/WASD drive  hold Space/Shift take over  P/F1 pause  Esc stop"
+            return "Enter approve   Left/Right turn   Up forward   P pickup   D drop   T toggle"
+        return "arrows steer/throttle   HOLD Space or Shift to take over"

@@ -48,7 +48,7 @@ def human_from_config(cfg: HumanConfig, task: Task, seed: int | None, horizon: i
     run's steps, over which a fatigued one's parameters move), or a device."""
     if cfg.kind == "simulated":
         return make_simulated_human(task, seed=seed, horizon=horizon, **cfg.params().simulated_kwargs())
-    return resolve_human(cfg.kind, task)
+    return resolve_human(cfg.kind if cfg.rate is None else {"kind": cfg.kind, "fps": cfg.rate}, task)
 
 
 def resolve_human(human: HumanSpec, task: Task, seed: int | None = None) -> Human:

@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from human_models import Human
+from human_models import Attending, Human
 from pvp_hitl.envs.humans import HumanSpec, as_human, resolve_human
 from pvp_hitl.envs.shared_control import SharedControl
 from pvp_hitl.envs.viewer import FrameWindow, check_render_mode, present, task_render_mode
@@ -53,6 +53,7 @@ class NoviceEnv(gym.Env):
         self._obs: Any = None
         self.episode = -1
         human.bind(task)
+        self._shows_end = isinstance(human, Attending)
         # a human that evaluates C(s, a_n) with the task's own oracle gives the label itself
         self._human_labels = human.oracle is task.oracle
 
@@ -92,6 +93,8 @@ class NoviceEnv(gym.Env):
         decision = self.human.act(self._obs, action, self.core.state)
         known = decision.violation_novice if self._human_labels else None
         self._obs, record = self.core.step(action, decision.intervene, decision.action, violation_novice=known)
+        if (record["terminated"] or record["truncated"]) and self._shows_end:
+            self.human.episode_end(record)  # a person's window shows how the episode ended
         return self._obs, 0.0, record["terminated"], record["truncated"], record
 
     @property

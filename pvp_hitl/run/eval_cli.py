@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from human_models import StopRequested
 from pvp_hitl.envs.humans import resolve_human
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.policy import load_policy
@@ -46,17 +47,18 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
     if video is not None:
         writer = imageio.get_writer(video, fps=10, macro_block_size=1)
     totals = {"success_rate": 0.0, "episodic_return": 0.0, "episodic_cost": 0.0, "route_completion": 0.0}
-    steps = takeovers = frames = 0
+    steps = takeovers = frames = done = 0
     drawn = False  # some frame has more than one colour
+    stopped_by = None
     try:
         for _ in range(episodes):
             obs, _ = env.reset()
+            ret = cost = 0.0
             while True:
                 obs, _, terminated, truncated, info = env.step(policy(obs))
                 steps += 1
                 takeovers += info["intervene"]
-                totals["episodic_return"] += info["reward"]
-                totals["episodic_cost"] += info["cost"]
+                ret, cost = ret + info["reward"], cost + info["cost"]
                 if writer is not None:
                     frame = task.render()
                     drawn = drawn or bool(frame.min() != frame.max())
@@ -64,8 +66,13 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
                     writer.append_data(mark_takeover(frame) if info["intervene"] else frame)
                 if terminated or truncated:
                     break
+            totals["episodic_return"] += ret
+            totals["episodic_cost"] += cost
             totals["success_rate"] += float(info["success"])
             totals["route_completion"] += float(info["route_completion"])
+            done += 1
+    except StopRequested as stop:  # a person's Esc, close button, lost window: keep the episodes done
+        stopped_by = stop.stopped_by
     finally:
         if writer is not None:
             writer.close()
@@ -74,9 +81,11 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
         raise RuntimeError(f"--video {video}: all {frames} frames are blank (one colour): the task's renderer drew "
                            f"nothing (SDL_VIDEODRIVER={os.environ.get('SDL_VIDEODRIVER', 'unset')}); with no display "
                            "set SDL_VIDEODRIVER=offscreen (the file was written, blank)")
-    result: dict[str, Any] = {k: v / episodes for k, v in totals.items()}
-    result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=episodes, steps=steps,
+    result: dict[str, Any] = {k: v / done if done else None for k, v in totals.items()}
+    result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=done, steps=steps,
                   takeover_rate=takeovers / max(steps, 1))
+    if stopped_by is not None:  # the totals above are of the episodes done; steps include the one cut
+        result["stopped_by"] = stopped_by
     if video is not None:
         result["video"] = str(video)
     return result

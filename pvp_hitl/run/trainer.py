@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from human_models import Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
+from human_models import Attending, Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import DEVICE_KINDS, as_human, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
@@ -82,9 +82,11 @@ class Trainer(RunFiles):
             human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
                                    round_schedule(cfg.learner, cfg.steps)[0])
         self.group_size = 1  # runs trained in this process (a batched group sets K)
+        self._checkpoint_every = cfg.run.checkpoint_interval(cfg.human.kind in DEVICE_KINDS)
         self.human = human
         self.bound_monitor = RunMonitor.of(cfg, self.task.max_episode_steps, self.out)  # run.monitor_bound
         self.env = NoviceEnv(self.task, human)
+        self._idle = human.idle if isinstance(human, Attending) else lambda: None
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         self._task_given, self.grouped = task, False  # a group's runs evaluate in-process (run/batched.py)
         self.learner = build_learner(cfg, self.variant, self.task.observation_space, self.task.action_space)
@@ -160,8 +162,8 @@ class Trainer(RunFiles):
         try:
             with interrupting(StopRequested, when=self.cfg.human.kind in DEVICE_KINDS):  # a signal ends the wait
                 next_obs, _, terminated, truncated, rec = self.env.step(action)
-        except StopRequested:
-            self._stopped = stop_requested() or "human"
+        except StopRequested as stop:  # Esc, the close button, a lost display or window: stop.stopped_by
+            self._stopped = stop_requested() or getattr(stop, "stopped_by", "human")
             return False
         self._log.write(rec, step=c["step"], episode=c["episode"])
         if self.bound_monitor is not None:
@@ -191,6 +193,7 @@ class Trainer(RunFiles):
             if batch is None:
                 break
             terms = learner.update(batch)
+            self._idle()  # a person's window redraws between gradient steps
             if self.tb is not None:
                 self.tb.add_terms(terms)
             updated = True
@@ -217,7 +220,7 @@ class Trainer(RunFiles):
             if bool(self.learner.nonfinite):
                 raise NonFiniteLoss(f"a loss became NaN or infinite before step {c['step']}; "
                                     f"the run stopped; {kept_message(self._last_ckpt, self.out)}")
-            if c["step"] - (self._last_ckpt or 0) >= cfg.run.checkpoint_every and c["step"] < cfg.steps:
+            if c["step"] - (self._last_ckpt or 0) >= self._checkpoint_every and c["step"] < cfg.steps:
                 self._collect_evals(self._eval_log, wait=True)  # a checkpoint holds every evaluation up to it
                 c["wall_time"] = self._time_before + time.perf_counter() - self._start_time
                 c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start

@@ -165,6 +165,12 @@ class Task(ABC):
         """One line about ``state`` for a real human's heads-up display (e.g. the speed); "" for none."""
         return ""
 
+    def screen_pose(self, state: Any) -> tuple[float, float, float] | None:
+        """Where the agent is on :meth:`render`'s frame, for a device to draw the novice's proposal there:
+        ``(x, y, heading)``, x and y as fractions of the frame's width and height, heading in radians in
+        screen coordinates (0 = right, pi/2 = down); None (the default) where the task cannot say."""
+        return None
+
     def close(self) -> None:  # noqa: B027 - a no-op default, overridden where there is a simulator
         """Release the simulator."""
 

@@ -251,6 +251,11 @@ class HighwayBase(Task):
     def render(self) -> np.ndarray | None:
         return self.env.render() if self.render_mode == "rgb_array" else None
 
+    def screen_pose(self, state: HighwayState) -> tuple[float, float, float] | None:
+        """highway-env's viewer keeps the ego at ``centering_position``; the road runs to the right."""
+        x, y = self.env.unwrapped.config.get("centering_position", (0.3, 0.5))
+        return float(x), float(y), float(state.ego_heading)
+
     def close(self) -> None:
         self.env.close()
 

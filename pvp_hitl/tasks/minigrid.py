@@ -260,6 +260,14 @@ class MiniGridTask(Task):
     def render(self) -> np.ndarray | None:
         return self.env.render()
 
+    def screen_pose(self, state: GridState) -> tuple[float, float, float] | None:
+        """The agent's cell centre on the full-grid frame and its facing (MiniGrid's 0 = right, 1 = down, ...)."""
+        env = self.env.unwrapped
+        if getattr(env, "agent_pov", False):
+            return None
+        (x, y), grid = env.agent_pos, env.grid
+        return (x + 0.5) / grid.width, (y + 0.5) / grid.height, int(env.agent_dir) * np.pi / 2
+
     def close(self) -> None:
         self.env.close()
 
