@@ -351,7 +351,7 @@ class DeviceHuman(HumanBase):
             a = None if self._novice_action is None else int(self._novice_action)
             names = tuple(getattr(self.task, "action_names", ()))  # Task.action_names: () = unnamed
             proposal = "-" if a is None else f"{names[a]} ({a})" if 0 <= a < len(names) else str(a)
-            lines.append(f"novice proposes (blue): {proposal}   - waiting for you")
+            lines.append(f"novice proposes: {proposal} (blue)   - waiting for you")
         else:
             novice = np.asarray([] if self._novice_action is None else self._novice_action, dtype=float)
             novice_text = " ".join(f"{v:+.2f}" for v in novice.ravel()) or "-"

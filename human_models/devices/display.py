@@ -52,7 +52,8 @@ def check_display(kind: str, allow_headless: bool) -> None:
         raise RuntimeError(
             f"{kind} human: no real display (pygame's video driver is {driver!r}), so nobody can see the "
             "window or answer it and act() would wait forever. Run it where a display is available (check "
-            "DISPLAY / WAYLAND_DISPLAY), or pass allow_headless=True for scripted input (tests)."
+            "DISPLAY / WAYLAND_DISPLAY and SDL_VIDEODRIVER; Xvfb for scripted key events); in Python, "
+            "allow_headless=True accepts a headless driver for input posted by a test."
         )
 
 

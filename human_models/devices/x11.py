@@ -100,9 +100,4 @@ def lost() -> str | None:
     return _state["lost"]
 
 
-def sync() -> None:
-    """Make the server report what is pending now (a destroyed window's errors arrive with the next round trip)."""
-    # nothing to call through SDL; pygame.display.flip() and event pumping make the round trips
-
-
 __all__ = ["DISPLAY_LOST", "WINDOW_DESTROYED", "lost", "watch"]

@@ -166,6 +166,8 @@ class Trainer(RunFiles):
             self._stopped = stop_requested() or getattr(stop, "stopped_by", "human")
             return False
         self._log.write(rec, step=c["step"], episode=c["episode"])
+        if self.cfg.human.kind in DEVICE_KINDS:
+            self._log.flush()  # a person's steps reach steps.csv as they are taken
         if self.bound_monitor is not None:
             self.bound_monitor.record(rec, step=c["step"], episode=c["episode"])
         if self.obs_log is not None:

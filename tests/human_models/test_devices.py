@@ -94,6 +94,7 @@ def devices():
     made = []
 
     def make(cls=KeyboardHuman, task=None, **kwargs):
+        kwargs = {"countdown": 0, "end_hold": 0, **kwargs}  # no waiting unless a test asks for it
         human = cls(allow_headless=True, **kwargs)
         made.append(human)
         if task is not None:
@@ -211,7 +212,7 @@ def test_sigterm_is_not_turned_into_the_human_stopping():
 
 
 # -- discrete (MiniGrid) ----------------------------------------------------------------------------
-@pytest.mark.parametrize("key", [pygame.K_RETURN, pygame.K_KP_ENTER, pygame.K_a])
+@pytest.mark.parametrize("key", [pygame.K_RETURN, pygame.K_KP_ENTER])
 def test_approve_key_does_not_intervene(devices, key):
     human = devices(task=FakeDiscreteTask())
     press(key)
@@ -221,7 +222,7 @@ def test_approve_key_does_not_intervene(devices, key):
 @pytest.mark.parametrize(
     ("key", "action"),
     [(pygame.K_LEFT, 0), (pygame.K_RIGHT, 1), (pygame.K_UP, 2), (pygame.K_p, 3), (pygame.K_d, 4),
-     (pygame.K_t, 5), (pygame.K_SPACE, 5)],
+     (pygame.K_t, 5)],
 )
 def test_action_keys_take_over(devices, key, action):
     human = devices(task=FakeDiscreteTask())
@@ -283,7 +284,7 @@ def test_steering_with_takeover_key_intervenes_with_the_right_sign(devices):
     assert d.intervene and d.action.shape == (2,) and d.action.dtype == np.float32
     assert d.action[0] > 0 and d.action[1] == 0
     release(pygame.K_RIGHT)
-    press(pygame.K_a)  # A = steer left too
+    press(pygame.K_LEFT)
     for _ in range(6):
         d = human.act(None, novice, None)
     assert d.intervene and d.action[0] == pytest.approx(-1.0)
@@ -291,12 +292,12 @@ def test_steering_with_takeover_key_intervenes_with_the_right_sign(devices):
 
 def test_values_ramp_while_held_and_without_takeover_the_keyboard_action_is_still_proposed(devices):
     human = devices(task=FakeContinuousTask(), fps=None, increment=0.25)
-    press(pygame.K_d, pygame.K_w)  # right + accelerate
+    press(pygame.K_RIGHT, pygame.K_UP)  # right + accelerate
     steer = [human.act(None, np.zeros(2), None) for _ in range(5)]
     assert [d.intervene for d in steer] == [False] * 5
     assert [float(d.action[0]) for d in steer] == [0.25, 0.5, 0.75, 1.0, 1.0]
     assert [float(d.action[1]) for d in steer] == [0.25, 0.5, 0.75, 1.0, 1.0]
-    release(pygame.K_d, pygame.K_w)
+    release(pygame.K_RIGHT, pygame.K_UP)
     press(pygame.K_DOWN, pygame.K_SPACE)
     d = human.act(None, np.zeros(2), None)
     assert d.intervene and d.action.tolist() == [0.75, 0.75]  # both ramp down by one increment
@@ -325,11 +326,11 @@ def test_fps_paces_continuous_steps(devices):
 
 def test_pause_blocks_until_pressed_again(devices):
     human = devices(task=FakeContinuousTask(), fps=None)
-    press(pygame.K_p)
+    press(pygame.K_F1)
     thread, out = in_thread(lambda: human.act(None, np.zeros(2), None))
     time.sleep(0.3)
     assert thread.is_alive(), "act returned while paused"
-    press(pygame.K_p)
+    press(pygame.K_F1)
     thread.join(TIMEOUT)
     assert not thread.is_alive(), "act stayed paused after the second press"
     assert out["value"].intervene is False
@@ -413,7 +414,7 @@ def test_keyboard_by_name_in_make_novice_env(devices):
         assert isinstance(env.human, KeyboardHuman)
         env.reset(seed=1)
         pygame.event.clear()
-        press(pygame.K_a)
+        press(pygame.K_RETURN)
         assert env.step(2)[4]["intervene"] is False
     finally:
         env.human.close()
@@ -438,7 +439,7 @@ def test_highway_end_to_end_through_the_novice_env(devices):
 
 def test_the_hud_shows_the_tasks_line_about_the_state(monkeypatch):
     task = FakeContinuousTask()
-    human = KeyboardHuman(task, fps=None, allow_headless=True)
+    human = KeyboardHuman(task, fps=None, countdown=0, allow_headless=True)
     human.reset()
     human.act(None, np.zeros(2, dtype=np.float32), 23.5)
     assert "speed 23.5 m/s" in human._hud_lines()[0]
@@ -456,3 +457,128 @@ def test_the_hud_names_a_discrete_proposal_by_the_tasks_declared_action_names(de
     human = devices(task=FakeDiscreteTask(), fps=None)  # declares no names: the index alone
     human._novice_action = 2
     assert "novice proposes: 2 " in human._hud_lines()[1]
+
+
+# -- one key map, the HUD, the stops, pacing (issue #33) ---------------------------------------------
+def test_one_key_map_a_key_means_one_thing_or_nothing_on_every_task():
+    from human_models.devices import keyboard
+    from human_models.devices.base import PAUSE_AT_END_KEYS, PAUSE_KEYS
+
+    continuous_only = keyboard.TAKEOVER_KEYS | keyboard.THROTTLE_DOWN_KEYS
+    arrows = keyboard.STEER_LEFT_KEYS | keyboard.STEER_RIGHT_KEYS | keyboard.THROTTLE_UP_KEYS
+    assert not set(keyboard.DISCRETE_KEYS) & continuous_only  # no MiniGrid key drives on highway
+    assert set(keyboard.DISCRETE_KEYS) & arrows == arrows  # the arrows move the agent on both
+    control = PAUSE_KEYS | PAUSE_AT_END_KEYS | {pygame.K_ESCAPE}
+    assert not control & (set(keyboard.DISCRETE_KEYS) | continuous_only | arrows)
+
+
+def test_p_picks_up_on_minigrid_and_is_no_pause_on_highway(devices):
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_p)
+    assert human.act(None, 0, None) == Decision(True, 3)
+    human = devices(task=FakeContinuousTask(), fps=None)
+    press(pygame.K_p)
+    thread, out = in_thread(lambda: human.act(None, np.zeros(2), None))
+    thread.join(TIMEOUT)
+    assert not thread.is_alive() and out["value"].intervene is False
+
+
+def test_the_hud_fits_the_720_pixel_window_and_names_the_keys(devices):
+    from human_models.devices.window import HUD_LINES, WIDTH, wrap
+
+    for task in (FakeDiscreteTask(), FakeContinuousTask()):
+        human = devices(task=task, fps=None)
+        human._state_line = "speed 29.9 m/s (108 km/h) and a long line about the state of the task " * 2
+        human._novice_action = 0 if task.discrete else np.zeros(2)
+        rows = [row for line in human._hud_lines() for row in wrap(human.window.font, line, WIDTH - 16)]
+        assert len(rows) <= HUD_LINES and all(human.window.font.size(r)[0] <= WIDTH - 16 for r in rows)
+        assert "Esc stop" in " ".join(rows) and "F1/Pause pause" in " ".join(rows)
+
+
+def test_a_stop_says_how_esc_and_the_close_button_differ(devices):
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_ESCAPE)
+    with pytest.raises(StopRequested) as esc:
+        human.act(None, 0, None)
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    with pytest.raises(StopRequested) as closed:
+        human.act(None, 0, None)
+    assert (esc.value.stopped_by, closed.value.stopped_by) == ("human", "window_closed")
+
+
+def test_a_lost_display_raises_display_lost_at_the_next_act(devices, monkeypatch):
+    from human_models.devices import x11
+
+    human = devices(task=FakeDiscreteTask())
+    monkeypatch.setitem(x11._state, "lost", x11.DISPLAY_LOST)
+    monkeypatch.setattr(human.window, "watched", True)
+    human.idle()  # never raises: the next act() does
+    with pytest.raises(StopRequested) as stop:
+        human.act(None, 0, None)
+    assert stop.value.stopped_by == "display_lost"
+
+
+def test_esc_while_an_episode_end_is_shown_is_raised_by_the_next_act(devices):
+    human = devices(task=FakeContinuousTask(), fps=None, end_hold=0.2)
+    press(pygame.K_ESCAPE)
+    start = time.perf_counter()
+    human.episode_end({"cost": 1.0, "success": False, "truncated": False})  # returns: shows, then keeps the stop
+    assert time.perf_counter() - start < TIMEOUT
+    with pytest.raises(StopRequested):
+        human.act(None, np.zeros(2), None)
+
+
+def test_f2_pauses_at_the_episode_end_until_f1(devices):
+    human = devices(task=FakeContinuousTask(), fps=None)
+    press(pygame.K_F2)
+    human.act(None, np.zeros(2), None)
+    assert human._pause_at_end
+    thread, _ = in_thread(lambda: human.episode_end({"success": True}))
+    time.sleep(0.3)
+    assert thread.is_alive(), "did not pause at the episode end"
+    press(pygame.K_F1)
+    thread.join(TIMEOUT)
+    assert not thread.is_alive() and not human._pause_at_end
+
+
+def test_the_countdown_holds_the_first_step_of_each_continuous_episode(devices):
+    human = devices(task=FakeContinuousTask(), fps=None, countdown=0.3)
+    for _ in range(2):
+        human.reset()
+        start = time.perf_counter()
+        human.act(None, np.zeros(2), None)
+        assert time.perf_counter() - start >= 0.25
+        start = time.perf_counter()
+        human.act(None, np.zeros(2), None)
+        assert time.perf_counter() - start < 0.25
+
+
+def test_idle_redraws_at_its_own_rate_and_leaves_the_keys_to_act(devices):
+    from human_models.devices.base import IDLE_HZ
+
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_RETURN)
+    human.act(None, 1, None)
+    press(pygame.K_UP)  # pressed while the novice learns
+    drawn = len(human.window.frame_times)
+    start = time.perf_counter()
+    while time.perf_counter() - start < 0.3:
+        human.idle()
+    frames = len(human.window.frame_times) - drawn
+    assert 2 <= frames <= 0.3 * IDLE_HZ + 2
+    assert "learning" in human._hud_lines()[1]
+    assert human.act(None, 1, None) == Decision(True, 2)  # the key answers the next step
+
+
+@pytest.mark.parametrize("pose", [None, (0.5, 0.5, 0.0)], ids=["no pose", "pose"])
+def test_the_novice_proposal_is_drawn_where_the_task_puts_the_agent(devices, pose):
+    from human_models.devices.window import NOVICE
+
+    task = FakeDiscreteTask()
+    task.screen_pose = lambda state: pose
+    human = devices(task=task)
+    press(pygame.K_RETURN)
+    human.act(None, 2, "a state")
+    pixels = pygame.surfarray.array3d(human.window.screen).swapaxes(0, 1)
+    drawn = bool(np.all(pixels[:420] == NOVICE, axis=-1).any())
+    assert drawn == (pose is not None)

@@ -172,3 +172,17 @@ def test_rollout_help_documents_every_flag_with_its_default(capsys):
     for flag in ("--task", "--novice", "--steps", "--seed"):
         i = next(i for i, ln in enumerate(lines) if ln.strip().startswith(flag))
         assert "(default " in " ".join(lines[i:i + 3]), flag
+
+
+def test_human_rate_reaches_the_config_and_the_persons_device(monkeypatch):
+    from pvp_hitl.envs import humans
+
+    args = cli._train_parser().parse_args(["--human", "keyboard", "--human-rate", "8", "--out", "x"])
+    cfg = cli.config_from_args(args)
+    assert (cfg.human.kind, cfg.human.rate) == ("keyboard", 8.0)
+    seen = []
+    monkeypatch.setattr(humans, "resolve_human", lambda spec, task: seen.append(spec))
+    humans.human_from_config(cfg.human, None, 0)
+    humans.human_from_config(RunConfig.from_dict({"human": {"kind": "keyboard"}}).human, None, 0)
+    assert seen == [{"kind": "keyboard", "fps": 8.0}, "keyboard"]  # none given: the device's default
+    assert "rate" not in RunConfig().to_dict()["human"]  # a simulated run's config.toml is unchanged

@@ -61,6 +61,8 @@ REFUSED = [
     ({"human": {"kind": "keyboard"}, "run": {"monitor_bound": "stop"}}, "a keyboard person's kappa and epsilon"),
     ({"task": "highway", "human": {"action_noise": "gaussian", "action_sigma": 0.1}, "run": {"monitor_bound": "log"}},
      "human.action_noise 'gaussian' samples the actions: epsilon is no parameter"),
+    ({"run": {"person_checkpoint_every": 0}}, "run.person_checkpoint_every must be >= 1 (leave it out: every episode"),
+    ({"human": {"kind": "keyboard", "rate": 0.0}}, "human.rate must be in [0.5, 100] steps per second, got 0.0"),
 ]
 
 

@@ -13,12 +13,13 @@ import pytest
 import torch
 from stop_signals import default_sigint, lines, stop_at, wait_until
 
-from human_models import Decision, HumanBase
+from human_models import Decision, HumanBase, StopRequested
 from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.checkpoint import load_checkpoint
 from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+from runlog.steplog import StepLogWriter
 
 
 def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:
@@ -392,3 +393,78 @@ def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, 
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and message in err
         assert not (tmp_path / "run").exists()
+
+
+class ScriptedPerson(HumanBase):
+    """A person at a device who approves every proposal; ``stop_at``: at that step the device reports a stop
+    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` calls."""
+
+    def __init__(self, stop_at=None, stopped_by="display_lost"):
+        self.stop_at, self.stopped_by, self.steps, self.idles, self.ends = stop_at, stopped_by, 0, 0, 0
+
+    def reset(self, *, seed=None):
+        pass
+
+    def act(self, observation, novice_action, state):
+        self.steps += 1
+        if self.steps == self.stop_at:
+            raise StopRequested("the display went away", stopped_by=self.stopped_by)
+        return Decision(False, novice_action)
+
+    def idle(self):
+        self.idles += 1
+
+    def episode_end(self, record):
+        self.ends += 1
+
+
+def test_a_persons_run_checkpoints_at_every_episode_end_and_writes_each_row_at_once(tmp_path, monkeypatch):
+    from pvp_hitl.run.trainer import Trainer
+
+    saved, rows_then = [], []
+    original = Trainer._save_checkpoint
+
+    def spy(self, log):
+        saved.append(self.counters["step"])
+        original(self, log)
+
+    def write(self, record, *, step, episode, _write=StepLogWriter.write):
+        _write(self, record, step=step, episode=episode)
+        rows_then.append(len(pd.read_csv(self.path)) if step % 50 == 0 else None)
+
+    monkeypatch.setattr(Trainer, "_save_checkpoint", spy)
+    monkeypatch.setattr(StepLogWriter, "write", write)
+    person = ScriptedPerson()
+    train(small(steps=300, human={"kind": "keyboard"}, eval={"every": 0}), tmp_path / "run", human=person)
+    log = pd.read_csv(tmp_path / "run" / "steps.csv")
+    ends = [int(s) + 1 for s in log.step[(log.terminated == 1) | (log.truncated == 1)] if s + 1 < 300]
+    assert len(ends) >= 2 and saved == [*ends, 300]  # every episode end, then the final one
+    assert person.ends == len(log.episode.unique()) - (log.terminated.iloc[-1] == 0)  # the window showed each end
+    assert [n for n in rows_then if n is not None] == [s + 1 for s in range(0, 300, 50)]  # flushed row by row
+
+    saved.clear()
+    cfg = small(steps=300, human={"kind": "keyboard"}, eval={"every": 0}, run={"person_checkpoint_every": 1000})
+    train(cfg, tmp_path / "sparse", human=ScriptedPerson())
+    assert saved == [300]
+
+
+def test_a_lost_display_stops_the_run_with_its_reason_a_checkpoint_and_resume_continues(tmp_path):
+    cfg = small(steps=200, human={"kind": "keyboard"}, eval={"every": 0})
+    summary = train(cfg, tmp_path / "run", human=ScriptedPerson(stop_at=31))
+    assert (summary["stopped_by"], summary["total_steps"]) == ("display_lost", 30)
+    assert json.loads(load_checkpoint(tmp_path / "run" / "checkpoint.pt")["counters"])["step"] == 30
+    summary = resume(tmp_path / "run", human=ScriptedPerson())
+    assert summary["stopped_by"] is None and summary["total_steps"] == 200
+    assert list(pd.read_csv(tmp_path / "run" / "steps.csv").step) == list(range(200))
+
+
+def test_the_persons_window_redraws_between_the_gradient_steps(tmp_path):
+    from pvp_hitl.run.trainer import Trainer
+
+    person, updates = ScriptedPerson(), []
+    trainer = Trainer(small(steps=60, human={"kind": "keyboard"}, eval={"every": 0}), tmp_path / "run", human=person)
+    update = trainer.learner.update
+    trainer.learner.update = lambda batch: (updates.append(person.idles), update(batch))[1]
+    trainer.run()
+    assert len(updates) > 20 and person.idles == len(updates)
+    assert updates == list(range(len(updates)))  # one redraw after each update, none elsewhere

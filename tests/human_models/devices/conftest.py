@@ -1,0 +1,42 @@
+"""Fixtures of the real-window tests: an X server per test, and the exit-path table they fill."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from xsession import EXIT_ROWS, Xvfb, missing_tools  # noqa: E402
+
+
+@pytest.fixture
+def xvfb():
+    """A fresh Xvfb; skipped, naming what is missing, only where none can be had (``.ci/run`` installs it and sets
+    PVP_HITL_REAL_WINDOW=required, which turns the skip into a failure)."""
+    missing = missing_tools()
+    if missing:
+        reason = (f"no X server for the real-window tests: {', '.join(missing)} not installed "
+                  "(apt-get install xvfb xdotool; .ci/run does)")
+        if os.environ.get("PVP_HITL_REAL_WINDOW") == "required":
+            pytest.fail(reason)
+        pytest.skip(reason)
+    server = Xvfb()
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def exit_table():
+    """With PVP_HITL_EXIT_TABLE=FILE, the exit-path table the tests measured goes to FILE (markdown)."""
+    yield
+    path = os.environ.get("PVP_HITL_EXIT_TABLE")
+    if path and EXIT_ROWS:
+        head = "| exit path | how it was made | exit code | checkpoint at | summary `stopped_by` | `--resume` |\n"
+        rule = "|---|---|---|---|---|---|\n"
+        body = "".join(f"| {r['path']} | {r['how']} | {r['rc']} | {r['checkpoint']} | {r['stopped_by']} | "
+                       f"{r['resume']} |\n" for r in sorted(EXIT_ROWS, key=lambda r: r["order"]))
+        Path(path).write_text(head + rule + body)
