@@ -7,7 +7,7 @@ trainer a chance to write its checkpoint. :func:`watch` replaces both for SDL's 
 error exit handler (libX11 >= 1.8, ``XSetIOErrorExitHandler``) records ``"display_lost"`` and returns,
 after which every Xlib call on that connection returns at once; the error handler records
 ``"window_destroyed"`` for a ``BadWindow`` / ``BadDrawable`` naming the device's window and ignores
-other errors (one line on stderr). :func:`lost` is what the device reads; it raises ``StopRequested``
+other errors (kept in ``_state["ignored"]``). :func:`lost` is what the device reads; it raises ``StopRequested``
 with that reason, and the trainer stops as for Esc, with a checkpoint and the reason in ``summary.json``.
 
 Other video drivers (Wayland, Windows, macOS) report a lost window as SDL events, which the device
@@ -17,7 +17,6 @@ reads as closing the window; :func:`watch` does nothing there.
 from __future__ import annotations
 
 import ctypes
-import sys
 from typing import Any
 
 BAD_WINDOW, BAD_DRAWABLE = 3, 9  # X protocol error codes
@@ -33,21 +32,27 @@ class _XErrorEvent(ctypes.Structure):
 
 _ERROR_HANDLER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(_XErrorEvent))
 _EXIT_HANDLER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+_IO_HANDLER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p)
 
-_state: dict[str, Any] = {"lost": None, "window": None, "handlers": [], "lib": None}
+_state: dict[str, Any] = {"lost": None, "window": None, "handlers": [], "lib": None, "ignored": []}
 
 
 def _on_error(_display: int, event: Any) -> int:
     e = event.contents
     if e.error_code in (BAD_WINDOW, BAD_DRAWABLE) and e.resourceid == _state["window"]:
         _state["lost"] = _state["lost"] or WINDOW_DESTROYED
-    else:
-        print(f"pvp-hitl device: X error {e.error_code} (request {e.request_code}) ignored", file=sys.stderr)
+    else:  # kept, not printed: after a lost window its other resources fail too
+        _state["ignored"].append((int(e.error_code), int(e.request_code)))
     return 0
 
 
 def _on_io_exit(_display: int, _data: int) -> None:
     _state["lost"] = _state["lost"] or DISPLAY_LOST  # returning instead of exit(1): Xlib calls now fail at once
+
+
+def _on_io_error(_display: int) -> int:
+    _state["lost"] = _state["lost"] or DISPLAY_LOST  # instead of Xlib's "XIO: fatal IO error" lines
+    return 0
 
 
 def _libx11() -> Any:
@@ -84,11 +89,13 @@ def watch(wm_info: dict[str, Any]) -> bool:
             return False
     except OSError:
         return False
-    on_error, on_exit = _ERROR_HANDLER(_on_error), _EXIT_HANDLER(_on_io_exit)
-    _state["handlers"] = [on_error, on_exit]  # referenced while Xlib may call them
+    on_error, on_io, on_exit = _ERROR_HANDLER(_on_error), _IO_HANDLER(_on_io_error), _EXIT_HANDLER(_on_io_exit)
+    _state["handlers"] = [on_error, on_io, on_exit]  # referenced while Xlib may call them
     _state["window"] = int(window)
     lib.XSetErrorHandler.restype, lib.XSetErrorHandler.argtypes = ctypes.c_void_p, [_ERROR_HANDLER]
     lib.XSetErrorHandler(on_error)
+    lib.XSetIOErrorHandler.restype, lib.XSetIOErrorHandler.argtypes = ctypes.c_void_p, [_IO_HANDLER]
+    lib.XSetIOErrorHandler(on_io)  # libX11 >= 1.8: returning from it is allowed, the exit handler comes next
     lib.XSetIOErrorExitHandler.restype = None
     lib.XSetIOErrorExitHandler.argtypes = [ctypes.c_void_p, _EXIT_HANDLER, ctypes.c_void_p]
     lib.XSetIOErrorExitHandler(ctypes.c_void_p(pointer), on_exit, None)
