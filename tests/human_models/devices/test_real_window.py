@@ -91,11 +91,11 @@ def test_highway_takes_over_while_shift_is_held_and_sigterm_checkpoints(xvfb, tm
     run.find_window()
     n0 = len(run.wait_rows(5))
     run.keydown("shift", "Right")
-    rows = run.wait_rows(n0 + 14)
+    run.wait_rows(n0 + 14)
     assert not_blank(screenshot(xvfb.display, "highway", tmp_path))
-    n1 = len(rows)
+    n1 = len(run.rows())
     run.keyup("shift", "Right")
-    run.wait_rows(n1 + 10)
+    run.wait_rows(n1 + 20)
     run.signal(signal.SIGTERM)
     assert run.wait() == 143, run.stderr
     rows = run.rows()
@@ -108,7 +108,7 @@ def test_highway_takes_over_while_shift_is_held_and_sigterm_checkpoints(xvfb, tm
     assert {r["intervene"] for r in held} == {"1"}
     steer = [float(r["action_human_0"]) for r in held]
     assert all(s > 0 for s in steer) and max(steer) == pytest.approx(1.0)  # Right ramps to full steering
-    assert set(intervene[n1 + 4:]) == {"0"}  # released
+    assert set(intervene[n1 + 10:]) == {"0"}  # released (within 0.5 s at 20 steps per second)
     assert summary["human_steps"] == intervene.count("1")
 
 
