@@ -16,7 +16,7 @@ import numpy as np
 from human_models.devices import x11
 from human_models.devices.display import HEADLESS_DRIVERS, pygame, restore_default_sigterm
 
-FRAME_W, FRAME_H, LINE_H, HUD_LINES = 720, 420, 20, 5
+FRAME_W, FRAME_H, LINE_H, HUD_LINES = 720, 420, 20, 6
 WIDTH, HEIGHT = FRAME_W, FRAME_H + LINE_H * HUD_LINES + 8
 VERIFY_SECONDS = 5.0  # how long a new window may take to be mapped and send its first event
 _SHOWN_EVENTS = ("WINDOWSHOWN", "WINDOWEXPOSED", "VIDEOEXPOSE", "WINDOWFOCUSGAINED", "ACTIVEEVENT")
@@ -84,12 +84,14 @@ class DeviceWindow:
     def open(self, title: str, *, verify: bool) -> None:
         """Open the window, or reopen it if something (e.g. a simulator's viewer) shut pygame down; with
         ``verify``, wait until the display server has mapped it and sent its first event (RuntimeError if not)."""
-        if self.is_open and pygame.font.get_init():
+        if self.is_open and self.font is not None and pygame.font.get_init():
             return
         try:
             pygame.display.init()
             pygame.font.init()
-            self.screen = pygame.display.set_mode((WIDTH, HEIGHT))
+            surface = pygame.display.get_surface()  # one window per process: a second device shares it
+            self.screen = surface if surface is not None and surface.get_size() == (WIDTH, HEIGHT) else \
+                pygame.display.set_mode((WIDTH, HEIGHT))
             restore_default_sigterm()
         except pygame.error as err:
             raise RuntimeError(f"{self.kind} human: cannot open a pygame window ({err}); a real human needs a "

@@ -472,15 +472,27 @@ def test_one_key_map_a_key_means_one_thing_or_nothing_on_every_task():
     assert not control & (set(keyboard.DISCRETE_KEYS) | continuous_only | arrows)
 
 
-def test_p_picks_up_on_minigrid_and_is_no_pause_on_highway(devices):
+def test_p_picks_up_on_minigrid(devices):
     human = devices(task=FakeDiscreteTask())
     press(pygame.K_p)
     assert human.act(None, 0, None) == Decision(True, 3)
+
+
+def _after(seconds, *keys):
+    """Post key presses from a timer thread (events only: drawing stays in the test's thread)."""
+    timer = threading.Timer(seconds, press, keys)
+    timer.start()
+    return timer
+
+
+def test_p_is_no_pause_on_highway(devices):
     human = devices(task=FakeContinuousTask(), fps=None)
     press(pygame.K_p)
-    thread, out = in_thread(lambda: human.act(None, np.zeros(2), None))
-    thread.join(TIMEOUT)
-    assert not thread.is_alive() and out["value"].intervene is False
+    timer = _after(1.0, pygame.K_F1)  # would end a pause
+    start = time.perf_counter()
+    assert human.act(None, np.zeros(2), None).intervene is False
+    assert time.perf_counter() - start < 0.9
+    timer.join()
 
 
 def test_the_hud_fits_the_720_pixel_window_and_names_the_keys(devices):
@@ -488,7 +500,8 @@ def test_the_hud_fits_the_720_pixel_window_and_names_the_keys(devices):
 
     for task in (FakeDiscreteTask(), FakeContinuousTask()):
         human = devices(task=task, fps=None)
-        human._state_line = "speed 29.9 m/s (108 km/h) and a long line about the state of the task " * 2
+        human._state_line = "speed 29.9 m/s (108 km/h)"  # highway's line
+        human.episode, human.steps, human._ep_steps, human._pause_at_end = 1234, 123456, 12345, True
         human._novice_action = 0 if task.discrete else np.zeros(2)
         rows = [row for line in human._hud_lines() for row in wrap(human.window.font, line, WIDTH - 16)]
         assert len(rows) <= HUD_LINES and all(human.window.font.size(r)[0] <= WIDTH - 16 for r in rows)
@@ -533,12 +546,14 @@ def test_f2_pauses_at_the_episode_end_until_f1(devices):
     press(pygame.K_F2)
     human.act(None, np.zeros(2), None)
     assert human._pause_at_end
-    thread, _ = in_thread(lambda: human.episode_end({"success": True}))
-    time.sleep(0.3)
-    assert thread.is_alive(), "did not pause at the episode end"
-    press(pygame.K_F1)
-    thread.join(TIMEOUT)
-    assert not thread.is_alive() and not human._pause_at_end
+    timer = _after(0.4, pygame.K_F1)
+    start = time.perf_counter()
+    human.episode_end({"success": True})
+    assert time.perf_counter() - start >= 0.35 and not human._pause_at_end  # paused until F1
+    timer.join()
+    start = time.perf_counter()
+    human.episode_end({"success": True})  # once only
+    assert time.perf_counter() - start < 0.3
 
 
 def test_the_countdown_holds_the_first_step_of_each_continuous_episode(devices):

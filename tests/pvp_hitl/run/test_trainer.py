@@ -19,7 +19,6 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.run.checkpoint import load_checkpoint
 from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
-from runlog.steplog import StepLogWriter
 
 
 def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:
@@ -397,15 +396,19 @@ def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, 
 
 class ScriptedPerson(HumanBase):
     """A person at a device who approves every proposal; ``stop_at``: at that step the device reports a stop
-    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` calls."""
+    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` and ``episode_end`` calls;
+    with ``log``, notes every 50 steps how many rows that steps.csv holds when the next step is asked for."""
 
-    def __init__(self, stop_at=None, stopped_by="display_lost"):
-        self.stop_at, self.stopped_by, self.steps, self.idles, self.ends = stop_at, stopped_by, 0, 0, 0
+    def __init__(self, stop_at=None, stopped_by="display_lost", log=None):
+        self.stop_at, self.stopped_by, self.log = stop_at, stopped_by, log
+        self.steps, self.idles, self.ends, self.rows_seen = 0, 0, 0, []
 
     def reset(self, *, seed=None):
         pass
 
     def act(self, observation, novice_action, state):
+        if self.log is not None and self.steps % 50 == 0:
+            self.rows_seen.append((self.steps, len(pd.read_csv(self.log))))
         self.steps += 1
         if self.steps == self.stop_at:
             raise StopRequested("the display went away", stopped_by=self.stopped_by)
@@ -421,26 +424,22 @@ class ScriptedPerson(HumanBase):
 def test_a_persons_run_checkpoints_at_every_episode_end_and_writes_each_row_at_once(tmp_path, monkeypatch):
     from pvp_hitl.run.trainer import Trainer
 
-    saved, rows_then = [], []
+    saved = []
     original = Trainer._save_checkpoint
 
     def spy(self, log):
         saved.append(self.counters["step"])
         original(self, log)
 
-    def write(self, record, *, step, episode, _write=StepLogWriter.write):
-        _write(self, record, step=step, episode=episode)
-        rows_then.append(len(pd.read_csv(self.path)) if step % 50 == 0 else None)
-
     monkeypatch.setattr(Trainer, "_save_checkpoint", spy)
-    monkeypatch.setattr(StepLogWriter, "write", write)
-    person = ScriptedPerson()
+    person = ScriptedPerson(log=tmp_path / "run" / "steps.csv")
     train(small(steps=300, human={"kind": "keyboard"}, eval={"every": 0}), tmp_path / "run", human=person)
     log = pd.read_csv(tmp_path / "run" / "steps.csv")
-    ends = [int(s) + 1 for s in log.step[(log.terminated == 1) | (log.truncated == 1)] if s + 1 < 300]
+    ended = (log.terminated == 1) | (log.truncated == 1)
+    ends = [int(s) + 1 for s in log.step[ended] if s + 1 < 300]
     assert len(ends) >= 2 and saved == [*ends, 300]  # every episode end, then the final one
-    assert person.ends == len(log.episode.unique()) - (log.terminated.iloc[-1] == 0)  # the window showed each end
-    assert [n for n in rows_then if n is not None] == [s + 1 for s in range(0, 300, 50)]  # flushed row by row
+    assert person.ends == int(ended.sum())  # the window showed each end
+    assert person.rows_seen == [(s, s) for s in range(0, 300, 50)]  # each row is in the file before the next step
 
     saved.clear()
     cfg = small(steps=300, human={"kind": "keyboard"}, eval={"every": 0}, run={"person_checkpoint_every": 1000})
