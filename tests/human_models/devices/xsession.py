@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[3]
-TITLE = "pvp-hitl: keyboard human"
 NEEDED = ("Xvfb", "xdotool")
 #: rows of the exit-path table (docs/real_human.md), one per exit path the tests drove (conftest writes it)
 EXIT_ROWS: list[dict] = []
@@ -137,7 +136,7 @@ class PersonRun:
                 self.wait()
                 raise RuntimeError(f"the run ended (rc {self.proc.returncode}) before its window: {self.stderr}")
             try:
-                ids = xdotool(self.display, "search", "--onlyvisible", "--name", TITLE, timeout=5).split()
+                ids = xdotool(self.display, "search", "--onlyvisible", "--pid", str(self.proc.pid), timeout=5).split()
             except RuntimeError:  # none yet
                 ids = []
             if ids:
@@ -145,7 +144,7 @@ class PersonRun:
                 xdotool(self.display, "windowfocus", "--sync", str(self.window))
                 return self.window
             time.sleep(0.2)
-        raise TimeoutError(f"no window {TITLE!r} on {self.display} after {timeout} s")
+        raise TimeoutError(f"no window of process {self.proc.pid} on {self.display} after {timeout} s")
 
     def key(self, *names: str) -> None:
         xdotool(self.display, "key", *names)
