@@ -168,7 +168,7 @@ class DeviceWindow:
         pygame.image.save(self.screen, path)
 
     def close(self) -> None:
-        if pygame.display.get_init():
+        if pygame.display.get_init() and x11.lost() is None:  # a lost one cannot be closed (:mod:`x11`)
             pygame.display.quit()
         self.screen = self.font = self.big = None
 

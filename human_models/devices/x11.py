@@ -10,13 +10,20 @@ after which every Xlib call on that connection returns at once; the error handle
 other errors (kept in ``_state["ignored"]``). :func:`lost` is what the device reads; it raises ``StopRequested``
 with that reason, and the trainer stops as for Esc, with a checkpoint and the reason in ``summary.json``.
 
+SDL cannot close a window whose connection or window is gone (``SDL_DestroyWindow`` waits forever for
+the server's UnmapNotify): the device then never closes it, and at interpreter exit, before pygame's own
+quit, the process ends with status :data:`LOST_EXIT_STATUS` (1) after flushing stdout and stderr.
+
 Other video drivers (Wayland, Windows, macOS) report a lost window as SDL events, which the device
 reads as closing the window; :func:`watch` does nothing there.
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
+import os
+import sys
 from typing import Any
 
 BAD_WINDOW, BAD_DRAWABLE = 3, 9  # X protocol error codes
@@ -34,7 +41,8 @@ _ERROR_HANDLER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(
 _EXIT_HANDLER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 _IO_HANDLER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p)
 
-_state: dict[str, Any] = {"lost": None, "window": None, "handlers": [], "lib": None, "ignored": []}
+_state: dict[str, Any] = {"lost": None, "window": None, "handlers": [], "lib": None, "ignored": [], "at_exit": False}
+LOST_EXIT_STATUS = 1  # what pvp-hitl train and eval exit with after a lost display or window
 
 
 def _on_error(_display: int, event: Any) -> int:
@@ -75,6 +83,18 @@ def _display_pointer(capsule: Any) -> int | None:
         return None
 
 
+def _leave_at_exit() -> None:
+    """At interpreter exit, after a lost display or window: end the process before pygame's own quit, whose
+    SDL_DestroyWindow waits forever for the server's UnmapNotify (``XIfEvent``) on that connection."""
+    if _state["lost"] is not None:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(LOST_EXIT_STATUS)
+
+
 def watch(wm_info: dict[str, Any]) -> bool:
     """Install the handlers for the X11 window ``wm_info`` (pygame's ``display.get_wm_info()``); False where it
     cannot (not X11, no libX11 1.8), and a lost connection then still ends the process as before."""
@@ -99,6 +119,9 @@ def watch(wm_info: dict[str, Any]) -> bool:
     lib.XSetIOErrorExitHandler.restype = None
     lib.XSetIOErrorExitHandler.argtypes = [ctypes.c_void_p, _EXIT_HANDLER, ctypes.c_void_p]
     lib.XSetIOErrorExitHandler(ctypes.c_void_p(pointer), on_exit, None)
+    if not _state["at_exit"]:
+        atexit.register(_leave_at_exit)  # after pygame's registration, so it runs first
+        _state["at_exit"] = True
     return True
 
 
