@@ -6,7 +6,7 @@ A real window on a virtual X display (Xvfb); a background xdotool presses Enter 
 device paces the run to ``human.rate``). Per variant: the frames drawn per second while the learner's
 updates ran, the longest time the window went without a frame then, and the same over the whole run.
 
-    python bench/window_fps.py [--task minigrid-empty|highway] [--steps 120] [--learning-starts 50]
+    python bench/window_fps.py [--task minigrid-empty|highway] [--steps 300] [--learning-starts 260]
 
 Needs Xvfb and xdotool (``apt-get install xvfb xdotool``). Prints the table with the CPU model; writes
 bench/results/window_fps_<task>.json.
@@ -33,12 +33,14 @@ def _keys(display: str, every: float, stop: threading.Event) -> None:
         subprocess.run(["xdotool", "key", "Return"], env=env, check=False)
 
 
-def measure(task: str, steps: int, learning_starts: int, redraw: bool, key_every: float, out: Path) -> dict:
+def measure(task: str, steps: int, learning_starts: int, redraw: bool, key_every: float, out: Path,
+            rate: float | None = None) -> dict:
     from pvp_hitl.config import RunConfig
     from pvp_hitl.run.trainer import Trainer
 
     cfg = RunConfig.from_dict({"task": task, "algo": "pvp", "steps": steps, "seed": 0,
-                               "human": {"kind": "keyboard"}, "learner": {"learning_starts": learning_starts},
+                               "human": {"kind": "keyboard", **({} if rate is None else {"rate": rate})},
+                               "learner": {"learning_starts": learning_starts},
                                "eval": {"every": 0, "episodes": 1}, "run": {"progress": False}})
     trainer = Trainer(cfg, out)
     window = trainer.human.window
@@ -80,9 +82,10 @@ def measure(task: str, steps: int, learning_starts: int, redraw: bool, key_every
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--task", default="minigrid-empty")
-    p.add_argument("--steps", type=int, default=120)
-    p.add_argument("--learning-starts", type=int, default=50)
-    p.add_argument("--key-every", type=float, default=0.05, help="seconds between the scripted Enter presses")
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--learning-starts", type=int, default=260)
+    p.add_argument("--key-every", type=float, default=0.03, help="seconds between the scripted Enter presses")
+    p.add_argument("--rate", type=float, help="highway: the device's steps per second (default: the device's, 5)")
     p.add_argument("--out", default="/tmp/window_fps", help="scratch directory for the runs")
     args = p.parse_args()
     setup_torch()
@@ -94,7 +97,7 @@ def main() -> None:
     try:
         for redraw in (False, True):
             out = Path(args.out) / f"{args.task}-{'after' if redraw else 'before'}-{time.time_ns()}"
-            rows.append(measure(args.task, args.steps, args.learning_starts, redraw, args.key_every, out))
+            rows.append(measure(args.task, args.steps, args.learning_starts, redraw, args.key_every, out, args.rate))
     finally:
         server.stop()
     print(f"window frame rate, {args.task}, {args.steps} steps, learning from step {args.learning_starts} "

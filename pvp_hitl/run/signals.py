@@ -131,10 +131,13 @@ def stop_on_signals(escalate_after: int = 2) -> Iterator[None]:
 
 @contextmanager
 def interrupting(error: type[BaseException], when: bool = True) -> Iterator[None]:
-    """While in this block (if ``when``), a stop signal is recorded and raises ``error`` (a wait on a person)."""
+    """While in this block (if ``when``), a stop signal is recorded and raises ``error`` (a wait on a person);
+    so does a stop requested before it, which came too late for the caller's check (the wait would never end)."""
     before = _state["raise"]
     _state["raise"] = error if when else before
     try:
+        if when and (name := stop_requested()) is not None:
+            raise error(f"stopped by {name}")
         yield
     finally:
         _state["raise"] = before

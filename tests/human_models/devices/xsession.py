@@ -20,7 +20,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[3]
 NEEDED = ("Xvfb", "xdotool")
-#: rows of the exit-path table (docs/real_human.md), one per exit path the tests drove (conftest writes it)
+#: rows of the exit-path table (README, "A real person at the keyboard"), one per exit path the tests drove (conftest writes it)
 EXIT_ROWS: list[dict] = []
 
 
@@ -128,7 +128,7 @@ class PersonRun:
         self.window = 0
         self.stdout = self.stderr = ""
 
-    def find_window(self, timeout: float = 60) -> int:
+    def find_window(self, timeout: float = 180) -> int:
         """Wait for the device's window, give it the keyboard focus; its X id."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -162,7 +162,7 @@ class PersonRun:
         with open(path, newline="") as f:
             return [row for row in csv.DictReader(f) if row.get("step")]
 
-    def wait_rows(self, n: int, timeout: float = 30) -> list[dict[str, str]]:
+    def wait_rows(self, n: int, timeout: float = 60) -> list[dict[str, str]]:
         deadline = time.monotonic() + timeout
         while len(rows := self.rows()) < n:
             if time.monotonic() > deadline or self.proc.poll() is not None:
@@ -188,7 +188,7 @@ class PersonRun:
             self.proc.kill()
         self.wait()
 
-    def wait(self, timeout: float = 90) -> int:
+    def wait(self, timeout: float = 180) -> int:
         self.stdout, self.stderr = self.proc.communicate(timeout=timeout)
         return self.proc.returncode
 

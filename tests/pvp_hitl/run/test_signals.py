@@ -40,3 +40,13 @@ def test_sigterm_outside_a_run_raises_interrupted_with_its_exit_status():
 def test_a_summary_of_a_run_a_signal_stopped_is_interrupted_and_others_are_not():
     assert signals.interrupted({"stopped_by": "SIGTERM"})
     assert not any(signals.interrupted(s) for s in ({"stopped_by": None}, {"stopped_by": "human"}, {}, None))
+
+
+def test_a_stop_requested_just_before_a_wait_on_a_person_ends_the_wait_at_once():
+    """A signal between the loop's check and the device's wait used to leave the wait for a key forever."""
+    with signals.stop_on_signals():
+        signals.request_stop(signal.SIGTERM)
+        with pytest.raises(KeyError, match="stopped by SIGTERM"), signals.interrupting(KeyError):
+            raise AssertionError("the wait began")
+        with signals.interrupting(KeyError, when=False):  # not a wait on a person: nothing raised
+            pass
