@@ -45,13 +45,15 @@ def not_blank(image: np.ndarray) -> bool:
     return colours > 20 and float(image[:400].std()) > 10
 
 
-def screenshot(display: str, name: str, tmp_path: Path) -> np.ndarray:
+def screenshot(display: str, window: int, name: str, tmp_path: Path) -> np.ndarray:
     """The window as the screen shows it; saved as NAME.png in tmp_path (and in PVP_HITL_SCREENSHOTS if set)."""
     from PIL import Image
 
+    geometry = dict(line.split("=") for line in xdotool(display, "getwindowgeometry", "--shell", str(window)).split())
+    x, y = int(geometry["X"]), int(geometry["Y"])
     client = XClient(display)
     try:
-        image = client.screenshot(WIDTH, HEIGHT)
+        image = client.screenshot(x + WIDTH, y + HEIGHT)[y:, x:]
     finally:
         client.close()
     Image.fromarray(image).save(tmp_path / f"{name}.png")
@@ -66,7 +68,7 @@ def test_minigrid_keys_reach_steps_csv_a_sigint_checkpoints_and_resume_continues
     run = PersonRun(xvfb.display, out, minigrid_args(out, len(first) + len(then)))
     run.find_window()
     check_minigrid_rows(run.press_each(first[:3]), first[:3])
-    assert not_blank(screenshot(xvfb.display, "minigrid", tmp_path))
+    assert not_blank(screenshot(xvfb.display, run.window, "minigrid", tmp_path))
     run.press_each(first[3:], start=3)
     run.signal(signal.SIGINT)
     assert run.wait() == 130, run.stderr
@@ -92,7 +94,7 @@ def test_highway_takes_over_while_shift_is_held_and_sigterm_checkpoints(xvfb, tm
     n0 = len(run.wait_rows(5))
     run.keydown("shift", "Right")
     run.wait_rows(n0 + 14)
-    assert not_blank(screenshot(xvfb.display, "highway", tmp_path))
+    assert not_blank(screenshot(xvfb.display, run.window, "highway", tmp_path))
     n1 = len(run.rows())
     run.keyup("shift", "Right")
     run.wait_rows(n1 + 20)

@@ -20,7 +20,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[3]
 NEEDED = ("Xvfb", "xdotool")
-#: rows of the exit-path table (README, "A real person at the keyboard"), one per exit path the tests drove (conftest writes it)
+#: rows of the exit-path table (README, "A real person at the keyboard"), one per exit path driven (conftest writes it)
 EXIT_ROWS: list[dict] = []
 
 
