@@ -66,6 +66,7 @@ def measure(task: str, steps: int, learning_starts: int, redraw: bool, key_every
         wall = time.perf_counter() - start
     finally:
         stop.set()
+        trainer.human.close()
     frames = list(window.frame_times)
     in_learning = [t for t in frames if any(a <= t <= b for a, b in spans)]
     learning_time = sum(b - a for a, b in spans)

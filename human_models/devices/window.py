@@ -90,8 +90,9 @@ class DeviceWindow:
             pygame.display.init()
             pygame.font.init()
             surface = pygame.display.get_surface()  # one window per process: a second device shares it
-            self.screen = surface if surface is not None and surface.get_size() == (WIDTH, HEIGHT) else \
-                pygame.display.set_mode((WIDTH, HEIGHT))
+            shared = surface is not None and surface.get_size() == (WIDTH, HEIGHT)
+            self.screen = surface if shared else pygame.display.set_mode((WIDTH, HEIGHT))
+            verify = verify and not shared  # verified when it was opened
             restore_default_sigterm()
         except pygame.error as err:
             raise RuntimeError(f"{self.kind} human: cannot open a pygame window ({err}); a real human needs a "
@@ -100,7 +101,8 @@ class DeviceWindow:
         self.clock = pygame.time.Clock()
         self.caption(title)
         driver = pygame.display.get_driver()
-        self.watched = driver == "x11" and x11.watch(pygame.display.get_wm_info())
+        # pygame's get_wm_info() crashed (segfault) on a display reopened in the same process: once only
+        self.watched = driver == "x11" and x11.first_window() and x11.watch(pygame.display.get_wm_info())
         if verify and driver not in HEADLESS_DRIVERS:
             self._verify(driver)
 

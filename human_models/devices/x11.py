@@ -100,8 +100,8 @@ def watch(wm_info: dict[str, Any]) -> bool:
     cannot (not X11, no libX11 1.8), and a lost connection then still ends the process as before."""
     _state["lost"] = None
     display, window = wm_info.get("display"), wm_info.get("window")
-    if display is None or window is None:
-        return False
+    if display is None or window is None or _state["at_exit"]:
+        return False  # once per process (window.py: a reopened display's get_wm_info() crashed)
     try:
         lib = _libx11()
         pointer = _display_pointer(display)
@@ -123,6 +123,11 @@ def watch(wm_info: dict[str, Any]) -> bool:
         atexit.register(_leave_at_exit)  # after pygame's registration, so it runs first
         _state["at_exit"] = True
     return True
+
+
+def first_window() -> bool:
+    """Whether no window of this process was watched yet (:func:`watch` is installed once per process)."""
+    return not _state["at_exit"]
 
 
 def lost() -> str | None:
