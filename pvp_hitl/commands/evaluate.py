@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from pvp_hitl.cli import fail
 
@@ -31,6 +32,13 @@ def eval_main(argv: list[str]) -> int:
     except (ValueError, RuntimeError, OSError) as err:
         return fail("eval", err)
     print(json.dumps(result, indent=2))
+    if result.get("stopped_by"):
+        from pvp_hitl.commands.train import PERSON_STOPS
+
+        print(f"pvp-hitl eval: stopped after {result['episodes']} of {args.episodes} episodes: "
+              f"{PERSON_STOPS.get(result['stopped_by'], result['stopped_by'])}; the metrics are of those episodes",
+              file=sys.stderr)
+        return 0 if result["stopped_by"] in ("human", "window_closed") else 1
     return 0
 
 

@@ -16,8 +16,12 @@ if TYPE_CHECKING:
     from pvp_hitl.config import RunConfig
 
 CONFIG_FLAGS = [("task", "task"), ("algo", "algo"), ("steps", "steps"), ("seed", "seed"), ("human", "human.kind"),
-                 *HUMAN_FLAGS, ("eval_every", "eval.every"), ("eval_episodes", "eval.episodes"),
-                 ("tensorboard", "run.tensorboard"), ("monitor_bound", "run.monitor_bound")]
+                ("human_rate", "human.rate"), *HUMAN_FLAGS, ("eval_every", "eval.every"),
+                ("eval_episodes", "eval.episodes"), ("tensorboard", "run.tensorboard"),
+                ("monitor_bound", "run.monitor_bound")]
+# how a person's run stopped (summary.json's stopped_by), for the one line train and eval print
+PERSON_STOPS = {"human": "the person pressed Esc", "window_closed": "the person closed the window",
+                "window_destroyed": "the window was destroyed", "display_lost": "the display was lost"}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -45,6 +49,8 @@ def parser() -> argparse.ArgumentParser:
                    help="any config key, e.g. --set learner.lr=3e-4 --set human.delay=2 (TOML values)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
     p.add_argument("--human", choices=list(HUMAN_KINDS), help=f"who shares control (default {d.human.kind})")
+    p.add_argument("--human-rate", type=float, metavar="HZ", help="a person at a keyboard or gamepad, continuous "
+                   "tasks: steps per second (default 5: highway at half its real time)")
     add_human_flags(p)
     p.add_argument("--eval-every", type=int, help=f"evaluate every N steps, 0 = only at the end "
                                                   f"(default {d.eval.every})")
@@ -123,11 +129,17 @@ def main(argv: list[str]) -> int:
         has_ckpt = run_dir is not None and (Path(run_dir) / "checkpoint.pt").exists()
         return stopped_at_once("train", err, f"resume from its last checkpoint with: {again}" if has_ckpt else
                                 f"no checkpoint was written in {run_dir}")
+    if not interrupted(summary):
+        print(json.dumps(summary, indent=2))
+    if summary.get("stopped_by") in PERSON_STOPS:  # Esc, the close button, a lost display or window
+        how = summary["stopped_by"]
+        print(f"pvp-hitl train: stopped at step {summary['total_steps']}: {PERSON_STOPS[how]}; checkpoint and "
+              f"summary.json (\"stopped_by\": \"{how}\") written in {run_dir}; resume with: {again}", file=sys.stderr)
+        return 0 if how in ("human", "window_closed") else 1
     if interrupted(summary):
         print(f"pvp-hitl train: stopped by {summary['stopped_by']} at step {summary['total_steps']}; checkpoint and "
               f"summary.json written in {run_dir}; resume with: {again}", file=sys.stderr)
         return exit_status(summary["stopped_by"])
-    print(json.dumps(summary, indent=2))
     if summary.get("stopped_by") == STOPPED_BY:
         at = summary["bound_monitor"]["decided_at"]["tight"]
         print(f"pvp-hitl train: stopped by the bound monitor at step {summary['total_steps']}: the tight verdict "

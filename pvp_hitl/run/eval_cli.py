@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from human_models import StopRequested
 from pvp_hitl.envs.humans import resolve_human
 from pvp_hitl.envs.novice_env import NoviceEnv
 from pvp_hitl.run.policy import load_policy
@@ -31,35 +32,43 @@ def evaluate_run(run: str | Path, *, which: str = "final", episodes: int = 20, s
     env = NoviceEnv(task, resolve_human(human, task, seed=policy.config.seed), seeds=seeds)
     writer = EpisodeVideo(video) if video is not None else None
     totals = {"success_rate": 0.0, "episodic_return": 0.0, "episodic_cost": 0.0, "route_completion": 0.0}
-    steps = takeovers = 0
+    steps = takeovers = done = 0
+    stopped_by = None
     try:
         for episode in range(episodes):
             obs, _ = env.reset()
             if writer is not None:
                 writer.new_episode()
             t = 0
+            ret = cost = 0.0
             while True:
                 obs, _, terminated, truncated, info = env.step(policy(obs))
                 steps += 1
                 takeovers += info["intervene"]
-                totals["episodic_return"] += info["reward"]
-                totals["episodic_cost"] += info["cost"]
+                ret, cost = ret + info["reward"], cost + info["cost"]
                 t += 1
                 if writer is not None:
                     writer.add(task.render(), episode=episode + 1, step=t, takeover=bool(info["intervene"]))
                 if terminated or truncated:
                     break
+            totals["episodic_return"] += ret
+            totals["episodic_cost"] += cost
             totals["success_rate"] += float(info["success"])
             totals["route_completion"] += float(info["route_completion"])
+            done += 1
+    except StopRequested as stop:  # a person's Esc, close button, lost window: keep the episodes done
+        stopped_by = stop.stopped_by
     finally:
         if writer is not None:
             writer.close()
         env.close()
     if writer is not None:
         writer.check_drawn()
-    result: dict[str, Any] = {k: v / episodes for k, v in totals.items()}
-    result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=episodes, steps=steps,
+    result: dict[str, Any] = {k: v / done if done else None for k, v in totals.items()}
+    result.update(run=str(run), which=which, seeds=seeds, human=human, episodes=done, steps=steps,
                   takeover_rate=takeovers / max(steps, 1))
+    if stopped_by is not None:  # the totals above are of the episodes done; steps include the one cut
+        result["stopped_by"] = stopped_by
     if video is not None:
         result["video"] = str(video)
     return result

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from human_models import Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
+from human_models import Attending, Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import DEVICE_KINDS, as_human, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
@@ -81,6 +81,7 @@ class Trainer:
                                    round_schedule(cfg.learner, cfg.steps)[0])
         self.human = human
         self.env = NoviceEnv(self.task, human)
+        self._idle = human.idle if isinstance(human, Attending) else lambda: None
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         workers = 0 if group is not None else cfg.eval.workers  # a group's runs evaluate in-process
         self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task))
@@ -95,7 +96,8 @@ class Trainer:
         self.record = RunRecord(cfg, self.out, action_dim=action_dim, parts=self.parts, variant=self.variant,
                                 max_episode_steps=self.task.max_episode_steps,
                                 bound_monitor=RunMonitor.of(cfg, self.task.max_episode_steps, self.out),
-                                observation_space=self.task.observation_space, group_size=group or 1)
+                                observation_space=self.task.observation_space, group_size=group or 1,
+                                checkpoint_every=cfg.run.checkpoint_interval(cfg.human.kind in DEVICE_KINDS))
         self._lock: ExitStack | None = None  # the run directory's, from open() to finish() or abort()
         self._bar: Any = None
 
@@ -150,10 +152,12 @@ class Trainer:
         try:
             with interrupting(StopRequested, when=self.cfg.human.kind in DEVICE_KINDS):  # a signal ends the wait
                 next_obs, _, terminated, truncated, rec = self.env.step(action)
-        except StopRequested:
-            self._stopped = stop_requested() or "human"
+        except StopRequested as stop:  # Esc, the close button, a lost display or window: stop.stopped_by
+            self._stopped = stop_requested() or stop.stopped_by
             return False
         self.record.collect(rec, obs=obs, next_obs=next_obs, episode_end=terminated or truncated)
+        if self.cfg.human.kind in DEVICE_KINDS:
+            self.record.step_log.flush()  # a person's steps reach steps.csv as they are taken
         self.sampler.add(obs=obs, next_obs=next_obs, action_novice=rec["action_novice"],
                          action_human=rec["action_human"], action=rec["action_behavior"], reward=rec["reward"],
                          done=terminated, intervene=rec["intervene"], takeover_start=rec["takeover_start"],
@@ -164,8 +168,14 @@ class Trainer:
     def learn(self) -> None:
         """This step's gradient steps (:func:`pvp_hitl.run.updates.learn`)."""
         learner = self.learner
-        learn([self], [0], lambda batches: [learner.update(batches[0])],
+        learn([self], [0], lambda batches: [self._update(batches[0])],
               lambda runs: learner.end_of_step() if runs else None)
+
+    def _update(self, batch: Any) -> dict[str, float]:
+        """One gradient step; a person's window redraws after it (``Attending.idle``)."""
+        terms = self.learner.update(batch)
+        self._idle()
+        return terms
 
     def after_step(self) -> None:
         """Progress, loggers, the evaluation if due and, at an episode end, counters, checkpoint and reset."""

@@ -9,6 +9,7 @@ import pytest
 
 from pvp_hitl import cli
 from pvp_hitl.commands import rollout as rollout_cmd
+from pvp_hitl.commands import train as train_command
 from pvp_hitl.commands.human_flags import human_from_flags
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.trainer import Trainer, train
@@ -193,3 +194,17 @@ def test_a_command_gets_the_rest_of_the_line_verbatim(monkeypatch):
     monkeypatch.setitem(cli.COMMANDS, "report", (lambda argv: seen.append(argv) or 0, "aggregate"))
     assert cli.main(["report", "-h", "--plot", "DIR", "--version"]) == 0
     assert seen == [["-h", "--plot", "DIR", "--version"]]
+
+
+def test_human_rate_reaches_the_config_and_the_persons_device(monkeypatch):
+    from pvp_hitl.envs import humans
+
+    args = train_command.parser().parse_args(["--human", "keyboard", "--human-rate", "8", "--out", "x"])
+    cfg = train_command.config_from_args(args)
+    assert (cfg.human.kind, cfg.human.rate) == ("keyboard", 8.0)
+    seen = []
+    monkeypatch.setattr(humans, "resolve_human", lambda spec, task: seen.append(spec))
+    humans.human_from_config(cfg.human, None, 0)
+    humans.human_from_config(RunConfig.from_dict({"human": {"kind": "keyboard"}}).human, None, 0)
+    assert seen == [{"kind": "keyboard", "fps": 8.0}, "keyboard"]  # none given: the device's default
+    assert "rate" not in RunConfig().to_dict()["human"]  # a simulated run's config.toml is unchanged

@@ -13,7 +13,7 @@ import pytest
 import torch
 from stop_signals import default_sigint, lines, stop_at, wait_until
 
-from human_models import Decision, HumanBase
+from human_models import Decision, HumanBase, StopRequested
 from pvp_hitl.cli import main as cli_main
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.checkpoint import load_checkpoint
@@ -393,3 +393,78 @@ def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, 
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and message in err
         assert not (tmp_path / "run").exists()
+
+
+class ScriptedPerson(HumanBase):
+    """A person at a device who approves every proposal; ``stop_at``: at that step the device reports a stop
+    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` and ``episode_end`` calls;
+    with ``log``, notes every 50 steps how many rows that steps.csv holds when the next step is asked for."""
+
+    def __init__(self, stop_at=None, stopped_by="display_lost", log=None):
+        self.stop_at, self.stopped_by, self.log = stop_at, stopped_by, log
+        self.steps, self.idles, self.ends, self.rows_seen = 0, 0, 0, []
+
+    def reset(self, *, seed=None):
+        pass
+
+    def act(self, observation, novice_action, state):
+        if self.log is not None and self.steps % 50 == 0:
+            self.rows_seen.append((self.steps, len(pd.read_csv(self.log))))
+        self.steps += 1
+        if self.steps == self.stop_at:
+            raise StopRequested("the display went away", stopped_by=self.stopped_by)
+        return Decision(False, novice_action)
+
+    def idle(self):
+        self.idles += 1
+
+    def episode_end(self, record):
+        self.ends += 1
+
+
+def test_a_persons_run_checkpoints_at_every_episode_end_and_writes_each_row_at_once(tmp_path, monkeypatch):
+    from pvp_hitl.run.record import RunRecord
+
+    saved = []
+    original = RunRecord._save_checkpoint
+
+    def spy(self):
+        saved.append(self.counters["step"])
+        original(self)
+
+    monkeypatch.setattr(RunRecord, "_save_checkpoint", spy)
+    person = ScriptedPerson(log=tmp_path / "run" / "steps.csv")
+    train(small(steps=300, human={"kind": "keyboard"}, eval={"every": 0}), tmp_path / "run", human=person)
+    log = pd.read_csv(tmp_path / "run" / "steps.csv")
+    ended = (log.terminated == 1) | (log.truncated == 1)
+    ends = [int(s) + 1 for s in log.step[ended] if s + 1 < 300]
+    assert len(ends) >= 2 and saved == [*ends, 300]  # every episode end, then the final one
+    assert person.ends == int(ended.sum())  # the window showed each end
+    assert person.rows_seen == [(s, s) for s in range(0, 300, 50)]  # each row is in the file before the next step
+
+    saved.clear()
+    cfg = small(steps=300, human={"kind": "keyboard"}, eval={"every": 0}, run={"person_checkpoint_every": 1000})
+    train(cfg, tmp_path / "sparse", human=ScriptedPerson())
+    assert saved == [300]
+
+
+def test_a_lost_display_stops_the_run_with_its_reason_a_checkpoint_and_resume_continues(tmp_path):
+    cfg = small(steps=200, human={"kind": "keyboard"}, eval={"every": 0})
+    summary = train(cfg, tmp_path / "run", human=ScriptedPerson(stop_at=31))
+    assert (summary["stopped_by"], summary["total_steps"]) == ("display_lost", 30)
+    assert json.loads(load_checkpoint(tmp_path / "run" / "checkpoint.pt")["counters"])["step"] == 30
+    summary = resume(tmp_path / "run", human=ScriptedPerson())
+    assert summary["stopped_by"] is None and summary["total_steps"] == 200
+    assert list(pd.read_csv(tmp_path / "run" / "steps.csv").step) == list(range(200))
+
+
+def test_the_persons_window_redraws_between_the_gradient_steps(tmp_path):
+    from pvp_hitl.run.trainer import Trainer
+
+    person, updates = ScriptedPerson(), []
+    trainer = Trainer(small(steps=60, human={"kind": "keyboard"}, eval={"every": 0}), tmp_path / "run", human=person)
+    update = trainer.learner.update
+    trainer.learner.update = lambda batch: (updates.append(person.idles), update(batch))[1]
+    trainer.run()
+    assert len(updates) > 20 and person.idles == len(updates)
+    assert updates == list(range(len(updates)))  # one redraw after each update, none elsewhere
