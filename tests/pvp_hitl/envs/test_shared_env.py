@@ -24,9 +24,19 @@ def test_passes_the_pettingzoo_api_test(task_id):
 @pytest.mark.parametrize("task_id", ALL_TASKS)
 def test_passes_the_pettingzoo_seed_test(task_id):
     """Two environments reset with the same seed and given the same actions step alike (PettingZoo's seed_test)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        seed_test(lambda: make_shared_env(task_id), num_cycles=100)
+    made = []  # seed_test closes none of its two: a MetaDrive left open would hold this process's simulator
+
+    def make():
+        made.append(make_shared_env(task_id))
+        return made[-1]
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            seed_test(make, num_cycles=100)
+    finally:
+        for env in made:
+            env.close()
 
 
 def test_agents_take_turns_and_the_human_sees_the_novice_proposal():
