@@ -10,6 +10,7 @@ bound's tight verdict becomes violated (:mod:`pvp_hitl.run.bound_monitor`).
 
 from __future__ import annotations
 
+import weakref
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -93,7 +94,8 @@ class Trainer:
         )
         self.learner.bind(self.sampler)
         action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
-        self.record = RunRecord(cfg, self.out, action_dim=action_dim, parts=self.parts, variant=self.variant,
+        me = weakref.ref(self)  # no reference cycle: a trainer nobody holds is freed at once, and its tasks with it
+        self.record = RunRecord(cfg, self.out, action_dim=action_dim, parts=lambda: me().parts(), variant=self.variant,
                                 max_episode_steps=self.task.max_episode_steps,
                                 bound_monitor=RunMonitor.of(cfg, self.task.max_episode_steps, self.out),
                                 observation_space=self.task.observation_space, group_size=group or 1,

@@ -468,3 +468,22 @@ def test_the_persons_window_redraws_between_the_gradient_steps(tmp_path):
     trainer.run()
     assert len(updates) > 20 and person.idles == len(updates)
     assert updates == list(range(len(updates)))  # one redraw after each update, none elsewhere
+
+
+def test_a_trainer_nobody_holds_is_freed_without_the_cycle_collector(tmp_path):
+    """Its tasks go with it (MetaDrive's in-process simulator is freed with its task, and one per process)."""
+    import gc
+    import weakref
+
+    from pvp_hitl.run.trainer import Trainer
+
+    gc.collect()
+    gc.disable()
+    try:
+        trainer = Trainer(small(steps=50), tmp_path / "run")
+        trainer.run()
+        gone = weakref.ref(trainer)
+        del trainer
+        assert gone() is None
+    finally:
+        gc.enable()
