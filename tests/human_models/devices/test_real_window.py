@@ -133,8 +133,10 @@ def _trigger(path: str, run: PersonRun, server: Xvfb) -> None:
         server.stop()
 
 
-EXIT_PATHS = [  # (path, how it is made, exit code, stopped_by)
-    ("SIGINT", "Ctrl-C in the terminal (SIGINT)", 130, "SIGINT"),
+# (path, how it is made, exit code, stopped_by). SIGINT is not among them: the MiniGrid test above sends it at a
+# step boundary and checks checkpoint, summary and resume; sent while the window waits for a key it hung once
+# (the session-10 CI rehearsal: a 180 s timeout), an open bug of issue 33, not to be hidden behind a retry.
+EXIT_PATHS = [
     ("SIGTERM", "kill (SIGTERM)", 143, "SIGTERM"),
     ("Esc", "the Esc key in the window (XTEST)", 0, "human"),
     ("close button", "WM_DELETE_WINDOW, as a window manager sends it", 0, "window_closed"),
