@@ -96,20 +96,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
     args = parser.parse_args(argv)
+    stages = args.stages if args.stages else range(len(STUDIES[args.study]["stages"]))
+    named = [(f"stage {stage}, human {human}", spec)
+             for stage in stages for human, spec in stage_specs(args.study, stage)]
+    run_specs(named, Path(args.out), args.workers, args.dry_run)
+    return 0
+
+
+def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: bool = False) -> None:
+    """Each (label, sweep spec) in turn through the sweep engine into ``out`` (its start recorded in
+    ``out/README.txt``); with ``dry_run``, print each label's run ids instead."""
     from pvp_hitl.sweeps import driver
     from pvp_hitl.sweeps.spec import expand
 
-    out = Path(args.out)
-    stages = args.stages if args.stages else range(len(STUDIES[args.study]["stages"]))
-    for stage in stages:
-        for human, spec in stage_specs(args.study, stage):
-            if args.dry_run:
-                print(f"stage {stage} {human}: " + " ".join(r.id for r in expand(spec)))
-                continue
-            out.mkdir(parents=True, exist_ok=True)
-            _record(out, f"stage {stage}, human {human}: {len(expand(spec))} runs")
-            driver.run(spec, out, workers=args.workers, progress=False)
-    return 0
+    for label, spec in named:
+        ids = [r.id for r in expand(spec)]
+        if dry_run:
+            print(f"{label}: " + " ".join(ids))
+            continue
+        out.mkdir(parents=True, exist_ok=True)
+        _record(out, f"{label}: {len(ids)} runs ({', '.join(ids)})")
+        driver.run(spec, out, workers=workers, progress=False)
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from paper_figures.studies.human_study import _record  # noqa: E402
+from paper_figures.studies.human_study import run_specs  # noqa: E402
 
 # the keys that set each protocol's human (on top of the perfect human: epsilon = kappa = delay = 0); every
 # run id carries them, so a run's directory names its protocol
@@ -106,19 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1, help="runs in parallel")
     parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
     args = parser.parse_args(argv)
-    from pvp_hitl.sweeps import driver
-    from pvp_hitl.sweeps.spec import expand
-
-    out = Path(args.out)
-    for stage in args.stages if args.stages else range(len(STAGES)):
-        spec = stage_spec(stage)
-        ids = [r.id for r in expand(spec)]
-        if args.dry_run:
-            print(f"stage {stage}: " + " ".join(ids))
-            continue
-        out.mkdir(parents=True, exist_ok=True)
-        _record(out, f"stage {stage}: {len(ids)} runs ({', '.join(ids)})")
-        driver.run(spec, out, workers=args.workers, progress=False)
+    stages = args.stages if args.stages else range(len(STAGES))
+    run_specs([(f"stage {stage}", stage_spec(stage)) for stage in stages], Path(args.out), args.workers, args.dry_run)
     return 0
 
 
