@@ -88,12 +88,17 @@ class Attending(Protocol):
     ``idle()`` is called by the trainer between gradient steps (the window redraws at its own rate
     while the novice learns); ``episode_end(record)`` by the novice env after an episode's last step
     (the device shows how it ended). Neither may raise: a stop asked for then is raised by the next
-    ``act``.
+    ``act``. ``request_stop(how)`` is called from a signal handler (``how``: ``"SIGINT"`` or
+    ``"SIGTERM"``): the wait in progress, or the next ``act``, ends with ``StopRequested(stopped_by=how)``
+    at the device's next poll, even where the exception the handler raises was swallowed on its way
+    (a renderer's ``except Exception``).
     """
 
     def idle(self) -> None: ...
 
     def episode_end(self, record: dict) -> None: ...
+
+    def request_stop(self, how: str) -> None: ...
 
 
 @runtime_checkable

@@ -31,7 +31,8 @@ IDLE_HZ = 30  # the window's redraw rate while the novice learns (:meth:`DeviceH
 RATE = 5.0  # continuous tasks: steps per second by default (module docstring, "Pacing")
 _STOP_MESSAGES = {"human": "pressed Esc", "window_closed": "closed the window",
                   x11.WINDOW_DESTROYED: "lost its window (destroyed by another client)",
-                  x11.DISPLAY_LOST: "lost the display (the connection to the display server ended)"}
+                  x11.DISPLAY_LOST: "lost the display (the connection to the display server ended)",
+                  "SIGINT": "stopped by SIGINT", "SIGTERM": "stopped by SIGTERM"}
 
 
 class DeviceHuman(HumanBase):
@@ -157,6 +158,11 @@ class DeviceHuman(HumanBase):
         finally:
             self._banner = None
 
+    def request_stop(self, how: str) -> None:
+        """End the wait in progress (or the next ``act``) with ``StopRequested(stopped_by=how)`` at the next poll
+        (``Attending.request_stop``: a signal handler calls it; an attribute write, safe there)."""
+        self._stop = how
+
     def close(self) -> None:
         """Close the window."""
         self.window.close()
@@ -223,7 +229,9 @@ class DeviceHuman(HumanBase):
 
     # -- input ----------------------------------------------------------------------------------
     def _commands(self) -> Iterator[Command]:
-        """Commands from the pending events (one event at a time), then from polling the device."""
+        """Commands from the pending events (one event at a time), then from polling the device; a stop
+        requested meanwhile (``request_stop``) raises first, so every wait ends at its next poll."""
+        self._raise_if_stopped()
         while (event := pygame.event.poll()).type != pygame.NOEVENT:
             key = getattr(event, "key", None) if event.type == pygame.KEYDOWN else None
             if event.type == pygame.QUIT or getattr(event, "type", None) == getattr(pygame, "WINDOWCLOSE", -1):
@@ -306,6 +314,8 @@ class DeviceHuman(HumanBase):
     def _grab_frame(self) -> None:
         try:
             frame = self.task.render()
+        except StopRequested:  # a signal during the render: the stop is not a rendering failure
+            raise
         except Exception:  # a task without rgb rendering may raise instead of returning None
             frame = None
         self.window.caption(self._title())  # a simulator's own viewer may rename the window

@@ -28,7 +28,7 @@ from typing import Any
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 NAMES = tuple(s.name for s in STOP_SIGNALS)
 
-_state: dict[str, Any] = {"level": 0, "signum": 0, "active": False, "raise": None}
+_state: dict[str, Any] = {"level": 0, "signum": 0, "active": False, "raise": None, "tell": None}
 _source: Callable[[], tuple[int, int]] | None = None  # a sweep worker: its driver's (level, signum)
 
 
@@ -106,6 +106,8 @@ def stop_on_signals(escalate_after: int = 2) -> Iterator[None]:
     def handler(signum: int, frame: Any) -> None:
         if _state["level"] < escalate_after:
             request_stop(signum)
+            if _state["tell"] is not None:
+                _state["tell"](signal.Signals(signum).name)
             if _state["raise"] is not None:
                 raise _state["raise"](f"stopped by {signal.Signals(signum).name}")
             return
@@ -130,17 +132,21 @@ def stop_on_signals(escalate_after: int = 2) -> Iterator[None]:
 
 
 @contextmanager
-def interrupting(error: type[BaseException], when: bool = True) -> Iterator[None]:
+def interrupting(error: type[BaseException], when: bool = True,
+                 tell: Callable[[str], None] | None = None) -> Iterator[None]:
     """While in this block (if ``when``), a stop signal is recorded and raises ``error`` (a wait on a person);
-    so does a stop requested before it, which came too late for the caller's check (the wait would never end)."""
-    before = _state["raise"]
-    _state["raise"] = error if when else before
+    so does a stop requested before it, which came too late for the caller's check (the wait would never end).
+    The handler first calls ``tell(name)`` (a device's ``request_stop``), so that the wait still ends where the
+    raised ``error`` is swallowed on its way (an ``except Exception`` in code the wait calls)."""
+    before = _state["raise"], _state["tell"]
+    if when:
+        _state["raise"], _state["tell"] = error, tell
     try:
         if when and (name := stop_requested()) is not None:
             raise error(f"stopped by {name}")
         yield
     finally:
-        _state["raise"] = before
+        _state["raise"], _state["tell"] = before
 
 
 def _raise_interrupted(signum: int, _frame: Any) -> None:

@@ -83,6 +83,7 @@ class Trainer:
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self._idle = human.idle if isinstance(human, Attending) else lambda: None
+        self._tell_stop = human.request_stop if isinstance(human, Attending) else None
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         workers = 0 if group is not None else cfg.eval.workers  # a group's runs evaluate in-process
         self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task))
@@ -152,7 +153,7 @@ class Trainer:
         c, obs = self.counters, self._obs
         action = self.learner.act(obs, explore=self.variant.explore, step=c["step"])
         try:
-            with interrupting(StopRequested, when=self.cfg.human.kind in DEVICE_KINDS):  # a signal ends the wait
+            with interrupting(StopRequested, when=self.cfg.human.kind in DEVICE_KINDS, tell=self._tell_stop):
                 next_obs, _, terminated, truncated, rec = self.env.step(action)
         except StopRequested as stop:  # Esc, the close button, a lost display or window: stop.stopped_by
             self._stopped = stop_requested() or stop.stopped_by

@@ -251,6 +251,33 @@ def test_discrete_act_blocks_until_a_key_and_never_auto_intervenes(devices):
     assert out == {"value": Decision(False, 4)}
 
 
+def test_a_stop_requested_while_act_waits_for_a_key_ends_the_wait_with_that_stop(devices):
+    """A signal handler calls request_stop: the wait for a key ends at its next poll with the signal's name."""
+    human = devices(task=FakeDiscreteTask())
+    thread, out = in_thread(lambda: human.act(None, 4, None))
+    time.sleep(0.3)
+    assert thread.is_alive(), "act returned without any key press"
+    human.request_stop("SIGINT")
+    thread.join(TIMEOUT)
+    assert not thread.is_alive(), "the wait went on after request_stop"
+    assert isinstance(out.get("error"), StopRequested) and out["error"].stopped_by == "SIGINT"
+    assert "stopped by SIGINT" in str(out["error"])
+
+
+class _StoppedWhileRendering(FakeDiscreteTask):
+    def render(self) -> np.ndarray:
+        raise StopRequested("stopped by SIGTERM", stopped_by="SIGTERM")  # the signal handler's raise
+
+
+def test_a_stop_raised_during_the_render_is_not_taken_for_a_task_without_frames(devices):
+    """The render's ``except Exception`` (a task without rgb frames) once swallowed a signal's stop, and the
+    wait for a key that followed never ended (the real-window SIGINT/SIGTERM hang of issue 33)."""
+    human = devices(task=FakeDiscreteTask())
+    human.task = _StoppedWhileRendering()
+    with pytest.raises(StopRequested, match="SIGTERM"):
+        human.act(None, 0, None)
+
+
 @pytest.mark.parametrize("task_cls", [FakeDiscreteTask, FakeContinuousTask])
 def test_escape_and_closing_the_window_raise_stop_requested(devices, task_cls):
     human = devices(task=task_cls(), fps=None)

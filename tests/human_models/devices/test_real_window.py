@@ -133,10 +133,11 @@ def _trigger(path: str, run: PersonRun, server: Xvfb) -> None:
         server.stop()
 
 
-# (path, how it is made, exit code, stopped_by). SIGINT and SIGTERM are not among them: the MiniGrid and highway
-# tests above send them and check checkpoint, summary and resume; sent here, while the window waits for a key,
-# the run hung (session 10, after the RunRecord merge: a 180 s timeout for each), an open bug of issue 33.
+# (path, how it is made, exit code, stopped_by); the signals arrive while the window waits for a key (a stop raised
+# by the handler and swallowed by the render's except once hung the run here: request_stop ends the wait now)
 EXIT_PATHS = [
+    ("SIGINT", "Ctrl-C in the terminal (SIGINT)", 130, "SIGINT"),
+    ("SIGTERM", "kill (SIGTERM)", 143, "SIGTERM"),
     ("Esc", "the Esc key in the window (XTEST)", 0, "human"),
     ("close button", "WM_DELETE_WINDOW, as a window manager sends it", 0, "window_closed"),
     ("window destroyed", "XDestroyWindow by another client", 1, "window_destroyed"),

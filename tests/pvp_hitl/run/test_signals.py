@@ -1,6 +1,8 @@
 """Stop signals (docs/design.md, "Stopping a run"): what the first, second and third SIGINT or SIGTERM ask."""
 
+import os
 import signal
+import time
 
 import pytest
 
@@ -50,3 +52,19 @@ def test_a_stop_requested_just_before_a_wait_on_a_person_ends_the_wait_at_once()
             raise AssertionError("the wait began")
         with signals.interrupting(KeyError, when=False):  # not a wait on a person: nothing raised
             pass
+
+
+def test_a_signal_during_a_wait_tells_the_device_even_where_the_raised_error_is_swallowed():
+    """The handler calls ``tell`` before it raises: a wait whose code swallows the error still learns of the stop."""
+    told: list[str] = []
+    with signals.stop_on_signals():
+        with signals.interrupting(KeyError, tell=told.append):
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(1.0)  # the handler runs here
+            except KeyError:  # as a renderer's ``except Exception`` would
+                pass
+        assert told == ["SIGTERM"] and signals.stop_requested() == "SIGTERM"
+        with signals.interrupting(KeyError, when=False, tell=told.append):
+            pass
+    assert told == ["SIGTERM"]
