@@ -256,6 +256,14 @@ def write_outputs(out: Path, name: str, frame: pd.DataFrame, title: str, notes: 
     return [csv, md]
 
 
+def shown_path(d: str | Path) -> str:
+    """A path as the committed files show it: relative to the repository when inside it (no machine's layout)."""
+    try:
+        return str(Path(d).resolve().relative_to(RESULTS_DIR.parents[1]))
+    except ValueError:
+        return str(d)
+
+
 def commit() -> str:
     """The repository's HEAD commit (short), ``+dirty`` when the work tree differs; ``unknown`` outside git."""
     root = Path(__file__).resolve().parents[1]

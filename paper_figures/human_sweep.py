@@ -45,7 +45,6 @@ from paper_figures.human_settings import (
 )
 from runlog.atomic import write_text
 
-ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = c.RESULTS_DIR / "human_sweep"
 PVP = "pvp"
 LABELS = {"pvp": "PVP", "hg-dagger": "HG-DAgger", "iwr": "IWR", "haco": "HACO", "bc": "BC", "td3": "TD3",
@@ -222,14 +221,6 @@ def _pivot(table: pd.DataFrame, metric: str) -> str:
     return "\n".join(parts) or "no runs\n"
 
 
-def _shown(d: str) -> str:
-    """A run directory as the files show it: relative to the repository when inside it."""
-    try:
-        return str(Path(d).resolve().relative_to(ROOT))
-    except ValueError:
-        return d
-
-
 def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Path, title: str,
            notes: Sequence[str] = ()) -> list[Path]:
     """Write every file of the module's docstring for the runs in ``dirs``, planned by ``specs``."""
@@ -245,7 +236,7 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     files = plot(table, out, title)
     for name, frame in (("human_sweep", table.drop(columns=["order"])), ("human_sweep_verdicts", judged),
                         ("human_sweep_bound", bound), ("human_sweep_runs", runs.drop(columns=["order"]).assign(
-                            dir=[_shown(d) for d in runs.dir]))):
+                            dir=[c.shown_path(d) for d in runs.dir]))):
         files.append(write_text(out / f"{name}.csv", frame.to_csv(index=False)))
     hours = runs.groupby(["task", "steps"], sort=False).agg(runs=("dir", "size"), wall_hours=("wall_time", "sum"),
                                                             cpu_hours=("cpu_hours", "sum")).reset_index()
@@ -289,4 +280,4 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
              for p in sorted(COMMITTED.rglob("README.txt"))]
     return report(run_dirs(COMMITTED), all_specs(), out,
                   f"Imperfect humans: PVP and its baselines across human settings ({level} tier: the committed runs)",
-                  [f"runs: {_shown(str(COMMITTED))}; plan: paper_figures/studies/human_study.py", *waves])
+                  [f"runs: {c.shown_path(str(COMMITTED))}; plan: paper_figures/studies/human_study.py", *waves])

@@ -269,4 +269,4 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
                       ["quick tier: 60 steps, 1 scene per split", *failed], plan)
     root = runs_dir or mr.COMMITTED
     return report(run_dirs(root), out, f"MetaDrive Table 1 at 40K under two human protocols ({level} tier: read "
-                  "from run files)", [f"runs: {root}"])
+                  "from run files)", [f"runs: {c.shown_path(root)}"])

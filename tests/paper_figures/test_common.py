@@ -70,3 +70,9 @@ def test_the_cli_rejects_zero_workers(capsys):
     with pytest.raises(SystemExit):
         main(["--workers", "0", "bound"])
     assert "workers must be a positive integer, got 0" in capsys.readouterr().err
+
+
+def test_shown_path_is_relative_to_the_repository_inside_it_and_unchanged_outside(tmp_path):
+    inside = c.RESULTS_DIR / "metadrive_table1" / "runs"
+    assert c.shown_path(inside) == "paper_figures/results/metadrive_table1/runs"
+    assert c.shown_path(str(tmp_path)) == str(tmp_path)
