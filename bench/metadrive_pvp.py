@@ -6,7 +6,7 @@ human: epsilon = kappa = delay = 0, release after 1 acceptable step) into ``benc
 prints the test success rate (the novice alone on the 50 test scenes), the human data usage (human steps
 and rate), the total safety cost during training, and the paper's PVP row (MetaDrive-Keyboard, a real
 human): 0.857 success, 14.6K (0.37) human steps, 76.8 total cost. The simulated human follows the task's
-default teacher (IDMPolicy with the look-ahead guard, :mod:`pvp_hitl.tasks.metadrive_planner`). Training
+default teacher (IDMPolicy with the look-ahead guard, :mod:`pvp_hitl.tasks.metadrive.planner`). Training
 cost is shown both as cost steps and as crash events (onsets). Also reports the bound check
 (:func:`analysis.bound.check`).
 

@@ -21,7 +21,7 @@ import pandas as pd
 from analysis.runs import load_run
 from paper_figures import _common as c
 from pvp_hitl.tasks.highway import STEERING_RANGE
-from pvp_hitl.tasks.highway_obs import LANE_OBS_SIZE
+from pvp_hitl.tasks.highway.observation import LANE_OBS_SIZE
 from runlog.obslog import read_observations
 
 LABEL = "figure:trajectory-main"

@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _common import machine, write_json  # noqa: E402
 
 from pvp_hitl.tasks import make_task  # noqa: E402
-from pvp_hitl.tasks.highway_expert import HighwayExpert  # noqa: E402
+from pvp_hitl.tasks.highway.expert import HighwayExpert  # noqa: E402
 
 
 def drive(task, policy, seeds, timed: bool) -> dict:

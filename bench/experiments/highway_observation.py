@@ -3,7 +3,7 @@
     python bench/experiments/highway_observation.py [--seeds 0] [--episodes 30]
 
 For each ``observation_kind`` of the ``highway`` task (``kinematics``: highway-env's Kinematics rows;
-``lanes``: :mod:`pvp_hitl.tasks.highway_obs`) and seed: 5,000 steps of the expert driving, then 3 rounds
+``lanes``: :mod:`pvp_hitl.tasks.highway.observation`) and seed: 5,000 steps of the expert driving, then 3 rounds
 of 3,000 steps in which the novice drives and the expert takes over whenever the oracle flags the
 novice's action (HG-DAgger's gate); every visited state is labelled with the expert's action and the
 network (2 x 256 ReLU, tanh output, Adam 1e-3, 3,000 steps of batch 256 on the aggregate, re-initialised

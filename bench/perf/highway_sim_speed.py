@@ -9,7 +9,7 @@ Contenders (same seeds, same trajectories: the fast one is bit-identical, tests/
   array and reward computed as before even where the task does not read them;
 * ``c5f2a0f`` (``highway`` only): the simulation as it was before issue 29, the inlined neighbour search of
   ``StraightRoad`` and highway-env's act/step code (highway-easy then ran ``highway-env``);
-* ``fast``: the default, :class:`~pvp_hitl.tasks.highway_fast.FastRoad`.
+* ``fast``: the default, :class:`~pvp_hitl.tasks.highway.fast_road.FastRoad`.
 
 Each step is a training step's work on the task: ``state()``, the expert's action, the oracle on it,
 ``task.step``; the expert drives. Measured with ``time.process_time`` (CPU time, the work done whatever
@@ -32,8 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _common import cpu_model, machine, write_json  # noqa: E402
 
 from pvp_hitl.tasks import make_task  # noqa: E402
-from pvp_hitl.tasks.highway_road import StraightRoad  # noqa: E402
-from pvp_hitl.tasks.highway_sim import RoadNetwork  # noqa: E402
+from pvp_hitl.tasks.highway.road import StraightRoad  # noqa: E402
+from pvp_hitl.tasks.highway.sim import RoadNetwork  # noqa: E402
 
 
 def _previous_road(env) -> None:

@@ -38,7 +38,7 @@ _REGISTRY: dict[str, str | type[Task]] = {
     "minigrid-tworoom": "pvp_hitl.tasks.minigrid:TwoRoom",
     "minigrid-fourroom": "pvp_hitl.tasks.minigrid:FourRoom",
     "highway": "pvp_hitl.tasks.highway:Highway",
-    "highway-easy": "pvp_hitl.tasks.highway_easy:HighwayEasy",
+    "highway-easy": "pvp_hitl.tasks.highway:HighwayEasy",
     "metadrive": "pvp_hitl.tasks.metadrive:MetaDrive",
 }
 _entry_points_loaded = False

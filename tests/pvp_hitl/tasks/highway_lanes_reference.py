@@ -1,4 +1,4 @@
-"""Frozen copy of the lane-changing expert's plan as first written (pvp_hitl/tasks/highway_lanes.py at
+"""Frozen copy of the lane-changing expert's plan as first written (pvp_hitl/tasks/highway/lane_change.py at
 c5436fc, numpy per lane): the reference the one-pass version must reproduce exactly."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from pvp_hitl.tasks.highway_expert import HighwayState
-from pvp_hitl.tasks.highway_lanes import (
+from pvp_hitl.tasks.highway.expert import HighwayState
+from pvp_hitl.tasks.highway.lane_change import (
     _IN_LANE,
     B_SAFE,
     GAIN_MIN,

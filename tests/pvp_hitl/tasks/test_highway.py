@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pvp_hitl.tasks import EpisodeOver, make_task
-from pvp_hitl.tasks.highway_easy import HighwayEasy as Highway
-from pvp_hitl.tasks.highway_expert import (
+from pvp_hitl.tasks.highway.easy import HighwayEasy as Highway
+from pvp_hitl.tasks.highway.expert import (
     ACCEL,
     ACCEL_TOL,
     STEER,

@@ -1,4 +1,4 @@
-"""The highway expert and oracle (pvp_hitl/tasks/highway_expert.py): cached and pre-tested, they decide
+"""The highway expert and oracle (pvp_hitl/tasks/highway/expert.py): cached and pre-tested, they decide
 exactly as their first implementation, kept here as a frozen reference."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 from test_highway import _free_state, _place_lead  # the task's test helpers (same folder)
 
 from pvp_hitl.tasks import highway_expert, make_task
-from pvp_hitl.tasks.highway_easy import HighwayEasy as Highway
-from pvp_hitl.tasks.highway_expert import (
+from pvp_hitl.tasks.highway.easy import HighwayEasy as Highway
+from pvp_hitl.tasks.highway.expert import (
     _REAR_LATERAL,
     _RELEVANT_RANGE,
     ACCEL,
@@ -35,8 +35,8 @@ SEED = Highway.test_seeds[0]
 
 
 # -- the fast expert and oracle decide exactly as the first implementation ---------------------------------
-# Frozen copy of the expert and the oracle as first written (pvp_hitl/tasks/highway.py at 04d4108; they now
-# live in pvp_hitl/tasks/highway_expert.py): the reference that the cached expert and the pre-tested, cached
+# Frozen copy of the expert and the oracle as first written (pvp_hitl/tasks/highway/task.py at 04d4108; they now
+# live in pvp_hitl/tasks/highway/expert.py): the reference that the cached expert and the pre-tested, cached
 # look-ahead must agree with bit for bit.
 def _reference_expert(s: HighwayState) -> np.ndarray:
     v = s.ego_speed

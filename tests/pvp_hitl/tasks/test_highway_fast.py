@@ -1,4 +1,4 @@
-"""The same-result fast simulation of the highway tasks (pvp_hitl/tasks/highway_fast.py, issue 29): run
+"""The same-result fast simulation of the highway tasks (pvp_hitl/tasks/highway/fast_road.py, issue 29): run
 side by side with highway-env's own code from the same seeds, every float comes out bit for bit the same."""
 
 import numpy as np
@@ -8,7 +8,7 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
 from pvp_hitl.tasks import make_task
-from pvp_hitl.tasks.highway_fast import FastRoad, numerics_match
+from pvp_hitl.tasks.highway.fast_road import FastRoad, numerics_match
 
 
 def _stock_and_fast(task_id, **config):

@@ -8,8 +8,8 @@ import pytest
 
 from pvp_hitl.tasks import make_task
 from pvp_hitl.tasks.highway import Highway
-from pvp_hitl.tasks.highway_expert import HighwayState
-from pvp_hitl.tasks.highway_obs import LANE_OBS_SIZE, lane_observation
+from pvp_hitl.tasks.highway.expert import HighwayState
+from pvp_hitl.tasks.highway.observation import LANE_OBS_SIZE, lane_observation
 
 EGO, LEFT, CURRENT, RIGHT = slice(0, 4), slice(4, 10), slice(10, 16), slice(16, 22)
 

@@ -15,9 +15,9 @@ from pettingzoo.test import api_test
 from pvp_hitl import make_novice_env, make_shared_env
 from pvp_hitl.tasks import make_task
 from pvp_hitl.tasks.highway import Highway
-from pvp_hitl.tasks.highway_easy import DEFAULT_CONFIG as EASY_CONFIG
-from pvp_hitl.tasks.highway_expert import ACCEL, STEER
-from pvp_hitl.tasks.highway_lanes import steer_to
+from pvp_hitl.tasks.highway.easy import DEFAULT_CONFIG as EASY_CONFIG
+from pvp_hitl.tasks.highway.expert import ACCEL, STEER
+from pvp_hitl.tasks.highway.lane_change import steer_to
 
 SEED = Highway.test_seeds[0]
 SMALL = {"vehicles_count": 6, "duration": 4}  # short, light episodes for the rule tests

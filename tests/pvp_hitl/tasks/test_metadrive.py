@@ -154,7 +154,7 @@ def test_the_likelihood_rule_is_the_95_percent_ellipse(task):
 
 
 def test_the_ppo_oracle_floors_the_expert_steering_std_at_the_authors_simulated_human(task):
-    from pvp_hitl.tasks.metadrive_expert import AUTHORS_STD, DEFAULT_STD_FLOOR, MetaDriveOracle
+    from pvp_hitl.tasks.metadrive.expert import AUTHORS_STD, DEFAULT_STD_FLOOR, MetaDriveOracle
 
     task.reset(seed=task.test_seeds[2])
     drive(task, 30)
@@ -172,7 +172,7 @@ def test_the_ppo_oracle_floors_the_expert_steering_std_at_the_authors_simulated_
 
 
 def test_the_teacher_is_guarded_idm_and_its_ellipse_has_the_fixed_std(task):
-    from pvp_hitl.tasks.metadrive_planner import TEACHER_STD, GuardedTeacher
+    from pvp_hitl.tasks.metadrive.planner import TEACHER_STD, GuardedTeacher
 
     assert isinstance(task.expert, GuardedTeacher) and task.expert.guard and task.teacher == "idm-guard"
     task.reset(seed=task.test_seeds[5])
@@ -302,7 +302,7 @@ def test_a_short_pvp_run_writes_its_summary(md, tmp_path):
 
 # -- the look-ahead model and the teacher's guard, on hand-made snapshots (no simulator) ----------------------
 def snapshot(others=(), prior=(0.0, 0.5), speed=8.0):
-    from pvp_hitl.tasks.metadrive_expert import MetaDriveState
+    from pvp_hitl.tasks.metadrive.expert import MetaDriveState
 
     return MetaDriveState(
         obs=np.zeros(259, np.float32), expert_obs=np.zeros(275, np.float32), position=np.zeros(2), heading=0.0,
@@ -312,7 +312,7 @@ def snapshot(others=(), prior=(0.0, 0.5), speed=8.0):
 
 
 def test_rollout_holds_speed_and_heading_at_zero_input():
-    from pvp_hitl.tasks.metadrive_planner import DT, rollout
+    from pvp_hitl.tasks.metadrive.planner import DT, rollout
 
     poses = rollout(snapshot(), (0.0, 0.0), 10)
     np.testing.assert_allclose(poses[:, 0], 8.0 * DT * np.arange(1, 11))
@@ -327,7 +327,7 @@ def _inside(points, centre, heading, half_len, half_wid):
 
 
 def test_the_contact_test_agrees_with_a_sampled_overlap_of_the_two_boxes():
-    from pvp_hitl.tasks.metadrive_planner import contacts
+    from pvp_hitl.tasks.metadrive.planner import contacts
 
     rng = np.random.default_rng(0)
     u, v = np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41))
@@ -348,7 +348,7 @@ def test_the_contact_test_agrees_with_a_sampled_overlap_of_the_two_boxes():
 
 
 def test_the_guard_brakes_for_a_stopped_car_ahead_and_keeps_idm_otherwise():
-    from pvp_hitl.tasks.metadrive_planner import GuardedTeacher
+    from pvp_hitl.tasks.metadrive.planner import GuardedTeacher
 
     teacher = GuardedTeacher()
     stopped = [12.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]
@@ -364,7 +364,7 @@ def test_the_guard_brakes_for_a_stopped_car_ahead_and_keeps_idm_otherwise():
 
 
 def test_a_pinned_teacher_steers_around_the_stopped_car_instead_of_waiting_forever():
-    from pvp_hitl.tasks.metadrive_planner import ESCAPE_THROTTLE, GUARD_MARGIN, GuardedTeacher, contacts, rollout
+    from pvp_hitl.tasks.metadrive.planner import ESCAPE_THROTTLE, GUARD_MARGIN, GuardedTeacher, contacts, rollout
 
     teacher = GuardedTeacher()
     close = [7.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]  # a broken-down car 2.4 m ahead of the stopped ego's nose
@@ -383,8 +383,8 @@ def test_a_pinned_teacher_steers_around_the_stopped_car_instead_of_waiting_forev
 
 
 def test_the_oracle_flags_driving_on_into_the_stopped_car_but_never_the_teacher():
-    from pvp_hitl.tasks.metadrive_expert import MetaDriveOracle
-    from pvp_hitl.tasks.metadrive_planner import GuardedTeacher
+    from pvp_hitl.tasks.metadrive.expert import MetaDriveOracle
+    from pvp_hitl.tasks.metadrive.planner import GuardedTeacher
 
     oracle = MetaDriveOracle(GuardedTeacher())
     state = snapshot([[12.0, 0.0, 0.0, 0.0, 0.0, 2.3, 0.95]])

@@ -1,4 +1,4 @@
-"""MetaDrive's same-result fast path (pvp_hitl/tasks/metadrive_fast.py, metadrive_lanes.py) against the stock code.
+"""MetaDrive's same-result fast path (pvp_hitl/tasks/metadrive/fast.py, metadrive_lanes.py) against the stock code.
 
 Side by side: the fast simulator in this process, the stock one in a child process (MetaDrive allows one engine
 per process), both driven by their own teacher; every observation, reward, flag, info and state snapshot is
@@ -59,7 +59,7 @@ def _drive_side_by_side(fast, stock, seed: int, steps: int, mode: str) -> dict[s
 
 def test_the_fast_path_steps_bit_identically_to_metadrive_with_traffic_and_accidents(md):
     from pvp_hitl.tasks import make_task
-    from pvp_hitl.tasks.metadrive_fast import active
+    from pvp_hitl.tasks.metadrive.fast import active
 
     fast = make_task("metadrive", fast=True, process="local")
     stock = make_task("metadrive", fast=False, process="subprocess")

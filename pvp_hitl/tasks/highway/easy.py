@@ -10,11 +10,10 @@ per action), ``duration = 30`` s, i.e. ``max_episode_steps = 300``. Leaving the 
 (``offroad_terminal``, as out-of-road does in MetaDrive); the ego cannot reverse (speed in [0, 40]
 m/s). Keyword overrides are merged into this config (nested dicts key by key). The changes to the
 simulator are for speed only, with identical results: highway-env builds the Kinematics observation
-with pandas (~70 % of a step), :class:`~pvp_hitl.tasks.highway_sim._NumpyKinematics` computes the same
-array with numpy; and the traffic runs on :class:`~pvp_hitl.tasks.highway_fast.FastRoad` (issue 29,
-the same floats as highway-env's code). Measured on the 2-core dev machine (load ~8,
-``bench/perf/highway_sim_speed.py --task highway-easy``): ~1,000 us of CPU per expert step, ``state()``,
-expert and oracle included, a quarter of highway-env's own.
+with pandas, :class:`~pvp_hitl.tasks.highway.sim._NumpyKinematics` computes the same array with numpy; and
+the traffic runs on :class:`~pvp_hitl.tasks.highway.fast_road.FastRoad` (issue 29, the same floats as
+highway-env's code). The CPU time per step: ``bench/perf/highway_sim_speed.py --task highway-easy`` and
+``bench/README.md``, "The task modules' measured numbers".
 
 Action: ``[steering, acceleration]`` in [-1, 1]^2 (indices :data:`STEER`, :data:`ACCEL`: the order of
 the paper / MetaDrive, the reverse of highway-env's), mapped linearly to steering in [-pi/4, pi/4]
@@ -45,8 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.tasks.highway_expert import HighwayExpert, HighwayOracle
-from pvp_hitl.tasks.highway_sim import HighwayBase
+from pvp_hitl.tasks.highway.expert import HighwayExpert, HighwayOracle
+from pvp_hitl.tasks.highway.sim import HighwayBase
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "observation": {

@@ -1,8 +1,8 @@
 """The highway-env simulator shared by the highway tasks (see :mod:`pvp_hitl.tasks.highway`).
 
 :class:`_FastHighwayEnv` is highway-env's ``highway-fast-v0`` (only the ego checks collisions) whose
-Kinematics observation is computed with numpy (:class:`_NumpyKinematics`, the identical array; pandas
-was ~70 % of a step) and which, when its config sets ``traffic_speed = [lo, hi]``, gives every other
+Kinematics observation is computed with numpy (:class:`_NumpyKinematics`, the identical array; highway-env
+builds it with pandas) and which, when its config sets ``traffic_speed = [lo, hi]``, gives every other
 vehicle a speed and IDM target speed drawn uniformly from that range (from the env's own generator,
 so a seed fixes the scene) and places them ``traffic_headstart`` m farther ahead (highway-env puts
 the first one ~1/density x 16 m ahead of an ego at 25 m/s: unavoidable at density 2 behind a slow
@@ -10,9 +10,10 @@ car). ``prune_behind`` removes, before each step, the others more than that many
 ego (they cannot reach it unless it nearly stops; it sees only ahead); ``traffic_lane_change = False``
 makes the others keep their lanes. Each of these options is off by default (``highway-easy``).
 ``fast_road`` (on by default; ``False``: highway-env's own ``Road``) simulates on
-:class:`~pvp_hitl.tasks.highway_fast.FastRoad`: the same vehicles' positions, speeds, headings and lanes,
-bit for bit, in a seventh to a quarter of the CPU time. A task that reads neither highway-env's reward
-nor its Kinematics array sets ``task_reward`` / ``task_observation`` on the env, which then skips them.
+:class:`~pvp_hitl.tasks.highway.fast_road.FastRoad`: the same vehicles' positions, speeds, headings and lanes,
+bit for bit, in a fraction of the CPU time (``bench/perf/highway_sim_speed.py``). A task that reads neither
+highway-env's reward nor its Kinematics array sets ``task_reward`` / ``task_observation`` on the env, which then
+skips them.
 :class:`HighwayBase` is the part of a highway :class:`Task` that does not depend on the task's success
 rule: config merging and validation, spaces, reset, ``state()``.
 """
@@ -29,8 +30,8 @@ from highway_env.envs.highway_env import HighwayEnvFast
 from highway_env.road.road import RoadNetwork
 
 from pvp_hitl.tasks.base import Task, unknown_options
-from pvp_hitl.tasks.highway_expert import ACCEL, STEER, HighwayState
-from pvp_hitl.tasks.highway_fast import FastRoad
+from pvp_hitl.tasks.highway.expert import ACCEL, STEER, HighwayState
+from pvp_hitl.tasks.highway.fast_road import FastRoad
 
 _FAST_FEATURES = {"presence", "x", "y", "vx", "vy", "heading", "cos_h", "sin_h"}
 
@@ -86,7 +87,7 @@ class _FastHighwayEnv(HighwayEnvFast):
         cfg["traffic_headstart"] = 0.0  # [m] the others are placed this much farther ahead of the ego
         cfg["traffic_lane_change"] = True  # False: the others keep their lanes (IDM only, no MOBIL)
         cfg["prune_behind"] = None  # [m] others farther behind the ego are removed (None: never)
-        cfg["fast_road"] = True  # True: highway_fast's FastRoad (same results); False: highway-env's Road
+        cfg["fast_road"] = True  # True: fast_road's FastRoad (same results); False: highway-env's Road
         return cfg
 
     def step(self, action):

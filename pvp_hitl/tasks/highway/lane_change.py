@@ -6,10 +6,10 @@ acceleration behind that lane's leader; an adjacent lane is *safe* when the gaps
 its follower exceed a speed-dependent minimum (a headway plus the closing speed times a reaction
 time) and the ego would not have to brake harder than ``B_SAFE``; its *gain* is its acceleration minus
 the current lane's. The expert heads for the safe lane of largest gain above ``GAIN_MIN`` (else it
-keeps its lane), steering with the lane-keeping cascade of :mod:`pvp_hitl.tasks.highway_expert`
+keeps its lane), steering with the lane-keeping cascade of :mod:`pvp_hitl.tasks.highway.expert`
 towards that lane's centre, and accelerates with the IDM of the nearest leader in its path.
 
-:class:`LaneChangeOracle` reuses the look-ahead of :class:`~pvp_hitl.tasks.highway_expert.HighwayOracle`
+:class:`LaneChangeOracle` reuses the look-ahead of :class:`~pvp_hitl.tasks.highway.expert.HighwayOracle`
 and replaces its deviation rule by one that follows the expert's intent: the *accepted* lanes are the
 safe lanes whose gain is within ``GAIN_SLACK`` of the expert's choice (the choice itself, and the
 current lane when changing gains little). An action deviates iff it lies outside every accepted
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.tasks.highway_expert import (
+from pvp_hitl.tasks.highway.expert import (
     ACCEL,
     ACCEL_TOL,
     ERROR_SPAN,

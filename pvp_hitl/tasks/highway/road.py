@@ -1,15 +1,16 @@
 """The straight highway's road searches, inlined with the stock results (issues 16 and 29).
 
 highway-env's ``Road.neighbour_vehicles`` and ``close_objects_to`` loop over every vehicle calling
-``local_coordinates`` / ``on_lane`` / ``np.linalg.norm`` (with 30 vehicles ~60 % of a step). On a road of
-straight lanes along +x these are a subtraction each: ``np.dot`` of two 2-vectors, as numpy computes it, is
-``0.0 + a0 * b0 + a1 * b1`` (:func:`~pvp_hitl.tasks.highway_fast.numerics_match` checks it), and with the
-direction ``(1, 0)`` the products are exact. :class:`StraightRoad` inlines the neighbour loop;
-:class:`IndexedRoad` also sorts, once per ``act`` phase (nothing moves before ``step``), the vehicles on
-each lane by longitudinal position, so that a leader and a follower are a bisection away, and returns
-``close_objects_to``'s list computing a norm only where the x and y offsets do not decide it. Both keep
-the stock loops' ties (the last of equal leaders, the first of equal followers, a stable sort) and fall
-back to the stock code off the straight road (road objects, connected-lane search, other lanes).
+``local_coordinates`` / ``on_lane`` / ``np.linalg.norm`` (the largest share of a step with 30 vehicles:
+``bench/README.md``, "The task modules' measured numbers"). On a road of straight lanes along +x these are a
+subtraction each: ``np.dot`` of two 2-vectors, as numpy computes it, is ``0.0 + a0 * b0 + a1 * b1``
+(:func:`~pvp_hitl.tasks.highway.fast_road.numerics_match` checks it), and with the direction ``(1, 0)`` the
+products are exact. :class:`StraightRoad` inlines the neighbour loop; :class:`IndexedRoad` also sorts, once per
+``act`` phase (nothing moves before ``step``), the vehicles on each lane by longitudinal position, so that a
+leader and a follower are a bisection away, and returns ``close_objects_to``'s list computing a norm only where
+the x and y offsets do not decide it. Both keep the stock loops' ties (the last of equal leaders, the first of
+equal followers, a stable sort) and fall back to the stock code off the straight road (road objects,
+connected-lane search, other lanes).
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def straight_lanes(road: Road) -> tuple[tuple[str, str], list, list[LaneConstant
 class StraightRoad(Road):
     """A :class:`Road` whose ``neighbour_vehicles`` is inlined for lanes along +x (the straight
     highway): the same leader and follower as highway-env's loop (ties included) without its
-    per-vehicle ``local_coordinates`` / ``on_lane`` calls (~60 % of a step with 30 vehicles). The others'
+    per-vehicle ``local_coordinates`` / ``on_lane`` calls (see the module doc). The others'
     positions are read once per ``act`` phase (nothing moves between ``act`` and ``step``)."""
 
     def act(self) -> None:

@@ -3,7 +3,7 @@
 :class:`Simulator` steps the env and builds the info and the :class:`MetaDriveState` snapshot (including the
 action of MetaDrive's ``IDMPolicy`` for the ego, the teacher's prior, made at an episode's first snapshot);
 :class:`RemoteSimulator` serves the same interface from a child process through a pipe. With ``fast`` (the
-default) a simulator runs MetaDrive's same-result fast path (:mod:`pvp_hitl.tasks.metadrive_fast`) and samples
+default) a simulator runs MetaDrive's same-result fast path (:mod:`pvp_hitl.tasks.metadrive.fast`) and samples
 the snapshot's road on floats; the numbers are those of MetaDrive's own code. See :mod:`pvp_hitl.tasks.metadrive`.
 """
 
@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.tasks.metadrive_expert import MetaDriveState, expert_observation
-from pvp_hitl.tasks.metadrive_planner import OTHERS_RANGE
+from pvp_hitl.tasks.metadrive.expert import MetaDriveState, expert_observation
+from pvp_hitl.tasks.metadrive.planner import OTHERS_RANGE
 
 OFFLINE_ENV = "PVP_HITL_METADRIVE_OFFLINE"
 NUM_OTHERS = 4
@@ -76,14 +76,14 @@ def offline_requested(offline: bool | None = None) -> bool:
 
 class Simulator:
     """A SafeMetaDriveEnv in this process: steps it and builds the info and the state snapshot. ``fast``: MetaDrive's
-    same-result fast path (:mod:`pvp_hitl.tasks.metadrive_fast`) while this simulator lives, where it applies."""
+    same-result fast path (:mod:`pvp_hitl.tasks.metadrive.fast`) while this simulator lives, where it applies."""
 
     def __init__(self, config: dict[str, Any], offline: bool, render: bool, fast: bool = True) -> None:
         if offline:
             enable_offline()
         from metadrive.envs.safe_metadrive_env import SafeMetaDriveEnv
 
-        from pvp_hitl.tasks.metadrive_fast import enable
+        from pvp_hitl.tasks.metadrive.fast import enable
 
         self.fast = enable(fast)
         try:
@@ -104,7 +104,7 @@ class Simulator:
             raise RuntimeError(f"MetaDrive could not fetch its assets ({err}); on a machine without internet set "
                                f"{OFFLINE_ENV}=1 or pass offline=True (physics only, no rendering)") from err
         if self.fast:
-            from pvp_hitl.tasks.metadrive_fast import prepare
+            from pvp_hitl.tasks.metadrive.fast import prepare
 
             prepare(self.env.engine)
         self.obs = np.asarray(obs, dtype=np.float32)
@@ -174,7 +174,7 @@ class Simulator:
             nxt = nav.next_ref_lanes[0]
             segments.append((nxt, -0.5 * float(nxt.width), (len(nav.next_ref_lanes) - 0.5) * float(nxt.width)))
         samples = _samples(segments, long0)
-        if self.fast:  # the same floats without a numpy call per sample (metadrive_lanes.numerics_match: the norm)
+        if self.fast:  # the same floats without a numpy call per sample (fast_lanes.numerics_match: the norm)
             rows = []
             for ln, local, left, right in samples:
                 p0, p1 = ln.position(local, 0.0), ln.position(local, 1.0)
@@ -201,7 +201,7 @@ class Simulator:
         return None if frame is None else np.asarray(frame, dtype=np.uint8)
 
     def close(self) -> None:
-        from pvp_hitl.tasks.metadrive_fast import enable
+        from pvp_hitl.tasks.metadrive.fast import enable
 
         try:
             self.env.close()

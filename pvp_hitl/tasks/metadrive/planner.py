@@ -1,6 +1,6 @@
 """The look-ahead model of the MetaDrive task and the teacher built on it (see :mod:`pvp_hitl.tasks.metadrive`).
 
-Everything here reads a :class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveState` only (no simulator).
+Everything here reads a :class:`~pvp_hitl.tasks.metadrive.expert.MetaDriveState` only (no simulator).
 
 Model: the ego follows a kinematic bicycle fitted to MetaDrive 0.4.3's default vehicle (:data:`YAW_GAIN`,
 :data:`ACCEL_GAIN`, :data:`BRAKE_GAIN`) while holding one action; every other object (traffic, broken-down
@@ -11,17 +11,17 @@ axis test on the four box axes); *off road* is the ego's side crossing the later
 Teacher (:class:`GuardedTeacher`): MetaDrive's own rule-based ``IDMPolicy`` (lane keeping by PID, IDM car
 following, lane changes around slow or stopped cars; its action arrives in ``MetaDriveState.prior_action``,
 computed by the simulator) with a guard: if holding the IDM action for :data:`GUARD_HORIZON_S` predicts a
-contact, the teacher keeps IDM's steering and picks, among the throttles :data:`GUARD_THROTTLES`, the one
-whose first contact comes latest (no contact at all is best; ties go to the earlier, gentler entry). IDM
-alone does not yield to vehicles cutting into its lane or crossing at intersections; the guard brakes for
-them. *Pinned* -- nearly stopped (below :data:`PINNED_SPEED`), IDM wanting to drive on and even full
-throttle on IDM's steering blocked -- the guard alone would wait in front of a broken-down car until the
-time limit (the teacher's one failure on the test scenes before, and ~1,000 standing steps that flooded a
-PVP run's buffers late in training: ``bench/README.md``); the teacher then steers around: the smallest
-offset from IDM's steering in :data:`ESCAPE_STEERS` (left first) that, at :data:`ESCAPE_THROTTLE`, neither
-touches an object nor leaves the road over the look-ahead. It creeps round in short stop-and-go steps
-(IDM steers back towards its lane and the guard brakes again). ``bench/diagnostics/metadrive_expert.py`` measures the
-teacher (and IDM alone, and the PPO expert) on the 50 test scenes.
+contact, the teacher keeps IDM's steering and picks, among the throttles :data:`GUARD_THROTTLES`, the one whose
+first contact comes latest (no contact at all is best; ties go to the earlier, gentler entry). IDM alone does
+not yield to vehicles cutting into its lane or crossing at intersections; the guard brakes for them. *Pinned* --
+nearly stopped (below :data:`PINNED_SPEED`), IDM wanting to drive on and even full throttle on IDM's steering
+blocked -- the guard alone would wait in front of a broken-down car until the time limit (the teacher's one
+failure on the test scenes before, and the standing steps that flooded a PVP run's buffers late in training:
+``bench/README.md``, issue 17, session 6); the teacher then steers around: the smallest offset from IDM's
+steering in :data:`ESCAPE_STEERS` (left first) that, at :data:`ESCAPE_THROTTLE`, neither touches an object nor
+leaves the road over the look-ahead. It creeps round in short stop-and-go steps (IDM steers back towards its
+lane and the guard brakes again). ``bench/diagnostics/metadrive_expert.py`` measures the teacher (and IDM alone,
+and the PPO expert) on the 50 test scenes.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ PINNED_SPEED = 1.0  # below this speed [m/s] a blocked teacher steers around ins
 ESCAPE_STEERS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)  # offsets from IDM's steering tried when pinned, each on both sides
 ESCAPE_THROTTLE = 0.5  # the throttle of an escape
 # The oracle's ellipse around the teacher's action: the authors' simulated-human steering std and the shipped
-# PPO expert's typical throttle std (its median over its own test-scene steps; see metadrive_expert).
+# PPO expert's typical throttle std (its median over its own test-scene steps; see expert.py).
 TEACHER_STD = (0.1365, 0.23)
 OTHERS_RANGE = 40.0  # objects farther than this from the ego are left out of the snapshot [m]
 # columns of MetaDriveState.others

@@ -23,17 +23,17 @@ Oracle (:class:`MetaDriveOracle`), ``C(s, a) = 1`` iff
    ``exp(-d^2/2) < 1 - CONFIDENCE`` (``CONFIDENCE = 0.95``), i.e. ``a`` lies outside the expert's 95 %
    highest-density ellipse, ``d > sqrt(2 ln 20) = 2.448``. (Their code compares the raw density
    ``exp(log_prob(a))`` with 0.05; that threshold depends on the units of the action: with this expert's
-   typical std, ~0.011 in steering and ~0.23 in throttle, it corresponds to ``d > 3.8``.) The steering std
-   is small, so without a floor the steering tolerance is a few hundredths -- far stricter than the
+   typical std it is a much larger ``d``: ``bench/README.md``, "The task modules' measured numbers".) The
+   steering std is small, so without a floor the steering tolerance is a few hundredths -- far stricter than the
    authors' simulated human, whose own PPO expert (``metadrive_pvp_20m_steps.zip`` in
    metadriverse/pvp) has a state-independent std of :data:`AUTHORS_STD` = (0.137, 0.458). The task
    therefore floors the steering std at the authors' 0.137 by default (:data:`DEFAULT_STD_FLOOR`,
    keyword ``std_floor``; 0 restores the raw expert): the steering tolerance is then about +-0.33 and
-   danger is left to part 2. Throttle keeps the shipped expert's own std (typically ~0.23, within 2x
-   of the authors'): with their 0.458 the ellipse would span the whole throttle range, and a novice
+   danger is left to part 2. Throttle keeps the shipped expert's own std (typically within 2x of the
+   authors'): with their 0.458 the ellipse would span the whole throttle range, and a novice
    that never drives off (throttle 0 against the expert's ~+1) would never be corrected; or
 2. **MetaDrive's imminent crash / out-of-road**: holding ``a`` for :data:`LOOKAHEAD_S` s on the look-ahead
-   model of :mod:`~pvp_hitl.tasks.metadrive_planner` (a kinematic bicycle fitted to MetaDrive's vehicle; every
+   model of :mod:`~pvp_hitl.tasks.metadrive.planner` (a kinematic bicycle fitted to MetaDrive's vehicle; every
    other object keeps its velocity) puts the ego's side outside the lateral range of its route (the sampled
    road geometry behind MetaDrive's ``dist_to_left_side`` / ``dist_to_right_side``) or its box
    (+:data:`MARGIN`) on another object's predicted box -- **while the expert's action does not**. An
@@ -41,8 +41,8 @@ Oracle (:class:`MetaDriveOracle`), ``C(s, a) = 1`` iff
    ``C(s, expert(s)) = 0`` always.
 
 The oracle works with any expert that has ``distribution(state) -> (mean, std)``: the PPO expert here, or the
-task's default teacher (:class:`~pvp_hitl.tasks.metadrive_planner.GuardedTeacher`, a fixed std around its
-action). Measurements of both: ``bench/metadrive_teacher.py`` and ``bench/README.md``.
+task's default teacher (:class:`~pvp_hitl.tasks.metadrive.planner.GuardedTeacher`, a fixed std around its
+action). Measurements of both: ``bench/diagnostics/metadrive_expert.py`` and ``bench/README.md``.
 
 ``violating_action`` draws the Mahalanobis radius uniformly between the 95 % radius and ``error_span``
 times it, in a uniform direction, clipped to the action space (retried until ``C = 1``); with
@@ -58,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from pvp_hitl.tasks.metadrive_planner import DT, contacts, off_road, rollout
+from pvp_hitl.tasks.metadrive.planner import DT, contacts, off_road, rollout
 
 AUTHORS_STD = (0.1365, 0.4583)  # exp(log_std) of the authors' simulated-human PPO expert (steer, throttle)
 DEFAULT_STD_FLOOR = (AUTHORS_STD[0], 0.0)  # the task's floor on the expert's std: the authors' steering std
@@ -77,7 +77,7 @@ class MetaDriveState:
     ``road_*``: the route's centre line sampled every ~2 m from a few metres behind the ego to ~40 m ahead,
     with each sample's lateral unit vector and the lateral range ``[road_left, road_right]`` of the road
     in that lane's coordinates; ``others``: every other object within ~40 m, one row each (columns
-    ``OX .. OHW`` of :mod:`~pvp_hitl.tasks.metadrive_planner`: position, heading, velocity, half length,
+    ``OX .. OHW`` of :mod:`~pvp_hitl.tasks.metadrive.planner`: position, heading, velocity, half length,
     half width); ``prior_action``: what MetaDrive's ``IDMPolicy`` driving the ego would do (the teacher's prior).
     """
 
@@ -193,7 +193,7 @@ class MetaDriveOracle:
     @staticmethod
     def predicts_accident(s: MetaDriveState, action: Any) -> bool:
         """Holding ``action`` for LOOKAHEAD_S: the ego's side crosses the route's edge or its box (+MARGIN)
-        touches another object's predicted box (:mod:`~pvp_hitl.tasks.metadrive_planner`)."""
+        touches another object's predicted box (:mod:`~pvp_hitl.tasks.metadrive.planner`)."""
         poses = rollout(s, action, round(LOOKAHEAD_S / DT))
         return bool(off_road(s, poses).any() or contacts(s, poses, MARGIN).any())
 

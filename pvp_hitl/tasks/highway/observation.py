@@ -5,9 +5,9 @@ sin_h)`` sorted by distance, normalised to ranges meant for any road (x by 200 m
 highway speed the quantities that decide an action are tiny in those units -- a leader 20 m ahead closing
 at 15 m/s is ``x = 0.1, vx = -0.19``, a 0.5 m lateral offset is 0.04 -- and which row is the leader of
 which lane must be inferred from the ``y`` columns. The lane observation states them directly, per lane,
-in units where the decisive range spans ``[-1, 1]``. Measured (issue 16 probe, HG-DAgger-style
-imitation of the same expert, seed 0, 30 test episodes): success 0.57 / 0.53 / 0.73 after 8K / 11K / 14K
-steps with Kinematics, 0.97 / 1.00 / 1.00 with this observation.
+in units where the decisive range spans ``[-1, 1]``. An imitation of the same expert learns to drive from
+this observation and not from Kinematics (``bench/experiments/highway_observation.py``; the numbers:
+``bench/README.md``, "The task modules' measured numbers").
 
 :func:`lane_observation` is ``LANE_OBS_SIZE`` = 22 floats in ``[-1, 1]`` (each clipped):
 
@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pvp_hitl.tasks.highway_expert import HighwayState
+from pvp_hitl.tasks.highway.expert import HighwayState
 
 LANE_OBS_SIZE = 22
 IN_LANE = 3.0  # [m] a vehicle whose centre is within this of a lane's centre is in that lane

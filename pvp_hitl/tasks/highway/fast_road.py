@@ -5,7 +5,7 @@
 CPU time: the arithmetic in Python floats (IEEE doubles, as ``np.float64``), each expression in the stock
 order of operations (floating-point arithmetic is not associative); ``min(hi, max(lo, x))`` for
 ``np.clip`` (numpy's rule: ``x > lo ? x : lo``, then ``< hi``); the straight lanes' ``local_coordinates``
-and neighbour searches inlined (:mod:`pvp_hitl.tasks.highway_road`); and the transcendental functions
+and neighbour searches inlined (:mod:`pvp_hitl.tasks.highway.road`); and the transcendental functions
 (tan, arctan, arcsin, cos, sin, power) computed by the very numpy functions of the stock code, once per
 phase on an array of every vehicle instead of once per vehicle and call (``math.atan`` and the like may
 differ from numpy in the last bit: numpy uses SIMD libraries). The lane-change decision (MOBIL,
@@ -27,7 +27,7 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from pvp_hitl.tasks.highway_road import MARGIN, IndexedRoad, LaneConstants
+from pvp_hitl.tasks.highway.road import MARGIN, IndexedRoad, LaneConstants
 
 _PI, _TWO_PI, _PI4 = np.pi, 2 * np.pi, np.pi / 4
 _IDM = IDMVehicle

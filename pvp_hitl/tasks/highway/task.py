@@ -1,6 +1,6 @@
 """``highway``: reach a destination through dense mixed-speed traffic (issue 16), a lane-changing expert.
 
-Environment: the simulator of :mod:`pvp_hitl.tasks.highway_sim` (highway-env's ``highway-fast-v0``,
+Environment: the simulator of :mod:`pvp_hitl.tasks.highway.sim` (highway-env's ``highway-fast-v0``,
 continuous ``[steering, acceleration]`` at 10 Hz), configured by :data:`DEFAULT_CONFIG`; keyword
 overrides are merged into it (nested dicts key by key), so a sweep varies the difficulty knobs:
 ``lanes_count``, ``vehicles_count``, ``vehicles_density``, ``traffic_speed`` (``[lo, hi]`` m/s: each
@@ -12,20 +12,20 @@ ahead of the ego at the start), ``prune_behind`` (others 80 m behind the ego are
 reward weights and ``observation_kind``.
 
 Observation (``observation_kind``): ``"lanes"`` (default), the 22-float lane-structured observation of
-:mod:`pvp_hitl.tasks.highway_obs` -- the ego's lane offset, heading, speed and road position, and for the
+:mod:`pvp_hitl.tasks.highway.observation` -- the ego's lane offset, heading, speed and road position, and for the
 lanes left of, at and right of the ego's the gap, speed difference and inverse time to collision of
 its leader and follower -- or ``"kinematics"``, highway-env's 35-float Kinematics rows of
 ``highway-easy`` (the observation of this task until the lane observation was measured to make the
 expert learnable: see that module). How the defaults were chosen: ``bench/README.md``.
 
-Success: the ego's centre travels ``destination`` metres along the road with no crash and without
-leaving the road; the episode then terminates. ``route_completion`` is the fraction of
-``destination`` covered (clipped to [0, 1]). A crash or leaving the road terminates the episode (cost
-1.0); reaching the time limit first is a failure, so a car that stops or crawls fails. The default
-destination is set so that the expert arrives in about three quarters of the time limit (50 test
-episodes, ``bench/diagnostics/highway_expert.py``: success 0.98, arrival at 0.71 of the limit (median), 1.6 lane
-changes per episode); a braking car never arrives (0.00) and the lane-keeping IDM expert of
-``highway-easy``, which never overtakes, arrives in 0.50 of them.
+Success: the ego's centre travels ``destination`` metres along the road with no crash and without leaving the
+road; the episode then terminates. ``route_completion`` is the fraction of ``destination`` covered (clipped to
+[0, 1]). A crash or leaving the road terminates the episode (cost 1.0); reaching the time limit first is a
+failure, so a car that stops or crawls fails. The default destination is set so that the expert arrives in about
+three quarters of the time limit, while a braking car never arrives and the lane-keeping IDM expert of
+``highway-easy``, which never overtakes, arrives in about half of the test episodes (measured by
+``bench/diagnostics/highway_expert.py``; the numbers: ``bench/README.md``, "The task modules' measured
+numbers").
 
 Reward (the RL baselines' only signal; the PVP novice never sees it): ``progress_reward x dx /
 destination`` per step (dx: the metres gained along the road; so the route is worth
@@ -33,9 +33,9 @@ destination`` per step (dx: the metres gained along the road; so the route is wo
 arriving, minus ``crash_penalty`` on a crash or leaving the road (which also forfeits the rest of the
 route's progress reward).
 
-Expert (:class:`~pvp_hitl.tasks.highway_lanes.LaneChangeExpert`): IDM car following plus MOBIL-style
+Expert (:class:`~pvp_hitl.tasks.highway.lane_change.LaneChangeExpert`): IDM car following plus MOBIL-style
 lane changes (safety: gaps to the target lane's leader and follower, bounded braking; incentive: IDM
-acceleration gain >= ``GAIN_MIN``). Oracle (:class:`~pvp_hitl.tasks.highway_lanes.LaneChangeOracle`):
+acceleration gain >= ``GAIN_MIN``). Oracle (:class:`~pvp_hitl.tasks.highway.lane_change.LaneChangeOracle`):
 ``C(s, a) = 1`` iff the 1 s look-ahead of ``highway-easy`` (bicycle model under constant ``a``, others
 at constant velocity) predicts a collision or leaving the road, or ``a`` deviates from the expert's
 intent. Deviation rule: the oracle *accepts* every safe lane whose MOBIL gain is within ``GAIN_SLACK``
@@ -48,13 +48,11 @@ a free lane beside), the steering tolerance towards staying shrinks to ``INTENT_
 the first steering of a lane change is within ``STEER_TOL_RAD`` of lane keeping at highway speed, so
 the wider box could not tell the two apart.
 
-Steering range (``action.steering_range``, default +-``STEERING_RANGE`` = 0.15 rad, 8.6 deg;
-highway-easy keeps highway-env's +-pi/4): at 20-30 m/s the expert steers within about +-0.06 rad (a
-lane change), so with +-pi/4 every useful steering lies within +-0.08 of the normalised range, which a
-critic can hardly resolve and an exploration noise of 0.1 turns into swerves. Measured (issue 16
-probe, PVP 10K steps, seed 0, 30 test episodes): test success 0.13 with +-pi/4, 0.33 with +-0.15 rad.
-The expert is the same in physical terms (its steering is normalised by the range): 20 of 20 test
-episodes arrive at +-0.15 rad and C(s, expert(s)) = 0 on all 4,454 of its steps (6 at full lock).
+Steering range (``action.steering_range``, default +-``STEERING_RANGE`` = 0.15 rad, 8.6 deg; highway-easy keeps
+highway-env's +-pi/4): at 20-30 m/s the expert steers within about +-0.06 rad (a lane change), so with +-pi/4
+every useful steering lies within +-0.08 of the normalised range, which a critic can hardly resolve and an
+exploration noise of 0.1 turns into swerves (PVP's test success at both ranges: ``bench/README.md``, "The task
+modules' measured numbers"). The expert is the same in physical terms: its steering is normalised by the range.
 """
 
 from __future__ import annotations
@@ -65,11 +63,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pvp_hitl.tasks.highway_easy import DEFAULT_CONFIG as EASY_CONFIG
-from pvp_hitl.tasks.highway_easy import HighwayEasy
-from pvp_hitl.tasks.highway_lanes import LaneChangeExpert, LaneChangeOracle
-from pvp_hitl.tasks.highway_obs import LANE_OBS_SIZE, lane_observation
-from pvp_hitl.tasks.highway_sim import HighwayBase
+from pvp_hitl.tasks.highway.easy import DEFAULT_CONFIG as EASY_CONFIG
+from pvp_hitl.tasks.highway.easy import HighwayEasy
+from pvp_hitl.tasks.highway.lane_change import LaneChangeExpert, LaneChangeOracle
+from pvp_hitl.tasks.highway.observation import LANE_OBS_SIZE, lane_observation
+from pvp_hitl.tasks.highway.sim import HighwayBase
 
 STEERING_RANGE = 0.15  # [rad] steering at action +-1 (highway-env's default, pi/4, is highway-easy's)
 

@@ -1,4 +1,4 @@
-"""MetaDrive's lane geometry with the stock floats and without numpy scalars (issue 29; see :mod:`.metadrive_fast`).
+"""MetaDrive's lane geometry with the stock floats and without numpy scalars (issue 29; see :mod:`.fast`).
 
 metadrive 0.4.3's ``StraightLane`` and ``CircularLane`` keep their constants in numpy arrays and scalars, so
 every ``local_coordinates`` / ``position`` / ``is_previous_lane_of`` call indexes arrays and does numpy scalar

@@ -12,8 +12,8 @@ maps of seeds 1000-1049 (one MetaDrive env holds both: ``start_seed = 100, num_s
 ``reset(seed=k)`` with ``k`` outside both sets plays the training scene ``100 + k % 50`` (:meth:`MetaDrive.scene`).
 Keywords: ``offline`` and ``process`` (below), ``std_floor`` (the oracle's floor on the expert's std,
 default ``DEFAULT_STD_FLOOR``, the authors' simulated-human steering std; see
-:class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveOracle`), ``fast`` (default True: MetaDrive's same-result
-fast path, :mod:`pvp_hitl.tasks.metadrive_fast`; False runs MetaDrive's own code, bit for bit the same steps);
+:class:`~pvp_hitl.tasks.metadrive.expert.MetaDriveOracle`), ``fast`` (default True: MetaDrive's same-result
+fast path, :mod:`pvp_hitl.tasks.metadrive.fast`; False runs MetaDrive's own code, bit for bit the same steps);
 any other keyword overrides the MetaDrive config (nested dicts merged key by key), e.g. ``traffic_density=0.1``
 or ``crash_object_done=True``.
 
@@ -25,24 +25,22 @@ MetaDrive's default observation, as the paper's novice saw it). Why they are lef
 that sees its previous action learns to repeat it (the "copycat" shortcut of imitation, de Haan et al. 2019),
 and the teacher's actions are smooth enough for that to fit nearly every step; at the start of an episode the
 previous action is 0, so the copy is "stand still", a fixed point no teacher step ever follows (the teacher
-takes over at t = 0). Measured (issue 17, PVP 40K, idm-guard teacher, seed 0, ``bench/README.md``): with the
-entries the trained novice proposes throttle -0.02 on the first step of every test scene against the
-teacher's +1.00 and never moves (route completion 0.014); without them (and with the teacher's escape when
-pinned) three seeds reach 0.02, 0.56 and 0.24. The current steering (entry 4, the wheel's angle,
-which follows the action at a bounded rate) stays. Internally the lidar also reports the 4 nearest vehicles
-(``num_others = 4``), which the PPO expert reads; the task observation leaves them out.
+takes over at t = 0): with the entries a trained novice stood still at the start of every test scene
+(issue 17; ``bench/README.md``, "The task modules' measured numbers"). The current steering (entry 4, the
+wheel's angle, which follows the action at a bounded rate) stays. Internally the lidar also reports the 4
+nearest vehicles (``num_others = 4``), which the PPO expert reads; the task observation leaves them out.
 
 ``info``: ``cost`` (MetaDrive's ``info["cost"]``: 1 on a step with a crash into a vehicle or an object, or
 out of the road), ``success`` (``arrive_dest``), ``route_completion`` (MetaDrive's),
 ``crash``, ``crash_vehicle``, ``crash_object``, ``out_of_road``, ``velocity``.
 
 Expert (the teacher) and oracle: ``teacher="idm-guard"`` (the default) is MetaDrive's own rule-based
-``IDMPolicy`` with a look-ahead braking guard (:class:`~pvp_hitl.tasks.metadrive_planner.GuardedTeacher`);
+``IDMPolicy`` with a look-ahead braking guard (:class:`~pvp_hitl.tasks.metadrive.planner.GuardedTeacher`);
 ``"idm"`` is IDMPolicy alone; ``"ppo"`` is MetaDrive's shipped PPO expert (``task.prior`` in every case).
 The simulator runs IDMPolicy for the ego inside :meth:`state` (so IDM's controllers advance once per step on
 which the state is asked for, as the simulated human does on every step; an evaluation asks for none, and
 runs no IDM). The oracle
-(:class:`~pvp_hitl.tasks.metadrive_expert.MetaDriveOracle`) takes over outside the teacher's 95 % ellipse or
+(:class:`~pvp_hitl.tasks.metadrive.expert.MetaDriveOracle`) takes over outside the teacher's 95 % ellipse or
 when the look-ahead predicts an accident the teacher's action avoids. ``state()`` returns a
 :class:`MetaDriveState`: the observation, the PPO expert's observation, the ego's pose, the road geometry,
 the other objects and IDM's action.
@@ -76,14 +74,14 @@ import gymnasium as gym
 import numpy as np
 
 from pvp_hitl.tasks.base import Task
-from pvp_hitl.tasks.metadrive_expert import (
+from pvp_hitl.tasks.metadrive.expert import (
     DEFAULT_STD_FLOOR,
     MetaDriveExpert,
     MetaDriveOracle,
     MetaDriveState,
 )
-from pvp_hitl.tasks.metadrive_planner import STEER, THROTTLE, GuardedTeacher
-from pvp_hitl.tasks.metadrive_sim import (
+from pvp_hitl.tasks.metadrive.planner import STEER, THROTTLE, GuardedTeacher
+from pvp_hitl.tasks.metadrive.sim import (
     NUM_OTHERS,
     OFFLINE_ENV,
     RemoteSimulator,
