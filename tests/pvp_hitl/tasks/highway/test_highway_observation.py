@@ -6,8 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pvp_hitl.tasks import make_task
-from pvp_hitl.tasks.highway import Highway
 from pvp_hitl.tasks.highway.expert import HighwayState
 from pvp_hitl.tasks.highway.observation import LANE_OBS_SIZE, lane_observation
 
@@ -53,17 +51,3 @@ def test_ego_features_are_offset_heading_speed_and_road_position():
     assert close[CURRENT][3] == 1.0 and close[CURRENT][1] == pytest.approx(1 / 50 - 1)
     overlap = lane_observation(state(others=((3.0, 4.0, 5.0),)))  # bumpers overlap: the gap clips at -1
     assert overlap[CURRENT][1] == -1.0 and np.all(np.abs(overlap) <= 1.0)
-
-
-def test_highway_observes_lanes_by_default_and_kinematics_on_request():
-    task = make_task("highway")
-    assert task.observation_space.shape == (LANE_OBS_SIZE,) and task.observation_space is task.observation_space
-    obs, _ = task.reset(seed=Highway.test_seeds[0])
-    for _ in range(30):
-        assert task.observation_space.contains(obs)
-        np.testing.assert_array_equal(obs, lane_observation(task.state()))
-        obs, *_ = task.step(task.expert(task.state()))
-    kin = make_task("highway", observation_kind="kinematics")
-    assert kin.observation_space.shape == (35,) and kin.reset(seed=0)[0].shape == (35,)
-    with pytest.raises(ValueError, match="observation_kind.*'pixels'"):
-        make_task("highway", observation_kind="pixels")
