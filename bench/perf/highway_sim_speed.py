@@ -3,7 +3,8 @@
     python bench/perf/highway_sim_speed.py                        # highway, 2000 expert steps, 3 rounds
     python bench/perf/highway_sim_speed.py --task highway-easy --steps 1000
 
-Contenders (same seeds, same trajectories: the fast one is bit-identical, tests/pvp_hitl/tasks/test_highway_fast.py):
+Contenders (same seeds, same trajectories: the fast one is bit-identical,
+tests/pvp_hitl/tasks/highway/test_highway_fast_road.py):
 
 * ``highway-env``: the task on highway-env's own ``Road`` (``fast_road = False``), with highway-env's Kinematics
   array and reward computed as before even where the task does not read them;
