@@ -1,4 +1,5 @@
-"""Fixtures of the MetaDrive task's tests: a task, the teacher driving it, hand-made snapshots, float bytes."""
+"""Fixtures of the MetaDrive task's tests: a task, the teacher driving it, hand-made snapshots, float bytes, and a
+call with metadrive's own code in place of the fast path."""
 
 from __future__ import annotations
 
@@ -68,3 +69,19 @@ def _bytes(value) -> bytes:
 def as_bytes():
     """``as_bytes(value)``: arrays, floats, dicts and sequences as bytes, to compare floats bit for bit."""
     return _bytes
+
+
+def _with_stock_code(get):
+    from pvp_hitl.tasks.metadrive import fast
+
+    fast.enable(False)
+    try:
+        return get()
+    finally:
+        fast.enable(True)
+
+
+@pytest.fixture
+def stock_code():
+    """``stock_code(get)``: ``get()`` with metadrive's own code in place (the fast path off for the call only)."""
+    return _with_stock_code

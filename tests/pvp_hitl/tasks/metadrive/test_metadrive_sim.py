@@ -26,3 +26,31 @@ def test_a_second_task_runs_its_simulator_in_a_child_process_with_the_same_resul
             make_task("metadrive", process="thread")
     finally:
         other.close()
+
+
+class _Lane:
+    def __init__(self, length: float) -> None:
+        self.length = length
+
+
+def test_the_road_is_sampled_every_step_from_behind_the_ego_to_ahead_across_segments():
+    from pvp_hitl.tasks.metadrive.sim import _samples
+
+    first, second = _Lane(20.0), _Lane(100.0)
+    rows = _samples([(first, -1.75, 5.25), (second, -2.0, 2.0)], long0=10.0)
+    along = [local + (0.0 if lane is first else first.length) for lane, local, *_ in rows]
+    np.testing.assert_allclose(along, np.arange(6.0, 50.0 + 1e-9, 2.0))  # 4 m behind to 40 m ahead, every 2 m
+    assert [r[0] for r in rows] == [first] * 8 + [second] * 15  # past the first lane's end: the next segment
+    assert rows[0][2:] == (-1.75, 5.25) and rows[-1][2:] == (-2.0, 2.0)
+    assert len(_samples([(first, 0.0, 1.0)], long0=10.0)) == 23  # the last segment runs on past its end
+
+
+def test_offline_is_asked_by_argument_or_by_the_environment_variable(monkeypatch):
+    from pvp_hitl.tasks.metadrive.sim import OFFLINE_ENV, offline_requested
+
+    monkeypatch.delenv(OFFLINE_ENV, raising=False)
+    assert not offline_requested() and offline_requested(True)
+    for value, on in (("1", True), ("yes", True), (" On ", True), ("0", False), ("", False), ("no", False)):
+        monkeypatch.setenv(OFFLINE_ENV, value)
+        assert offline_requested() == on, value
+        assert offline_requested(False) is False  # the argument wins
