@@ -112,11 +112,14 @@ class Evaluator:
         task: the evaluation's own task instance.
         workers: ``eval.workers`` (0: in this process).
         make_task: for the workers, a picklable callable building the task (None: the config's).
+        tick: called before each action of an evaluation played here (a person's window redraws meanwhile:
+            ``Attending.idle(evaluating=True)``); None: nothing.
     """
 
     def __init__(self, cfg_dict: dict[str, Any], task: Any, workers: int,
-                 make_task: Callable[[], Any] | None = None) -> None:
+                 make_task: Callable[[], Any] | None = None, tick: Callable[[], None] | None = None) -> None:
         self.cfg_dict, self.task, self.workers, self.make_task = cfg_dict, task, workers, make_task
+        self.tick = tick
         self.pool: EvalPool | None = None
 
     def open(self) -> None:
@@ -134,7 +137,9 @@ class Evaluator:
         if self.pool is not None:
             self.pool.submit(step, learner.weights(), extra, episodes)
             return None
-        return evaluate_splits(self.task, lambda o: learner.act(o, explore=False, step=0), episodes, step, extra)
+        tick = self.tick or (lambda: None)
+        return evaluate_splits(self.task, lambda o: (tick(), learner.act(o, explore=False, step=0))[1], episodes,
+                               step, extra)
 
     def ready(self, wait: bool = False) -> list[tuple[list[dict[str, Any]], bytes]]:
         """The workers' finished evaluations, in order (:meth:`EvalPool.ready`); none without workers."""

@@ -86,7 +86,8 @@ class Trainer:
         self._tell_stop = human.request_stop if isinstance(human, Attending) else None
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         workers = 0 if group is not None else cfg.eval.workers  # a group's runs evaluate in-process
-        self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task))
+        self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task),
+                                   tick=(lambda: human.idle(evaluating=True)) if self._tell_stop else None)
         self.learner = build_learner(cfg, self.variant, self.task.observation_space, self.task.action_space)
         capacity = min(cfg.learner.buffer_size, cfg.steps)
         self.sampler = BalancedSampler(

@@ -397,12 +397,12 @@ def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, 
 
 class ScriptedPerson(HumanBase):
     """A person at a device who approves every proposal; ``stop_at``: at that step the device reports a stop
-    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` and ``episode_end`` calls;
+    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` (learning, evaluating) and ``episode_end`` calls;
     with ``log``, notes every 50 steps how many rows that steps.csv holds when the next step is asked for."""
 
     def __init__(self, stop_at=None, stopped_by="display_lost", log=None):
         self.stop_at, self.stopped_by, self.log = stop_at, stopped_by, log
-        self.steps, self.idles, self.ends, self.rows_seen = 0, 0, 0, []
+        self.steps, self.idles, self.evaluating, self.ends, self.rows_seen = 0, 0, 0, 0, []
 
     def reset(self, *, seed=None):
         pass
@@ -415,8 +415,11 @@ class ScriptedPerson(HumanBase):
             raise StopRequested("the display went away", stopped_by=self.stopped_by)
         return Decision(False, novice_action)
 
-    def idle(self):
-        self.idles += 1
+    def idle(self, *, evaluating=False):
+        if evaluating:
+            self.evaluating += 1
+        else:
+            self.idles += 1
 
     def episode_end(self, record):
         self.ends += 1
