@@ -107,7 +107,7 @@ class DeviceHuman(DeviceInput, DevicePacing, DeviceHud, HumanBase):
         if held not in (None, PAUSE):
             self._stop_now(held)
         self._start()
-        self._novice_action, self._state, self.phase = novice_action, state, ACT
+        self._novice_action, self._state, self.phase, self.evaluation_steps = novice_action, state, ACT, 0
         self._state_line = self.task.hud(state)
         self._grab_frame()
         if held == PAUSE:

@@ -48,7 +48,7 @@ class DevicePacing:
 
     def _init_pacing(self) -> None:
         self.phase = ACT  # ACT, LEARNING or EVALUATING: set by act() and idle()
-        self.evaluation_steps = 0  # the actions of the evaluation in progress (the HUD shows them)
+        self.evaluation_steps = 0  # the actions of the evaluation since the last act (the HUD shows them)
         self._deferred: str | None = None  # "human" / "window_closed" (a stop) or PAUSE, seen in an evaluation
 
     # -- the optional hooks (human_models.protocol.Attending): they never raise ------------------
@@ -58,8 +58,7 @@ class DevicePacing:
         if self.task is None or self._stop is not None or not self.window.is_open:
             return
         phase = EVALUATING if evaluating else LEARNING
-        if phase == EVALUATING:
-            self.evaluation_steps = self.evaluation_steps + 1 if self.phase == EVALUATING else 1
+        self.evaluation_steps += evaluating
         times = self.window.frame_times
         if times and time.perf_counter() - times[-1] < 1.0 / IDLE_HZ:
             return

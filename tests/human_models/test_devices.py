@@ -624,3 +624,79 @@ def test_the_novice_proposal_is_drawn_where_the_task_puts_the_agent(devices, pos
     pixels = pygame.surfarray.array3d(human.window.screen).swapaxes(0, 1)
     drawn = bool(np.all(pixels[:420] == NOVICE, axis=-1).any())
     assert drawn == (pose is not None)
+
+
+# -- the window during an evaluation in the training process ------------------------------------
+def _evaluate(human, actions: int = 1) -> int:
+    """``actions`` evaluation actions' ticks (``idle(evaluating=True)``), then more until a frame is drawn;
+    returns how many frames were drawn."""
+    drawn = len(human.window.frame_times)
+    deadline = time.monotonic() + TIMEOUT  # a guard against a hang, not a timing assertion
+    for _ in range(actions):
+        human.idle(evaluating=True)
+    while len(human.window.frame_times) == drawn and time.monotonic() < deadline:
+        human.idle(evaluating=True)
+    return len(human.window.frame_times) - drawn
+
+
+def test_an_evaluation_redraws_the_window_says_so_and_no_key_answers_the_next_step(devices):
+    from human_models.devices.window import FRAME_H, HIGHLIGHT
+
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_RETURN)
+    human.act(None, 1, None)
+    press(pygame.K_LEFT, pygame.K_t)  # pressed during the evaluation: not the next step's answer
+    assert _evaluate(human, actions=3) == 1
+    assert human.phase == "evaluating" and human.evaluation_steps >= 3
+    assert "evaluating the novice alone" in human._hud_lines()[1]
+    pixels = pygame.surfarray.array3d(human.window.screen).swapaxes(0, 1)
+    assert np.all(pixels[:FRAME_H] == HIGHLIGHT, axis=-1).any()  # the EVALUATING banner on the (black) frame
+    press(pygame.K_RETURN)
+    assert human.act(None, 1, None) == Decision(False, 1)  # Left and T were dropped: Enter answers
+    assert human.phase == "act" and "novice proposes" in human._hud_lines()[1]
+
+
+@pytest.mark.parametrize("stop, stopped_by", [(pygame.KEYDOWN, "human"), (pygame.QUIT, "window_closed")],
+                         ids=["Esc", "close button"])
+def test_a_stop_during_an_evaluation_lets_it_finish_redrawing_and_stops_at_the_next_act(devices, stop, stopped_by):
+    human = devices(task=FakeDiscreteTask())
+    press(pygame.K_RETURN)
+    human.act(None, 1, None)
+    pygame.event.post(pygame.event.Event(stop, key=pygame.K_ESCAPE))
+    assert _evaluate(human) == 1  # no raise: the evaluation goes on
+    assert "the run stops after it" in human._hud_lines()[1]
+    assert _evaluate(human) == 1  # and the window still redraws
+    press(pygame.K_RETURN)  # an answer waiting: the stop comes first
+    with pytest.raises(StopRequested) as raised:
+        human.act(None, 1, None)
+    assert raised.value.stopped_by == stopped_by
+    assert human.act(None, 1, None) == Decision(False, 1)  # once only
+
+
+def test_f1_during_an_evaluation_pauses_at_the_next_act(devices):
+    human = devices(task=FakeContinuousTask(), fps=None)
+    human.act(None, np.zeros(2), None)
+    press(pygame.K_F1)
+    _evaluate(human)
+    assert "F1: the run pauses after it" in human._hud_lines()[1]
+    paused = []
+    original = human._pause
+    human._pause = lambda: (paused.append(human.phase), original())[0]
+    press(pygame.K_F1)  # resumes the pause the next act enters
+    human.act(None, np.zeros(2), None)
+    assert paused == ["act"] and not human._paused
+
+
+def test_a_lost_display_during_an_evaluation_stops_the_redraws_and_the_next_act(devices, monkeypatch):
+    from human_models.devices import x11
+
+    human = devices(task=FakeDiscreteTask())
+    monkeypatch.setitem(x11._state, "lost", x11.DISPLAY_LOST)
+    monkeypatch.setattr(human.window, "watched", True)
+    human.idle(evaluating=True)  # never raises
+    drawn = len(human.window.frame_times)
+    human.idle(evaluating=True)
+    assert len(human.window.frame_times) == drawn  # nothing drawn on a lost display
+    with pytest.raises(StopRequested) as stop:
+        human.act(None, 0, None)
+    assert stop.value.stopped_by == "display_lost"

@@ -397,8 +397,9 @@ def test_the_human_flags_reach_the_config_and_bad_combinations_exit_2(tmp_path, 
 
 class ScriptedPerson(HumanBase):
     """A person at a device who approves every proposal; ``stop_at``: at that step the device reports a stop
-    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` (learning, evaluating) and ``episode_end`` calls;
-    with ``log``, notes every 50 steps how many rows that steps.csv holds when the next step is asked for."""
+    (``stopped_by``: how), as the keyboard does for a lost display; counts ``idle`` (learning, evaluating) and
+    ``episode_end`` calls; with ``log``, notes every 50 steps how many rows that steps.csv holds when the next
+    step is asked for."""
 
     def __init__(self, stop_at=None, stopped_by="display_lost", log=None):
         self.stop_at, self.stopped_by, self.log = stop_at, stopped_by, log
@@ -423,6 +424,9 @@ class ScriptedPerson(HumanBase):
 
     def episode_end(self, record):
         self.ends += 1
+
+    def request_stop(self, how):  # Attending's third hook (without it this is no Attending: no idle calls)
+        self.stop_requested = how
 
 
 def test_a_persons_run_checkpoints_at_every_episode_end_and_writes_each_row_at_once(tmp_path, monkeypatch):
@@ -490,3 +494,16 @@ def test_a_trainer_nobody_holds_is_freed_without_the_cycle_collector(tmp_path):
         assert gone() is None
     finally:
         gc.enable()
+
+
+def test_an_in_process_evaluation_redraws_a_persons_window_before_each_of_its_actions(tmp_path):
+    from pvp_hitl.run.trainer import Trainer
+
+    person, seen = ScriptedPerson(), []
+    cfg = small(steps=40, human={"kind": "keyboard"}, eval={"every": 20, "episodes": 1, "workers": 0})
+    trainer = Trainer(cfg, tmp_path / "run", human=person)
+    step = trainer.eval_task.step
+    trainer.eval_task.step = lambda action: (seen.append(person.evaluating), step(action))[1]
+    trainer.run()
+    assert len(seen) > 4 and seen == list(range(1, len(seen) + 1))  # one tick before each evaluation action
+    assert len(pd.read_csv(tmp_path / "run" / "eval.csv")) == 4  # two evaluations (step 20 and the final), 2 splits
