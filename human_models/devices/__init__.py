@@ -48,7 +48,17 @@ Pacing: each continuous episode starts after a "get ready" countdown (``countdow
 episode's last frame stays up with how it ended (SUCCESS / CRASH / TIME UP; ``end_hold``, 1 s); F2
 pauses there. While the novice learns between steps, the trainer calls :meth:`DeviceHuman.idle`
 between its gradient steps and the window redraws at up to 30 Hz ("the novice is learning"); keys
-pressed then wait in the queue for the next step.
+pressed then wait in the queue for the next step. While the novice is evaluated in the training
+process (``eval.workers = 0``, the default) the trainer calls ``idle(evaluating=True)`` before each
+of the evaluation's actions: the window redraws the same way under an EVALUATING banner, and the keys
+pressed then are read and dropped (none becomes the next step's answer), except Esc and the close
+button, which stop the run at the next ``act`` once the evaluation is done and recorded, and F1,
+which pauses there (:mod:`human_models.devices.pacing`).
+
+Why 5 steps per second: the old default, 10, was highway's real time (0.1 s of simulation per step),
+which left a person's reaction (~0.25 s) two to three steps behind the car and a held arrow only 0.4 s
+to full steering; at 5 a reaction is about one step. It is a default for a person who is learning
+the task; ``--human-rate 10`` drives in real time.
 
 Gamepad (SDL joystick numbering, Xbox layout; every index is a constructor argument)::
 

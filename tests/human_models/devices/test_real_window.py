@@ -6,11 +6,13 @@ writes row by row.
 
 from __future__ import annotations
 
+import csv
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -112,6 +114,37 @@ def test_highway_takes_over_while_shift_is_held_and_sigterm_checkpoints(xvfb, tm
     assert all(s > 0 for s in steer) and max(steer) == pytest.approx(1.0)  # Right ramps to full steering
     assert set(intervene[n1 + 10:]) == {"0"}  # released (within 0.5 s at 20 steps per second)
     assert summary["human_steps"] == intervene.count("1")
+
+
+def evaluating_banner(image: np.ndarray) -> bool:
+    """The EVALUATING banner's colour in the middle of the frame (MiniGrid draws none of it there)."""
+    from human_models.devices.window import FRAME_H, FRAME_W, HIGHLIGHT
+
+    middle = image[FRAME_H // 2 - 40:FRAME_H // 2 + 40, FRAME_W // 2 - 200:FRAME_W // 2 + 200]
+    return bool(np.all(middle == HIGHLIGHT, axis=-1).any())
+
+
+def test_the_window_redraws_during_an_evaluation_drops_its_keys_and_esc_stops_after_it(xvfb, tmp_path):
+    out = tmp_path / "run"
+    args = minigrid_args(out, 10)
+    args[args.index("--eval-every") + 1], args[args.index("--eval-episodes") + 1] = "2", "150"  # a long evaluation
+    run = PersonRun(xvfb.display, out, args)
+    run.find_window()
+    run.press_each(["Return", "Return"])  # the evaluation at step 2 starts
+    deadline = time.monotonic() + 120
+    while not evaluating_banner(screenshot(xvfb.display, run.window, "evaluating", tmp_path)):
+        if time.monotonic() > deadline or run.proc.poll() is not None:
+            run.stop()
+            raise AssertionError(f"no EVALUATING banner in the window (rc {run.proc.returncode}): {run.stderr}")
+        time.sleep(0.1)
+    run.key("Left")  # dropped: the person is not being asked
+    run.key("Escape")  # held: the run stops at the next step, after the evaluation
+    assert run.wait() == 0, run.stderr
+    summary = run.summary()
+    assert (summary["stopped_by"], summary["total_steps"]) == ("human", 2)
+    assert len(run.rows()) == 2  # Left answered no step
+    with open(out / "eval.csv", newline="") as f:
+        assert [(r["step"], r["split"]) for r in csv.DictReader(f)] == [("2", "val"), ("2", "test")]  # kept whole
 
 
 def _trigger(path: str, run: PersonRun, server: Xvfb) -> None:
