@@ -5,7 +5,17 @@ needs pygame)."""
 from human_models.demonstrator import AlwaysIntervene, SimulatedDemonstrator, WarmStartHuman, make_demonstrator
 from human_models.params import PARAM_NAMES, PARAMS, PROFILE_NAMES, HumanParams
 from human_models.profiles import PROFILES, make_profile
-from human_models.protocol import Attending, Decision, Expert, Human, HumanBase, NoHuman, StopRequested, ViolationOracle
+from human_models.protocol import (
+    Attending,
+    Decision,
+    Expert,
+    Human,
+    HumanBase,
+    Interruptible,
+    NoHuman,
+    StopRequested,
+    ViolationOracle,
+)
 from human_models.simulated import SimulatedHuman, make_simulated_human
 
 __all__ = [
@@ -15,6 +25,7 @@ __all__ = [
     "PROFILE_NAMES",
     "AlwaysIntervene",
     "Attending",
+    "Interruptible",
     "Decision",
     "Expert",
     "Human",

@@ -89,15 +89,22 @@ class Attending(Protocol):
     while the novice learns), ``idle(evaluating=True)`` before each action of an evaluation in the
     training process (the window redraws; the person's keys are not the next step's answer);
     ``episode_end(record)`` by the novice env after an episode's last step (the device shows how it
-    ended). Neither may raise: a stop asked for then is raised by the next ``act``. ``request_stop(how)``
-    is called from a signal handler (``how``: ``"SIGINT"`` or ``"SIGTERM"``): the wait in progress, or
-    the next ``act``, ends with ``StopRequested(stopped_by=how)`` at the device's next poll, even where
-    the exception the handler raises was swallowed on its way (a renderer's ``except Exception``).
+    ended). Neither may raise: a stop asked for then is raised by the next ``act``.
     """
 
     def idle(self, *, evaluating: bool = False) -> None: ...
 
     def episode_end(self, record: dict) -> None: ...
+
+
+@runtime_checkable
+class Interruptible(Protocol):
+    """The optional part of a device that waits for a person: ``request_stop(how)`` is called from a signal
+    handler (``how``: ``"SIGINT"`` or ``"SIGTERM"``); the wait in progress, or the next ``act``, ends with
+    ``StopRequested(stopped_by=how)`` at the device's next poll, even where the exception the handler raises
+    was swallowed on its way (a renderer's ``except Exception``). A separate protocol from
+    :class:`Attending`, so that a device written before it still counts as attending.
+    """
 
     def request_stop(self, how: str) -> None: ...
 

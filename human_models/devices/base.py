@@ -125,7 +125,7 @@ class DeviceHuman(DeviceInput, DevicePacing, DeviceHud, HumanBase):
     # -- the optional hooks (human_models.protocol.Attending): idle and episode_end in DevicePacing ----------
     def request_stop(self, how: str) -> None:
         """End the wait in progress (or the next ``act``) with ``StopRequested(stopped_by=how)`` at the next poll
-        (``Attending.request_stop``: a signal handler calls it; an attribute write, safe there)."""
+        (``Interruptible.request_stop``: a signal handler calls it; an attribute write, safe there)."""
         self._stop = how
 
     def close(self) -> None:

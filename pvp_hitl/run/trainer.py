@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from human_models import Attending, Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
+from human_models import Attending, Human, Interruptible, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import DEVICE_KINDS, as_human, human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
@@ -83,7 +83,7 @@ class Trainer:
         self.human = human
         self.env = NoviceEnv(self.task, human)
         self._idle = human.idle if isinstance(human, Attending) else lambda: None
-        self._tell_stop = human.request_stop if isinstance(human, Attending) else None
+        self._tell_stop = human.request_stop if isinstance(human, Interruptible) else None
         self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
         workers = 0 if group is not None else cfg.eval.workers  # a group's runs evaluate in-process
         self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task),

@@ -425,7 +425,7 @@ class ScriptedPerson(HumanBase):
     def episode_end(self, record):
         self.ends += 1
 
-    def request_stop(self, how):  # Attending's third hook (without it this is no Attending: no idle calls)
+    def request_stop(self, how):  # Interruptible: what a signal handler tells a device that waits for a person
         self.stop_requested = how
 
 
