@@ -37,10 +37,10 @@ SUCCESS = {"final": ("final_eval", "final checkpoint"),
            "val_selected": ("best_eval", "checkpoint selected on the validation scenes"),
            "best_on_test": ("best_on_test", "optimistic: selected on the test scenes (the paper's statistic)")}
 #: the other columns with a seed-bootstrap interval
-OTHER = ("human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h", "eval_bound_s")
+OTHER = ("human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h", "eval_bound_s", "eval_s")
 RUN_COLUMNS = ["protocol", "algo", "seed", "steps", "episodes", *SUCCESS, "val_step", "test_step", "test_return",
                "test_cost", "human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h",
-               "group_size", "snapshots", "eval_workers", "eval_bound_s", "dir"]
+               "group_size", "snapshots", "eval_workers", "eval_bound_s", "eval_s", "dir"]
 def _success(summary: dict[str, Any], key: str) -> float:
     return float((summary.get(key) or {}).get("success_rate", math.nan))
 
@@ -51,6 +51,7 @@ def _run_row(d: Path, cfg: dict[str, Any], s: dict[str, Any]) -> dict[str, Any]:
     if not snapshots and (d / "eval.csv").exists():
         snapshots = int((pd.read_csv(d / "eval.csv").split == "test").sum())
     wall, cpu = float(s.get("wall_time", math.nan)), s.get("cpu_time")
+    timed, eval_wall = s.get("evaluations"), s.get("eval_wall_time")  # recorded by runs since session 11
     final = s.get("final_eval") or {}
     return {"protocol": protocol_of(cfg), "algo": str(cfg.get("algo", "")), "seed": int(cfg.get("seed", 0)),
             "steps": int(cfg.get("steps", 0)), "episodes": int(ev.get("episodes", 0)),
@@ -63,8 +64,9 @@ def _run_row(d: Path, cfg: dict[str, Any], s: dict[str, Any]) -> dict[str, Any]:
             "crash_events": float(s.get("crash_events", math.nan)), "wall_h": wall / 3600,
             "cpu_h": float(cpu) / 3600 if cpu is not None else math.nan, "group_size": int(s.get("group_size", 1)),
             "snapshots": snapshots, "eval_workers": int(ev.get("workers", 0)),
-            # not recorded per snapshot: with in-process evaluation (workers 0) a run's wall time bounds it
-            "eval_bound_s": wall / snapshots if snapshots and not ev.get("workers") else math.nan, "dir": str(d)}
+            # a run from before evaluations were timed: with in-process evaluation (workers 0) its wall time bounds one
+            "eval_bound_s": wall / snapshots if snapshots and not ev.get("workers") else math.nan,
+            "eval_s": float(eval_wall) / timed if timed else math.nan, "dir": str(d)}
 
 
 def read_study(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:

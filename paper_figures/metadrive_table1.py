@@ -168,6 +168,7 @@ def time_table(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
                      "wall h per run": _ci(r, "wall_h"), "CPU h per run (training process)": _ci(r, "cpu_h"),
                      "snapshots per run": " ".join(str(s) for s in sorted(set(g.snapshots))),
                      "eval workers": " ".join(str(w) for w in sorted(set(g.eval_workers))),
+                     "snapshot evaluation, s (measured: eval_wall_time / evaluations)": _ci(r, "eval_s", 0),
                      "snapshot evaluation, s (upper bound: wall / snapshots)": _ci(r, "eval_bound_s", 0)})
     return pd.DataFrame(rows)
 
@@ -245,8 +246,9 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
         "cost steps: MetaDrive's per-step cost summed over training (Table 1's total safety cost); crash events: "
         "its onsets", "time: wall_time and cpu_time of summary.json; cpu_time is the training process's only (the "
         "simulator runs in a child process, evaluation workers too); with eval.workers = 0 both include the "
-        "in-process snapshot evaluations. A snapshot evaluation's own time is not recorded in the run files: "
-        "wall / snapshots is only an upper bound (it includes training)", *notes, *run_notes,
+        "in-process snapshot evaluations. A snapshot evaluation's own wall time is in summary.json "
+        "(eval_wall_time over evaluations) for runs since session 11 (both splits; a loaded machine inflates it); for "
+        "older runs wall / snapshots is only an upper bound (it includes training)", *notes, *run_notes,
         f"commit {c.commit()}"]]
     files.append(write_text(out / f"{NAME}.md", "\n".join(body) + "\n"))
     return files

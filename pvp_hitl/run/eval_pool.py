@@ -17,6 +17,7 @@ import io
 import math
 import multiprocessing
 import signal
+import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -36,8 +37,10 @@ def _init_worker() -> None:
 
 
 def _snapshot_scores(cfg_dict: dict[str, Any], make_task: Callable[[], Any] | None, weights: bytes, episodes: int,
-                     split: str) -> dict[str, float]:
-    """In a worker: the scores of the weights ``weights`` (a ``torch.save`` of ``learner.weights()``)."""
+                     split: str) -> tuple[dict[str, float], float]:
+    """In a worker: the scores of the weights ``weights`` (a ``torch.save`` of ``learner.weights()``) and the wall
+    seconds the worker spent on them (building the task and learner the first time included)."""
+    start = time.perf_counter()
     from pvp_hitl.config import RunConfig
     from pvp_hitl.learners.registry import build_learner
     from pvp_hitl.learners.variants import resolve_run_config, variant
@@ -54,7 +57,8 @@ def _snapshot_scores(cfg_dict: dict[str, Any], make_task: Callable[[], Any] | No
         _CACHE.update(key=key, task=task, learner=build_learner(cfg, v, task.observation_space, task.action_space))
     task, learner = _CACHE["task"], _CACHE["learner"]
     load_weights(learner, torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True), "a snapshot")
-    return evaluate(task, lambda o: learner.act(o, explore=False, step=0), episodes, split)
+    scores = evaluate(task, lambda o: learner.act(o, explore=False, step=0), episodes, split)
+    return scores, time.perf_counter() - start
 
 
 class EvalPool:
@@ -84,15 +88,17 @@ class EvalPool:
                    for split in SPLITS]
         self._pending.append((step, blob, extra, futures))
 
-    def ready(self, wait: bool = False) -> list[tuple[list[dict[str, Any]], bytes]]:
-        """The finished evaluations, oldest first, each as (its rows, one per split; its weights as bytes);
-        an evaluation is returned only after every earlier one. With ``wait``, all of them."""
+    def ready(self, wait: bool = False) -> list[tuple[list[dict[str, Any]], bytes, float]]:
+        """The finished evaluations, oldest first, each as (its rows, one per split; its weights as bytes; the
+        workers' wall seconds on it, summed over the splits); an evaluation is returned only after every earlier
+        one. With ``wait``, all of them."""
         done = []
         while self._pending and (wait or all(f.done() for f in self._pending[0][3])):
             step, blob, extra, futures = self._pending.popleft()
-            rows = [{"step": step, "split": split, **f.result(), **extra} for split, f in zip(SPLITS, futures,
-                                                                                              strict=True)]
-            done.append((rows, blob))
+            results = [f.result() for f in futures]
+            rows = [{"step": step, "split": split, **scores, **extra}
+                    for split, (scores, _) in zip(SPLITS, results, strict=True)]
+            done.append((rows, blob, sum(seconds for _, seconds in results)))
         return done
 
     def __len__(self) -> int:
@@ -127,21 +133,23 @@ class Evaluator:
         if self.workers and self.pool is None:
             self.pool = EvalPool(self.cfg_dict, self.workers, self.make_task)
 
-    def evaluate(self, learner: Any, sampler: Any, step: int, episodes: int) -> list[dict[str, Any]] | None:
-        """Evaluate ``learner`` at ``step``: the rows, or None when a worker has it (then they come from
-        :meth:`ready`). The rows carry the mean Q of the behaviour and novice actions on the last 1000
-        transitions of ``sampler.human`` (NaN without any)."""
+    def evaluate(self, learner: Any, sampler: Any, step: int,
+                 episodes: int) -> tuple[list[dict[str, Any]], float] | None:
+        """Evaluate ``learner`` at ``step``: the rows and the wall seconds they took, or None when a worker has it
+        (then they come from :meth:`ready`). The rows carry the mean Q of the behaviour and novice actions on the
+        last 1000 transitions of ``sampler.human`` (NaN without any)."""
         recent = sampler.human.recent(1000)
         q = learner.q_values(recent) if len(recent) else (math.nan, math.nan)
         extra = {"q_behavior": q[0], "q_novice": q[1]}
         if self.pool is not None:
             self.pool.submit(step, learner.weights(), extra, episodes)
             return None
-        tick = self.tick or (lambda: None)
-        return evaluate_splits(self.task, lambda o: (tick(), learner.act(o, explore=False, step=0))[1], episodes,
+        tick, start = self.tick or (lambda: None), time.perf_counter()
+        rows = evaluate_splits(self.task, lambda o: (tick(), learner.act(o, explore=False, step=0))[1], episodes,
                                step, extra)
+        return rows, time.perf_counter() - start
 
-    def ready(self, wait: bool = False) -> list[tuple[list[dict[str, Any]], bytes]]:
+    def ready(self, wait: bool = False) -> list[tuple[list[dict[str, Any]], bytes, float]]:
         """The workers' finished evaluations, in order (:meth:`EvalPool.ready`); none without workers."""
         return [] if self.pool is None else self.pool.ready(wait)
 

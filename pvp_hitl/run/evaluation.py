@@ -107,7 +107,9 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
     the paper's optimistic statistic) and ``stopped_by`` (None for a run that reached its steps,
     ``"human"``, or the signal that stopped it), ``wall_time`` and ``cpu_time`` (seconds over every segment
     of a resumed run; the CPU time of the training process, without evaluation workers; a group of K runs
-    trained in one process, ``group_size`` K, shares one process: each of its runs records the whole of it)."""
+    trained in one process, ``group_size`` K, shares one process: each of its runs records the whole of it),
+    ``evaluations`` and ``eval_wall_time`` (the timed evaluations and their wall seconds where they ran: in
+    this process, or the workers' summed over the splits; None for a run from before they were counted)."""
     c = counters
     tests = [r for r in evals if r.get("split") == "test"]
     return {
@@ -122,6 +124,7 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
         "stopped_by_human": stopped_by == "human", "stopped_by": stopped_by,
         "steps_per_second": steps_per_second, "wall_time": elapsed,
         "cpu_time": c.get("cpu_time"), "group_size": c.get("group_size", 1),
+        "evaluations": c.get("evaluations"), "eval_wall_time": c.get("eval_wall_time"),
     }
 
 

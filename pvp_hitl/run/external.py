@@ -23,6 +23,7 @@ then evaluates the expert alone (no ε) on the validation and test seeds; ``weig
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -63,8 +64,9 @@ def _collect(record: RunRecord, rec: dict, terminated: bool, truncated: bool) ->
 
 def _evaluate(record: RunRecord, task: Task, policy: Any, weights: Any) -> None:
     """Both splits at the current step; ``best.pt`` = ``weights()`` on a new best validation score."""
-    nan = {"q_behavior": float("nan"), "q_novice": float("nan")}
-    record.evaluated(evaluate_splits(task, policy, record.cfg.eval.episodes, record.counters["step"], nan), weights)
+    nan, start = {"q_behavior": float("nan"), "q_novice": float("nan")}, time.perf_counter()
+    rows = evaluate_splits(task, policy, record.cfg.eval.episodes, record.counters["step"], nan)
+    record.evaluated(rows, weights, seconds=time.perf_counter() - start)
 
 
 class _TaskRewardEnv(gym.Env):

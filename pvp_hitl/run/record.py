@@ -158,9 +158,14 @@ class RunRecord:
             self.tb.add_terms(terms)
 
     def evaluated(self, rows: list[dict[str, Any]], weights: Callable[[], dict[str, torch.Tensor]],
-                  snapshot: bytes | None = None) -> None:
+                  snapshot: bytes | None = None, *, seconds: float | None = None) -> None:
         """Append an evaluation's rows to ``eval.csv`` and the loggers; a new best on validation writes ``best.pt``:
-        the evaluated ``snapshot`` (a ``torch.save`` image) if given, else ``weights()``."""
+        the evaluated ``snapshot`` (a ``torch.save`` image) if given, else ``weights()``. ``seconds``: the wall
+        time the evaluation took where it ran, counted into the summary's ``eval_wall_time``."""
+        if seconds is not None:
+            c = self.counters
+            c["evaluations"] = c.get("evaluations", 0) + 1  # older checkpoints: neither key
+            c["eval_wall_time"] = c.get("eval_wall_time", 0.0) + float(seconds)
         best_before = select_best(self.evals)
         self.evals.extend(rows)
         for row in rows:

@@ -270,16 +270,17 @@ class Trainer:
 
     def _evaluate(self) -> dict[str, float] | None:
         """Evaluate now (or hand it to a worker); the test row of an evaluation made here."""
-        rows = self.evaluator.evaluate(self.learner, self.sampler, self.counters["step"], self.cfg.eval.episodes)
-        if rows is None:
+        done = self.evaluator.evaluate(self.learner, self.sampler, self.counters["step"], self.cfg.eval.episodes)
+        if done is None:
             return None
-        self.record.evaluated(rows, self._weights)
+        rows, seconds = done
+        self.record.evaluated(rows, self._weights, seconds=seconds)
         return rows[-1]
 
     def _collect_evals(self, wait: bool = False) -> None:
         """Record the workers' finished evaluations in order (all of them with ``wait``)."""
-        for rows, snapshot in self.evaluator.ready(wait):
-            self.record.evaluated(rows, self._weights, snapshot)
+        for rows, snapshot, seconds in self.evaluator.ready(wait):
+            self.record.evaluated(rows, self._weights, snapshot, seconds=seconds)
 
 
 def train(cfg: RunConfig, out: str | Path, *, task: Task | None = None, human: Human | None = None) -> dict[str, Any]:

@@ -22,6 +22,8 @@ def test_the_quick_runs_are_read_with_their_protocols_and_three_statistics(metad
         assert r.best_on_test == s["best_on_test"]["success_rate"] and r.human_steps == s["human_steps"]
         assert r.snapshots == 2 and r.episodes == 1 and r.cost_steps == s["total_safety_cost"]
         assert r.eval_bound_s == pytest.approx(s["wall_time"] / 2)  # in-process evaluation: wall / snapshots
+        assert s["evaluations"] == 2 and r.eval_s == pytest.approx(s["eval_wall_time"] / 2)
+        assert 0 < r.eval_s < r.eval_bound_s  # measured: less than the bound that includes training
 
 
 def test_the_three_statistics_are_the_summarys_final_val_selected_and_best_on_test(tmp_path, md_templates, md_clone,

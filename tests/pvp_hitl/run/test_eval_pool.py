@@ -52,6 +52,14 @@ def test_a_checkpoint_of_a_pool_run_holds_every_evaluation_up_to_its_step(tmp_pa
     assert 200 <= step < 400
     assert [(r["step"], r["split"]) for r in ckpt_evals] == \
         [(int(s), p) for s, p in zip(evals.step, evals.split, strict=True) if s <= step]
+    assert json.loads(state["counters"])["evaluations"] == len(ckpt_evals) // 2  # a resume goes on counting
+
+
+@pytest.mark.parametrize("workers", [0, 1])
+def test_the_summary_counts_the_evaluations_and_the_wall_seconds_they_took_where_they_ran(tmp_path, workers):
+    summary = train(_cfg(workers), tmp_path / "r")
+    assert summary["evaluations"] == 4  # at 100, 200, 300 and the end
+    assert 0 < summary["eval_wall_time"] < summary["wall_time"] * (1 if workers == 0 else 4)
 
 
 def test_the_summary_reports_the_papers_best_on_test_beside_the_val_selected_score(tmp_path):
