@@ -25,11 +25,8 @@
   (:mod:`analysis.estimators`): two-sided at the confidence, approximate (episode bootstrap or binomial),
   descriptive only -- no verdict uses them. ``intervals`` says the level and side of each kind.
 
-The tests need the range of a per-episode value, hence the horizon H (the time limit): ``horizon=``,
-else the time limit a run directory records (``max_episode_steps`` of its summary.json, written since
-issue #35), else the length of the log's truncated episodes (the time limit ends them), else none is
-assumed (G = 1/(1 − γ), valid for any H, less powerful). ``horizon_source`` says which, and for a run
-that records none (an earlier version's, or a killed one without a summary) that it records none.
+What a check reads (the log, γ, the human's parameters, the horizon H that sets the tests' range) and the
+notes on a human outside the theorem's assumptions: :mod:`analysis.bound_inputs`.
 
 The verdicts use the human's configured κ and ε (or the ones passed in); a real human's must be
 passed. Without them ``tight``, ``stated`` and ``conditional`` are None. A simulated human whose actions
@@ -43,37 +40,30 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from analysis.bound_inputs import NO_RECORD, RECORDED, imperfection_notes, read_source, resolve_horizon
 from analysis.bound_report import FAILED, INTERVALS, NOTE, BoundReport, WeightingReport
 from analysis.conditional import conditional_verdicts
 from analysis.estimators import (
     STATISTICS,
     WEIGHTINGS,
     EpisodeSums,
-    Estimate,
     binomial_intervals,
     bootstrap_ratios,
-    check_confidence,
     episode_sums,
-    percentile_interval,
     ratios,
 )
-from analysis.runs import (
-    Run,
-    check_gamma,
-    drop_incomplete_last,
-    load_run,
-    validate_steps,
-)
+from analysis.intervals import Estimate, check_confidence, percentile_interval
+from analysis.runs import Run, drop_incomplete_last, validate_steps
 from analysis.steps import drop_cut_episodes
 from analysis.verdicts import VIOLATED, Verdict, effective_and_identities, horizon_weight, tight_and_stated
 from runlog.checks import check_probability
 
-__all__ = ["FAILED", "INTERVALS", "NOTE", "BoundReport", "WeightingReport", "check", "resolve_horizon"]
+__all__ = ["FAILED", "INTERVALS", "NOTE", "NO_RECORD", "RECORDED", "BoundReport", "WeightingReport", "check",
+           "resolve_horizon"]
 
 
 def _interval_of(samples: np.ndarray | None, value: float, confidence: float) -> Estimate:
@@ -117,85 +107,6 @@ def _block(weighting: str, sums: EpisodeSums, point: dict[str, float], boot: dic
     )
 
 
-def _resolve(source: Any, gamma: float | None, epsilon: float | None, kappa: float | None,
-             notes: list[str]) -> tuple[pd.DataFrame, str, float, float | None, float | None, Any, Any, dict]:
-    """The step log and the parameters, from a run directory / Run or a DataFrame plus arguments."""
-    if isinstance(source, pd.DataFrame):
-        if gamma is None:
-            raise ValueError("gamma is required when checking a DataFrame (no config to read it from)")
-        return source, "<DataFrame>", check_gamma(gamma), epsilon, kappa, None, None, {}
-    if not isinstance(source, Run | str | os.PathLike):
-        raise TypeError(f"check() expects a run directory, a Run or a DataFrame, got {type(source).__name__}")
-    run = source if isinstance(source, Run) else load_run(source)
-    notes.extend(run.warnings)  # what could not be verified, or was edited and allowed
-    human = run.human
-    kind = human.get("kind", "simulated")
-    if gamma is None:
-        gamma = run.gamma
-    if kind == "simulated":
-        epsilon = human.get("epsilon") if epsilon is None else epsilon
-        kappa = human.get("kappa") if kappa is None else kappa
-    elif epsilon is None or kappa is None:
-        notes.append(f"human kind is {kind!r}: its epsilon/kappa are unknown unless passed to check()")
-    info = {k: run.config.get(k) for k in ("task", "algo", "seed", "steps") if k in run.config}
-    info["verified_by"] = run.verified_by or None
-    info["max_episode_steps"] = (run.summary or {}).get("max_episode_steps")  # the time limit a run records
-    info.update({f"human_{k}": v for k, v in human.items() if not isinstance(v, dict | list)})
-    return (run.steps, str(run.path), check_gamma(gamma), epsilon, kappa, human.get("delay"),
-            human.get("profile") or None, info)
-
-
-def _imperfection_notes(info: dict[str, Any]) -> list[str]:
-    """What the report says of a human outside the theorem's i.i.d. assumptions (``info``: the run's human_*)."""
-    notes = []
-    ends = [f"{k} -> {info[f'human_{k}_end']}" for k in ("kappa", "epsilon", "delay")
-            if info.get(f"human_{k}_end") is not None]
-    if ends:
-        notes.append(f"fatigue ({', '.join(ends)}): the human's parameters change over the run; the verdict tests "
-                     "the start values (outside the theorem's i.i.d. assumptions)")
-    if info.get("human_lapse_length", 1) > 1:
-        notes.append(f"lapse_length {info['human_lapse_length']}: misses come in lapses (not i.i.d.); steps, and "
-                     "episodes a lapse spans, are dependent, so the intervals are optimistic")
-    if info.get("human_no_brake"):
-        notes.append("no_brake: the human's throttle is max(0, .); the oracle labels that action, so its effect is "
-                     "in epsilon_eff")
-    if info.get("human_takeover_rule", "oracle") != "oracle":
-        notes.append(f"takeover_rule {info['human_takeover_rule']!r}: the human takes over on the expert's density, "
-                     "not on C(s, a_n), so kappa does not describe its misses (see effective.kappa_eff)")
-    return notes
-
-
-RECORDED = "the run's time limit (summary.json max_episode_steps)"
-FROM_LOG = "time limit (the length of the log's truncated episodes)"
-NO_RECORD = "; the run records none (summary.json without max_episode_steps: an earlier version, or no summary yet)"
-
-
-def resolve_horizon(steps: pd.DataFrame, lengths: np.ndarray, horizon: int | None,
-                    recorded: Any = None, run: bool = False) -> tuple[int | None, str]:
-    """The horizon H of the tests' range and where it came from (see the module docstring): ``horizon``, else the
-    time limit the run recorded (``recorded``), else the log's truncated episodes, else none. ``run``: the log
-    is a run directory's, whose missing record the source then mentions."""
-    longest = int(lengths.max()) if lengths.size else 0
-    for value, source in ((horizon, "given"), (recorded, RECORDED)):
-        if value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-            raise ValueError(f"horizon must be a positive integer (the time limit in steps), got {value!r}"
-                             + ("" if source == "given" else f" ({source})"))
-        if longest > value:
-            raise ValueError(f"horizon {value} is shorter than an episode of the log ({longest} steps)"
-                             + ("" if source == "given" else f" ({source})"))
-        return int(value), source
-    missing = NO_RECORD if run else ""
-    if "truncated" in steps and lengths.size:
-        trunc = steps.groupby("episode", sort=False)["truncated"].max().to_numpy()
-        if trunc.any():
-            limit = int(lengths[trunc == 1].max())
-            if limit >= longest:
-                return limit, FROM_LOG + missing
-    return None, "none known: G = 1/(1 - gamma), valid for any horizon (pass horizon= for more power)" + missing
-
-
 def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float | None = None,
           epsilon: float | None = None, kappa: float | None = None, confidence: float = 0.99,
           interval: str = "bootstrap", n_resamples: int = 2000, seed: int = 0,
@@ -219,7 +130,7 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
             stop cut and the resumed run abandoned (as the run's bound monitor does); ``"keep"`` keeps them as
             prefixes.
         delay, profile: the human's, for the report's attribution (default: the config's).
-        horizon: the time limit in steps, for the range of the per-episode values (see the module docstring).
+        horizon: the time limit in steps, for the range of the per-episode values (see :mod:`analysis.bound_inputs`).
     """
     confidence = check_confidence(confidence)
     if interval not in ("bootstrap", "binomial"):
@@ -228,8 +139,7 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         raise ValueError(f"incomplete must be 'drop' or 'keep', got {incomplete!r}")
     notes: list[str] = []
     epsilon_given = epsilon is not None
-    steps, name, gamma, epsilon, kappa, cfg_delay, cfg_profile, info = _resolve(source, gamma, epsilon, kappa,
-                                                                                notes)
+    steps, name, gamma, epsilon, kappa, cfg_delay, cfg_profile, info = read_source(source, gamma, epsilon, kappa, notes)
     epsilon_measured = not epsilon_given and info.get("human_action_noise", "none") != "none" and \
         info.get("human_kind", "simulated") == "simulated"
     delay = cfg_delay if delay is None else delay
@@ -277,7 +187,7 @@ def check(source: str | os.PathLike[str] | Run | pd.DataFrame, *, gamma: float |
         conditional = conditional_verdicts(steps, kappa=kappa, epsilon=epsilon, confidence=confidence)
     failed = _failed(tight, stated, conditional)
     effective, identities = effective_and_identities(blocks, gamma, kappa, epsilon)
-    notes += _imperfection_notes(info)
+    notes += imperfection_notes(info)
     if delay:
         notes.append(f"delay = {delay} > 0: a reaction delay adds misses that kappa does not count "
                      "(see effective.kappa_eff)")

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from analysis.bound import BoundReport, check
-from analysis.estimators import Estimate
+from analysis.intervals import Estimate
 from analysis.runs import load_run
 from analysis.verdicts import VIOLATED, Verdict
 from runlog.atomic import write_json

@@ -33,9 +33,9 @@ import math
 import numpy as np
 import pandas as pd
 
-from analysis import estimators
+from analysis import intervals
 from analysis.betting import sequence
-from analysis.estimators import Estimate
+from analysis.intervals import Estimate
 from analysis.verdicts import SIDE, Verdict, decide
 
 HYPOTHESES = {
@@ -59,7 +59,7 @@ def indicators(steps: pd.DataFrame) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def clopper_pearson(k: int, n: int, confidence: float) -> tuple[float, float]:
     """The exact binomial interval at 1 − 2α (each end one-sided at ``confidence``), or NaNs for n = 0."""
-    return estimators.clopper_pearson(k, n, 2.0 * confidence - 1.0)
+    return intervals.clopper_pearson(k, n, 2.0 * confidence - 1.0)
 
 
 def rate_test(x: np.ndarray, episode: np.ndarray, theta: float, confidence: float, name: str) -> Verdict:

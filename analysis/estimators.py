@@ -26,8 +26,8 @@ is then 0); ``kappa_eff`` is NaN when the novice never violated.
 Intervals. Steps inside an episode are strongly dependent (a takeover lasts several steps), so the
 default interval of every estimate is an **episode (cluster) bootstrap**: episodes resampled with
 replacement (seeded), every statistic recomputed from the per-episode sums, percentile interval.
-:func:`weighted_rate_interval` treats steps as independent (Clopper-Pearson, or Wilson at Kish's
-effective size for discounted weights): too narrow when interventions come in runs; for comparison.
+:func:`binomial_intervals` treats steps as independent (Clopper-Pearson, or Wilson at Kish's effective size
+for discounted weights, :mod:`analysis.intervals`): too narrow when interventions come in runs; for comparison.
 """
 
 from __future__ import annotations
@@ -37,9 +37,23 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
+from analysis.intervals import (
+    Estimate,
+    check_confidence,
+    clopper_pearson,
+    kish_ess,
+    percentile_interval,
+    weighted_rate_interval,
+    wilson,
+)
 from analysis.runs import check_gamma, validate_steps
+
+# The intervals live in analysis.intervals; their names stay importable from here.
+__all__ = ["QUANTITIES", "STATISTICS", "WEIGHTINGS", "EpisodeSums", "Estimate", "binomial_intervals",
+           "bootstrap_ratios", "check_confidence", "check_weighting", "clopper_pearson", "episode_sums", "estimate",
+           "kish_ess", "percentile_interval", "point_estimates", "ratios", "resample_counts", "step_weights",
+           "weighted_rate_interval", "wilson"]
 
 WEIGHTINGS: tuple[str, ...] = ("discounted", "uniform")
 #: Per-episode sums kept for each weighting (columns of :attr:`EpisodeSums.table`).
@@ -52,13 +66,6 @@ def check_weighting(weighting: str) -> str:
     if weighting not in WEIGHTINGS:
         raise ValueError(f"weighting must be one of {', '.join(WEIGHTINGS)}, got {weighting!r}")
     return weighting
-
-
-def check_confidence(confidence: float) -> float:
-    c = float(confidence)
-    if not 0.0 < c < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    return c
 
 
 def step_weights(t: np.ndarray, weighting: str, gamma: float) -> np.ndarray:
@@ -138,39 +145,7 @@ def point_estimates(steps: pd.DataFrame | EpisodeSums, *, gamma: float | None = 
     return {k: float(v) for k, v in ratios(sums.totals(), sums.n_episodes).items()}
 
 
-# -- intervals ---------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Estimate:
-    """A point value with a two-sided interval at the report's confidence level (NaN if undefined)."""
-
-    value: float
-    low: float
-    high: float
-
-    def to_dict(self) -> dict[str, float | None]:
-        def f(x: float) -> float | None:
-            return float(x) if np.isfinite(x) else None
-
-        return {"value": f(self.value), "low": f(self.low), "high": f(self.high)}
-
-    @classmethod
-    def nan(cls) -> Estimate:
-        return cls(np.nan, np.nan, np.nan)
-
-
-def percentile_interval(samples: np.ndarray, value: float, confidence: float) -> Estimate:
-    """Percentile interval of bootstrap ``samples`` (NaN resamples ignored), widened to contain ``value``."""
-    confidence = check_confidence(confidence)
-    value = float(value)
-    samples = np.asarray(samples, dtype=float)
-    samples = samples[np.isfinite(samples)]
-    if not np.isfinite(value) or samples.size == 0:
-        return Estimate(value, np.nan, np.nan)
-    alpha = 1.0 - confidence
-    low, high = np.quantile(samples, [alpha / 2, 1 - alpha / 2])
-    return Estimate(value, float(min(low, value)), float(max(high, value)))
-
-
+# -- episode bootstrap and binomial intervals of a log -------------------------------------
 def resample_counts(n_episodes: int, n_resamples: int, seed: int, chunk: int = 256):
     """Yield ``(b, n_episodes)`` arrays: how often each episode is drawn in each bootstrap resample."""
     rng = np.random.default_rng(seed)
@@ -206,61 +181,6 @@ def bootstrap_ratios(sums: Sequence[EpisodeSums], *, n_resamples: int = 2000,
         block = totals[:, k * q:(k + 1) * q]
         out.append(ratios({name: block[:, j] for j, name in enumerate(QUANTITIES)}, n))
     return out
-
-
-def clopper_pearson(k: float, n: float, confidence: float) -> tuple[float, float]:
-    """Exact (Clopper-Pearson) binomial interval for ``k`` successes out of ``n``, two-sided at ``confidence``.
-
-    Not ``scipy.stats.binomtest(k, n).proportion_ci(method="exact")``, which gives the same interval for
-    integers (tested) but takes integers only: callers pass effective, fractional counts (issue 34, point 8)."""
-    confidence = check_confidence(confidence)
-    if n <= 0:
-        return (np.nan, np.nan)
-    alpha = 1.0 - confidence
-    low = 0.0 if k <= 0 else float(stats.beta.ppf(alpha / 2, k, n - k + 1))
-    high = 1.0 if k >= n else float(stats.beta.ppf(1 - alpha / 2, k + 1, n - k))
-    return (low, high)
-
-
-def wilson(p: float, n: float, confidence: float) -> tuple[float, float]:
-    """Wilson score interval for a proportion ``p`` observed on ``n`` (possibly fractional) trials.
-
-    Not ``binomtest(...).proportion_ci(method="wilson")``: that needs integer counts, and ``n`` here is
-    Kish's effective sample size or a lag-one corrected count."""
-    confidence = check_confidence(confidence)
-    if n <= 0 or not np.isfinite(p):
-        return (np.nan, np.nan)
-    z = float(stats.norm.ppf(1 - (1 - confidence) / 2))
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, float(centre - half)), min(1.0, float(centre + half)))
-
-
-def kish_ess(w: np.ndarray) -> float:
-    """Kish's effective sample size ``(sum w)^2 / sum w^2`` (0 for no weight)."""
-    w = np.asarray(w, dtype=float)
-    s2 = float(np.sum(w * w))
-    return float(np.sum(w)) ** 2 / s2 if s2 > 0 else 0.0
-
-
-def weighted_rate_interval(x: np.ndarray, w: np.ndarray, confidence: float) -> Estimate:
-    """Binomial interval of the weighted rate ``sum w x / sum w`` of a 0/1 indicator ``x``.
-
-    Equal weights: Clopper-Pearson on the step counts. Unequal weights: Wilson at Kish's effective
-    sample size. Both treat steps as independent trials (see the module docstring).
-    """
-    x = np.asarray(x, dtype=float)
-    w = np.asarray(w, dtype=float)
-    total = float(w.sum())
-    if total <= 0:
-        return Estimate.nan()
-    p = float(np.sum(w * x) / total)
-    if np.allclose(w, w[0]):
-        low, high = clopper_pearson(float(np.sum(x)), float(x.size), confidence)
-    else:
-        low, high = wilson(p, kish_ess(w), confidence)
-    return Estimate(p, min(low, p), max(high, p))
 
 
 def binomial_intervals(steps: pd.DataFrame, *, gamma: float, weighting: str,

@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import human_fit as hf
-from analysis.estimators import Estimate, check_confidence, clopper_pearson
+from analysis.intervals import Estimate, check_confidence, clopper_pearson
 from analysis.runs import Run, load_run
 from runlog.atomic import write_text
 

@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.estimators import Estimate, check_confidence, clopper_pearson, wilson
+from analysis.intervals import Estimate, check_confidence, clopper_pearson, wilson
 
 
 def _misses(steps: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,7 +24,8 @@ import pandas as pd
 
 from analysis.betting import BettingSequence
 from analysis.conditional import HYPOTHESES, indicators
-from analysis.estimators import Estimate, episode_sums
+from analysis.estimators import episode_sums
+from analysis.intervals import Estimate
 from analysis.runs import check_gamma
 from analysis.verdicts import SIDE, VIOLATED, Verdict, decide, episode_values, horizon_weight, ranges
 from runlog.checks import check_probability

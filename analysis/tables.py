@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 
 from analysis.bound import BoundReport
-from analysis.estimators import WEIGHTINGS, Estimate
+from analysis.estimators import WEIGHTINGS
+from analysis.intervals import Estimate
 from analysis.verdicts import Verdict
 
 

@@ -48,7 +48,8 @@ from typing import Any
 import numpy as np
 
 from analysis.betting import BettingSequence, Sequence, sequence
-from analysis.estimators import QUANTITIES, EpisodeSums, Estimate
+from analysis.estimators import QUANTITIES, EpisodeSums
+from analysis.intervals import Estimate
 
 HOLDS, VIOLATED, INCONCLUSIVE = "holds", "violated", "inconclusive"
 VERDICTS: tuple[str, ...] = (HOLDS, VIOLATED, INCONCLUSIVE)
