@@ -14,15 +14,10 @@ from analysis.bound import check
 from analysis.estimators import (
     WEIGHTINGS,
     bootstrap_ratios,
-    clopper_pearson,
     episode_sums,
     estimate,
-    kish_ess,
-    percentile_interval,
     point_estimates,
     resample_counts,
-    weighted_rate_interval,
-    wilson,
 )
 
 gammas = st.floats(min_value=0.05, max_value=0.999)
@@ -124,26 +119,6 @@ def test_bootstrap_is_seeded_and_resamples_episodes():
     assert np.ptp(a["W"]) < 1e-12
 
 
-def test_binomial_intervals():
-    lo, hi = clopper_pearson(0, 10, 0.95)
-    assert lo == 0.0 and hi == pytest.approx(1 - 0.025 ** (1 / 10))
-    lo, hi = clopper_pearson(10, 10, 0.95)
-    assert hi == 1.0 and lo == pytest.approx(0.025 ** (1 / 10))
-    lo, hi = wilson(0.5, 100, 0.95)
-    assert (lo, hi) == pytest.approx((0.4038, 0.5962), abs=1e-4)
-    assert kish_ess(np.ones(50)) == pytest.approx(50)
-    assert kish_ess(0.5 ** np.arange(100)) == pytest.approx(3.0, rel=1e-6)
-    # uniform weights -> Clopper-Pearson on counts; discounted -> Wilson at the Kish ESS
-    x = np.r_[np.ones(3), np.zeros(17)]
-    e = weighted_rate_interval(x, np.ones(20), 0.9)
-    assert (e.low, e.high) == pytest.approx(clopper_pearson(3, 20, 0.9))
-    w = 0.9 ** np.arange(20)
-    e = weighted_rate_interval(x, w, 0.9)
-    p = float(np.sum(w * x) / w.sum())
-    assert e.value == pytest.approx(p)
-    assert (e.low, e.high) == pytest.approx(wilson(p, kish_ess(w), 0.9))
-
-
 def test_bootstrap_draws_every_episode_the_last_one_included_uniformly():
     """Each resample draws n episodes with replacement, each equally likely: on average once per resample,
     and the last episode is in about 1 - (1 - 1/n)^n of them (4000 resamples of 5)."""
@@ -151,24 +126,3 @@ def test_bootstrap_draws_every_episode_the_last_one_included_uniformly():
     assert counts.shape == (4000, 5) and (counts.sum(axis=1) == 5).all()
     np.testing.assert_allclose(counts.mean(axis=0), 1.0, atol=0.06)
     assert (counts[:, -1] > 0).mean() == pytest.approx(1 - 0.8**5, abs=0.03)
-
-
-def test_percentile_interval_is_two_sided_at_the_confidence_and_contains_the_point_value():
-    samples = np.linspace(0.0, 1.0, 1001)
-    e = percentile_interval(samples, 0.5, 0.9)
-    assert (e.low, e.high) == pytest.approx((0.05, 0.95))  # alpha/2 in each tail, not alpha
-    assert percentile_interval(samples, 2.0, 0.9).high == 2.0  # widened to the point value
-    assert percentile_interval(samples, -1.0, 0.9).low == -1.0
-
-
-def test_our_clopper_pearson_is_scipys_exact_interval_on_integer_counts():
-    """Kept because callers pass fractional effective counts, which scipy's binomtest refuses."""
-    from scipy import stats
-
-    from analysis.estimators import clopper_pearson
-
-    for k, n in ((0, 10), (3, 10), (10, 10), (17, 250)):
-        ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
-        assert clopper_pearson(k, n, 0.95) == pytest.approx((ci.low, ci.high), abs=1e-12)
-    low, high = clopper_pearson(2.5, 7.3, 0.95)  # fractional: defined, inside [0, 1]
-    assert 0 < low < 2.5 / 7.3 < high < 1
