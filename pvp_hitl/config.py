@@ -9,8 +9,6 @@ column of appendix F.
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +17,10 @@ from typing import Any
 import tomli_w
 
 from human_models.params import PARAM_NAMES, HumanParams
+from pvp_hitl.config_tables import build, check_types, drop_none, set_key
+
+__all__ = ["ADAMS", "HACO_COSTS", "MONITOR_BOUND", "PRECISIONS", "SAVED_RUN_DEFAULTS", "TABLES", "TD_LOSSES",
+           "EvalConfig", "HumanConfig", "LearnerConfig", "RunConfig", "RunOptions", "check_types", "set_key"]
 
 TD_LOSSES = ("mse", "huber")  # learner.td_loss: the squared TD error or the Huber loss
 HACO_COSTS = ("cosine-start", "unit", "cosine")  # learner.haco_cost: HACO's intervention costs
@@ -222,7 +224,7 @@ class RunConfig:
     run: RunOptions = field(default_factory=RunOptions)
 
     def to_dict(self) -> dict[str, Any]:
-        return _drop_none(dataclasses.asdict(self))
+        return drop_none(dataclasses.asdict(self))
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(tomli_w.dumps(self.to_dict()))
@@ -233,7 +235,7 @@ class RunConfig:
         ``config.toml`` or checkpoint), whose missing keys of :data:`SAVED_RUN_DEFAULTS` take their old values."""
         if saved:
             data = {**data, **{table: {**old, **data.get(table, {})} for table, old in SAVED_RUN_DEFAULTS.items()}}
-        return _build(cls, data, "")
+        return build(cls, data, "", TABLES)
 
     @classmethod
     def load(cls, path: str | Path, *, saved: bool = False) -> RunConfig:
@@ -248,99 +250,5 @@ class RunConfig:
             raise ValueError(f"config {path}: {err}") from None
 
 
-def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
-    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
-
-
-def _unknown_keys(cls: type, data: dict[str, Any], prefix: str) -> list[tuple[str, str, str | None]]:
-    """Every key of ``data`` (and of its tables) that ``cls`` does not know: (table, key, closest known key)."""
-    known = [f.name for f in dataclasses.fields(cls)]
-    found: list[tuple[str, str, str | None]] = []
-    for key, value in data.items():
-        if key not in known:
-            close = difflib.get_close_matches(str(key), known, n=1)
-            found.append((prefix.rstrip("."), f"{prefix}{key}", f"{prefix}{close[0]}" if close else None))
-        elif cls is RunConfig and key in _NESTED and isinstance(value, dict):
-            found += _unknown_keys(_NESTED[key], value, f"{prefix}{key}.")
-    return found
-
-
-def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = _unknown_keys(cls, data, prefix)  # every table's in one message, each with a close match
-    if unknown:
-        keys = ", ".join(key + (f" (did you mean {close}?)" if close else "") for _, key, close in unknown)
-        tables = dict.fromkeys(table for table, _, _ in unknown)
-        listed = "; ".join(f"known in [{t}]: {', '.join(f.name for f in dataclasses.fields(_NESTED[t]))}"
-                           if t in _NESTED else f"known at the top: {', '.join(known)}" for t in tables)
-        raise ValueError(f"unknown config key(s): {keys}; {listed}")
-    kwargs = {}
-    for name, value in data.items():
-        sub = _NESTED.get(known[name].name) if cls is RunConfig else None
-        if sub is not None and not isinstance(value, dict):
-            raise ValueError(f"config key {prefix}{name} must be a table of {sub.__name__} keys, got {value!r}")
-        kwargs[name] = _build(sub, value, f"{prefix}{name}.") if sub else value
-    obj = cls(**kwargs)
-    check_types(obj, prefix)
-    return obj
-
-
-def _is(value: Any, kind: str) -> bool:
-    if kind == "None":
-        return value is None
-    if kind == "bool":
-        return isinstance(value, bool)
-    if kind == "int":
-        return isinstance(value, int) and not isinstance(value, bool)
-    if kind == "float":
-        return isinstance(value, int | float) and not isinstance(value, bool)
-    if kind == "str":
-        return isinstance(value, str)
-    if kind.startswith("dict["):
-        return isinstance(value, dict) and all(isinstance(k, str) for k in value)
-    if kind.startswith("list["):
-        return isinstance(value, list) and all(_is(v, kind[5:-1]) for v in value)
-    raise TypeError(f"no check for the annotation {kind!r}")
-
-
-def check_types(obj: Any, prefix: str = "") -> None:
-    """Raise ValueError naming the key unless every field of the dataclass ``obj`` (nested ones too)
-    holds a value of its annotated type (ints are accepted for floats, bools only for bools)."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if dataclasses.is_dataclass(f.type) or dataclasses.is_dataclass(value):
-            if not dataclasses.is_dataclass(value):
-                raise ValueError(f"config key {prefix}{f.name} must be a table, got {value!r}")
-            check_types(value, f"{prefix}{f.name}.")
-            continue
-        kinds = [k.strip() for k in str(f.type).split("|")]
-        if not any(_is(value, k) for k in kinds):
-            raise ValueError(f"config key {prefix}{f.name} must be {' or '.join(kinds)}, got {value!r} "
-                             f"({type(value).__name__})")
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"config key {prefix}{f.name} must be finite, got {value!r}")
-
-
-_NESTED = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "run": RunOptions}
-TABLES = _NESTED  # the tables of a RunConfig by name, for readers of its keys (sweeps.spec)
-
-
-def set_key(data: dict[str, Any], dotted: str, value: Any) -> None:
-    """Set ``a.b = value`` in a nested dict (used by sweeps and CLI overrides); a ValueError names the key
-    when a part is empty or a parent holds a value, not a table (``human.epsilon.x``)."""
-    parts = dotted.split(".")
-    if not all(parts):
-        raise ValueError(f"config key {dotted!r} has an empty part")
-    *parents, leaf = parts
-    for i, p in enumerate(parents):
-        child = data.get(p)
-        if child is None:
-            child = data[p] = {}
-        elif not isinstance(child, dict):
-            raise ValueError(f"config key {dotted}: {'.'.join(parts[:i + 1])} is a value ({child!r}), not a table "
-                             f"with keys")
-        data = child
-    if isinstance(data.get(leaf), dict) and data[leaf] and not isinstance(value, dict):
-        raise ValueError(f"config key {dotted} is a table ({', '.join(f'{dotted}.{k}' for k in data[leaf])}), "
-                         f"not a value; got {value!r}")
-    data[leaf] = value
+# the tables of a RunConfig by name: how from_dict reads them, and for readers of its keys (sweeps.spec)
+TABLES: dict[str, type] = {"human": HumanConfig, "learner": LearnerConfig, "eval": EvalConfig, "run": RunOptions}

@@ -46,8 +46,10 @@ def test_learners_never_import_the_run_loop_or_sweeps():
 
 
 def test_config_sits_at_the_bottom_of_pvp_hitl():
-    imported = _imports("pvp_hitl")["pvp_hitl/config.py"]
-    assert not [n for n in imported if n.startswith("pvp_hitl")]
+    """config imports nothing of pvp_hitl but its reader of TOML tables, which imports nothing of pvp_hitl."""
+    modules = _imports("pvp_hitl")
+    assert [n for n in modules["pvp_hitl/config.py"] if n.startswith("pvp_hitl")] == ["pvp_hitl.config_tables"]
+    assert not [n for n in modules["pvp_hitl/config_tables.py"] if n.startswith("pvp_hitl")]
 
 
 def test_variants_do_not_import_the_registry_or_a_learner():

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from pvp_hitl.config import EvalConfig, HumanConfig, LearnerConfig, RunConfig, RunOptions, set_key
+from pvp_hitl.config import EvalConfig, HumanConfig, LearnerConfig, RunConfig, RunOptions
 
 # The values LearnerConfig's docstring gives (appendix F); None = resolved per task kind later.
 APPENDIX_F = {
@@ -167,20 +167,6 @@ def test_a_config_that_is_not_utf8_is_refused_naming_the_file(tmp_path):
         RunConfig.load(path)
 
 
-def test_set_key_sets_nested_keys_and_keeps_the_siblings():
-    data = {"steps": 5, "learner": {"gamma": 0.9}}
-    set_key(data, "learner.tau", 0.01)
-    set_key(data, "learner.gamma", 0.95)
-    set_key(data, "human.epsilon", 0.2)
-    set_key(data, "seed", 3)
-    set_key(data, "a.b.c", 1)
-    assert data == {"steps": 5, "seed": 3, "learner": {"gamma": 0.95, "tau": 0.01}, "human": {"epsilon": 0.2},
-                    "a": {"b": {"c": 1}}}
-    del data["a"]
-    cfg = RunConfig.from_dict(data)
-    assert (cfg.learner.gamma, cfg.learner.tau, cfg.human.epsilon, cfg.seed, cfg.steps) == (0.95, 0.01, 0.2, 3, 5)
-
-
 @pytest.mark.parametrize("field, value", [
     ("lr", "fast"), ("batch_size", 1.5), ("stop_td_at_takeover_start", 3), ("haco_cost", 1),
 ])
@@ -201,18 +187,6 @@ def test_a_table_key_given_a_plain_value_is_refused_naming_the_table(value):
     with pytest.raises(ValueError) as err:
         RunConfig.from_dict({"human": value})
     assert "human" in str(err.value) and repr(value) in str(err.value)
-
-
-@pytest.mark.parametrize("data, dotted, message", [
-    ({"human": {"epsilon": 0.0}}, "human.epsilon.x", "config key human.epsilon.x: human.epsilon is a value (0.0)"),
-    ({"steps": 5}, "steps.x", "config key steps.x: steps is a value (5), not a table"),
-    ({"human": {"epsilon": 0.0}}, "human", "config key human is a table (human.epsilon), not a value"),
-    ({}, "learner..lr", "config key 'learner..lr' has an empty part"),
-])
-def test_a_dotted_key_below_a_value_is_refused_naming_it(data, dotted, message):
-    with pytest.raises(ValueError) as err:  # used to raise TypeError: 'float' object does not support item assignment
-        set_key(data, dotted, 1)
-    assert message in str(err.value)
 
 
 def test_a_config_file_with_a_bad_key_is_refused_naming_the_file(tmp_path):
