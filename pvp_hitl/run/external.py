@@ -34,11 +34,12 @@ from human_models import NoHuman, make_demonstrator
 from pvp_hitl.config import RunConfig
 from pvp_hitl.envs.humans import human_from_config
 from pvp_hitl.envs.novice_env import NoviceEnv
+from pvp_hitl.run.assembly import action_dim, config_task
 from pvp_hitl.run.evaluation import evaluate_splits
 from pvp_hitl.run.record import RunRecord
 from pvp_hitl.run.sb3_policy import MODEL, sb3_class
 from pvp_hitl.run.threads import one_thread
-from pvp_hitl.tasks import Task, make_task
+from pvp_hitl.tasks import Task
 
 SB3_ALGOS = ("sac", "ppo")
 EXTERNAL_ALGOS = (*SB3_ALGOS, "expert")
@@ -48,7 +49,7 @@ def _record(cfg: RunConfig, out: Path, task: Task) -> RunRecord:
     """The run's record (:class:`~pvp_hitl.run.record.RunRecord`, without checkpoints), opened: a rerun starts over."""
     for name in ("steps.csv", "eval.csv", "best.pt", "summary.json"):
         (out / name).unlink(missing_ok=True)
-    record = RunRecord(cfg, out, action_dim=None if task.discrete else int(np.prod(task.action_space.shape)),
+    record = RunRecord(cfg, out, action_dim=action_dim(task),
                        loggers=False)
     record.open(resume=False)
     return record
@@ -93,7 +94,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
     """Train SB3's ``cfg.algo`` (sac or ppo) on the task reward into ``out``."""
     cls = sb3_class(cfg.algo)  # ValueError naming the extra when SB3 is missing
     from stable_baselines3.common.callbacks import BaseCallback
-    task, eval_task = (make_task(cfg.task, **(cfg.task_options or {})) for _ in range(2))
+    task, eval_task = config_task(cfg), config_task(cfg)
     record = _record(cfg, out, task)
     env = _TaskRewardEnv(task, record)
     kwargs: dict[str, Any] = {"gamma": cfg.learner.gamma, "seed": cfg.seed, "device": "cpu", "verbose": 0}
@@ -121,7 +122,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
 
 def run_expert(cfg: RunConfig, out: Path) -> dict[str, Any]:
     """The expert alone: ``steps`` demonstration steps, then its evaluation (see the module doc)."""
-    task, eval_task = (make_task(cfg.task, **(cfg.task_options or {})) for _ in range(2))
+    task, eval_task = config_task(cfg), config_task(cfg)
     record = _record(cfg, out, task)
     env = NoviceEnv(task, make_demonstrator(human_from_config(cfg.human, task, cfg.seed), cfg.seed))
     idle = 0 if task.discrete else np.zeros(task.action_space.shape, dtype=np.float32)  # overridden at every step

@@ -15,16 +15,13 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from human_models import Attending, Human, NoHuman, StopRequested, WarmStartHuman, make_demonstrator
+from human_models import Attending, Human, StopRequested
 from pvp_hitl.config import RunConfig
-from pvp_hitl.envs.humans import DEVICE_KINDS, as_human, human_from_config
+from pvp_hitl.envs.humans import DEVICE_KINDS
 from pvp_hitl.envs.novice_env import NoviceEnv
-from pvp_hitl.learners.buffers import BalancedSampler, buffer_factory
 from pvp_hitl.learners.registry import build_learner
-from pvp_hitl.learners.rounds import round_schedule
 from pvp_hitl.learners.variants import resolve_run_config, variant
+from pvp_hitl.run.assembly import action_dim, evaluation_task, run_human, run_sampler, training_task
 from pvp_hitl.run.bound_monitor import RunMonitor, stop_reason
 from pvp_hitl.run.eval_pool import Evaluator
 from pvp_hitl.run.external import EXTERNAL_ALGOS, run_external
@@ -33,7 +30,7 @@ from pvp_hitl.run.rundir import NonFiniteLoss, extended_config, kept_message, op
 from pvp_hitl.run.signals import interrupting, stop_now, stop_on_signals, stop_requested
 from pvp_hitl.run.threads import one_thread
 from pvp_hitl.run.updates import learn
-from pvp_hitl.tasks import Task, make_task
+from pvp_hitl.tasks import Task
 from pvp_hitl.validation import check_time_limit, validate_config
 from runlog.manifest import UNSEALED
 from runlog.progress import progress
@@ -63,41 +60,23 @@ class Trainer:
                  human: Human | None = None, group: int | None = None) -> None:
         validate_config(cfg)
         self.out = Path(out)
-        device = cfg.human.kind in DEVICE_KINDS  # a real person must see the task: it renders frames
-        options = cfg.task_options or {}
-        self.task = task or make_task(cfg.task, render_mode="rgb_array" if device else None, **options)
+        self.task = training_task(cfg, task)
         check_time_limit(cfg, self.task.max_episode_steps, cfg.task)  # also for a task that knows it only when built
         self.variant = variant(cfg.algo, self.task.discrete)
         self.cfg = cfg = resolve_run_config(cfg, self.variant)
-        if not self.variant.human:
-            human = NoHuman()
-        elif human is None:
-            human = human_from_config(cfg.human, self.task, cfg.seed, horizon=cfg.steps)
-        else:
-            human = as_human(human)
-        if self.variant.offline:  # bc: the human takes over at every step
-            human = make_demonstrator(human, cfg.seed)
-        elif self.variant.rounds:  # HG-DAgger, IWR: the BC warm start's demonstrations first
-            human = WarmStartHuman(human, make_demonstrator(human, cfg.seed),
-                                   round_schedule(cfg.learner, cfg.steps)[0])
-        self.human = human
+        self.human = human = run_human(cfg, self.variant, self.task, human)
         self.env = NoviceEnv(self.task, human)
         self._idle = human.idle if isinstance(human, Attending) else lambda: None
         self._tell_stop = human.request_stop if isinstance(human, Attending) else None
-        self.eval_task = make_task(cfg.task, **options) if task is None else type(task)()
+        self.eval_task = evaluation_task(cfg, task)
         workers = 0 if group is not None else cfg.eval.workers  # a group's runs evaluate in-process
         self.evaluator = Evaluator(cfg.to_dict(), self.eval_task, workers, None if task is None else type(task))
         self.learner = build_learner(cfg, self.variant, self.task.observation_space, self.task.action_space)
-        capacity = min(cfg.learner.buffer_size, cfg.steps)
-        self.sampler = BalancedSampler(
-            buffer_factory(capacity, self.task.observation_space, self.task.action_space),
-            balanced=self.variant.balanced, use_novice=self.variant.novice_data,
-        )
+        self.sampler = run_sampler(cfg, self.variant, self.task)
         self.learner.bind(self.sampler)
-        action_dim = None if self.task.discrete else int(np.prod(self.task.action_space.shape))
         me = weakref.ref(self)  # no reference cycle: a trainer nobody holds is freed at once, and its tasks with it
-        self.record = RunRecord(cfg, self.out, action_dim=action_dim, parts=lambda: me().parts(), variant=self.variant,
-                                max_episode_steps=self.task.max_episode_steps,
+        self.record = RunRecord(cfg, self.out, action_dim=action_dim(self.task), parts=lambda: me().parts(),
+                                variant=self.variant, max_episode_steps=self.task.max_episode_steps,
                                 bound_monitor=RunMonitor.of(cfg, self.task.max_episode_steps, self.out),
                                 observation_space=self.task.observation_space, group_size=group or 1,
                                 checkpoint_every=cfg.run.checkpoint_interval(cfg.human.kind in DEVICE_KINDS))
