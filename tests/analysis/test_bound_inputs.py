@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from analysis_logs import frame_from_arrays, merged_config, simulate_human, write_run
 
 from analysis import bound
 from analysis.bound_inputs import FROM_LOG, NO_RECORD, RECORDED, imperfection_notes, read_source, resolve_horizon
+from tests.analysis.analysis_logs import frame_from_arrays, merged_config, simulate_human, write_run
 
 
 def _lengths(df):

@@ -19,6 +19,9 @@ from pvp_hitl.learners.losses import intervention_cost
 from pvp_hitl.learners.sac import SACLearner
 from pvp_hitl.learners.variants import resolve_learner_config, variant
 from pvp_hitl.run.trainer import Trainer, train
+from tests.pvp_hitl.learners.batches import continuous_batch as _batch
+from tests.pvp_hitl.learners.batches import linear_q as _q
+from tests.pvp_hitl.run.fakes import noisy_reward
 
 GAMMA = 0.9
 HIGHWAY_ALGOS = ("bc", "hg-dagger", "iwr", "haco", "haco-no-sp", "pvp-sp")
@@ -26,26 +29,6 @@ MINIGRID_ALGOS = ("bc", "hg-dagger", "iwr")
 
 
 # -- losses ---------------------------------------------------------------------------------------
-def _batch():
-    """Two continuous steps (obs dim 2, action dim 1): step 0 taken over, step 1 not."""
-    return Batch(
-        obs=torch.tensor([[1.0, 0.0], [0.0, 1.0]]),
-        next_obs=torch.tensor([[0.0, 0.0], [1.0, 1.0]]),
-        action_novice=torch.tensor([[0.5], [-0.5]]),
-        action_human=torch.tensor([[-0.5], [0.25]]),
-        action=torch.tensor([[-0.5], [-0.5]]),
-        reward=torch.tensor([3.0, 5.0]),
-        done=torch.tensor([0.0, 1.0]),
-        intervene=torch.tensor([1.0, 0.0]),
-        takeover_start=torch.tensor([1.0, 0.0]),
-    )
-
-
-def _q(s, a):
-    """The two linear proxy critics by hand: Q1 = s0 + 2a + 0.5, Q2 = s1 − a."""
-    return np.array([s[0] + 2 * a + 0.5, s[1] - a])
-
-
 def _qc(s, a):
     """The linear cost critic by hand: Q^C = 0.5 s0 + s1 + a + 0.25."""
     return 0.5 * s[0] + s[1] + a + 0.25
@@ -326,12 +309,7 @@ def test_bc_run_config_resolves_idempotently_so_a_resume_matches():
 def _noisy_highway():
     from pvp_hitl.tasks.highway import Highway
 
-    class _Noisy(Highway):
-        def _step(self, action):
-            obs, _, terminated, truncated, info = super()._step(action)
-            return obs, float(np.random.default_rng().normal()), terminated, truncated, info
-
-    return _Noisy()
+    return noisy_reward(Highway)()
 
 
 def test_haco_is_reward_free(tmp_path):

@@ -9,6 +9,8 @@ from pvp_hitl.learners.buffers import Batch
 from pvp_hitl.learners.dqn import DQNLearner
 from pvp_hitl.learners.td3 import TD3Learner
 from pvp_hitl.learners.variants import resolve_learner_config, variant
+from tests.pvp_hitl.learners.batches import continuous_batch as _continuous_batch
+from tests.pvp_hitl.learners.batches import linear_q as _q
 
 GAMMA = 0.9
 
@@ -26,25 +28,6 @@ def _td3(algo, **overrides):
         learner.actor_target.net[0].weight.zero_()
         learner.actor_target.net[0].bias.fill_(0.0)  # μ̂(s') = tanh(0) = 0
     return learner
-
-
-def _continuous_batch():
-    return Batch(
-        obs=torch.tensor([[1.0, 0.0], [0.0, 1.0]]),
-        next_obs=torch.tensor([[0.0, 0.0], [1.0, 1.0]]),
-        action_novice=torch.tensor([[0.5], [-0.5]]),
-        action_human=torch.tensor([[-0.5], [0.25]]),
-        action=torch.tensor([[-0.5], [-0.5]]),  # step 0 taken over (a = a_h), step 1 not (a = a_n)
-        reward=torch.tensor([3.0, 5.0]),
-        done=torch.tensor([0.0, 1.0]),
-        intervene=torch.tensor([1.0, 0.0]),
-        takeover_start=torch.tensor([1.0, 0.0]),
-    )
-
-
-def _q(s, a):
-    """The two linear critics by hand: Q1 = s0 + 2a + 0.5, Q2 = s1 - a."""
-    return np.array([s[0] + 2 * a + 0.5, s[1] - a])
 
 
 def test_td3_pv_and_masked_td_losses_match_hand_computation():

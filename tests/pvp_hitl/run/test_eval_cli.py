@@ -6,19 +6,14 @@ import pytest
 
 from human_models import Decision, HumanBase, StopRequested
 from pvp_hitl import cli
-from pvp_hitl.config import RunConfig
 from pvp_hitl.run import eval_cli
-from pvp_hitl.run.trainer import train
+from tests.pvp_hitl.run.fakes import tiny_run
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    run = tmp_path_factory.mktemp("eval") / "run"
-    train(RunConfig.from_dict({
-        "task": "minigrid-empty", "algo": "pvp", "steps": 100, "seed": 0,
-        "learner": {"batch_size": 16, "learning_starts": 20, "gradient_steps": 1, "buffer_size": 100},
-        "eval": {"every": 0, "episodes": 1}, "run": {"progress": False}}), run)
-    return run
+    return tiny_run(tmp_path_factory.mktemp("eval") / "run", steps=100, batch_size=16, buffer_size=100, every=0,
+                    episodes=1)
 
 
 class PersonWhoStops(HumanBase):

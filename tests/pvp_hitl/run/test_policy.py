@@ -8,19 +8,14 @@ import pytest
 import torch
 
 from pvp_hitl.cli import main as cli_main
-from pvp_hitl.config import RunConfig
 from pvp_hitl.run.policy import load_policy
-from pvp_hitl.run.trainer import train
+from tests.pvp_hitl.run.fakes import tiny_run
 
 
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
-    run = tmp_path_factory.mktemp("policy") / "run"
-    train(RunConfig.from_dict({
-        "task": "minigrid-empty", "algo": "pvp", "steps": 300, "seed": 0,
-        "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 1, "buffer_size": 5000},
-        "eval": {"every": 100, "episodes": 2}, "run": {"checkpoint_every": 100, "progress": False}}), run)
-    return run
+    return tiny_run(tmp_path_factory.mktemp("policy") / "run", steps=300, batch_size=32, buffer_size=5000, every=100,
+                    episodes=2, checkpoint_every=100)
 
 
 @pytest.fixture

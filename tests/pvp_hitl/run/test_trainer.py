@@ -7,7 +7,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pandas as pd
 import pytest
 import torch
@@ -19,6 +18,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.run.checkpoint import load_checkpoint
 from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+from tests.pvp_hitl.run.fakes import noisy_reward
 
 
 def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:
@@ -34,14 +34,6 @@ def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfi
     return RunConfig.from_dict(data)
 
 
-class NoisyRewardEmpty(EmptyRandom6x6):
-    """minigrid-empty whose task reward is replaced by noise."""
-
-    def _step(self, action):
-        obs, _, terminated, truncated, info = super()._step(action)
-        return obs, float(np.random.default_rng().normal()), terminated, truncated, info
-
-
 def _weights(run_dir):
     return torch.load(run_dir / "weights.pt", weights_only=True)
 
@@ -53,7 +45,7 @@ def _same_weights(a, b):
 @pytest.mark.parametrize("algo, reward_free", [("pvp", True), ("dqn", False)])
 def test_replacing_the_task_reward_by_noise_changes_only_reward_using_learners(tmp_path, algo, reward_free):
     train(small(algo), tmp_path / "plain")
-    train(small(algo), tmp_path / "noisy", task=NoisyRewardEmpty())
+    train(small(algo), tmp_path / "noisy", task=noisy_reward(EmptyRandom6x6)())
     assert _same_weights(_weights(tmp_path / "plain"), _weights(tmp_path / "noisy")) == reward_free
 
 
@@ -275,15 +267,9 @@ def test_starting_a_run_over_an_existing_one_is_refused(tmp_path):
 
 
 def _noisy_highway():
-    """highway whose task reward is replaced by noise."""
     from pvp_hitl.tasks.highway import Highway
 
-    class _Noisy(Highway):
-        def _step(self, action):
-            obs, _, terminated, truncated, info = super()._step(action)
-            return obs, float(np.random.default_rng().normal()), terminated, truncated, info
-
-    return _Noisy()
+    return noisy_reward(Highway)()
 
 
 @pytest.mark.parametrize("algo, reward_free", [("pvp", True), ("td3", False)])
