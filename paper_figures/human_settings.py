@@ -19,7 +19,7 @@ import dataclasses
 import json
 import math
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -118,6 +118,34 @@ def run_dirs(root: Path) -> list[Path]:
     return [p.parent for p in sorted(Path(root).rglob("summary.json")) if (p.parent / "config.toml").exists()]
 
 
+def finished_runs(dirs: Iterable[Path], notes: list[str], *, name: Callable[[Path], str] = str,
+                  parse: Callable[[dict[str, Any]], Any] = lambda cfg: None,
+                  stopped: bool = False) -> Iterator[tuple[Path, dict[str, Any], dict[str, Any], Any]]:
+    """Each finished run of ``dirs``: (directory, its ``config.toml``, its ``summary.json``, ``parse(config)``).
+
+    Left out, with a line in ``notes`` naming the run by ``name(directory)``: a run whose files (or ``parse``)
+    fail, one with fewer steps than it was configured for (with ``stopped``, also one a stop ended), and the same
+    run twice (an equal summary digest)."""
+    seen: dict[Any, str] = {}
+    for d in map(Path, dirs):
+        try:
+            cfg, s = tomllib.loads((d / "config.toml").read_text()), json.loads((d / "summary.json").read_text())
+            steps, parsed = int(cfg.get("steps", 0)), parse(cfg)
+        except (OSError, ValueError, TypeError) as err:  # TOMLDecodeError and JSONDecodeError are ValueErrors
+            notes.append(f"{name(d)}: left out, unreadable ({str(err).splitlines()[0]})")
+            continue
+        if int(s.get("total_steps", 0)) < steps or (stopped and s.get("stopped_by")):
+            by = f", stopped by {s['stopped_by']}" if stopped and s.get("stopped_by") else ""
+            notes.append(f"{name(d)}: left out, unfinished ({s.get('total_steps', 0)} of {steps} steps{by})")
+            continue
+        digest = s.get("sha256")
+        if digest and digest in seen:
+            notes.append(f"{name(d)}: left out, the same run as {seen[digest]} (equal summary digest)")
+            continue
+        seen[digest] = name(d)
+        yield d, cfg, s, parsed
+
+
 def read_runs(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:
     """One row per finished run of ``dirs`` (see :func:`run_dirs`), and notes on what was left out
     (unreadable, unfinished, the same run twice).
@@ -125,23 +153,8 @@ def read_runs(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:
     Columns: :data:`KEYS`, ``order``, ``seed``, ``uses_human``, ``success`` (the test success of the
     evaluation selected on validation), ``final`` (the last evaluation's test success), ``human_data``
     (fraction of training steps in human control; NaN without a human), ``wall_time`` (s), ``dir``."""
-    rows, notes, seen = [], [], {}
-    for d in map(Path, dirs):
-        path = d / "summary.json"
-        try:
-            cfg, s = tomllib.loads((d / "config.toml").read_text()), json.loads(path.read_text())
-            row = _config_row(cfg)
-        except (OSError, ValueError, TypeError) as err:  # TOMLDecodeError and JSONDecodeError are ValueErrors
-            notes.append(f"{d}: left out, unreadable ({str(err).splitlines()[0]})")
-            continue
-        if int(s.get("total_steps", 0)) < row["steps"]:
-            notes.append(f"{d}: left out, unfinished ({s.get('total_steps', 0)} of {row['steps']} steps)")
-            continue
-        digest = s.get("sha256")
-        if digest and digest in seen:
-            notes.append(f"{d}: left out, the same run as {seen[digest]} (equal summary digest)")
-            continue
-        seen[digest] = d
+    rows, notes = [], []
+    for d, _, s, row in finished_runs(dirs, notes, parse=_config_row):
         best, final = s.get("best_eval") or {}, s.get("final_eval") or {}
         rows.append({**row, "success": float(best.get("success_rate", math.nan)),
                      "final": float(final.get("success_rate", math.nan)),

@@ -14,9 +14,7 @@ other column by the percentile bootstrap over seeds of :func:`analysis.seeds.boo
 
 from __future__ import annotations
 
-import json
 import math
-import tomllib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -25,7 +23,7 @@ import pandas as pd
 
 from analysis.seeds import success_ci
 from paper_figures import _common as c
-from paper_figures.human_settings import run_dirs
+from paper_figures.human_settings import finished_runs, run_dirs
 from paper_figures.studies.metadrive_table1 import all_specs, protocol_of
 
 COMMITTED = c.RESULTS_DIR / "metadrive_table1" / "runs"
@@ -70,24 +68,8 @@ def _run_row(d: Path, cfg: dict[str, Any], s: dict[str, Any]) -> dict[str, Any]:
 def read_study(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:
     """One row per finished run of ``dirs`` (columns :data:`RUN_COLUMNS`), and notes on what was left out
     (unreadable, unfinished or stopped, the same run twice)."""
-    rows, notes, seen = [], [], {}
-    for d in map(Path, dirs):
-        try:
-            cfg = tomllib.loads((d / "config.toml").read_text())
-            s = json.loads((d / "summary.json").read_text())
-        except (OSError, ValueError) as err:  # TOMLDecodeError and JSONDecodeError are ValueErrors
-            notes.append(f"{d.name}: left out, unreadable ({str(err).splitlines()[0]})")
-            continue
-        if int(s.get("total_steps", 0)) < int(cfg.get("steps", 0)) or s.get("stopped_by"):
-            by = f", stopped by {s['stopped_by']}" if s.get("stopped_by") else ""
-            notes.append(f"{d.name}: left out, unfinished ({s.get('total_steps', 0)} of {cfg.get('steps')} steps{by})")
-            continue
-        digest = s.get("sha256")
-        if digest and digest in seen:
-            notes.append(f"{d.name}: left out, the same run as {seen[digest]} (equal summary digest)")
-            continue
-        seen[digest] = d.name
-        rows.append(_run_row(d, cfg, s))
+    notes: list[str] = []
+    rows = [_run_row(d, cfg, s) for d, cfg, s, _ in finished_runs(dirs, notes, name=lambda d: d.name, stopped=True)]
     frame = pd.DataFrame(rows, columns=RUN_COLUMNS)
     return frame.sort_values(["protocol", "algo", "seed"], key=_order_key, ignore_index=True), notes
 

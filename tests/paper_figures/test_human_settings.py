@@ -9,6 +9,7 @@ from paper_figures.human_settings import (
     NO_HUMAN,
     PERFECT,
     cpu_hours,
+    finished_runs,
     human_setting,
     read_runs,
     run_dirs,
@@ -74,6 +75,31 @@ def test_unfinished_and_repeated_runs_are_left_out_and_said(tmp_path, study_run)
     assert runs.dir.tolist() == [str(tmp_path / "a")]
     assert any("unfinished (1000 of 2000 steps)" in n for n in notes)
     assert any("the same run as" in n and str(tmp_path / "b") in n for n in notes)
+
+
+def test_finished_runs_leave_out_the_unreadable_the_unfinished_and_repeats_each_with_a_note(tmp_path, study_run):
+    """The one reader of both studies' run directories (read_runs here, metadrive_runs.read_study)."""
+    import json
+
+    study_run(tmp_path / "a", digest="same")
+    study_run(tmp_path / "b", digest="same")
+    study_run(tmp_path / "c", total=10)
+    (study_run(tmp_path / "d") / "summary.json").write_text("{")
+    stopped = study_run(tmp_path / "e")
+    (stopped / "summary.json").write_text(json.dumps({"total_steps": 2000, "stopped_by": "SIGTERM", "sha256": "e"}))
+    dirs = run_dirs(tmp_path)
+    notes: list[str] = []
+    kept = [(d.name, cfg["steps"], s["total_steps"], parsed) for d, cfg, s, parsed in
+            finished_runs(dirs, notes, name=lambda d: d.name, parse=lambda cfg: cfg["algo"])]
+    assert kept == [("a", 2000, 2000, "pvp"), ("e", 2000, 2000, "pvp")]
+    assert [n.split(" (")[0] for n in notes] == ["b: left out, the same run as a", "c: left out, unfinished",
+                                                "d: left out, unreadable"]
+    notes = []
+    assert [d.name for d, *_ in finished_runs(dirs, notes, stopped=True)] == ["a"]
+    assert notes[-1] == f"{tmp_path / 'e'}: left out, unfinished (2000 of 2000 steps, stopped by SIGTERM)"
+    notes = []
+    assert list(finished_runs([tmp_path / "a"], notes, parse=lambda cfg: int("x"))) == []  # a parse that fails
+    assert notes == [f"{tmp_path / 'a'}: left out, unreadable (invalid literal for int() with base 10: 'x')"]
 
 
 def test_a_co_trained_groups_wall_time_counts_once_in_the_cpu_hours(tmp_path, study_run):
