@@ -16,7 +16,7 @@ import statistics
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +95,15 @@ def print_table(title: str, summary: dict[str, dict], unit: str) -> None:
         rw = f"{row['wall_ratio']:.2f}x" if "wall_ratio" in row else ""
         rc = f"{row['cpu_ratio']:.2f}x" if "cpu_ratio" in row else ""
         print(f"{name:24s} {row['wall_rate']:16.1f} {row['cpu_rate']:16.1f} {rw:>11s} {rc:>10s}  {row.get('vs', '')}")
+
+
+def print_rows(title: str, columns: Sequence[tuple[str, int]], rows: Iterable[Sequence[str]]) -> None:
+    """Print ``title`` after a blank line, then a fixed-width table: ``columns`` are (header, width) pairs, ``rows``
+    the formatted cells; the first column is left-aligned, the others right-aligned."""
+    print(f"\n{title}")
+    for cells in [[header for header, _ in columns], *rows]:
+        print(" ".join(f"{cell:{'<' if i == 0 else '>'}{width}s}"
+                       for i, (cell, (_, width)) in enumerate(zip(cells, columns, strict=True))))
 
 
 def cpu_model() -> str:

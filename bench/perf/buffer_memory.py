@@ -29,7 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from _common import ROOT, machine, write_json  # noqa: E402
+from _common import ROOT, machine, print_rows, write_json  # noqa: E402
 
 CASES = ("ours", "ours-pair", "before", "before-pair", "sb3")
 
@@ -139,11 +139,10 @@ def main() -> None:
         out = subprocess.run([sys.executable, __file__, "--child", case, "--transitions", str(args.transitions)],
                              check=True, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"})
         results[case] = json.loads(out.stdout.strip().splitlines()[-1])
-    print(f"\nReplay memory, highway-shaped transitions (capacity 1M; {args.transitions:,} transitions added)")
-    print(f"{'case':12s} {'held':>9s} {'buffer MiB':>11s} {'bytes/tr':>9s} {'process peak MiB':>17s}")
-    for case, r in results.items():
-        print(f"{case:12s} {r['transitions']:9,d} {r['buffer_peak_mb']:11.1f} {r['bytes_per_transition']:9.0f} "
-              f"{r['peak_rss_mb']:17.1f}")
+    print_rows(f"Replay memory, highway-shaped transitions (capacity 1M; {args.transitions:,} transitions added)",
+               [("case", 12), ("held", 9), ("buffer MiB", 11), ("bytes/tr", 9), ("process peak MiB", 17)],
+               [(case, f"{r['transitions']:,d}", f"{r['buffer_peak_mb']:.1f}", f"{r['bytes_per_transition']:.0f}",
+                 f"{r['peak_rss_mb']:.1f}") for case, r in results.items()])
     path = write_json("buffer_memory", {"args": vars(args), "results": results}, info)
     print(f"\nwrote {path}")
 

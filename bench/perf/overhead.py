@@ -26,7 +26,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-from _common import machine, setup_torch, write_json  # noqa: E402
+from _common import machine, print_rows, setup_torch, write_json  # noqa: E402
 
 from pvp_hitl.envs.novice_env import NoviceEnv, resolve_human  # noqa: E402
 from pvp_hitl.tasks import make_task  # noqa: E402
@@ -121,12 +121,11 @@ def main() -> None:
     for task_id in args.tasks:
         steps = args.steps or (1500 if task_id.startswith("highway") else 5000)
         results[task_id] = measure(task_id, steps, args.rounds)
-    print("\nShared-control + simulated-human overhead over the raw task.step (medians over rounds)")
-    print(f"{'task':20s} {'raw step':>10s} {'NoviceEnv':>10s} {'overhead':>9s} {'(cpu)':>7s} {'takeover':>9s}")
-    for task_id, r in results.items():
-        m = r["median"]
-        print(f"{task_id:20s} {m['raw_us']:8.0f}us {m['shared_us']:8.0f}us {100 * m['overhead_wall']:8.1f}% "
-              f"{100 * m['overhead_cpu']:6.1f}% {r['intervention_rate']:9.2f}")
+    print_rows("Shared-control + simulated-human overhead over the raw task.step (medians over rounds)",
+               [("task", 20), ("raw step", 10), ("NoviceEnv", 10), ("overhead", 9), ("(cpu)", 7), ("takeover", 9)],
+               [(task_id, f"{m['raw_us']:.0f}us", f"{m['shared_us']:.0f}us", f"{100 * m['overhead_wall']:.1f}%",
+                 f"{100 * m['overhead_cpu']:.1f}%", f"{r['intervention_rate']:.2f}")
+                for task_id, r in results.items() for m in [r["median"]]])
     path = write_json("overhead", {"args": vars(args), "results": results}, info)
     print(f"\nwrote {path}")
 

@@ -1,8 +1,9 @@
-"""bench/_common.py's provenance: a finished bench run says how it was made (issue 32)."""
+"""bench/_common.py: a finished bench run says how it was made (provenance, issue 32); the table printer."""
 
 import sys
 from pathlib import Path
 
+import pytest
 import tomli_w
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,3 +34,12 @@ def test_metadrives_teacher_is_its_option_or_the_options_default_without_buildin
     assert teacher_of(tmp_path) == "idm-guard"
     (tmp_path / "config.toml").write_text(tomli_w.dumps({"task": "metadrive", "task_options": {"teacher": "ppo"}}))
     assert teacher_of(tmp_path) == "ppo"
+
+
+def test_print_rows_aligns_the_first_column_left_and_the_others_right_at_their_widths(capsys):
+    from bench._common import print_rows
+
+    print_rows("Title", [("case", 6), ("MiB", 5)], [("a", "1.5"), ("longer", "12.0")])
+    assert capsys.readouterr().out == "\nTitle\ncase     MiB\na        1.5\nlonger  12.0\n"
+    with pytest.raises(ValueError):  # a row with a cell too few
+        print_rows("T", [("case", 6), ("MiB", 5)], [("a",)])
