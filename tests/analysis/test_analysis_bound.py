@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-from analysis_logs import frame_from_arrays, merged_config, simulate_human, write_run
 from scipy import stats
 
 from analysis.betting import BettingSequence, sequence
@@ -18,6 +17,7 @@ from analysis.conditional import clopper_pearson, conditional_verdicts, indicato
 from analysis.estimators import episode_sums
 from analysis.tables import reports_frame
 from analysis.verdicts import HOLDS, INCONCLUSIVE, SIDE, VIOLATED, decide, episode_values, horizon_weight, ranges
+from tests.analysis.analysis_logs import frame_from_arrays, merged_config, simulate_human, write_run
 
 
 def early_violation_log(n_episodes=20, length=500):

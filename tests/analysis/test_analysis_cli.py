@@ -5,11 +5,10 @@ from __future__ import annotations
 import io
 import json
 
-from analysis_logs import merged_config, simulate_human, write_run
-
 from analysis import cli
 from analysis.bound import check
 from analysis.cli import bound_main, write_json_atomic
+from tests.analysis.analysis_logs import merged_config, simulate_human, write_run
 
 REQUIRED = ("S", "W", "psi", "kappa_hat", "epsilon_hat", "kappa_eff", "bound_measured", "bound_params", "gamma")
 TOP = ("tight", "stated", "conditional", "failed", "effective", "identities", "discounted", "uniform", "epsilon",

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from analysis_logs import frame_from_arrays, step_logs
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,6 +23,7 @@ from analysis.estimators import (
     weighted_rate_interval,
     wilson,
 )
+from tests.analysis.analysis_logs import frame_from_arrays, step_logs
 
 gammas = st.floats(min_value=0.05, max_value=0.999)
 

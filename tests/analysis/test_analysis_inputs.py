@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from analysis_logs import eval_frame, frame_from_arrays, merged_config, simulate_human, write_run
 
 from analysis.bound import check
 from analysis.runs import load_run, validate_steps
+from tests.analysis.analysis_logs import eval_frame, frame_from_arrays, merged_config, simulate_human, write_run
 
 
 @pytest.fixture

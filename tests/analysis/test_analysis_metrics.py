@@ -7,9 +7,9 @@ import subprocess
 import sys
 
 import pytest
-from analysis_logs import eval_frame, merged_config, simulate_human, write_run
 
 from analysis.metrics import TABLE_COLUMNS, metrics_table, training_metrics
+from tests.analysis.analysis_logs import eval_frame, merged_config, simulate_human, write_run
 
 
 def test_training_metrics(tmp_path):

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from analysis_logs import eval_frame, merged_config, simulate_human, write_run
 
 from analysis.bound import check
 from analysis.plots import _mean_std_on_grid, plot_bound_sweep, plot_intervention_rate, plot_learning_curves
 from analysis.tables import reports_frame
+from tests.analysis.analysis_logs import eval_frame, merged_config, simulate_human, write_run
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from analysis_logs import simulate_human
 from scipy import stats
 from scipy.optimize import minimize_scalar
 
@@ -15,6 +14,7 @@ from analysis import betting
 from analysis.betting import BettingSequence, kelly, kelly_binary, sequence
 from analysis.estimators import episode_sums
 from analysis.verdicts import episode_values, horizon_weight, ranges
+from tests.analysis.analysis_logs import simulate_human
 
 
 def reference_wealth(x, lo, hi, theta, alpha, side="above"):

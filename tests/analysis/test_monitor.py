@@ -4,12 +4,12 @@ stopping, and a stop signal for a human who breaks its parameters."""
 from __future__ import annotations
 
 import pytest
-from analysis_logs import simulate_human
 from scipy import stats
 
 from analysis.bound import check
 from analysis.monitor import BoundMonitor
 from analysis.verdicts import INCONCLUSIVE, VIOLATED
+from tests.analysis.analysis_logs import simulate_human
 
 
 def _feed(monitor, df):

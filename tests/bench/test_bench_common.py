@@ -5,14 +5,12 @@ from pathlib import Path
 
 import tomli_w
 
+from bench._common import record_provenance, teacher_of  # by package path: the root is on pytest's pythonpath
+from pvp_hitl.config import RunConfig
+from pvp_hitl.run.trainer import train
+from runlog.provenance import read_provenance
+
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "bench"))
-
-from _common import record_provenance, teacher_of  # noqa: E402
-
-from pvp_hitl.config import RunConfig  # noqa: E402
-from pvp_hitl.run.trainer import train  # noqa: E402
-from runlog.provenance import read_provenance  # noqa: E402
 
 
 def test_a_finished_run_records_its_command_commit_human_and_teacher(tmp_path, monkeypatch):

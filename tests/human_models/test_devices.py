@@ -18,64 +18,9 @@ pygame = pytest.importorskip("pygame")
 import pvp_hitl  # noqa: E402
 from human_models import Decision, Human, StopRequested  # noqa: E402
 from human_models.devices import GamepadHuman, KeyboardHuman, make_device_human  # noqa: E402
+from tests.human_models.device_fakes import FakeContinuousTask, FakeDiscreteTask, FakeJoystick  # noqa: E402
 
 TIMEOUT = 5.0  # a blocking bug fails the test instead of hanging the suite
-
-
-class FakeDiscreteTask:
-    id = "fake-discrete"
-    discrete = True
-
-    def __init__(self) -> None:
-        self.action_space = gym.spaces.Discrete(7)
-
-    def render(self) -> np.ndarray:
-        return np.zeros((64, 64, 3), dtype=np.uint8)
-
-    def hud(self, state) -> str:
-        return ""
-
-
-class FakeContinuousTask:
-    """The Task interface the devices use, with highway's Box(-1, 1, (2,)) = [steering, acceleration]."""
-
-    id = "fake-continuous"
-    discrete = False
-
-    def __init__(self, *, frame: bool = True) -> None:
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        self.frame = frame
-
-    def render(self) -> np.ndarray | None:
-        return np.full((50, 200, 3), 120, dtype=np.uint8) if self.frame else None
-
-    def hud(self, state) -> str:
-        return f"speed {state:.1f} m/s" if isinstance(state, float) else ""
-
-
-class FakeJoystick:
-    def __init__(self) -> None:
-        self.axes = [0.0] * 6
-        self.buttons = [0] * 10
-        self.hat = (0, 0)
-
-    def get_numaxes(self) -> int:
-        return len(self.axes)
-
-    def get_axis(self, i: int) -> float:
-        return self.axes[i]
-
-    def get_numbuttons(self) -> int:
-        return len(self.buttons)
-
-    def get_button(self, i: int) -> int:
-        return self.buttons[i]
-
-    def get_numhats(self) -> int:
-        return 1
-
-    def get_hat(self, i: int) -> tuple[int, int]:
-        return self.hat
 
 
 def press(*keys: int) -> None:
@@ -179,9 +124,7 @@ def test_a_device_without_a_real_display_raises_at_construction(make):
 _SIGTERM_SCRIPT = """
 import os, signal, sys, time
 os.environ["SDL_VIDEODRIVER"] = "dummy"
-sys.path.insert(0, sys.argv[1])
-sys.path.insert(0, sys.argv[2])
-from test_devices import FakeDiscreteTask
+from tests.human_models.device_fakes import FakeDiscreteTask  # python -c puts the working directory, the root, first
 from human_models import StopRequested
 from human_models.devices import KeyboardHuman
 human = KeyboardHuman(FakeDiscreteTask(), fps=None, allow_headless=True)
@@ -205,8 +148,7 @@ def test_sigterm_is_not_turned_into_the_human_stopping():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
-    proc = subprocess.run([sys.executable, "-c", _SIGTERM_SCRIPT, str(root), str(Path(__file__).parent)],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-c", _SIGTERM_SCRIPT], cwd=root, capture_output=True, text=True, timeout=60)
     assert "StopRequested" not in proc.stdout
     assert proc.returncode == -signal.SIGTERM, (proc.returncode, proc.stdout, proc.stderr[-2000:])
 

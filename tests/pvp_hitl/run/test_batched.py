@@ -6,12 +6,12 @@ import json
 import pandas as pd
 import pytest
 import torch
-from stop_signals import stop_at
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.batched import Group, train_group
 from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+from tests.pvp_hitl.run.stop_signals import stop_at
 
 
 def _cfg(task, algo, seed, steps, **human):

@@ -6,7 +6,6 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from stop_signals import stop_at
 
 from analysis.bound import RECORDED, check
 from pvp_hitl.cli import main as cli_main
@@ -14,6 +13,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.run.bound_monitor import COLUMNS, EVERY, FILE, GROWTH, STOPPED_BY, RunMonitor
 from pvp_hitl.run.trainer import resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+from tests.pvp_hitl.run.stop_signals import stop_at
 
 H = 144  # minigrid-empty's time limit
 

@@ -11,7 +11,6 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
-from stop_signals import default_sigint, lines, stop_at, wait_until
 
 from human_models import Decision, HumanBase, StopRequested
 from pvp_hitl.cli import main as cli_main
@@ -19,6 +18,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.run.checkpoint import load_checkpoint
 from pvp_hitl.run.trainer import TIMING_KEYS, NonFiniteLoss, resume, train
 from pvp_hitl.tasks.minigrid import EmptyRandom6x6
+from tests.pvp_hitl.run.stop_signals import default_sigint, lines, stop_at, wait_until
 
 
 def small(algo="pvp", task="minigrid-empty", steps=300, **overrides) -> RunConfig:

@@ -11,13 +11,13 @@ import time
 import pandas as pd
 import pytest
 import torch
-from sweep_index import index_rows
 
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.trainer import TIMING_KEYS, train
 from pvp_hitl.sweeps import driver
 from pvp_hitl.sweeps.index import Run
 from pvp_hitl.sweeps.spec import SpecError, expand
+from tests.pvp_hitl.sweeps.sweep_index import index_rows
 
 TINY = {
     "task": "minigrid-empty", "steps": 150,

@@ -10,7 +10,8 @@ import time
 
 import pandas as pd
 import pytest
-from sweep_index import index_rows
+
+from tests.pvp_hitl.sweeps.sweep_index import index_rows
 
 STEPS = 400
 SPEC = f"""[base]

@@ -11,7 +11,6 @@ import time
 
 import pandas as pd
 import pytest
-from sweep_index import index_rows
 
 from pvp_hitl import cli
 from pvp_hitl.run.trainer import TIMING_KEYS
@@ -19,6 +18,7 @@ from pvp_hitl.sweeps import driver
 from pvp_hitl.sweeps import report as report_mod
 from pvp_hitl.sweeps import spec as sweep
 from pvp_hitl.sweeps.backends import _host_port
+from tests.pvp_hitl.sweeps.sweep_index import index_rows
 
 TINY = {
     "task": "minigrid-empty", "steps": 150,
