@@ -21,9 +21,9 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-TESTS = ["tests/analysis/test_betting.py", "tests/analysis/test_analysis_bound.py",
-         "tests/analysis/test_analysis_estimators.py", "tests/analysis/test_monitor.py",
-         "tests/analysis/test_analysis_cli.py"]
+TESTS = ["tests/analysis/test_betting.py", "tests/analysis/test_bound.py",
+         "tests/analysis/test_estimators.py", "tests/analysis/test_monitor.py",
+         "tests/analysis/test_cli.py"]
 RUN_TESTS = ["tests/pvp_hitl/run/test_bound_monitor.py"]  # the R mutants: the training loop's monitor
 # name: (file, original, mutant, what it is[, the tests run on it: TESTS by default])
 MUTANTS = {

@@ -6,7 +6,7 @@ The actors are stacked along a leading K axis (one ``baddbmm`` per layer), the t
 single learner (``[s; s_h; s_h]``, padded at the end to the group's longest), and the objective is the single
 learner's own (:func:`~pvp_hitl.learners.objectives.td3_objective`, one value per run). Appended zero rows change
 neither a matmul's other rows nor its weight gradient, so each run's update is the single run's,
-bit for bit on this CPU (``tests/pvp_hitl/learners/test_stacked.py`` pins it).
+bit for bit on this CPU (``tests/pvp_hitl/learners/test_stacked_td3.py`` pins it).
 """
 
 from __future__ import annotations

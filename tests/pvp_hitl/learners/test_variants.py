@@ -41,3 +41,8 @@ def test_this_machines_flags_are_read_from_proc_cpuinfo():
     assert isinstance(flags, frozenset)
     expected = "bf16" if ("avx512_bf16" in flags and "amx_bf16" not in flags) else "fp32"
     assert resolve_precision("auto", "td3", "cpu") == expected
+
+
+def test_sac_lag_is_sac_with_a_safety_cost_critic_on_the_task_reward():
+    v = variant("sac-lag", discrete=False)
+    assert (v.base, v.reward, v.human, v.cost_signal, v.lagrangian) == ("sac", True, False, "safety", True)

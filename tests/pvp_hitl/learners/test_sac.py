@@ -1,6 +1,7 @@
-"""Fix 3 of issue 15: ``haco`` is HACO as Li et al. (2022) define it: the cost 1 − cos(a_h, a_n) charged
-only at a takeover start, Q^C learned on the novice action, twin cost critics (min over them in the
-target and in the actor); ``haco-pvp-repo`` keeps the PVP repository's rewrite."""
+"""The SAC learner and its variants. HACO (fix 3 of issue 15) as Li et al. (2022) define it: the cost
+1 − cos(a_h, a_n) charged only at a takeover start, Q^C learned on the novice action, twin cost critics (min
+over them in the target and in the actor); ``haco-pvp-repo`` keeps the PVP repository's rewrite. SAC-Lag
+(fix 8, Table 1's row): a learned Lagrange multiplier on a safety-cost critic."""
 
 import math
 
@@ -82,3 +83,25 @@ def test_haco_pvp_repo_keeps_the_rewrite_unit_cost_one_critic_behaviour_action()
     cfg = resolve_learner_config(LearnerConfig(hidden=[]), v)
     assert (v.cost_action, v.cost_critics, cfg.haco_cost) == ("behavior", 1, "unit")
     assert SACLearner(2, 1, cfg, v, seed=0).cost_critic.n == 1
+
+
+# -- SAC-Lag -------------------------------------------------------------------------------------------
+def _sac_lag(limit):
+    v = variant("sac-lag", discrete=False)
+    cfg = resolve_learner_config(LearnerConfig(hidden=[8], cost_limit=limit, lagrange_lr=0.1), v)
+    return SACLearner(obs_dim=2, act_dim=1, cfg=cfg, variant=v, seed=0)
+
+
+def _cost_batch(cost):
+    return Batch(obs=torch.ones(4, 2), next_obs=torch.ones(4, 2), action_novice=torch.zeros(4, 1),
+                 action_human=torch.zeros(4, 1), action=torch.zeros(4, 1), reward=torch.zeros(4), done=torch.zeros(4),
+                 intervene=torch.zeros(4), takeover_start=torch.zeros(4), cost=torch.full((4,), cost))
+
+
+def test_sac_lag_learns_its_multiplier_from_the_cost_critic():
+    over, under = _sac_lag(limit=-10.0), _sac_lag(limit=10.0)  # Q^C ≈ 0 at the start
+    for _ in range(3):
+        over.update(_cost_batch(1.0))
+        under.update(_cost_batch(1.0))
+    assert over.lagrange.item() > 1.0 > under.lagrange.item()
+    assert "log_lagrange" in over.state_dict() and "log_lagrange" in over.weights()
