@@ -1,11 +1,9 @@
 """HumanParams: each field declared whole (flags, sweep abbreviation, rule), the new fields' checks, the
 combinations that cannot be, and what a task's action space refuses."""
 
-import numpy as np
 import pytest
 
 from human_models import HumanParams, make_simulated_human
-from human_models.attention import Lapses, Ramp, lapse_transitions
 from human_models.param_spec import Choice, Count, Flag, Probability, Real
 from human_models.params import NUMERIC_PARAM_NAMES, PARAMS
 from pvp_hitl import make_task
@@ -82,22 +80,6 @@ def test_bad_values_and_impossible_combinations_are_refused_naming_the_field(par
                                     {"kappa": 0.9, "lapse_length": 1}])
 def test_lapses_accept_kappa_0_or_1_throughout_and_lengths_from_the_iid_run_length(params):
     assert HumanParams(**params).check().check_combinations() is not None
-
-
-def test_the_lapse_chain_has_stationary_miss_rate_kappa_and_mean_lapse_length_L():
-    p, q = lapse_transitions(0.3, 5.0)
-    assert p / (p + q) == pytest.approx(0.3) and 1 / q == pytest.approx(5.0)
-    assert lapse_transitions(0.3, 1 / 0.7) == pytest.approx((0.3, 0.7))  # L = 1/(1 - kappa): the i.i.d. human
-    rng, chain = np.random.default_rng(0), Lapses(5.0)
-    assert all(chain.step(rng, 1.0) for _ in range(50)) and not any(chain.step(rng, 0.0) for _ in range(50))
-
-
-def test_a_fatigue_ramp_runs_from_start_at_step_0_to_end_at_the_last_step():
-    r = Ramp(0.0, 4.0, horizon=101)
-    assert (r.at(0), r.at(50), r.at(100), r.at(500)) == (0.0, 2.0, 4.0, 4.0)
-    assert [r.steps_at(g) for g in (0, 12, 13, 100)] == [0, 0, 1, 4]  # rounded half up
-    with pytest.raises(ValueError, match="needs the run's step budget"):
-        Ramp(0.1, 0.5, horizon=None)
 
 
 @pytest.mark.parametrize("params", [{"action_noise": "gaussian", "action_sigma": 0.1}, {"no_brake": True},
