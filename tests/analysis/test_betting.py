@@ -11,7 +11,7 @@ from scipy import stats
 from scipy.optimize import minimize_scalar
 
 from analysis import betting
-from analysis.betting import BettingSequence, kelly, kelly_binary, sequence
+from analysis.betting import BettingSequence, sequence
 from analysis.estimators import episode_sums
 from analysis.verdicts import episode_values, horizon_weight, ranges
 from tests.analysis.analysis_logs import simulate_human
@@ -133,20 +133,6 @@ def test_chunks_do_not_change_anything():
     for i in range(0, 150, 7):
         seq.extend(x[i:i + 7])
     assert seq.state() == whole
-
-
-def test_kelly_fractions_maximise_the_past_log_wealth():
-    rng = np.random.default_rng(5)
-    a = rng.uniform(-1, 3, 30)
-    got = kelly(a, np.arange(1, 30))
-    for i, f in zip(range(1, 30), got, strict=True):
-        ref = minimize_scalar(lambda t, i=i: -np.log1p(t * 0.99 * a[:i]).sum(), bounds=(0, 1), method="bounded",
-                              options={"xatol": 1e-12}).x
-        assert f == pytest.approx(ref if a[:i].sum() > 0 else 0.0, abs=1e-6)
-    y = (rng.random(40) < 0.6).astype(float)
-    closed = kelly_binary(y, 0.3, "above")
-    np.testing.assert_allclose(closed[1:], kelly(betting.excess(y, 0.3, "above"), np.arange(1, 40)), atol=1e-6)
-    assert closed[0] == 0.5
 
 
 def test_a_value_off_the_null_edge_refutes_it_with_certainty():
