@@ -1,4 +1,5 @@
-"""Bad input gives a clear error naming what is missing or wrong; good input loads."""
+"""analysis/runs.py: a run directory loads, and bad input gives a clear error naming what is missing or wrong
+(the step log's own checks are tests/analysis/test_steps.py)."""
 
 from __future__ import annotations
 
@@ -7,12 +8,7 @@ import pytest
 
 from analysis.bound import check
 from analysis.runs import load_run, validate_steps
-from tests.analysis.analysis_logs import eval_frame, frame_from_arrays, merged_config, simulate_human, write_run
-
-
-@pytest.fixture
-def steps():
-    return simulate_human(n_episodes=5, horizon=10, p_violate=0.5, delay=1, kappa=0.2, epsilon=0.1, seed=2)
+from tests.analysis.analysis_logs import eval_frame, merged_config, write_run
 
 
 def test_load_run_reads_everything(tmp_path, steps):
@@ -111,49 +107,6 @@ def test_bad_parameter_argument(steps, name, value):
 def test_bad_confidence(steps):
     with pytest.raises(ValueError, match="confidence"):
         check(steps, gamma=0.9, confidence=1.0)
-
-
-def test_invariant_is_checked(steps):
-    bad = steps.copy()
-    row = int(np.flatnonzero(bad["intervene"].to_numpy() == 0)[0])
-    bad.loc[row, "violation_behavior"] = 1 - bad.loc[row, "violation_novice"]
-    with pytest.raises(ValueError, match="violation_behavior"):
-        validate_steps(bad)
-
-
-def test_non_binary_indicator(steps):
-    bad = steps.copy()
-    bad.loc[0, "violation_novice"] = 2
-    with pytest.raises(ValueError, match="violation_novice must hold only 0/1"):
-        validate_steps(bad)
-
-
-def test_missing_values(steps):
-    bad = steps.astype({"intervene": float}).copy()
-    bad.loc[3, "intervene"] = np.nan
-    with pytest.raises(ValueError, match="intervene has missing values"):
-        validate_steps(bad)
-
-
-def test_in_episode_index_must_count_from_zero(steps):
-    bad = steps.copy()
-    bad.loc[bad["episode"] == 1, "t"] += 1
-    with pytest.raises(ValueError, match="column t"):
-        validate_steps(bad)
-
-
-def test_episodes_must_be_contiguous():
-    df = frame_from_arrays([3, 3, 3], np.zeros(9), np.zeros(9), np.zeros(9))
-    df["episode"] = [0, 0, 0, 1, 1, 1, 0, 0, 0]
-    with pytest.raises(ValueError, match="contiguous"):
-        validate_steps(df)
-
-
-def test_done_flag_inside_an_episode(steps):
-    bad = steps.copy()
-    bad.loc[0, "terminated"] = 1
-    with pytest.raises(ValueError, match="terminated is set at row 0"):
-        validate_steps(bad)
 
 
 def test_rows_are_sorted_by_step(steps):
