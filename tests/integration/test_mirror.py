@@ -22,7 +22,6 @@ NO_LOGIC: dict[str, str] = {
 UNMIRRORED: frozenset[str] = frozenset({
     "analysis/bound_report.py",
     "analysis/human_fit.py",
-    "analysis/steps.py",
     "analysis/verdicts.py",
     "human_models/devices/base.py",
     "human_models/devices/display.py",
@@ -41,7 +40,6 @@ UNMIRRORED: frozenset[str] = frozenset({
     "pvp_hitl/commands/rollout.py",
     "pvp_hitl/commands/sweep.py",
     "pvp_hitl/commands/train.py",
-    "pvp_hitl/envs/humans.py",
     "pvp_hitl/envs/rollout.py",
     "pvp_hitl/envs/viewer.py",
     "pvp_hitl/learners/base.py",
