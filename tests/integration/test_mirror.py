@@ -45,7 +45,6 @@ UNMIRRORED: frozenset[str] = frozenset({
     "pvp_hitl/learners/base.py",
     "pvp_hitl/run/export.py",
     "pvp_hitl/run/logger.py",
-    "pvp_hitl/run/verify.py",
     "pvp_hitl/sweeps/backends.py",
     "pvp_hitl/sweeps/report.py",
     "pvp_hitl/tasks/base.py",
