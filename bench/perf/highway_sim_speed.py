@@ -4,7 +4,7 @@
     python bench/perf/highway_sim_speed.py --task highway-easy --steps 1000
 
 Contenders (same seeds, same trajectories: the fast one is bit-identical,
-tests/pvp_hitl/tasks/highway/test_highway_fast_road.py):
+tests/pvp_hitl/tasks/highway/test_fast_road.py):
 
 * ``highway-env``: the task on highway-env's own ``Road`` (``fast_road = False``), with highway-env's Kinematics
   array and reward computed as before even where the task does not read them;

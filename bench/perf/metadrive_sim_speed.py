@@ -9,7 +9,7 @@ fresh process replays it exactly):
 
 * ``stock``: metadrive-simulator 0.4.3's own code, and the state snapshot as before issue 29;
 * ``fast``: :mod:`pvp_hitl.tasks.metadrive.fast` (bit-identical,
-  ``tests/pvp_hitl/tasks/metadrive/test_metadrive_fast.py``).
+  ``tests/pvp_hitl/tasks/metadrive/test_fast.py``).
 
 Each step is a training step's work on the task: ``state()``, the teacher's action, the oracle on it,
 ``task.step``; the teacher drives, from the training scenes ``--seed``, ``--seed + 1``, ... (the same scenes for

@@ -24,9 +24,12 @@ UNMIRRORED: frozenset[str] = frozenset({
     "analysis/human_fit.py",
     "analysis/verdicts.py",
     "human_models/devices/base.py",
+    "human_models/devices/commands.py",
     "human_models/devices/display.py",
     "human_models/devices/gamepad.py",
+    "human_models/devices/hud.py",
     "human_models/devices/keyboard.py",
+    "human_models/devices/pacing.py",
     "human_models/devices/window.py",
     "human_models/devices/x11.py",
     "paper_figures/_common.py",
@@ -48,14 +51,6 @@ UNMIRRORED: frozenset[str] = frozenset({
     "pvp_hitl/sweeps/backends.py",
     "pvp_hitl/sweeps/report.py",
     "pvp_hitl/tasks/base.py",
-    "pvp_hitl/tasks/highway_easy.py",
-    "pvp_hitl/tasks/highway_lanes.py",
-    "pvp_hitl/tasks/highway_road.py",
-    "pvp_hitl/tasks/highway_sim.py",
-    "pvp_hitl/tasks/metadrive_expert.py",
-    "pvp_hitl/tasks/metadrive_lanes.py",
-    "pvp_hitl/tasks/metadrive_planner.py",
-    "pvp_hitl/tasks/metadrive_sim.py",
 })
 
 

@@ -30,7 +30,7 @@ replacement calls the stock function. The patches are process-wide, which is the
 allows one engine per process, :class:`~pvp_hitl.tasks.metadrive.sim.Simulator` switches them on when it starts
 and off when it closes. They apply only to metadrive 0.4.3 (the code they mirror) and where numpy's ``%`` and
 ``** 2`` equal Python's (:func:`~pvp_hitl.tasks.metadrive.fast_lanes.numerics_match`, checked once per process);
-elsewhere the stock code runs. Side-by-side tests: ``tests/pvp_hitl/tasks/metadrive/test_metadrive_fast.py``.
+elsewhere the stock code runs. Side-by-side tests: ``tests/pvp_hitl/tasks/metadrive/test_fast.py``.
 """
 
 from __future__ import annotations

@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from xsession import EXIT_ROWS, Xvfb, missing_tools  # noqa: E402
+from tests.human_models.devices.xsession import EXIT_ROWS, Xvfb, missing_tools
 
 
 @pytest.fixture

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from xsession import EXIT_ROWS, ROOT, PersonRun, XClient, Xvfb, xdotool
 
 from human_models.devices.window import HEIGHT, WIDTH
+from tests.human_models.devices.xsession import EXIT_ROWS, ROOT, PersonRun, XClient, Xvfb, xdotool
 
 MINIGRID_KEYS = {"Return": None, "Left": 0, "Right": 1, "Up": 2, "p": 3, "d": 4, "t": 5}  # None: approve
 
