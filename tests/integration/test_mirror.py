@@ -18,20 +18,11 @@ NO_LOGIC: dict[str, str] = {
 }
 
 #: Modules with logic whose mirror is still to be written: this list only shrinks (a module added to the tree
-#: comes with its mirror). Most belong to work in flight elsewhere (pvp_hitl/tasks/, human_models/devices/).
+#: comes with its mirror). Most belong to work in flight elsewhere (pvp_hitl/tasks/).
 UNMIRRORED: frozenset[str] = frozenset({
     "analysis/bound_report.py",
     "analysis/human_fit.py",
     "analysis/verdicts.py",
-    "human_models/devices/base.py",
-    "human_models/devices/commands.py",
-    "human_models/devices/display.py",
-    "human_models/devices/gamepad.py",
-    "human_models/devices/hud.py",
-    "human_models/devices/keyboard.py",
-    "human_models/devices/pacing.py",
-    "human_models/devices/window.py",
-    "human_models/devices/x11.py",
     "paper_figures/_common.py",
     "paper_figures/minigrid.py",
     "paper_figures/paper_numbers.py",

@@ -1,4 +1,5 @@
-"""Fixtures of the real-window tests: an X server per test, and the exit-path table they fill."""
+"""Fixtures of the device tests: headless devices bound to a task (SDL's dummy driver, :mod:`headless`); for the
+real-window tests, an X server per test and the exit-path table they fill."""
 
 from __future__ import annotations
 
@@ -7,7 +8,29 @@ from pathlib import Path
 
 import pytest
 
+from tests.human_models.devices import headless
 from tests.human_models.devices.xsession import EXIT_ROWS, Xvfb, missing_tools
+
+
+@pytest.fixture
+def devices():
+    """Build devices bound to a task, with an empty event queue; closes them afterwards."""
+    from human_models.devices import KeyboardHuman  # after headless has set SDL's dummy driver
+
+    made = []
+
+    def make(cls=KeyboardHuman, task=None, **kwargs):
+        kwargs = {"countdown": 0, "end_hold": 0, **kwargs}  # no waiting unless a test asks for it
+        human = cls(allow_headless=True, **kwargs)
+        made.append(human)
+        if task is not None:
+            human.bind(task)
+            headless.pygame.event.clear()  # the window's own events (focus, exposure)
+        return human
+
+    yield make
+    for human in made:
+        human.close()
 
 
 @pytest.fixture
