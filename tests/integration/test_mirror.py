@@ -20,9 +20,6 @@ NO_LOGIC: dict[str, str] = {
 #: Modules with logic whose mirror is still to be written: this list only shrinks (a module added to the tree
 #: comes with its mirror). Most belong to work in flight elsewhere (pvp_hitl/tasks/).
 UNMIRRORED: frozenset[str] = frozenset({
-    "analysis/bound_report.py",
-    "analysis/human_fit.py",
-    "analysis/verdicts.py",
     "paper_figures/_common.py",
     "paper_figures/minigrid.py",
     "paper_figures/paper_numbers.py",
@@ -39,8 +36,6 @@ UNMIRRORED: frozenset[str] = frozenset({
     "pvp_hitl/learners/base.py",
     "pvp_hitl/run/export.py",
     "pvp_hitl/run/logger.py",
-    "pvp_hitl/sweeps/backends.py",
-    "pvp_hitl/sweeps/report.py",
     "pvp_hitl/tasks/base.py",
 })
 

@@ -1,4 +1,5 @@
-"""Sweeps: grid expansion and ids, local pool and Ray backends, SIGKILL + resume, failures, report, bad input."""
+"""Sweeps end to end: grid expansion and ids, the local pool, SIGKILL + resume, failures, bad input (the report and
+the backends: test_report.py, test_backends.py)."""
 
 import json
 import os
@@ -9,54 +10,13 @@ import subprocess
 import sys
 import time
 
-import pandas as pd
 import pytest
 
 from pvp_hitl import cli
-from pvp_hitl.run.trainer import TIMING_KEYS
 from pvp_hitl.sweeps import driver
-from pvp_hitl.sweeps import report as report_mod
 from pvp_hitl.sweeps import spec as sweep
-from pvp_hitl.sweeps.backends import _host_port
 from tests.pvp_hitl.sweeps.sweep_index import index_rows
-
-TINY = {
-    "task": "minigrid-empty", "steps": 150,
-    "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 1},
-    "eval": {"every": 0, "episodes": 2},
-    "run": {"progress": False, "checkpoint_every": 100},
-}
-GRID = {"human.epsilon": [0.0, 0.1], "algo": ["pvp", "dqn"], "seed": [0, 1]}
-
-
-def spec(axes, exclude=(), **base):
-    return {"base": {**TINY, **base}, "axes": axes, "exclude": list(exclude)}
-
-
-def toml_spec(path, axes, **base):
-    b = {**TINY, **base}
-    lines = ["[base]"] + [f"{k} = {json.dumps(v)}" for k, v in b.items() if not isinstance(v, dict)]
-    for table in ("learner", "eval", "run"):
-        lines += [f"[base.{table}]"] + [f"{k} = {json.dumps(v)}" for k, v in b[table].items()]
-    lines += ["[axes]"] + [f'"{k}" = {json.dumps(v)}' for k, v in axes.items()]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-def steps_logged(run_dir):
-    return list(pd.read_csv(run_dir / "steps.csv").step)
-
-
-def drop_timing(summary):
-    return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
-
-
-@pytest.fixture(scope="module")
-def grid(tmp_path_factory):
-    out = tmp_path_factory.mktemp("grid")
-    df = driver.run(spec(GRID), out, workers=2, progress=False)
-    return out, df
-
+from tests.pvp_hitl.sweeps.tiny import GRID, TINY, spec, steps_logged, toml_spec
 
 # -- spec and ids ---------------------------------------------------------------------------------
 
@@ -75,16 +35,6 @@ def test_expand_gives_the_grid_with_readable_stable_ids_and_exclude_rules():
     assert len(sweep.expand(spec(GRID, exclude=[{"algo": ["dqn", "pvp"], "seed": 1}]))) == 4
     with pytest.raises(sweep.SpecError, match="no runs"):
         sweep.expand(spec({"seed": [0]}, exclude=[{"algo": "pvp"}]))
-
-
-def test_address_parsing():
-    assert _host_port("127.0.0.1:6380") == ("127.0.0.1", 6380)
-    assert _host_port("ray://head.example:10002") == ("head.example", 10002)
-    assert _host_port("ray://head") == ("head", 10001)
-    assert _host_port("[::1]:6379") == ("::1", 6379)
-    assert _host_port("auto") is None
-    with pytest.raises(ValueError, match="bad Ray address"):
-        _host_port("head:port")
 
 
 def _closed_port():
@@ -157,37 +107,6 @@ def test_rerunning_a_finished_sweep_skips_every_run(grid):
     df = driver.run(spec(GRID), out, workers=2, progress=False)
     assert set(df["status"]) == {"done"} and set(df["attempts"]) == {1}
     assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
-
-
-def test_report_aggregates_over_seeds(grid):
-    out, _ = grid
-    table = report_mod.report(out, plot=True)
-    assert len(table) == 4 and set(table["n_runs"]) == {2} and set(table["seeds"]) == {"0 1"}
-    assert {"human.epsilon", "algo", "task"} <= set(table.columns) and "seed" not in table.columns
-    for col in ("intervention_rate_mean", "intervention_rate_std", "test_success_rate_mean", "S_mean",
-                "bound_params_mean", "tight_holds", "tight_violated"):
-        assert col in table.columns
-    pvp = table[(table["algo"] == "pvp") & (table["human.epsilon"] == 0.1)].iloc[0]
-    from analysis.metrics import training_metrics
-
-    rates = [training_metrics(out / "runs" / r.id)["intervention_rate"] for r in sweep.expand(spec(GRID))
-             if r.config["algo"] == "pvp" and r.config["human"]["epsilon"] == 0.1]
-    assert pvp["intervention_rate_mean"] == pytest.approx(sum(rates) / 2)
-    from analysis.seeds import bootstrap_ci, fmt_ci
-
-    _, low, high = bootstrap_ci(rates)  # the interval over seeds is analysis.seeds', as in paper_figures
-    assert (pvp["intervention_rate_low"], pvp["intervention_rate_high"]) == pytest.approx((low, high))
-    cell = fmt_ci(pvp["intervention_rate_mean"], low, high, spec=".3g")
-    dqn = table[table["algo"] == "dqn"]  # no human: no bound columns (S would be the novice's violations)
-    assert dqn["S_mean"].isna().all() and (dqn["tight_n"] == 0).all()
-    assert pvp["tight_n"] == 2 and pvp["S_mean"] == pvp["S_mean"]
-    per_run, _ = report_mod.run_rows(out)
-    assert per_run[per_run["algo"] == "dqn"]["bound_error"].str.contains("no human").all()
-    assert pd.read_csv(out / "report.csv").shape[0] == 4
-    md = (out / "report.md").read_text()
-    assert f"| {cell} " in md and "95 % percentile-bootstrap interval over seeds" in md
-    assert "\n|:--" in md  # analysis.tables.markdown's table (tabulate), not a hand-written one
-    assert {p.name for p in (out / "plots").glob("*.png")} >= {"bound_epsilon_pvp.png", "learning_curves.png"}
 
 
 def test_a_failing_run_is_recorded_with_its_traceback_and_retried_only_when_asked(tmp_path):
@@ -270,22 +189,6 @@ def test_sigkill_of_the_driver_then_rerun_completes_every_run_exactly_once(tmp_p
 # -- Ray ------------------------------------------------------------------------------------------
 
 
-def test_ray_backend_gives_the_same_results_as_the_local_pool(grid, tmp_path):
-    ray = pytest.importorskip("ray")
-    out_local, local = grid
-    part = {"human.epsilon": [0.1], "algo": ["pvp", "dqn"], "seed": [1]}
-    try:
-        df = driver.run(spec(part), tmp_path / "ray", backend="ray", workers=2, progress=False)
-    finally:
-        if ray.is_initialized():
-            ray.shutdown()
-    assert len(df) == 2 and set(df["status"]) == {"done"}
-    expected = local.set_index("id")["summary"]
-    for _, r in df.iterrows():
-        assert drop_timing(r["summary"]) == drop_timing(expected[r["id"]])
-        assert steps_logged(tmp_path / "ray" / "runs" / r["id"]) == list(range(150))
-
-
 def _descendants(pid):
     """Every process below ``pid`` (from /proc: pid -> parent pid)."""
     parents = {}
@@ -335,27 +238,6 @@ def test_killing_the_driver_alone_leaves_no_worker_running(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-
-
-def test_report_skips_and_lists_a_done_run_whose_log_is_gone(tmp_path, capsys):
-    out = tmp_path / "out"
-    driver.run(spec({"seed": [0, 1]}, steps=150), out, workers=2, progress=False)
-    broken = sorted((out / "runs").iterdir())[0]
-    (broken / "steps.csv").unlink()
-    table = report_mod.report(out)
-    assert int(table["n_runs"].sum()) == 1 and int(table["n_failed"].sum()) == 1
-    assert broken.name in capsys.readouterr().err
-    assert f"- {broken.name}:" in (out / "report.md").read_text()
-
-
-def test_a_corrupt_sweep_index_is_a_named_error(tmp_path):
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "index.sqlite").write_bytes(b"this is not a database, only some bytes" * 100)
-    with pytest.raises(ValueError, match="the sweep index .*index.sqlite is unreadable"):
-        report_mod.report(out)
-    with pytest.raises(ValueError, match="is unreadable"):
-        driver.run(spec({"seed": [0]}, steps=50), out, workers=1, progress=False)
 
 
 def test_task_options_reach_the_task_in_training_evaluation_and_a_sweep(tmp_path):
@@ -420,23 +302,6 @@ def test_the_driver_does_not_adopt_an_edited_summary(tmp_path, capsys):
     assert df.loc[edited.name, "status"] == "failed" and df.loc[edited.name, "summary"] is None
     assert "summary.json was edited" in df.loc[edited.name, "error"]
     assert int((df["status"] == "done").sum()) == 1
-
-
-def test_report_refuses_a_run_whose_eval_csv_was_edited_unless_allowed(tmp_path, capsys):
-    out = tmp_path / "out"
-    driver.run(spec({"seed": [0, 1]}, steps=150), out, workers=1, progress=False)
-    edited = sorted((out / "runs").iterdir())[0]
-    rows = (edited / "eval.csv").read_text().splitlines()
-    cells = rows[-1].split(",")
-    cells[2] = "0.95"  # the last test row's success_rate
-    (edited / "eval.csv").write_text("\n".join([*rows[:-1], ",".join(cells)]) + "\n")
-    assert cli.main(["report", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{edited / 'eval.csv'} differs from what the run wrote" in err
-    assert not (out / "report.csv").exists()
-    assert cli.main(["report", str(out), "--allow-edited"]) == 0
-    assert "warning:" in capsys.readouterr().err and "edited and allowed" in (out / "report.md").read_text()
-    assert pd.read_csv(out / "report.csv")["test_success_rate_mean"].iloc[0] == pytest.approx(0.95 / 2)
 
 
 def test_a_spec_that_is_not_utf8_names_the_file(tmp_path, capsys):
