@@ -35,7 +35,6 @@ UNMIRRORED: frozenset[str] = frozenset({
     "pvp_hitl/envs/viewer.py",
     "pvp_hitl/learners/base.py",
     "pvp_hitl/run/export.py",
-    "pvp_hitl/run/logger.py",
     "pvp_hitl/tasks/base.py",
 })
 
