@@ -33,7 +33,7 @@ from paper_figures import _common as c
 from paper_figures import metadrive_runs as mr
 from paper_figures.human_settings import run_dirs
 from paper_figures.paper_numbers import TABLE_METHODS, TABLE_METHODS_LABEL
-from paper_figures.studies.metadrive_table1 import PROTOCOLS
+from paper_figures.studies.metadrive_table1 import ABLATION, PROTOCOLS
 from runlog.atomic import write_text
 
 NAME = "metadrive_table1"
@@ -62,9 +62,11 @@ def goal_verdicts(table: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     no interval: never clear); and the overall verdict:
     "yes" if one row reaches it, "no" if none of the rows run does, "not run" without a PVP row."""
     rows = []
-    for protocol in ("authors", "idm-guard"):
+    for protocol in ("authors", "idm-guard", *ABLATION):
         for algo in PVPS:
             r = _row(table, protocol, algo)
+            if r is None and protocol in ABLATION:  # the ablation runs PVP only
+                continue
             if r is None:
                 rows.append({"protocol": protocol, "method": LABELS[algo], "seeds": 0, "goal": "not run"})
                 continue
@@ -227,7 +229,9 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
     body = [f"# {title}\n", f"{len(runs)} finished runs read; {int(table.planned.sum())} planned by "
             "`paper_figures/studies/metadrive_table1.py`. Protocols: **authors** = the authors' simulated human "
             f"({', '.join(f'{k} = {v}' for k, v in PROTOCOLS['authors'].items())}); **idm-guard** = this framework's "
-            "default MetaDrive human; **none** = TD3, no human.\n",
+            "default MetaDrive human; **none** = TD3, no human; the ablation of the authors' human, one part at a "
+            "time: **ppo-oracle** = the PPO teacher, this framework's oracle rule, mean actions; **ppo-density** = "
+            "with the density rule; **ppo-sampled** = with sampled actions.\n",
             f"Intervals (95 %): test success: {SUCCESS_INTERVAL}; every other column: {c.INTERVAL} (with one seed "
             "the value itself). Best-on-test is "
             "the paper's statistic (\"the performance of the best checkpoint\", §5) and optimistic: it selects "

@@ -11,6 +11,12 @@ The two protocols (``PROTOCOLS``):
 - ``idm-guard``: this framework's default MetaDrive human: the guarded IDM teacher, a takeover on a
   violation of its 95 % ellipse or a predicted accident, the teacher's mean action.
 
+The ablation of the authors' human (``ABLATION``, the last stages), PVP at 2 seeds each: the PPO teacher with
+this framework's oracle rule and mean actions (``ppo-oracle``: what a committed bench run, bfb13dd, reached
+0.74 test success with at 40K), then one of the authors' two changes at a time: the density rule
+(``ppo-density``) or the sampled actions (``ppo-sampled``). With ``authors`` (both) they say which part of the
+authors' human holds PVP back, beside the loss (PVP-released) and the statistic (best-on-test).
+
 The methods are Table 1's rows: PVP (the paper's equation), PVP-released (the NeurIPS release's loss,
 ``losses.released_proxy_value_loss``), HACO, HG-DAgger, IWR, BC (30K demonstration steps of the protocol's
 human) and TD3 (40K, no human: one row for both protocols). Every run takes an actor snapshot every 2K
@@ -39,7 +45,11 @@ from paper_figures.studies.human_study import run_specs  # noqa: E402
 PROTOCOLS: dict[str, dict] = {
     "authors": {"task_options.teacher": "ppo", "human.takeover_rule": "density", "human.action_noise": "teacher"},
     "idm-guard": {"task_options.teacher": "idm-guard", "human.takeover_rule": "oracle", "human.action_noise": "none"},
+    "ppo-oracle": {"task_options.teacher": "ppo", "human.takeover_rule": "oracle", "human.action_noise": "none"},
+    "ppo-density": {"task_options.teacher": "ppo", "human.takeover_rule": "density", "human.action_noise": "none"},
+    "ppo-sampled": {"task_options.teacher": "ppo", "human.takeover_rule": "oracle", "human.action_noise": "teacher"},
 }
+ABLATION = ("ppo-oracle", "ppo-density", "ppo-sampled")  # the authors' human, one part at a time
 # 20 snapshots of 10 validation + 10 test scenes: a stuck novice plays every scene to MetaDrive's time limit, so
 # an evaluation costs up to ~2 CPU-s a scene (issue 29's whole-run timing): 400 scenes a run is about as much
 # as its training; the final and val-selected scores pool the seeds' scenes
@@ -58,6 +68,8 @@ STAGES: list[tuple[list[str], list[int], list[str]]] = [
     (["pvp"], [1, 2], ["idm-guard"]),
     (["pvp-released", "hg-dagger", "haco", "iwr"], [0, 1], ["idm-guard"]),
     (["bc"], [0, 1], ["idm-guard"]),
+    # the ablation: one protocol per stage (they share the teacher: one stage's axes would cross them)
+    *[(["pvp"], [seed], [protocol]) for seed in (0, 1) for protocol in ABLATION],
 ]
 
 
@@ -86,17 +98,17 @@ def all_specs() -> list[dict]:
 
 
 def protocol_of(config: dict) -> str:
-    """The protocol a run's ``config.toml`` (as a dict) ran under: "authors", "idm-guard" or "none"."""
+    """The protocol a run's ``config.toml`` (as a dict) ran under: a name of ``PROTOCOLS``, "none" (TD3) or
+    "other"."""
     if config.get("algo") == "td3":
         return "none"
-    human = config.get("human", {})
-    teacher = config.get("task_options", {}).get("teacher", "idm-guard")
-    if teacher == "ppo" and human.get("takeover_rule") == "density" and human.get("action_noise") == "teacher":
-        return "authors"
-    if teacher == "idm-guard" and human.get("takeover_rule", "oracle") == "oracle" \
-            and human.get("action_noise", "none") == "none":
-        return "idm-guard"
-    return "other"
+    defaults = {"task_options.teacher": "idm-guard", "human.takeover_rule": "oracle", "human.action_noise": "none"}
+
+    def value(key: str) -> object:
+        table, name = key.split(".")
+        return config.get(table, {}).get(name, defaults[key])
+
+    return next((name for name, keys in PROTOCOLS.items() if all(value(k) == v for k, v in keys.items())), "other")
 
 
 def main(argv: list[str] | None = None) -> int:

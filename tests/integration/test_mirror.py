@@ -37,7 +37,6 @@ UNMIRRORED: frozenset[str] = frozenset({
     "paper_figures/paper_numbers.py",
     "paper_figures/proxy_values.py",
     "paper_figures/studies/human_study.py",
-    "paper_figures/studies/metadrive_table1.py",
     "paper_figures/table_ablations.py",
     "pvp_hitl/commands/evaluate.py",
     "pvp_hitl/commands/rollout.py",
