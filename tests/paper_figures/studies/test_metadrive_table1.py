@@ -6,7 +6,7 @@ from pvp_hitl.sweeps.spec import expand
 
 
 def test_every_planned_run_is_read_back_as_the_protocol_its_stage_asked_for():
-    for stage, (algos, seeds, protocols) in enumerate(STAGES):
+    for stage, (_, _, protocols) in enumerate(STAGES):
         got = {protocol_of(r.config) for r in expand(stage_spec(stage))}
         assert got == (set(protocols) or {"none"}), stage
 
