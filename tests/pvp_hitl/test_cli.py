@@ -1,22 +1,13 @@
 """The command line's one error convention (pvp_hitl.cli.fail): one line on stderr naming what and where, exit
 2, for resource errors too (a full disk, out of memory, an import that fails), with the kept checkpoint said."""
 
-import errno
-import os
 import shutil
 
 import pytest
 
 from pvp_hitl import cli
-from pvp_hitl.commands import rollout as rollout_cmd
-from pvp_hitl.commands import train as train_command
-from pvp_hitl.commands.human_flags import human_from_flags
 from pvp_hitl.config import RunConfig
-from pvp_hitl.run.trainer import Trainer, train
-
-TRAIN = ["--task", "minigrid-empty", "--steps", "300", "--no-progress", "--eval-every", "0",
-         "--set", "run.checkpoint_every=100", "--set", "learner.learning_starts=20", "--set", "learner.batch_size=32",
-         "--set", "learner.buffer_size=300"]
+from pvp_hitl.run.trainer import train
 
 
 @pytest.fixture(scope="module")
@@ -27,38 +18,6 @@ def finished(tmp_path_factory):
         "learner": {"batch_size": 32, "learning_starts": 20, "gradient_steps": 1, "buffer_size": 5000},
         "eval": {"every": 0, "episodes": 2}, "run": {"checkpoint_every": 100, "progress": False}}), run)
     return run
-
-
-def test_out_of_memory_in_train_is_one_line_and_says_the_checkpoint_is_kept(tmp_path, capsys, monkeypatch):
-    learn = Trainer.learn
-
-    def short_of_memory(self):
-        if self.counters["step"] >= 150:
-            raise MemoryError
-        learn(self)
-
-    monkeypatch.setattr(Trainer, "learn", short_of_memory)
-    run = tmp_path / "run"
-    assert cli.main(["train", *TRAIN, "--out", str(run)]) == 2
-    assert capsys.readouterr().err == (f"pvp-hitl train: error: out of memory; the last checkpoint is kept: "
-                                       f"pvp-hitl train --resume {run}\n")
-    assert (run / "checkpoint.pt").exists()
-
-
-def test_a_full_disk_in_train_names_the_file_and_the_kept_checkpoint(tmp_path, capsys, monkeypatch):
-    run = tmp_path / "run"
-    fsync = os.fsync
-
-    def full_at_the_second_checkpoint(fd):
-        if ".checkpoint.pt.new" in os.readlink(f"/proc/self/fd/{fd}") and (run / "checkpoint.pt").exists():
-            raise OSError(errno.ENOSPC, "No space left on device")
-        fsync(fd)
-
-    monkeypatch.setattr(os, "fsync", full_at_the_second_checkpoint)
-    assert cli.main(["train", *TRAIN, "--out", str(run)]) == 2
-    assert capsys.readouterr().err == (f"pvp-hitl train: error: ENOSPC: No space left on device "
-                                       f"({run / '.checkpoint.pt.new'}); the last checkpoint is kept: "
-                                       f"pvp-hitl train --resume {run}\n")
 
 
 @pytest.mark.parametrize("error, line", [
@@ -127,17 +86,6 @@ def test_the_human_flags_keep_712bb34s_names_and_help():
     assert [p.flag for p in PARAMS] == ["--" + name.replace("_", "-") for name in HELP_712BB34]
 
 
-def test_rollout_takes_release_after_and_profile_and_hands_them_to_the_human(capsys):
-    args = rollout_cmd.parser().parse_args(["--release-after", "3", "--profile", "keyboard", "--delay", "1"])
-    assert human_from_flags(args) == {"release_after": 3, "profile": "keyboard", "delay": 1}
-    assert cli.main(["rollout", "--task", "minigrid-empty", "--steps", "50", "--release-after", "3"]) == 0
-    assert '"steps": 50' in capsys.readouterr().out
-    assert cli.main(["rollout", "--task", "minigrid-empty", "--steps", "50", "--profile", "keyboard"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("pvp-hitl rollout: error: profile: profile 'keyboard' applies to "
-                                                   "continuous actions; task 'minigrid-empty' is discrete")
-
-
 def test_a_bare_call_is_a_usage_error_on_stderr_and_help_is_usage_on_stdout(capsys):
     assert cli.main([]) == 2
     out, err = capsys.readouterr()
@@ -165,18 +113,6 @@ def test_each_bad_command_is_one_line_on_stderr_and_exit_2(argv, says, tmp_path,
     assert not (tmp_path / "never_made").exists()
 
 
-def test_rollout_help_documents_every_flag_with_its_default(capsys):
-    try:
-        assert cli.main(["rollout", "--help"]) == 0
-    except SystemExit as done:  # argparse's own exit, where the command does not catch it
-        assert done.code == 0
-    out = capsys.readouterr().out
-    lines = out.splitlines()
-    for flag in ("--task", "--novice", "--steps", "--seed"):
-        i = next(i for i, ln in enumerate(lines) if ln.strip().startswith(flag))
-        assert "(default " in " ".join(lines[i:i + 3]), flag
-
-
 def test_the_top_level_parser_is_argparse_s_usage_errors_on_stderr_help_and_version_on_stdout(capsys):
     """Issue 34, point 8: argparse subparsers dispatch; an unknown command is its usage error (stderr, exit 2)."""
     assert cli.main(["nope"]) == 2
@@ -196,15 +132,3 @@ def test_a_command_gets_the_rest_of_the_line_verbatim(monkeypatch):
     assert seen == [["-h", "--plot", "DIR", "--version"]]
 
 
-def test_human_rate_reaches_the_config_and_the_persons_device(monkeypatch):
-    from pvp_hitl.envs import humans
-
-    args = train_command.parser().parse_args(["--human", "keyboard", "--human-rate", "8", "--out", "x"])
-    cfg = train_command.config_from_args(args)
-    assert (cfg.human.kind, cfg.human.rate) == ("keyboard", 8.0)
-    seen = []
-    monkeypatch.setattr(humans, "resolve_human", lambda spec, task: seen.append(spec))
-    humans.human_from_config(cfg.human, None, 0)
-    humans.human_from_config(RunConfig.from_dict({"human": {"kind": "keyboard"}}).human, None, 0)
-    assert seen == [{"kind": "keyboard", "fps": 8.0}, "keyboard"]  # none given: the device's default
-    assert "rate" not in RunConfig().to_dict()["human"]  # a simulated run's config.toml is unchanged

@@ -1,5 +1,6 @@
-"""pvp-hitl in its ecosystem: gymnasium ids, PettingZoo constructors, render modes, saved policies,
-``pvp-hitl eval``, extending a run, and a conventional CLI."""
+"""pvp-hitl in its ecosystem: gymnasium ids, PettingZoo constructors, render modes, saved policies, extending a
+run, figures and metrics (``pvp-hitl eval``, ``train`` and ``export``: tests/pvp_hitl/commands/, run/test_export.py;
+the shared ``run_dir``: tests/pvp_hitl/conftest.py)."""
 
 import json
 import os
@@ -13,25 +14,10 @@ import pytest
 from pettingzoo.test import api_test
 
 import pvp_hitl
-from pvp_hitl.cli import main as cli
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.evaluation import evaluate
 from pvp_hitl.run.trainer import resume, train
-
-
-def small(steps=200, **overrides):
-    data = {"task": "minigrid-empty", "algo": "pvp", "steps": steps, "seed": 0,
-            "learner": {"batch_size": 32, "learning_starts": 50, "gradient_steps": 2, "buffer_size": 5000},
-            "eval": {"every": 0, "episodes": 3}, "run": {"checkpoint_every": 10_000, "progress": False}}
-    data.update(overrides)
-    return RunConfig.from_dict(data)
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("eco") / "run"
-    train(small(), out)
-    return out
+from tests.pvp_hitl.fakes import small
 
 
 @pytest.mark.parametrize("name", ["pvp_hitl/MiniGrid-Empty-v0", "pvp_hitl/MiniGrid-TwoRoom-v0", "pvp_hitl/Highway-v0"])
@@ -95,18 +81,6 @@ def test_a_run_shorter_than_checkpoint_every_leaves_a_final_checkpoint(run_dir):
     assert (run_dir / "checkpoint.pt").exists() and (run_dir / "weights.pt").exists()
 
 
-def test_a_video_of_blank_frames_is_an_error_that_names_the_cause_and_the_fix(run_dir, tmp_path, monkeypatch,
-                                                                              capsys):
-    from pvp_hitl.tasks.minigrid import MiniGridTask
-
-    blank = np.zeros((64, 64, 3), np.uint8)  # a renderer that draws nothing
-    monkeypatch.setattr(MiniGridTask, "render", lambda self: blank)
-    video = tmp_path / "blank.mp4"
-    assert cli(["eval", str(run_dir), "--episodes", "1", "--video", str(video)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "frames are blank" in err and "SDL_VIDEODRIVER=offscreen" in err
-
-
 def test_highway_frames_under_the_dummy_video_driver_are_drawn():
     """SDL's dummy driver gave highway-env all-black frames; the task renders through the offscreen one then."""
     code = ("import numpy as np; from pvp_hitl.tasks import make_task; t = make_task('highway', "
@@ -117,20 +91,6 @@ def test_highway_frames_under_the_dummy_video_driver_are_drawn():
     assert out.returncode == 0, out.stderr
     low, high = map(int, out.stdout.split())
     assert low < high
-
-
-def test_pvp_hitl_eval_gives_metrics_and_a_video_with_takeovers_marked(run_dir, tmp_path, capsys):
-    video = tmp_path / "episodes.mp4"
-    assert cli(["eval", str(run_dir), "--episodes", "2", "--human", "simulated", "--video", str(video)]) == 0
-    result = json.loads(capsys.readouterr().out)
-    assert result["episodes"] == 2 and 0 <= result["takeover_rate"] <= 1 and video.stat().st_size > 1000
-    import imageio.v2 as imageio
-
-    reader = imageio.get_reader(video)
-    assert reader.count_frames() == result["steps"]
-    top = [reader.get_data(i)[1:4, 20:-20].reshape(-1, 3).mean(axis=0) for i in range(result["steps"])]
-    red = [bool(r > 150 and g < 100) for r, g, _ in top]  # the border survives the codec as red-ish
-    assert sum(red) == round(result["takeover_rate"] * result["steps"])
 
 
 def test_resume_with_steps_extends_a_finished_run(tmp_path):
@@ -145,28 +105,6 @@ def test_resume_with_steps_extends_a_finished_run(tmp_path):
     load_run(out)  # episodes and t stay consistent across the extension
     with pytest.raises(ValueError, match="cannot be shortened"):
         resume(out, steps=100)
-
-
-def test_resume_refuses_flags_that_would_change_the_run(run_dir, capsys):
-    assert cli(["train", "--resume", str(run_dir), "--algo", "dqn", "--epsilon", "0.2"]) == 2
-    err = capsys.readouterr().err
-    assert "--algo, --epsilon would change it" in err
-
-
-def test_set_reaches_any_config_key_and_version_and_help_are_there(tmp_path, capsys):
-    from pvp_hitl.commands.train import config_from_args
-    from pvp_hitl.commands.train import parser as _train_parser
-
-    args = _train_parser().parse_args(["--set", "learner.lr=3e-4", "--set", "human.delay=2", "--set",
-                                       "learner.hidden=[64, 64]", "--set", "task=minigrid-fourroom"])
-    cfg = config_from_args(args)
-    assert (cfg.learner.lr, cfg.human.delay, cfg.learner.hidden, cfg.task) == (3e-4, 2, [64, 64], "minigrid-fourroom")
-    assert cli(["--version"]) == 0 and capsys.readouterr().out.startswith("pvp-hitl ")
-    help_text = _train_parser().format_help()
-    for flag in ("--task", "--algo", "--steps", "--epsilon", "--kappa", "--delay", "--set", "--resume"):
-        assert flag in help_text
-    assert "default 10000" in help_text.replace("\n", " ").replace("  ", " ")
-    assert np.isfinite(cfg.learner.lr)
 
 
 def test_figures_come_as_png_and_pdf_with_rates_clipped_to_zero_one(run_dir, tmp_path):
@@ -184,41 +122,6 @@ def test_figures_come_as_png_and_pdf_with_rates_clipped_to_zero_one(run_dir, tmp
     assert ax.low.min() >= 0.0 and ax.high.max() <= 1.0
     _band(ax, np.arange(3.0), np.array([0.0, 0.5, 1.0]), np.array([0.3, 0.3, 0.3]), "C0", rate=False)
     assert ax.low.min() < 0.0
-
-
-def test_a_run_exports_to_minari_and_loads_back(tmp_path, capsys):
-    import minari
-
-    out = tmp_path / "run"
-    train(small(steps=130, run={"log_observations": True, "progress": False, "checkpoint_every": 50}), out)
-    resume(out, steps=170)  # an extension after a cut episode keeps the observation log aligned
-    assert cli(["export", str(out), "--out", str(tmp_path / "datasets")]) == 0
-    assert "episodes" in capsys.readouterr().out
-    import os
-
-    os.environ["MINARI_DATASETS_PATH"] = str(tmp_path / "datasets")
-    try:
-        dataset = minari.load_dataset("pvp_hitl/minigrid-empty/run-v0")
-    finally:
-        os.environ.pop("MINARI_DATASETS_PATH")
-    steps = pd.read_csv(out / "steps.csv")
-    assert dataset.total_steps == len(steps) == 170 and dataset.total_episodes == steps.episode.nunique()
-    episodes = list(dataset.iterate_episodes())
-    first = steps[steps.episode == 0]
-    assert list(episodes[0].actions) == list(first.action_behavior)
-    assert list(episodes[0].infos["action_novice"]) == list(first.action_novice)
-    assert list(episodes[0].infos["intervene"]) == list(first.intervene)
-    obs, _ = pvp_hitl.make_novice_env("minigrid-empty", "none").reset(seed=0)  # the run's first layout
-    assert np.array_equal(episodes[0].observations[0], obs) and len(episodes[0].observations) == len(first) + 1
-    with pytest.raises(SystemExit):
-        cli(["export", str(out)])  # --out is required
-    code = ("import os, minari; os.environ['MINARI_DATASETS_PATH'] = os.sys.argv[1]; "
-            "env = minari.load_dataset('pvp_hitl/minigrid-empty/run-v0').recover_environment(); "
-            "obs, _ = env.reset(seed=0); print(env.spec.id, env.spec.kwargs['task'], obs.shape)")
-    fresh = subprocess.run([sys.executable, "-c", code, str(tmp_path / "datasets")], capture_output=True, text=True,
-                           timeout=300)  # a fresh interpreter: pvp_hitl is imported by the spec's entry point
-    assert fresh.returncode == 0, fresh.stderr
-    assert fresh.stdout.split() == ["pvp_hitl/MiniGrid-Empty-v0", "minigrid-empty", "(7,", "7,", "3)"]
 
 
 def test_training_metrics_read_the_test_split_and_count_crash_events(run_dir):

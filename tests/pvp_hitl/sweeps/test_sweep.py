@@ -66,13 +66,6 @@ def test_bad_input_fails_before_any_run(tmp_path, bad, kwargs, match):
     assert not (tmp_path / "out").exists()
 
 
-def test_cli_reports_a_bad_spec_with_exit_code_2(tmp_path, capsys):
-    path = tmp_path / "spec.toml"
-    toml_spec(path, {"human.epsilom": [0.1]})
-    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
-    assert "human.epsilom" in capsys.readouterr().err
-
-
 def test_an_exclude_rule_on_a_task_option_drops_the_matching_runs(tmp_path, capsys):
     runs = sweep.expand(spec({"task_options.size": [6, 8]}, exclude=[{"task_options.size": 6}]))
     assert [r.config["task_options"] for r in runs] == [{"size": 8}]  # was KeyError: 'task_options.size'
@@ -312,17 +305,3 @@ def test_a_spec_that_is_not_utf8_names_the_file(tmp_path, capsys):
     assert err.count("\n") == 1 and f"cannot read sweep spec {path}: 'utf-8' codec can't decode" in err
 
 
-def test_sweep_out_that_is_a_file_or_read_only_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
-    path = toml_spec(tmp_path / "spec.toml", {"seed": [0]})
-    (tmp_path / "afile").write_text("x")
-    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "afile"), "--no-progress"]) == 2
-    assert capsys.readouterr().err == f"pvp-hitl sweep: error: ENOTDIR: Not a directory ({tmp_path / 'afile'}/runs)\n"
-    import errno
-    from pathlib import Path
-
-    def read_only(self, *args, **kwargs):
-        raise OSError(errno.EROFS, "Read-only file system", str(self))
-
-    monkeypatch.setattr(Path, "mkdir", read_only)
-    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "ro"), "--no-progress"]) == 2
-    assert capsys.readouterr().err == f"pvp-hitl sweep: error: EROFS: Read-only file system ({tmp_path / 'ro'}/runs)\n"

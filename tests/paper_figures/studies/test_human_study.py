@@ -1,0 +1,42 @@
+"""The imperfect-human study's plan (paper_figures/studies/human_study.py): the stages' sweep specs, the humans a
+discrete task cannot have, and a dry run that lists run ids without running or writing anything."""
+
+from paper_figures.studies import human_study as hs
+
+
+def test_a_highway_stage_is_one_spec_per_human_with_its_keys_as_single_valued_axes():
+    specs = hs.stage_specs("highway", 0)
+    assert [h for h, _ in specs] == list(hs.HUMANS)
+    axes = dict(specs)["lapse20-kappa0.3"]["axes"]
+    assert axes == {"human.kappa": [0.3], "human.lapse_length": [20], "seed": [0], "algo": ["pvp", "hg-dagger"]}
+    assert dict(specs)["perfect"]["axes"] == {"seed": [0], "algo": ["pvp", "hg-dagger"]}
+    assert all(s["batch"] == 1 and s["base"]["task"] == "highway" for _, s in specs)
+
+
+def test_the_reference_stage_is_one_no_human_td3_spec():
+    last = len(hs.STUDIES["highway"]["stages"]) - 1
+    assert hs.stage_specs("highway", last) == [("none", {"base": hs.STUDIES["highway"]["base"],
+                                                         "axes": {"seed": [0], "algo": ["td3"]}})]
+
+
+def test_minigrid_has_no_continuous_only_humans_and_bc_only_beside_the_perfect_and_eps_humans():
+    first = dict(hs.stage_specs("minigrid", 0))
+    assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(hs.HUMANS) - len(hs.CONTINUOUS_ONLY)
+    second = dict(hs.stage_specs("minigrid", 1))
+    assert set(second) == {"perfect", "eps0.3"} and second["eps0.3"]["axes"]["algo"] == ["iwr", "bc"]
+    assert all(s["batch"] == 5 and s["axes"]["seed"] == [0, 1, 2, 3, 4] for s in second.values())
+
+
+def test_all_specs_is_every_stage_of_the_studies_asked_for():
+    n_highway = sum(len(hs.stage_specs("highway", k)) for k in range(len(hs.STUDIES["highway"]["stages"])))
+    assert len(hs.all_specs(["highway"])) == n_highway == 6 * len(hs.HUMANS) + 1
+    assert len(hs.all_specs()) == n_highway + len(hs.all_specs(["minigrid"]))
+
+
+def test_a_dry_run_prints_each_stage_and_humans_run_ids_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "study"
+    assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [ln.split(":")[0] for ln in lines] == ["stage 1, human perfect", "stage 1, human eps0.3"]
+    assert len(lines[0].split(": ")[1].split()) == 10  # iwr and bc x 5 seeds
+    assert not out.exists()
