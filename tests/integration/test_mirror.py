@@ -1,6 +1,8 @@
 """The tests mirror the source tree (issue 32): every module with logic in the packages below has
 ``tests/<path>/test_<module>.py``. ``__init__.py`` and ``__main__.py`` are not counted (they are tested through
-their package). Run as a script for the count, by package:
+their package). A private module's leading underscores are not part of its mirror's name
+(``paper_figures/_common.py``: ``tests/paper_figures/test_common.py``), so no two modules of a package may differ only
+by them. Run as a script for the count, by package:
 
     PYTHONPATH=$PWD python tests/integration/test_mirror.py
 """
@@ -18,24 +20,8 @@ NO_LOGIC: dict[str, str] = {
 }
 
 #: Modules with logic whose mirror is still to be written: this list only shrinks (a module added to the tree
-#: comes with its mirror). Most belong to work in flight elsewhere (pvp_hitl/tasks/).
-UNMIRRORED: frozenset[str] = frozenset({
-    "paper_figures/_common.py",
-    "paper_figures/minigrid.py",
-    "paper_figures/paper_numbers.py",
-    "paper_figures/proxy_values.py",
-    "paper_figures/studies/human_study.py",
-    "paper_figures/table_ablations.py",
-    "pvp_hitl/commands/evaluate.py",
-    "pvp_hitl/commands/rollout.py",
-    "pvp_hitl/commands/sweep.py",
-    "pvp_hitl/commands/train.py",
-    "pvp_hitl/envs/rollout.py",
-    "pvp_hitl/envs/viewer.py",
-    "pvp_hitl/learners/base.py",
-    "pvp_hitl/run/export.py",
-    "pvp_hitl/tasks/base.py",
-})
+#: comes with its mirror). Empty since issue 32's last mirrors.
+UNMIRRORED: frozenset[str] = frozenset()
 
 
 def modules() -> list[str]:
@@ -45,9 +31,10 @@ def modules() -> list[str]:
 
 
 def mirror(module: str) -> Path:
-    """``tests/<path>/test_<module>.py`` of ``module`` (a path relative to the root)."""
+    """``tests/<path>/test_<module>.py`` of ``module`` (a path relative to the root), the module's leading
+    underscores dropped (``_common.py``: ``test_common.py``)."""
     path = Path(module)
-    return ROOT / "tests" / path.parent / f"test_{path.name}"
+    return ROOT / "tests" / path.parent / f"test_{path.name.lstrip('_')}"
 
 
 def without_mirror() -> list[str]:
@@ -69,6 +56,14 @@ def test_mirror_maps_a_module_to_its_test_file_beside_the_same_package_path():
     assert mirror("pvp_hitl/run/trainer.py") == ROOT / "tests/pvp_hitl/run/test_trainer.py"
     assert mirror("runlog/atomic.py") == ROOT / "tests/runlog/test_atomic.py"
     assert "pvp_hitl/run/trainer.py" in modules() and "pvp_hitl/__init__.py" not in modules()
+    assert mirror("paper_figures/_common.py") == ROOT / "tests/paper_figures/test_common.py"
+
+
+def test_no_two_modules_share_a_mirror():
+    seen: dict[Path, str] = {}
+    for m in modules():
+        assert mirror(m) not in seen, f"{m} and {seen[mirror(m)]} would share {mirror(m)}"
+        seen[mirror(m)] = m
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ BOX = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
 def test_a_discrete_action_is_an_int_in_range_and_anything_else_is_named():
     task = Toy(gym.spaces.Discrete(3))
     assert task.check_action(np.int64(2)) == 2 and type(task.check_action(np.array(1))) is int
-    for bad, says in [(3, "action 3 is outside Discrete(3)"), (-1, "outside Discrete(3)"),
+    for bad, says in [(3, "action 3 is outside Discrete(3)"), (-1, "action -1 is outside Discrete(3)"),
                       (True, "action True is not an integer"), (1.0, "action 1.0 is not an integer"),
                       (np.array([1]), "action has shape (1,), expected a scalar")]:
         with pytest.raises(ValueError, match=f"task 'toy': {says}".replace("(", r"\(").replace(")", r"\)")):
@@ -57,7 +57,7 @@ def test_a_continuous_action_is_float32_of_the_spaces_shape_within_its_bounds():
 
 def test_an_unbounded_space_checks_finiteness_the_slow_way():
     task = Toy(gym.spaces.Box(-np.inf, np.inf, (2,), np.float32))
-    assert task.check_action([1e30, -1e30]).tolist() == [1e30, -1e30]
+    assert task.check_action([1e30, -2.0]).tolist() == [np.float32(1e30), -2.0]
     with pytest.raises(ValueError, match="is not finite"):
         task.check_action([np.inf, 0.0])
 
