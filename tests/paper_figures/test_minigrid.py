@@ -8,10 +8,11 @@ from paper_figures import minigrid
 
 
 def curves() -> pd.DataFrame:
-    """Three seeds: PVP solves empty (from step 200) and tworoom only partly, DQN fails; no fourroom DQN runs."""
+    """Three seeds: PVP solves empty (its mean exactly 0.9 at step 200) and tworoom only partly, DQN fails; no
+    fourroom runs."""
     rows = []
     for seed in range(3):
-        for step, pvp_empty, pvp_two in [(100, 0.5, 0.2), (200, 0.9 + seed / 50, 0.5), (300, 1.0, 0.6 + seed / 50)]:
+        for step, pvp_empty, pvp_two in [(100, 0.5, 0.2), (200, 0.85 + seed / 20, 0.5), (300, 1.0, 0.6 + seed / 50)]:
             rows += [{"task": "minigrid-empty", "algo": "pvp", "step": step, "seed": seed, "value": pvp_empty,
                       "human_rate": 0.3},
                      {"task": "minigrid-empty", "algo": "dqn", "step": step, "seed": seed, "value": seed / 50,
