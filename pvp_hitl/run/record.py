@@ -159,13 +159,11 @@ class RunRecord:
 
     def evaluated(self, rows: list[dict[str, Any]], weights: Callable[[], dict[str, torch.Tensor]],
                   snapshot: bytes | None = None, *, seconds: float | None = None) -> None:
-        """Append an evaluation's rows to ``eval.csv`` and the loggers; a new best on validation writes ``best.pt``:
-        the evaluated ``snapshot`` (a ``torch.save`` image) if given, else ``weights()``. ``seconds``: the wall
-        time the evaluation took where it ran, counted into the summary's ``eval_wall_time``."""
-        if seconds is not None:
+        """Append an evaluation's rows (taking ``seconds`` where it ran) to ``eval.csv``, the loggers and the counters;
+        a new best on validation writes ``best.pt``: the evaluated ``snapshot`` (a ``torch.save``) or ``weights()``."""
+        if seconds is not None:  # (older checkpoints have neither key)
             c = self.counters
-            c["evaluations"] = c.get("evaluations", 0) + 1  # older checkpoints: neither key
-            c["eval_wall_time"] = c.get("eval_wall_time", 0.0) + float(seconds)
+            c["evaluations"], c["eval_wall_time"] = c.get("evaluations", 0) + 1, c.get("eval_wall_time", 0.0) + seconds
         best_before = select_best(self.evals)
         self.evals.extend(rows)
         for row in rows:
@@ -181,8 +179,7 @@ class RunRecord:
             save_weights(self.out / "best.pt", state)
 
     def checkpoint_due(self) -> bool:
-        """Whether this episode end is due a checkpoint: :attr:`checkpoint_every` steps since the last, not the last
-        step."""
+        """Whether this episode end is due a checkpoint: :attr:`checkpoint_every` steps since the last, not the end."""
         step = self.counters["step"]
         return self.parts is not None and step - (self.last_checkpoint or 0) >= self.checkpoint_every \
             and step < self.cfg.steps
