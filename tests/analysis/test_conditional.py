@@ -31,8 +31,10 @@ def test_a_human_who_misses_every_violation_is_violated_and_one_who_misses_none_
     never = rate_test(np.zeros(n), np.arange(n) // 10, theta=0.1, confidence=0.95, name="kappa_conditional")
     assert always.verdict == VIOLATED and never.verdict == HOLDS
     assert always.margin.value == pytest.approx(0.1 - 1.0) and never.extra["rate"].value == 0.0
-    assert 1 <= always.extra["decided_at_step"] <= n
-    at = always.extra["decided_at_step"]
+    at = always.extra["decided_at_step"]  # the first prefix of the log on which the test already says violated
+    prefix = lambda k: rate_test(np.ones(k), np.arange(k) // 10, theta=0.1, confidence=0.95,  # noqa: E731
+                                 name="kappa_conditional").verdict
+    assert prefix(at) == VIOLATED and prefix(at - 1) != VIOLATED
     assert always.extra["decided_at"] == (at - 1) // 10 + 1  # the episode count when it was reached
 
 
