@@ -74,9 +74,6 @@ class HighwayEasy(HighwayBase):
     """highway-fast-v0, 15 vehicles, success = no cost until the time limit (see the module doc)."""
 
     id = "highway-easy"
-    train_seeds = range(0, 100_000)
-    test_seeds = range(1_000_000, 1_000_050)
-    val_seeds = range(1_000_050, 1_000_100)
     DEFAULT_CONFIG = DEFAULT_CONFIG
 
     def _setup(self) -> None:

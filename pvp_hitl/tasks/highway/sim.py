@@ -136,18 +136,21 @@ def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
 
 
 class HighwayBase(Task):
-    @property
-    def render_fps(self) -> int:
-        return int(self.config["policy_frequency"])
-
     """A highway task without its success rule and expert: subclasses set :attr:`DEFAULT_CONFIG`,
     :attr:`TASK_KEYS` (config keys of the task, not of highway-env), ``expert``/``oracle`` in
-    :meth:`_setup`, and implement ``_step``."""
+    :meth:`_setup`, and implement ``_step``. Both highway tasks share the seed splits below."""
 
+    train_seeds = range(0, 100_000)
+    test_seeds = range(1_000_000, 1_000_050)
+    val_seeds = range(1_000_050, 1_000_100)
     discrete = False
     throttle_axis = ACCEL  # [steering, acceleration]: a no-brake human keeps acceleration >= 0
     DEFAULT_CONFIG: ClassVar[dict[str, Any]]
     TASK_KEYS: ClassVar[frozenset[str]] = frozenset()
+
+    @property
+    def render_fps(self) -> int:
+        return int(self.config["policy_frequency"])
 
     def __init__(self, *, render_mode: str | None = None, **config_overrides: Any) -> None:
         super().__init__(render_mode)  # validates render_mode (None or "rgb_array")

@@ -97,9 +97,6 @@ class Highway(HighwayBase):
     """Reach ``destination`` m along a highway in dense mixed-speed traffic (see the module doc)."""
 
     id = "highway"
-    train_seeds = range(0, 100_000)
-    test_seeds = range(1_000_000, 1_000_050)
-    val_seeds = range(1_000_050, 1_000_100)
     DEFAULT_CONFIG = DEFAULT_CONFIG
     TASK_KEYS = TASK_KEYS
 
