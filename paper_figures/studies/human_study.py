@@ -36,6 +36,7 @@ HUMANS: dict[str, dict] = {
     "keyboard": {"human.profile": "keyboard"},
 }
 CONTINUOUS_ONLY = ("sigma0.3", "nobrake", "keyboard")
+BC_HUMANS = ("perfect", "eps0.3")  # the humans whose demonstrations differ
 
 STUDIES = {
     "highway": {
@@ -60,11 +61,9 @@ def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
     algos, seeds = s["stages"][stage]
     if algos == ["td3"]:  # no human: the reference RL run
         return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
-    humans = [h for h in s["humans"] if not (algos == ["iwr", "bc"] and h not in ("perfect", "eps0.3"))] \
-        if study == "minigrid" else s["humans"]
     out = []
-    for h in humans:
-        used = [a for a in algos if not (a == "bc" and h not in ("perfect", "eps0.3"))]
+    for h in s["humans"]:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
+        used = [a for a in algos if not (a == "bc" and h not in BC_HUMANS)]
         axes = {**{k: [v] for k, v in HUMANS[h].items()}, "seed": seeds, "algo": used}
         out.append((h, {"batch": s["batch"], "base": s["base"], "axes": axes}))
     return out

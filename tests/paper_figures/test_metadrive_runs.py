@@ -44,7 +44,7 @@ def test_runs_are_grouped_by_the_protocol_their_config_names(tmp_path, md_templa
     md_clone(t["authors"], tmp_path / "td3", algo="td3", summary=scores(0.1, rate=0.0))
     other = md_clone(t["authors"], tmp_path / "other", summary=scores(0.2))
     cfg = tomllib.loads((other / "config.toml").read_text())
-    cfg["task_options"]["teacher"] = "idm-guard"  # the authors' rule and actions on our teacher: no protocol of the study
+    cfg["task_options"]["teacher"] = "idm-guard"  # the authors' rule on our teacher: no protocol
     (other / "config.toml").write_text(tomli_w.dumps(cfg))
     runs, _ = read_study(sorted(tmp_path.iterdir()))
     table = group_table(runs).set_index(["protocol", "algo"])

@@ -19,11 +19,13 @@ def test_the_reference_stage_is_one_no_human_td3_spec():
                                                          "axes": {"seed": [0], "algo": ["td3"]}})]
 
 
-def test_minigrid_has_no_continuous_only_humans_and_bc_only_beside_the_perfect_and_eps_humans():
+def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_beside_the_perfect_and_eps_ones():
     first = dict(hs.stage_specs("minigrid", 0))
     assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(hs.HUMANS) - len(hs.CONTINUOUS_ONLY)
     second = dict(hs.stage_specs("minigrid", 1))
-    assert set(second) == {"perfect", "eps0.3"} and second["eps0.3"]["axes"]["algo"] == ["iwr", "bc"]
+    assert set(second) == set(first)
+    assert {h: s["axes"]["algo"] for h, s in second.items()} == {
+        h: ["iwr", "bc"] if h in ("perfect", "eps0.3") else ["iwr"] for h in first}
     assert all(s["batch"] == 5 and s["axes"]["seed"] == [0, 1, 2, 3, 4] for s in second.values())
 
 
@@ -37,6 +39,8 @@ def test_a_dry_run_prints_each_stage_and_humans_run_ids_and_writes_nothing(tmp_p
     out = tmp_path / "study"
     assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--dry-run"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [ln.split(":")[0] for ln in lines] == ["stage 1, human perfect", "stage 1, human eps0.3"]
+    assert [ln.split(":")[0] for ln in lines][:3] == ["stage 1, human perfect", "stage 1, human eps0.3",
+                                                      "stage 1, human kappa0.5"]
     assert len(lines[0].split(": ")[1].split()) == 10  # iwr and bc x 5 seeds
+    assert len(lines[2].split(": ")[1].split()) == 5  # iwr alone x 5 seeds
     assert not out.exists()
