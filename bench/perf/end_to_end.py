@@ -84,6 +84,7 @@ def ours(name: str, steps: int, seed: int):
 
 def sb3(name: str, steps: int, seed: int):
     from stable_baselines3 import DQN, TD3
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.noise import NormalActionNoise
 
     s = SETUPS[name]
@@ -105,6 +106,7 @@ def sb3(name: str, steps: int, seed: int):
         env = ImgObsWrapper(gym.make("MiniGrid-MultiRoom-N2-S4-v0"))
         model = DQN("CnnPolicy", env, **common, **{**sb3_dqn_kwargs(), "seed": seed})
 
+    model.set_logger(Logger(folder=None, output_formats=[]))  # SB3's default logger makes /tmp/SB3-<time>/
     parts: dict[str, float] = {}
     _timed(env, "step", parts, "simulator_s")
     _timed(env, "step", parts, "env_step_s")

@@ -96,6 +96,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
     """Train SB3's ``cfg.algo`` (sac or ppo) on the task reward into ``out``."""
     cls = sb3_class(cfg.algo)  # ValueError naming the extra when SB3 is missing
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
     task, eval_task = config_task(cfg), config_task(cfg)
     record = _record(cfg, out, task)
     env = _TaskRewardEnv(task, record)
@@ -103,6 +104,7 @@ def run_sb3(cfg: RunConfig, out: Path) -> dict[str, Any]:
     if cfg.algo == "ppo":
         kwargs["n_steps"] = min(2048, cfg.steps)
     model = cls("MlpPolicy", env, **kwargs)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # our record logs; SB3's default makes /tmp/SB3-*
 
     def policy(obs: Any) -> Any:
         action = model.predict(obs, deterministic=True)[0]

@@ -2,6 +2,7 @@
 "Human Demo." rows, fix 8 of issue 15) write ordinary run directories through the run record, without checkpoints."""
 
 import json
+import tempfile
 
 import pandas as pd
 import pytest
@@ -42,6 +43,15 @@ def test_ppo_through_sb3_writes_an_ordinary_run_and_reruns_on_resume(tmp_path):
     assert first["human_steps"] == 0
     again = resume(out)
     assert again["final_eval"] == first["final_eval"]  # deterministic on CPU
+
+
+def test_an_sb3_run_writes_nothing_outside_its_run_directory(tmp_path, monkeypatch):
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where SB3's default logger makes SB3-<time>/
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    train(_cfg("ppo", steps=30), tmp_path / "run")
+    assert list(scratch.iterdir()) == []
 
 
 def test_sb3_sac_on_a_discrete_task_is_a_clear_error(tmp_path):
