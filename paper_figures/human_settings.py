@@ -9,8 +9,8 @@ or "perfect" when nothing differs; an algorithm that shares control with no huma
 :func:`read_runs` reads every finished run under a directory from its ``config.toml`` and ``summary.json``
 (the method, task, seed and human come from the config, never from a directory name);
 :func:`study_design` expands the study's sweep specs into the runs they ask for, with the size of the
-co-trained group (``--batch``) each run was trained in, which :func:`cpu_hours` needs: a batched run's
-``summary.json`` records the group's shared wall time.
+co-trained group (``--batch``) each run was trained in, which :func:`cpu_hours` needs for runs older than
+``summary.json``'s ``cpu_time``: a batched run's ``summary.json`` records the group's shared wall time.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
 import pandas as pd
 
 from human_models.params import HumanParams
@@ -152,16 +153,20 @@ def read_runs(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:
 
     Columns: :data:`KEYS`, ``order``, ``seed``, ``uses_human``, ``success`` (the test success of the
     evaluation selected on validation), ``final`` (the last evaluation's test success), ``human_data``
-    (fraction of training steps in human control; NaN without a human), ``wall_time`` (s), ``dir``."""
+    (fraction of training steps in human control; NaN without a human), ``wall_time`` (s), ``cpu_time`` (s, the
+    training process's CPU time over every segment; NaN for runs older than it) and ``group_size`` (the runs
+    that shared that process; NaN likewise), ``dir``."""
     rows, notes = [], []
     for d, _, s, row in finished_runs(dirs, notes, parse=_config_row):
         best, final = s.get("best_eval") or {}, s.get("final_eval") or {}
         rows.append({**row, "success": float(best.get("success_rate", math.nan)),
                      "final": float(final.get("success_rate", math.nan)),
                      "human_data": float(s.get("intervention_rate", math.nan)) if row["uses_human"] else math.nan,
-                     "wall_time": float(s.get("wall_time", math.nan)), "dir": str(d)})
+                     "wall_time": float(s.get("wall_time", math.nan)),
+                     "cpu_time": float(s.get("cpu_time", math.nan)), "group_size": float(s.get("group_size", math.nan)),
+                     "dir": str(d)})
     frame = pd.DataFrame(rows, columns=[*KEYS, "order", "seed", "uses_human", "success", "final", "human_data",
-                                        "wall_time", "dir"])
+                                        "wall_time", "cpu_time", "group_size", "dir"])
     twice = frame.duplicated([*KEYS, "seed"], keep=False)
     if twice.any():
         notes.append(f"{int(twice.sum())} runs share a task, budget, method, human and seed with another run "
@@ -190,11 +195,15 @@ def study_design(specs: Iterable[Path | dict[str, Any]]) -> tuple[pd.DataFrame, 
 
 
 def cpu_hours(runs: pd.DataFrame, design: pd.DataFrame) -> pd.Series:
-    """Per run, its CPU-hours: ``wall_time`` / 3600 divided by the size of its co-trained group (a group of K
-    runs shares one single-threaded process, whose wall time every one of them records); a run the design
-    does not list counts as trained alone."""
+    """Per run, its CPU-hours: ``cpu_time`` / 3600 divided by ``group_size`` where its ``summary.json`` has them
+    (measured: a run's pauses and a loaded machine do not count; the CPU of a subprocess, such as MetaDrive's
+    simulator or an evaluation pool, is not in it), else ``wall_time`` / 3600 divided by the size of its
+    co-trained group (a group of K runs shares one single-threaded process, whose wall time every one of them
+    records); a run the design does not list counts as trained alone."""
     group = runs.merge(design[[*KEYS, "seed", "group"]], on=[*KEYS, "seed"], how="left")["group"]
-    return pd.Series(runs["wall_time"].to_numpy() / 3600 / group.fillna(1).to_numpy(), index=runs.index)
+    by_wall = runs["wall_time"].to_numpy() / 3600 / group.fillna(1).to_numpy()
+    by_cpu = runs["cpu_time"].to_numpy() / 3600 / runs["group_size"].fillna(1).to_numpy()
+    return pd.Series(np.where(np.isfinite(by_cpu), by_cpu, by_wall), index=runs.index)
 
 
 def setting_order(*frames: pd.DataFrame) -> list[str]:

@@ -102,7 +102,8 @@ def cells(runs: pd.DataFrame, design: pd.DataFrame) -> pd.DataFrame:
 
 
 def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
-    """Per task, budget and human setting: PVP against the baseline with the highest mean success."""
+    """Per task, budget and human setting: PVP against the baseline with the highest mean success among those
+    with 2 seeds or more (any baseline when none has 2); the baselines left out for their one seed are listed."""
     rows = []
     for (task, steps), tc in table[table.uses_human.astype(bool)].groupby(["task", "steps"], sort=False):
         for human in [h for h in setting_order(tc) if h != NO_HUMAN]:
@@ -110,7 +111,11 @@ def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
             pvp = g[g.algo == PVP]
             mask = np.array([is_baseline(a, u) for a, u in zip(g.algo, g.uses_human, strict=True)], dtype=bool)
             bases = {a: b for a, b in g[mask].groupby("algo") if len(finite(b.success))}
-            best = max(sorted(bases), key=lambda a: finite(bases[a].success).mean()) if bases else None
+            seeded = [a for a in sorted(bases) if len(finite(bases[a].success)) >= 2]  # a verdict needs 2 seeds
+            best = max(seeded or sorted(bases), key=lambda a: finite(bases[a].success).mean()) if bases else None
+            unseeded = ", ".join(f"{LABELS.get(a, a)} {finite(bases[a].success).mean():.2f} "
+                                 f"(n={len(finite(bases[a].success))})" for a in sorted(bases)
+                                 if a not in seeded and a != best)
             base = bases[best] if best else g.iloc[:0]
             result = verdict(pvp.success, base.success)
             why = ("no PVP runs" if pvp.empty else "no baseline runs" if best is None else
@@ -120,6 +125,7 @@ def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
                          "best baseline": LABELS.get(best, best) if best else "–",
                          "baseline success": c.fmt_ci(*c.bootstrap_ci(base.success)), "baseline seeds": len(base),
                          "PVP vs best baseline": result, "why n/a": why,
+                         "baselines with one seed (not compared)": unseeded or "–",
                          "PVP human data": c.fmt_ci(*c.bootstrap_ci(pvp.human_data)),
                          "baseline human data": c.fmt_ci(*c.bootstrap_ci(base.human_data))})
     return pd.DataFrame(rows)
@@ -243,12 +249,13 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     hours["wall_hours"] = (hours["wall_hours"] / 3600).round(2)
     hours["cpu_hours"] = hours["cpu_hours"].round(2)
     rule = ("verdict: PVP better / worse than the best baseline (the one with the highest mean success in that "
-            "human setting) when their 95 % bootstrap intervals over seeds are disjoint, tied when they overlap, "
+            "human setting among those with 2 seeds or more; a baseline with one seed is listed, not compared) when "
+            "their 95 % bootstrap intervals over seeds are disjoint, tied when they overlap, "
             "n/a with fewer than 2 seeds on a side; picking the best on the same seeds favours the baseline")
-    cpu = ("CPU-hours: per run summary.json's wall_time (it records no CPU time) divided by the size of the "
-           "co-trained group the spec's batch forms (a group shares one single-threaded process and each of its "
-           "runs records the group's wall time); wall_hours is the plain sum. The runs' machine is not in "
-           "summary.json: see each wave's README.txt")
+    cpu = ("CPU-hours: per run, summary.json's cpu_time (the training process's CPU seconds) over its group_size; "
+           "for runs older than cpu_time, the wall_time divided by the size of the co-trained group the spec's "
+           "batch forms (wall time counts pauses and a loaded machine: an upper bound); wall_hours is the plain "
+           "sum of wall times. The runs' machine is not in summary.json: see each wave's README.txt")
     body = [f"# {title}\n", f"Cells: mean [{INTERVAL}] (n = seeds). {len(runs)} runs read; "
             f"{int(table.planned.sum())} planned by the specs.\n"]
     for metric in METRICS:

@@ -10,14 +10,17 @@ import tomli_w
 
 def write_run(d: Path, algo: str = "pvp", seed: int = 0, human: dict | None = None, success: float = 0.5,
               final: float | None = None, rate: float = 0.1, wall: float = 360.0, task: str = "minigrid-fourroom",
-              steps: int = 2000, total: int | None = None, digest: str | None = None) -> Path:
-    """Write one finished (or, with ``total`` < ``steps``, unfinished) run into ``d``; returns ``d``."""
+              steps: int = 2000, total: int | None = None, digest: str | None = None,
+              timing: dict | None = None) -> Path:
+    """Write one finished (or, with ``total`` < ``steps``, unfinished) run into ``d``; returns ``d``. ``timing``:
+    extra summary keys (``cpu_time``, ``group_size``)."""
     d.mkdir(parents=True)
     config = {"task": task, "algo": algo, "steps": steps, "seed": seed, "human": {"kind": "simulated", **(human or {})}}
     (d / "config.toml").write_text(tomli_w.dumps(config))
     summary = {"algo": algo, "best_eval": {"success_rate": success, "selected_on": "val"},
                "final_eval": {"success_rate": success if final is None else final}, "intervention_rate": rate,
-               "wall_time": wall, "total_steps": steps if total is None else total, "sha256": digest or str(d)}
+               "wall_time": wall, "total_steps": steps if total is None else total, "sha256": digest or str(d),
+               **(timing or {})}
     (d / "summary.json").write_text(json.dumps(summary))
     return d
 

@@ -116,6 +116,15 @@ def test_a_co_trained_groups_wall_time_counts_once_in_the_cpu_hours(tmp_path, st
     assert hours == {"pvp0": 0.5, "pvp1": 0.5, "bc0": 1.0, "iwr0": 1.0}
 
 
+def test_a_runs_measured_cpu_time_over_its_group_size_is_its_cpu_hours_where_summary_json_has_it(tmp_path, study_run):
+    design, _ = study_design([{"base": {"task": "minigrid-fourroom", "steps": 2000}, "axes": {"seed": [0, 1]},
+                               "batch": 2}])
+    study_run(tmp_path / "a", seed=0, wall=7200.0, timing={"cpu_time": 1800.0, "group_size": 2})  # paused half
+    study_run(tmp_path / "b", seed=1, wall=7200.0)  # older: no cpu_time, the wall over the design's group
+    runs, _ = read_runs(run_dirs(tmp_path))
+    assert dict(zip(runs.seed, cpu_hours(runs, design), strict=True)) == {0: 0.25, 1: 1.0}
+
+
 def test_a_spec_that_cannot_be_expanded_is_a_note_not_an_error():
     design, notes = study_design([{"base": {"task": "minigrid-fourroom"}, "axes": {"human.kappa": [2.0]}}])
     assert design.empty and len(notes) == 1 and "not expanded" in notes[0] and "kappa" in notes[0]

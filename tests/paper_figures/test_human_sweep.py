@@ -40,6 +40,9 @@ def test_pvp_is_compared_with_the_best_baseline_of_each_human_setting(tmp_path, 
         ('{"kappa": 0.5}', "hg-dagger", [0.5, 0.1, 0.3]),
         ("{}", "pvp", [0.9]), ("{}", "hg-dagger", [0.8, 0.9, 1.0]),
         ('{"delay": 3}', "pvp", [0.5, 0.6]),
+        ('{"lapse_length": 20, "kappa": 0.3}', "pvp", [0.5, 0.6]),
+        ('{"lapse_length": 20, "kappa": 0.3}', "hg-dagger", [0.9, 0.95]), ('{"lapse_length": 20, "kappa": 0.3}',
+                                                                         "iwr", [1.0]),
         ("{}", "dqn", [1.0, 1.0, 1.0]),  # no human: never the best baseline
     ])
     table = verdicts(cells(runs, study_design([])[0]), runs).set_index("human")
@@ -48,6 +51,10 @@ def test_pvp_is_compared_with_the_best_baseline_of_each_human_setting(tmp_path, 
     assert table.loc["perfect", ["best baseline", "PVP vs best baseline"]].tolist() == ["HG-DAgger", "n/a"]
     assert table.loc["perfect", "why n/a"] == "fewer than 2 seeds (PVP 1, hg-dagger 3)"
     assert table.loc["delay 3", ["PVP vs best baseline", "why n/a"]].tolist() == ["n/a", "no baseline runs"]
+    lapses = table.loc["lapses L 20 at κ 0.3"]  # IWR's one seed is higher, but a verdict needs two
+    assert lapses[["best baseline", "PVP vs best baseline"]].tolist() == ["HG-DAgger", "worse"]
+    assert lapses["baselines with one seed (not compared)"] == "IWR 1.00 (n=1)"
+    assert table.loc["ε 0.3", "baselines with one seed (not compared)"] == "–"
     assert "no human" not in table.index
 
 
@@ -96,7 +103,9 @@ def test_the_quick_tier_trains_a_tiny_study_and_reports_it(tmp_path):
     assert len(runs) == 8 and set(runs.algo) == {"pvp", "hg-dagger"} and set(runs.human) == {"perfect", "κ 0.5"}
     pvp = runs[runs.algo == "pvp"]
     assert (pvp.bound_source == "analysis.bound.check on steps.csv").all()
-    assert pvp.cpu_hours.to_numpy() == pytest.approx(pvp.wall_time.to_numpy() / 3600 / 4)  # one batch of 4
+    # one batch of 4: each run counts its group's measured CPU time once over the 4
+    assert pvp.cpu_hours.to_numpy() == pytest.approx(pvp.cpu_time.to_numpy() / 3600 / 4)
+    assert (pvp.group_size == 4).all() and (pvp.cpu_time > 0).all()
     judged = pd.read_csv(out / "human_sweep_verdicts.csv")
     assert set(judged.human) == {"perfect", "κ 0.5"} and set(judged["PVP vs best baseline"]) <= {"better", "tied",
                                                                                                    "worse"}
