@@ -6,9 +6,10 @@
 Each stage is one sweep per human setting into the same directory ``DIR`` (one run directory per run
 under ``DIR/runs/``, finished runs skipped, unfinished ones resumed), so the most informative runs come
 first: on highway PVP and HG-DAgger at seed 0 across every human, then seeds 1 and 2, then IWR and HACO,
-then the no-human TD3 reference. Run it from a git worktree at a fixed commit (``README.md`` here) so
-that refactoring main never changes the code under a running study; every stage appends the commit, the
-CPU and the time to ``DIR/README.txt``.
+then the no-human TD3 reference, then a second value of each axis that has one (``SECOND``: ε 0.5, κ 0.8,
+delay 6, σ 0.6, lapses of 50, fatigue to κ 0.8) for PVP, HG-DAgger and IWR. Run it from a git worktree at
+a fixed commit (``README.md`` here) so that refactoring main never changes the code under a running study;
+every stage appends the commit, the CPU and the time to ``DIR/README.txt``.
 """
 
 from __future__ import annotations
@@ -35,7 +36,16 @@ HUMANS: dict[str, dict] = {
     "fatigue-kappa0-0.5": {"human.kappa_end": 0.5},
     "keyboard": {"human.profile": "keyboard"},
 }
-CONTINUOUS_ONLY = ("sigma0.3", "nobrake", "keyboard")
+# a second value per axis that has one (issue 31: "where the budget allows"), run after the first values
+SECOND: dict[str, dict] = {
+    "eps0.5": {"human.epsilon": 0.5},
+    "kappa0.8": {"human.kappa": 0.8},
+    "delay6": {"human.delay": 6},
+    "sigma0.6": {"human.action_noise": "gaussian", "human.action_sigma": 0.6},
+    "lapse50-kappa0.3": {"human.kappa": 0.3, "human.lapse_length": 50},
+    "fatigue-kappa0-0.8": {"human.kappa_end": 0.8},
+}
+CONTINUOUS_ONLY = ("sigma0.3", "nobrake", "keyboard", "sigma0.6")
 BC_HUMANS = ("perfect", "eps0.3")  # the humans whose demonstrations differ
 
 STUDIES = {
@@ -43,13 +53,15 @@ STUDIES = {
         "base": {"task": "highway", "steps": 30_000, "eval": {"every": 15_000, "episodes": 50}},
         "humans": list(HUMANS),
         "stages": [(["pvp", "hg-dagger"], [0]), (["pvp", "hg-dagger"], [1]), (["pvp", "hg-dagger"], [2]),
-                   (["iwr", "haco"], [0]), (["iwr", "haco"], [1]), (["iwr", "haco"], [2]), (["td3"], [0])],
+                   (["iwr", "haco"], [0]), (["iwr", "haco"], [1]), (["iwr", "haco"], [2]), (["td3"], [0]),
+                   *[(["pvp", "hg-dagger", "iwr"], [seed], "second") for seed in (0, 1, 2)]],
         "batch": 1,
     },
     "minigrid": {
         "base": {"task": "minigrid-fourroom", "steps": 2_000, "eval": {"every": 500, "episodes": 20}},
         "humans": [h for h in HUMANS if h not in CONTINUOUS_ONLY],
-        "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4])],
+        "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4]),
+                   (["pvp", "hg-dagger", "iwr"], [0, 1, 2, 3, 4], "second")],
         "batch": 5,
     },
 }
@@ -58,13 +70,14 @@ STUDIES = {
 def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
     """The sweep specs of one stage: one per human setting (the no-human TD3 stage: one spec)."""
     s = STUDIES[study]
-    algos, seeds = s["stages"][stage]
+    algos, seeds, *which = s["stages"][stage]
     if algos == ["td3"]:  # no human: the reference RL run
         return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
+    humans = s["humans"] if not which else [h for h in SECOND if study != "minigrid" or h not in CONTINUOUS_ONLY]
     out = []
-    for h in s["humans"]:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
+    for h in humans:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
         used = [a for a in algos if not (a == "bc" and h not in BC_HUMANS)]
-        axes = {**{k: [v] for k, v in HUMANS[h].items()}, "seed": seeds, "algo": used}
+        axes = {**{k: [v] for k, v in {**HUMANS, **SECOND}[h].items()}, "seed": seeds, "algo": used}
         out.append((h, {"batch": s["batch"], "base": s["base"], "axes": axes}))
     return out
 

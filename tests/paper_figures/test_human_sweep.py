@@ -88,7 +88,8 @@ def test_the_committed_runs_give_a_sparse_figure_whose_missing_cells_are_no_runs
     table = pd.read_csv(tmp_path / "human_sweep.csv")
     four = table[(table.task == "minigrid-fourroom") & (table.steps == 2000)].set_index(["algo", "human"])
     assert four.loc[("pvp", "κ 0.5"), "planned"] == 5  # the plan of paper_figures/studies/human_study.py
-    assert table[table.task == "highway"].planned.sum() == 9 * 4 * 3 + 1  # every human x method x seed, and TD3
+    # every human x method x seed, TD3, and the second values x (PVP, HG-DAgger, IWR) x seed
+    assert table[table.task == "highway"].planned.sum() == 9 * 4 * 3 + 1 + 6 * 3 * 3
     assert ((table.status == "no runs") == ((table.runs == 0) & (table.planned > 0))).all()
     runs = pd.read_csv(tmp_path / "human_sweep_runs.csv")
     assert runs.bound_source[runs.algo == "pvp"].notna().all()

@@ -14,14 +14,14 @@ def test_a_highway_stage_is_one_spec_per_human_with_its_keys_as_single_valued_ax
 
 
 def test_the_reference_stage_is_one_no_human_td3_spec():
-    last = len(hs.STUDIES["highway"]["stages"]) - 1
-    assert hs.stage_specs("highway", last) == [("none", {"base": hs.STUDIES["highway"]["base"],
+    td3 = [k for k, (algos, *_) in enumerate(hs.STUDIES["highway"]["stages"]) if algos == ["td3"]] == [6]
+    assert td3 and hs.stage_specs("highway", 6) == [("none", {"base": hs.STUDIES["highway"]["base"],
                                                          "axes": {"seed": [0], "algo": ["td3"]}})]
 
 
 def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_beside_the_perfect_and_eps_ones():
     first = dict(hs.stage_specs("minigrid", 0))
-    assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(hs.HUMANS) - len(hs.CONTINUOUS_ONLY)
+    assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(set(hs.HUMANS) - set(hs.CONTINUOUS_ONLY))
     second = dict(hs.stage_specs("minigrid", 1))
     assert set(second) == set(first)
     assert {h: s["axes"]["algo"] for h, s in second.items()} == {
@@ -29,9 +29,19 @@ def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_be
     assert all(s["batch"] == 5 and s["axes"]["seed"] == [0, 1, 2, 3, 4] for s in second.values())
 
 
+def test_the_second_values_stages_come_last_with_pvp_hg_dagger_and_iwr_and_minigrid_keeps_its_discrete_ones():
+    last = len(hs.STUDIES["highway"]["stages"]) - 1
+    specs = dict(hs.stage_specs("highway", last))
+    assert list(specs) == list(hs.SECOND) and specs["delay6"]["axes"] == {
+        "human.delay": [6], "seed": [2], "algo": ["pvp", "hg-dagger", "iwr"]}
+    grid = dict(hs.stage_specs("minigrid", len(hs.STUDIES["minigrid"]["stages"]) - 1))
+    assert list(grid) == [h for h in hs.SECOND if h != "sigma0.6"]
+    assert grid["kappa0.8"]["axes"]["seed"] == [0, 1, 2, 3, 4] and grid["kappa0.8"]["batch"] == 5
+
+
 def test_all_specs_is_every_stage_of_the_studies_asked_for():
     n_highway = sum(len(hs.stage_specs("highway", k)) for k in range(len(hs.STUDIES["highway"]["stages"])))
-    assert len(hs.all_specs(["highway"])) == n_highway == 6 * len(hs.HUMANS) + 1
+    assert len(hs.all_specs(["highway"])) == n_highway == 6 * len(hs.HUMANS) + 1 + 3 * len(hs.SECOND)
     assert len(hs.all_specs()) == n_highway + len(hs.all_specs(["minigrid"]))
 
 
