@@ -2,6 +2,7 @@
 
     python paper_figures/studies/human_study.py highway --out DIR [--stages 0 1 2 ...] [--dry-run]
     python paper_figures/studies/human_study.py minigrid --out DIR
+    python paper_figures/studies/human_study.py highway --out DIR --status   # how far each stage is
 
 Each stage is one sweep per human setting into the same directory ``DIR`` (one run directory per run
 under ``DIR/runs/``, finished runs skipped, unfinished ones resumed), so the most informative runs come
@@ -107,22 +108,54 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stages", type=int, nargs="*", help="stage numbers (default: all, in order)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
+    parser.add_argument("--status", action="store_true", help="how far each stage is in --out, run nothing")
     args = parser.parse_args(argv)
     stages = args.stages if args.stages else range(len(STUDIES[args.study]["stages"]))
     named = [(f"stage {stage}, human {human}", spec)
              for stage in stages for human, spec in stage_specs(args.study, stage)]
-    run_specs(named, Path(args.out), args.workers, args.dry_run)
+    run_specs(named, Path(args.out), args.workers, args.dry_run, args.status)
     return 0
 
 
-def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: bool = False) -> None:
+def stage_status(runs: list, out: Path) -> str:
+    """How far the sweep runs ``runs`` (:func:`pvp_hitl.sweeps.spec.expand`'s) are in the study directory
+    ``out``: counts of done, failed, started (with each started run's logged steps, its ``steps.csv`` rows,
+    of its budget; the index cannot tell a running run from one whose process has gone) and not started."""
+    from pvp_hitl.sweeps.index import Index
+
+    ids = [r.id for r in runs]
+    rows = Index(out / "index.sqlite", readonly=True).rows(ids) if (out / "index.sqlite").exists() else {}
+    status = {i: rows[i]["status"] if i in rows else "pending" for i in ids}
+    started = [r for r in runs if status[r.id] == "running"]
+    steps = [f"{max(0, _lines(out / 'runs' / r.id / 'steps.csv') - 1)}/{r.config['steps']}" for r in started]
+    parts = [f"{sum(v == k for v in status.values())} {k}" for k in ("done", "failed")]
+    parts.append(f"{len(started)} started" + (f" (steps {', '.join(steps)})" if started else ""))
+    parts.append(f"{sum(v == 'pending' for v in status.values())} not started")
+    return ", ".join(parts)
+
+
+def _lines(path: Path) -> int:
+    try:
+        with open(path, "rb") as f:
+            return sum(1 for _ in f)
+    except OSError:
+        return 0
+
+
+def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: bool = False,
+              status: bool = False) -> None:
     """Each (label, sweep spec) in turn through the sweep engine into ``out`` (its start recorded in
-    ``out/README.txt``); with ``dry_run``, print each label's run ids instead."""
+    ``out/README.txt``); with ``dry_run``, print each label's run ids instead; with ``status``, print how
+    far each label's runs are in ``out`` (:func:`stage_status`)."""
     from pvp_hitl.sweeps import driver
     from pvp_hitl.sweeps.spec import expand
 
     for label, spec in named:
-        ids = [r.id for r in expand(spec)]
+        runs = expand(spec)
+        ids = [r.id for r in runs]
+        if status:
+            print(f"{label}: {stage_status(runs, out)}")
+            continue
         if dry_run:
             print(f"{label}: " + " ".join(ids))
             continue

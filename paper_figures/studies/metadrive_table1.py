@@ -1,6 +1,6 @@
 """MetaDrive's Table 1 at 40K under two human protocols (issue 30), stage by stage through the sweep engine.
 
-    python paper_figures/studies/metadrive_table1.py --out DIR [--stages 0 1 ...] [--workers 2] [--dry-run]
+    python paper_figures/studies/metadrive_table1.py --out DIR [--stages 0 1 ...] [--workers 2] [--dry-run | --status]
 
 The two protocols (``PROTOCOLS``):
 
@@ -117,9 +117,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stages", type=int, nargs="*", help="stage numbers (default: all, in order)")
     parser.add_argument("--workers", type=int, default=1, help="runs in parallel")
     parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
+    parser.add_argument("--status", action="store_true", help="how far each stage is in --out, run nothing")
     args = parser.parse_args(argv)
     stages = args.stages if args.stages else range(len(STAGES))
-    run_specs([(f"stage {stage}", stage_spec(stage)) for stage in stages], Path(args.out), args.workers, args.dry_run)
+    run_specs([(f"stage {stage}", stage_spec(stage)) for stage in stages], Path(args.out), args.workers, args.dry_run,
+              args.status)
     return 0
 
 

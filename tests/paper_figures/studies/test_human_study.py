@@ -54,3 +54,25 @@ def test_a_dry_run_prints_each_stage_and_humans_run_ids_and_writes_nothing(tmp_p
     assert len(lines[0].split(": ")[1].split()) == 10  # iwr and bc x 5 seeds
     assert len(lines[2].split(": ")[1].split()) == 5  # iwr alone x 5 seeds
     assert not out.exists()
+
+
+def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged_steps(tmp_path, capsys):
+    from pvp_hitl.sweeps.index import Index
+    from pvp_hitl.sweeps.spec import expand
+
+    out = tmp_path / "study"
+    (out / "runs").mkdir(parents=True)
+    spec = dict(hs.stage_specs("minigrid", 1))["perfect"]  # iwr and bc x 5 seeds
+    runs = expand(spec)
+    index = Index(out / "index.sqlite")
+    index.add(runs[:4], spec)  # the other 6 never reached the index: not started
+    index.update(runs[0].id, status="done")
+    index.update(runs[1].id, status="failed")
+    index.update(runs[2].id, status="running")
+    (out / "runs" / runs[2].id).mkdir()
+    (out / "runs" / runs[2].id / "steps.csv").write_text("step\n" + "".join(f"{k}\n" for k in range(120)))
+    index.close()
+    assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--status"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == "stage 1, human perfect: 1 done, 1 failed, 1 started (steps 120/2000), 7 not started"
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [runs[2].id]  # nothing run, nothing written
