@@ -11,7 +11,8 @@ The two protocols (``PROTOCOLS``):
 - ``idm-guard``: this framework's default MetaDrive human: the guarded IDM teacher, a takeover on a
   violation of its 95 % ellipse or a predicted accident, the teacher's mean action.
 
-The ablation of the authors' human (``ABLATION``, the last stages), PVP at 2 seeds each: the PPO teacher with
+The ablation of the authors' human (``ABLATION``, the last stages), PVP at 2 seeds each (``ppo-oracle``, which
+met the goal at 2 seeds, at a third, as the PVP rows have): the PPO teacher with
 this framework's oracle rule and mean actions (``ppo-oracle``: what a committed bench run, bfb13dd, reached
 0.74 test success with at 40K), then one of the authors' two changes at a time: the density rule
 (``ppo-density``) or the sampled actions (``ppo-sampled``). With ``authors`` (both) they say which part of the
@@ -70,6 +71,7 @@ STAGES: list[tuple[list[str], list[int], list[str]]] = [
     (["bc"], [0, 1], ["idm-guard"]),
     # the ablation: one protocol per stage (they share the teacher: one stage's axes would cross them)
     *[(["pvp"], [seed], [protocol]) for seed in (0, 1) for protocol in ABLATION],
+    (["pvp"], [2], ["ppo-oracle"]),  # the protocol that met the goal at 2 seeds: a third, as for the PVP rows
 ]
 
 

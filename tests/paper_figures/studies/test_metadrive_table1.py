@@ -29,4 +29,4 @@ def test_the_ablation_changes_one_part_of_the_authors_human_at_a_time_for_pvp_at
         changed = [k for k in base if PROTOCOLS[name][k] != base[k]]
         assert len(changed) == 1 and PROTOCOLS[name][changed[0]] == authors[changed[0]], name
     runs = [(algo, s, p) for algos, seeds, ps in STAGES for p in ps if p in ABLATION for s in seeds for algo in algos]
-    assert sorted(runs) == sorted(("pvp", s, p) for p in ABLATION for s in (0, 1))
+    assert sorted(runs) == sorted([*(("pvp", s, p) for p in ABLATION for s in (0, 1)), ("pvp", 2, "ppo-oracle")])
