@@ -38,7 +38,7 @@ SUCCESS = {"final": ("final_eval", "final checkpoint"),
 OTHER = ("human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h", "eval_bound_s", "eval_s")
 RUN_COLUMNS = ["protocol", "algo", "seed", "steps", "episodes", *SUCCESS, "val_step", "test_step", "test_return",
                "test_cost", "human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h",
-               "group_size", "snapshots", "eval_workers", "eval_bound_s", "eval_s", "dir"]
+               "group_size", "snapshots", "eval_workers", "eval_bound_s", "eval_s", "precision", "dir"]
 def _success(summary: dict[str, Any], key: str) -> float:
     return float((summary.get(key) or {}).get("success_rate", math.nan))
 
@@ -64,7 +64,8 @@ def _run_row(d: Path, cfg: dict[str, Any], s: dict[str, Any]) -> dict[str, Any]:
             "snapshots": snapshots, "eval_workers": int(ev.get("workers", 0)),
             # a run from before evaluations were timed: with in-process evaluation (workers 0) its wall time bounds one
             "eval_bound_s": wall / snapshots if snapshots and not ev.get("workers") else math.nan,
-            "eval_s": float(eval_wall) / timed if timed else math.nan, "dir": str(d)}
+            "eval_s": float(eval_wall) / timed if timed else math.nan,
+            "precision": str(cfg.get("learner", {}).get("precision", "fp32")), "dir": str(d)}
 
 
 def read_study(dirs: Iterable[Path]) -> tuple[pd.DataFrame, list[str]]:

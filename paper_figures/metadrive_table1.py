@@ -216,6 +216,14 @@ def plot(table: pd.DataFrame, out: Path, title: str) -> list[Path]:
     return c.save_figure(fig, out / f"{NAME}.png")
 
 
+def precision_note(runs: pd.DataFrame) -> str:
+    """How many runs updated in each ``learner.precision`` (their config.toml's, "auto" resolved by the CPU)."""
+    counts = runs["precision"].value_counts().sort_index()
+    return ("learner precision (config.toml; \"auto\" resolves by the CPU: bf16 on an AVX-512-bf16 CPU without "
+            "AMX, fp32 otherwise, pvp_hitl.learners.variants.resolve_precision): "
+            + (", ".join(f"{p} in {n} runs" for p, n in counts.items()) if len(counts) else "no runs"))
+
+
 def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.DataFrame | None = None) -> list[Path]:
     """Write the module's files for the runs in ``dirs``, planned by ``plan`` (default the study's)."""
     runs, run_notes = mr.read_study(dirs)
@@ -252,7 +260,8 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
         "simulator runs in a child process, evaluation workers too); with eval.workers = 0 both include the "
         "in-process snapshot evaluations. A snapshot evaluation's own wall time is in summary.json "
         "(eval_wall_time over evaluations) for runs since session 11 (both splits; a loaded machine inflates it); for "
-        "older runs wall / snapshots is only an upper bound (it includes training)", *notes, *run_notes,
+        "older runs wall / snapshots is only an upper bound (it includes training)", precision_note(runs),
+        *notes, *run_notes,
         f"commit {c.commit()}"]]
     files.append(write_text(out / f"{NAME}.md", "\n".join(body) + "\n"))
     return files

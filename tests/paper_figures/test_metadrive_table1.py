@@ -91,3 +91,15 @@ def test_reading_a_runs_directory_trains_nothing_and_lays_out_the_plan(tmp_path,
 def test_the_committed_reading_writes_every_file(tmp_path):
     files = make(tmp_path)  # the committed runs, whatever the lead has committed so far
     assert sorted(p.name for p in files) == sorted(FILES) and all(p.stat().st_size > 0 for p in files)
+
+
+def test_the_notes_count_the_runs_of_each_learner_precision(tmp_path, md_study):
+    from paper_figures.metadrive_table1 import precision_note
+
+    runs = read_study(md_study(tmp_path / "runs", [("authors", "pvp", HIGH)]))[0]
+    resolved = runs.precision.iloc[0]
+    assert resolved in ("bf16", "fp32") and (runs.precision == resolved).all()  # "auto" resolved in config.toml
+    runs.loc[0, "precision"] = "fp32" if resolved == "bf16" else "bf16"
+    note = precision_note(runs)
+    assert "bf16 in 2 runs, fp32 in 1 runs" in note or "bf16 in 1 runs, fp32 in 2 runs" in note
+    assert precision_note(runs.iloc[:0]).endswith("no runs")
