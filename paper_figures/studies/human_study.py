@@ -119,17 +119,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def stage_status(runs: list, out: Path) -> str:
     """How far the sweep runs ``runs`` (:func:`pvp_hitl.sweeps.spec.expand`'s) are in the study directory
-    ``out``: counts of done, failed, started (with each started run's logged steps, its ``steps.csv`` rows,
-    of its budget; the index cannot tell a running run from one whose process has gone) and not started."""
+    ``out``: counts of done, failed, started (the index says running: it cannot tell a running run from one
+    whose process has gone), stopped (pending with logged steps: a stopped or interrupted run, resumed by the
+    next invocation) and not started, each started or stopped run with its logged steps (its ``steps.csv``
+    rows) of its budget."""
     from pvp_hitl.sweeps.index import Index
 
     ids = [r.id for r in runs]
     rows = Index(out / "index.sqlite", readonly=True).rows(ids) if (out / "index.sqlite").exists() else {}
+    logged = {r.id: max(0, _lines(out / "runs" / r.id / "steps.csv") - 1) for r in runs}
     status = {i: rows[i]["status"] if i in rows else "pending" for i in ids}
-    started = [r for r in runs if status[r.id] == "running"]
-    steps = [f"{max(0, _lines(out / 'runs' / r.id / 'steps.csv') - 1)}/{r.config['steps']}" for r in started]
+    status = {i: "stopped" if v == "pending" and logged[i] else v for i, v in status.items()}
     parts = [f"{sum(v == k for v in status.values())} {k}" for k in ("done", "failed")]
-    parts.append(f"{len(started)} started" + (f" (steps {', '.join(steps)})" if started else ""))
+    for state, name in (("running", "started"), ("stopped", "stopped")):
+        these = [r for r in runs if status[r.id] == state]
+        steps = ", ".join(f"{logged[r.id]}/{r.config['steps']}" for r in these)
+        parts.append(f"{len(these)} {name}" + (f" (steps {steps})" if these else ""))
     parts.append(f"{sum(v == 'pending' for v in status.values())} not started")
     return ", ".join(parts)
 

@@ -69,10 +69,12 @@ def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged
     index.update(runs[0].id, status="done")
     index.update(runs[1].id, status="failed")
     index.update(runs[2].id, status="running")
-    (out / "runs" / runs[2].id).mkdir()
-    (out / "runs" / runs[2].id / "steps.csv").write_text("step\n" + "".join(f"{k}\n" for k in range(120)))
+    for run, steps in ((runs[2], 120), (runs[3], 40)):  # runs[3] pending with steps: a stopped run
+        (out / "runs" / run.id).mkdir()
+        (out / "runs" / run.id / "steps.csv").write_text("step\n" + "".join(f"{k}\n" for k in range(steps)))
     index.close()
     assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--status"]) == 0
     first = capsys.readouterr().out.splitlines()[0]
-    assert first == "stage 1, human perfect: 1 done, 1 failed, 1 started (steps 120/2000), 7 not started"
-    assert sorted(p.name for p in (out / "runs").iterdir()) == [runs[2].id]  # nothing run, nothing written
+    assert first == ("stage 1, human perfect: 1 done, 1 failed, 1 started (steps 120/2000), 1 stopped (steps "
+                     "40/2000), 6 not started")
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted([runs[2].id, runs[3].id])  # nothing run
