@@ -32,17 +32,40 @@ def study_run():
 
 
 @pytest.fixture(scope="session")
-def metadrive_quick(tmp_path_factory):
-    """``python -m paper_figures metadrive_table1 --quick``, once: (its output directory, its run directories),
-    three tiny real MetaDrive runs (PVP under both protocols, HG-DAgger under the authors' human)."""
-    from paper_figures.human_settings import run_dirs
-    from paper_figures.metadrive_table1 import make
+def quick_tier(tmp_path_factory):
+    """``python -m paper_figures --quick``, once for the whole session: (its output directory, the run directories
+    MetaDrive's Table 1 reported, every figure it saved by file name). The tests of one artefact's quick tier
+    (MetaDrive's Table 1, the human sweep) read its files rather than train that tier a second time."""
+    from analysis import plots
+    from paper_figures import _common as c
+    from paper_figures import metadrive_table1
+    from paper_figures.__main__ import main
 
-    out, runs = tmp_path_factory.mktemp("md-out"), tmp_path_factory.mktemp("md-runs")
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("PVP_HITL_METADRIVE_OFFLINE", "1")  # physics only: no assets to fetch (a machine offline)
-        make(out, quick=True, runs_dir=runs)
-    return out, run_dirs(runs)
+    out, runs = tmp_path_factory.mktemp("out"), tmp_path_factory.mktemp("runs")
+    drawn: dict = {}
+    reported: list[Path] = []
+    save_figure, save, report = c.save_figure, plots._save, metadrive_table1.report
+
+    def record(dirs, *args, **kwargs):  # the run directories Table 1's quick tier reports
+        reported.extend(dirs)
+        return report(dirs, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("PVP_HITL_METADRIVE_OFFLINE", "1")  # physics only: no assets to fetch (a machine offline)
+        mp.setattr(c, "save_figure", lambda fig, path: drawn.setdefault(path.name, fig) and save_figure(fig, path))
+        mp.setattr(plots, "_save", lambda fig, path: drawn.setdefault(Path(path).name, fig) and save(fig, path))
+        mp.setattr(metadrive_table1, "report", record)
+        assert main(["--quick", "--out", str(out), "--runs-dir", str(runs)]) == 0
+    return out, reported, drawn
+
+
+@pytest.fixture(scope="session")
+def metadrive_quick(quick_tier):
+    """MetaDrive Table 1's quick tier, from :func:`quick_tier`: (the output directory, the run directories it
+    trained and reported), three tiny real MetaDrive runs (PVP under both protocols, HG-DAgger under the authors'
+    human). Other artefacts of the tier train MetaDrive runs of their own into the same runs directory."""
+    out, reported, _ = quick_tier
+    return out, reported
 
 
 def clone_run(src: Path, d: Path, algo: str | None = None, seed: int | None = None, episodes: int = 20,

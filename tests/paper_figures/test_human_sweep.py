@@ -95,10 +95,10 @@ def test_the_committed_runs_give_a_sparse_figure_whose_missing_cells_are_no_runs
     assert "CPU-hours" in (tmp_path / "human_sweep.md").read_text()
 
 
-def test_the_quick_tier_trains_a_tiny_study_and_reports_it(tmp_path):
-    out = tmp_path / "out"
-    files = make(out, quick=True, runs_dir=tmp_path / "runs")
-    assert sorted(p.name for p in files) == sorted(FILES) and all(p.stat().st_size > 0 for p in files)
+def test_the_quick_tier_trains_a_tiny_study_and_reports_it(quick_tier):
+    out = quick_tier[0]  # ``python -m paper_figures --quick``, made once for the session (conftest)
+    files = json.loads((out / "manifest.json").read_text())["human_sweep"]["files"]  # what its make() returned
+    assert sorted(files) == sorted(FILES) and all((out / f).stat().st_size > 0 for f in files)
     runs = pd.read_csv(out / "human_sweep_runs.csv")
     assert len(runs) == 8 and set(runs.algo) == {"pvp", "hg-dagger"} and set(runs.human) == {"perfect", "κ 0.5"}
     pvp = runs[runs.algo == "pvp"]

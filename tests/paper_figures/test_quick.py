@@ -3,7 +3,6 @@ paper's columns beside ours (the CI run of issue 21)."""
 
 import json
 import re
-from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -12,10 +11,7 @@ from matplotlib.figure import Figure
 from matplotlib.quiver import Quiver
 from matplotlib.text import Text
 
-from analysis import plots
 from paper_figures import FIGURES
-from paper_figures import _common as c
-from paper_figures.__main__ import main
 
 FILES = {
     "main_curves": ["main_curves.csv", "main_curves.md", "main_curves.png", "main_curves.pdf",
@@ -38,13 +34,10 @@ DRAWN: dict[str, Figure] = {}  # every figure the quick run saved, by file name
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out, runs = tmp_path_factory.mktemp("out"), tmp_path_factory.mktemp("runs")
-    save_figure, save = c.save_figure, plots._save
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(c, "save_figure", lambda fig, path: DRAWN.setdefault(path.name, fig) and save_figure(fig, path))
-        mp.setattr(plots, "_save", lambda fig, path: DRAWN.setdefault(Path(path).name, fig) and save(fig, path))
-        assert main(["--quick", "--out", str(out), "--runs-dir", str(runs)]) == 0
+def quick(quick_tier):
+    """The quick tier's output directory (conftest's session fixture: made once, also read by other tests)."""
+    out, _, drawn = quick_tier
+    DRAWN.update(drawn)
     return out
 
 
