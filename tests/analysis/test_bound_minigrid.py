@@ -18,7 +18,7 @@ which is what a new seed or a changed example would risk.
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 import human_models.simulated as simulated
@@ -80,16 +80,19 @@ def test_delay_at_kappa_0_with_a_violating_novice_is_violated_and_blamed_on_kapp
 
 
 @settings(max_examples=10, **SETTINGS)
+@example(task="minigrid-fourroom", delay=4, kappa=0.9, epsilon=0.3, gamma=0.95, seed=2)  # joint 0.76: below by 0.14
 @given(task=st.sampled_from(MINIGRID), delay=st.integers(1, 4), kappa=st.floats(0.05, 0.95),
        epsilon=st.floats(0.0, 0.3), gamma=st.floats(0.9, 0.999), seed=st.integers(0, 2**16))
 def test_delay_is_violated_whenever_it_pushes_the_joint_miss_rate_above_kappa(task, delay, kappa, epsilon,
                                                                              gamma, seed):
-    """The joint rate E_w[(1 - I) C_n] is measured on an independent log 4x as long (the reference).
+    """The joint rate E_w[(1 - I) C_n] is measured on an independent log 2x as long (the reference).
 
     Where the reference puts it above kappa by 0.1, the check must say violated; where below by 0.1,
-    it must not; in between no assertion (the power of one log is not enough there)."""
+    it must not; in between no assertion (the power of one log is not enough there). The reference's
+    0.999 interval on its joint rate is at most +-0.025 wide on these tasks (+-0.017 at 4x): far inside
+    the 0.1 margin, so the reference puts a log on the wrong side of it with probability < 0.001."""
     human = {"epsilon": epsilon, "kappa": kappa, "delay": delay}
-    ref = tight(log_of(task, human, seed=seed + 1, steps=4 * STEPS[task]), gamma, epsilon, kappa)
+    ref = tight(log_of(task, human, seed=seed + 1, steps=2 * STEPS[task]), gamma, epsilon, kappa)
     joint = ref.effective["kappa_hat"].value
     rep = tight(log_of(task, human, seed=seed), gamma, epsilon, kappa)
     event("above kappa + 0.1" if joint > kappa + 0.1 else "below kappa - 0.1" if joint < kappa - 0.1 else "near")

@@ -11,9 +11,11 @@ from pvp_hitl.commands import train as train_command
 from pvp_hitl.config import RunConfig
 from pvp_hitl.run.trainer import Trainer
 
+#: one gradient step per environment step, not MiniGrid PVP's 32: these tests pin where a run's error lands, not
+#: what it learns
 TRAIN = ["--task", "minigrid-empty", "--steps", "300", "--no-progress", "--eval-every", "0",
          "--set", "run.checkpoint_every=100", "--set", "learner.learning_starts=20", "--set", "learner.batch_size=32",
-         "--set", "learner.buffer_size=300"]
+         "--set", "learner.buffer_size=300", "--set", "learner.gradient_steps=1"]
 
 
 def test_out_of_memory_in_train_is_one_line_and_says_the_checkpoint_is_kept(tmp_path, capsys, monkeypatch):

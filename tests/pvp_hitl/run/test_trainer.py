@@ -89,15 +89,15 @@ def _cli(run_dir, steps, extra=()):
 def test_a_run_killed_with_sigkill_resumes_to_the_uninterrupted_result(tmp_path):
     cfg_file = tmp_path / "cfg.toml"
     cfg_file.write_text('[learner]\nbatch_size = 32\ngradient_steps = 2\nlearning_starts = 20\n'
-                        '[run]\ncheckpoint_every = 150\n')
-    steps = 1200
+                        '[run]\ncheckpoint_every = 100\n')
+    steps = 600  # killed past a checkpoint (> 10 KB of steps.csv: past step 250), resumed across the eval at 400
     full, killed = tmp_path / "full", tmp_path / "killed"
     subprocess.run(_cli(full, steps, ["--config", str(cfg_file)]), check=True, capture_output=True)
     proc = subprocess.Popen(_cli(killed, steps, ["--config", str(cfg_file)]), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline:  # wait for a checkpoint and a few more logged steps, then kill
-        if (killed / "checkpoint.pt").exists() and (killed / "steps.csv").stat().st_size > 30_000:
+        if (killed / "checkpoint.pt").exists() and (killed / "steps.csv").stat().st_size > 10_000:
             break
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)

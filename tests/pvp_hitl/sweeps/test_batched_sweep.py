@@ -84,7 +84,7 @@ def test_a_run_that_cannot_start_fails_alone_in_its_group(tmp_path):
 
 
 def test_sigkill_mid_group_then_rerun_resumes_every_run_exactly(tmp_path):
-    steps = 900
+    steps = 600  # a checkpoint every 100 steps; caught past step 300 (> 13 KB of steps.csv, ~40 bytes a row)
     path = tmp_path / "spec.toml"
     path.write_text(f'batch = 3\n[base]\ntask = "minigrid-empty"\nsteps = {steps}\n'
                     '[base.learner]\nbatch_size = 32\nlearning_starts = 20\ngradient_steps = 1\n'
@@ -100,7 +100,7 @@ def test_sigkill_mid_group_then_rerun_resumes_every_run_exactly(tmp_path):
             time.sleep(0.1)
             runs = list((out / "runs").glob("*")) if (out / "runs").exists() else []
             started = [d for d in runs if (d / "checkpoint.pt").exists() and not (d / "summary.json").exists()]
-            caught = len(started) >= 2 and all((d / "steps.csv").stat().st_size > 20_000 for d in started)
+            caught = len(started) >= 2 and all((d / "steps.csv").stat().st_size > 13_000 for d in started)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()

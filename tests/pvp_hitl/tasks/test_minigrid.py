@@ -44,14 +44,15 @@ def _bfs_steps_to_goal(env) -> float:
     return float("inf")
 
 
-def _brute_force_violation(env, action: int) -> bool:
-    """C(s, a) by stepping a copy of the simulator with every action and searching from there."""
+def _brute_force_violations(env) -> list[bool]:
+    """C(s, a) for every action a: step a copy of the simulator with every action, search from there, and flag the
+    actions whose distance to the goal is above the best one's (one search per action, shared by all of them)."""
     q = []
     for a in range(N_ACTIONS):
         sim = copy.deepcopy(env)
         _, reward, terminated, _, _ = sim.step(a)
         q.append(1 + (0 if terminated and reward > 0 else _bfs_steps_to_goal(sim)))
-    return q[action] > min(q)
+    return [qa > min(q) for qa in q]
 
 
 @pytest.mark.parametrize("task_id", MINIGRID)
@@ -83,8 +84,10 @@ def test_oracle_agrees_with_brute_force_search_under_random_actions(task_id):
         for _ in range(25):
             state = task.state()
             action = int(rng.integers(N_ACTIONS))
+            said = [task.oracle(state, a) for a in range(N_ACTIONS)]
+            reference = _brute_force_violations(task.env)  # after the oracle: a simulator it changed shows here
             for a in range(N_ACTIONS):
-                assert task.oracle(state, a) == _brute_force_violation(task.env, a), (seed, a)
+                assert said[a] == reference[a], (seed, a)
             checked += 1
             # mostly act well so that doors get opened and later rooms are reached
             step_action = task.expert(state) if rng.random() < 0.6 else action
