@@ -77,8 +77,7 @@ def test_on_a_terminal_it_is_a_tqdm_bar_and_disabled_it_shows_nothing():
 
 def test_a_training_piped_to_a_file_logs_a_few_lines(tmp_path):
     result = subprocess.run([sys.executable, "-m", "pvp_hitl.cli", "train", "--task", "minigrid-empty", "--steps",
-                             "120", "--set", "learner.gradient_steps=1",  # not 32: a bar would still write 120 lines
-                             "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=600)
+                             "120", "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert "\r" not in result.stderr
     lines = result.stderr.splitlines()

@@ -81,8 +81,7 @@ def _evil_run(tmp_path):
     and a minigrid.py that would shadow the library's if the run directory were importable."""
     run = tmp_path / "run"
     cfg = RunConfig.from_dict({"task": "minigrid-empty", "steps": 60, "learner": {"batch_size": 16,
-                               "learning_starts": 20, "gradient_steps": 1},  # not 32: what it learns is not the point
-                               "eval": {"every": 0, "episodes": 1}, "run": {"progress": False}})
+                               "learning_starts": 20}, "eval": {"every": 0, "episodes": 1}, "run": {"progress": False}})
     train(cfg, run)
     marker = tmp_path / "MARKER"
     payload = f"from pathlib import Path\nPath({str(marker)!r}).write_text('ran')\n"
