@@ -127,7 +127,8 @@ def evaluating_banner(image: np.ndarray) -> bool:
 def test_the_window_redraws_during_an_evaluation_drops_its_keys_and_esc_stops_after_it(xvfb, tmp_path):
     out = tmp_path / "run"
     args = minigrid_args(out, 10)
-    args[args.index("--eval-every") + 1], args[args.index("--eval-episodes") + 1] = "2", "150"  # a long evaluation
+    # an evaluation long enough (2 x 40 episodes, seconds) for the banner to be seen; the test waits for all of it
+    args[args.index("--eval-every") + 1], args[args.index("--eval-episodes") + 1] = "2", "40"
     run = PersonRun(xvfb.display, out, args)
     run.find_window()
     run.press_each(["Return", "Return"])  # the evaluation at step 2 starts
