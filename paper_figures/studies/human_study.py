@@ -2,13 +2,15 @@
 
     python paper_figures/studies/human_study.py highway --out DIR [--stages 0 1 2 ...] [--dry-run]
     python paper_figures/studies/human_study.py minigrid --out DIR
+    python paper_figures/studies/human_study.py highway --out DIR --status   # how far each stage is
 
 Each stage is one sweep per human setting into the same directory ``DIR`` (one run directory per run
 under ``DIR/runs/``, finished runs skipped, unfinished ones resumed), so the most informative runs come
 first: on highway PVP and HG-DAgger at seed 0 across every human, then seeds 1 and 2, then IWR and HACO,
-then the no-human TD3 reference. Run it from a git worktree at a fixed commit (``README.md`` here) so
-that refactoring main never changes the code under a running study; every stage appends the commit, the
-CPU and the time to ``DIR/README.txt``.
+then the no-human TD3 reference, then a second value of each axis that has one (``SECOND``: ε 0.5, κ 0.8,
+delay 6, σ 0.6, lapses of 50, fatigue to κ 0.8) for PVP, HG-DAgger and IWR. Run it from a git worktree at
+a fixed commit (``README.md`` here) so that refactoring main never changes the code under a running study;
+every stage appends the commit, the CPU and the time to ``DIR/README.txt``.
 """
 
 from __future__ import annotations
@@ -35,7 +37,16 @@ HUMANS: dict[str, dict] = {
     "fatigue-kappa0-0.5": {"human.kappa_end": 0.5},
     "keyboard": {"human.profile": "keyboard"},
 }
-CONTINUOUS_ONLY = ("sigma0.3", "nobrake", "keyboard")
+# a second value per axis that has one (issue 31: "where the budget allows"), run after the first values
+SECOND: dict[str, dict] = {
+    "eps0.5": {"human.epsilon": 0.5},
+    "kappa0.8": {"human.kappa": 0.8},
+    "delay6": {"human.delay": 6},
+    "sigma0.6": {"human.action_noise": "gaussian", "human.action_sigma": 0.6},
+    "lapse50-kappa0.3": {"human.kappa": 0.3, "human.lapse_length": 50},
+    "fatigue-kappa0-0.8": {"human.kappa_end": 0.8},
+}
+CONTINUOUS_ONLY = ("sigma0.3", "nobrake", "keyboard", "sigma0.6")
 BC_HUMANS = ("perfect", "eps0.3")  # the humans whose demonstrations differ
 
 STUDIES = {
@@ -43,13 +54,15 @@ STUDIES = {
         "base": {"task": "highway", "steps": 30_000, "eval": {"every": 15_000, "episodes": 50}},
         "humans": list(HUMANS),
         "stages": [(["pvp", "hg-dagger"], [0]), (["pvp", "hg-dagger"], [1]), (["pvp", "hg-dagger"], [2]),
-                   (["iwr", "haco"], [0]), (["iwr", "haco"], [1]), (["iwr", "haco"], [2]), (["td3"], [0])],
+                   (["iwr", "haco"], [0]), (["iwr", "haco"], [1]), (["iwr", "haco"], [2]), (["td3"], [0]),
+                   *[(["pvp", "hg-dagger", "iwr"], [seed], "second") for seed in (0, 1, 2)]],
         "batch": 1,
     },
     "minigrid": {
         "base": {"task": "minigrid-fourroom", "steps": 2_000, "eval": {"every": 500, "episodes": 20}},
         "humans": [h for h in HUMANS if h not in CONTINUOUS_ONLY],
-        "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4])],
+        "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4]),
+                   (["pvp", "hg-dagger", "iwr"], [0, 1, 2, 3, 4], "second")],
         "batch": 5,
     },
 }
@@ -58,13 +71,14 @@ STUDIES = {
 def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
     """The sweep specs of one stage: one per human setting (the no-human TD3 stage: one spec)."""
     s = STUDIES[study]
-    algos, seeds = s["stages"][stage]
+    algos, seeds, *which = s["stages"][stage]
     if algos == ["td3"]:  # no human: the reference RL run
         return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
+    humans = s["humans"] if not which else [h for h in SECOND if study != "minigrid" or h not in CONTINUOUS_ONLY]
     out = []
-    for h in s["humans"]:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
+    for h in humans:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
         used = [a for a in algos if not (a == "bc" and h not in BC_HUMANS)]
-        axes = {**{k: [v] for k, v in HUMANS[h].items()}, "seed": seeds, "algo": used}
+        axes = {**{k: [v] for k, v in {**HUMANS, **SECOND}[h].items()}, "seed": seeds, "algo": used}
         out.append((h, {"batch": s["batch"], "base": s["base"], "axes": axes}))
     return out
 
@@ -94,22 +108,59 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stages", type=int, nargs="*", help="stage numbers (default: all, in order)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
+    parser.add_argument("--status", action="store_true", help="how far each stage is in --out, run nothing")
     args = parser.parse_args(argv)
     stages = args.stages if args.stages else range(len(STUDIES[args.study]["stages"]))
     named = [(f"stage {stage}, human {human}", spec)
              for stage in stages for human, spec in stage_specs(args.study, stage)]
-    run_specs(named, Path(args.out), args.workers, args.dry_run)
+    run_specs(named, Path(args.out), args.workers, args.dry_run, args.status)
     return 0
 
 
-def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: bool = False) -> None:
+def stage_status(runs: list, out: Path) -> str:
+    """How far the sweep runs ``runs`` (:func:`pvp_hitl.sweeps.spec.expand`'s) are in the study directory
+    ``out``: counts of done, failed, started (the index says running: it cannot tell a running run from one
+    whose process has gone), stopped (pending with logged steps: a stopped or interrupted run, resumed by the
+    next invocation) and not started, each started or stopped run with its logged steps (its ``steps.csv``
+    rows) of its budget."""
+    from pvp_hitl.sweeps.index import Index
+
+    ids = [r.id for r in runs]
+    rows = Index(out / "index.sqlite", readonly=True).rows(ids) if (out / "index.sqlite").exists() else {}
+    logged = {r.id: max(0, _lines(out / "runs" / r.id / "steps.csv") - 1) for r in runs}
+    status = {i: rows[i]["status"] if i in rows else "pending" for i in ids}
+    status = {i: "stopped" if v == "pending" and logged[i] else v for i, v in status.items()}
+    parts = [f"{sum(v == k for v in status.values())} {k}" for k in ("done", "failed")]
+    for state, name in (("running", "started"), ("stopped", "stopped")):
+        these = [r for r in runs if status[r.id] == state]
+        steps = ", ".join(f"{logged[r.id]}/{r.config['steps']}" for r in these)
+        parts.append(f"{len(these)} {name}" + (f" (steps {steps})" if these else ""))
+    parts.append(f"{sum(v == 'pending' for v in status.values())} not started")
+    return ", ".join(parts)
+
+
+def _lines(path: Path) -> int:
+    try:
+        with open(path, "rb") as f:
+            return sum(1 for _ in f)
+    except OSError:
+        return 0
+
+
+def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: bool = False,
+              status: bool = False) -> None:
     """Each (label, sweep spec) in turn through the sweep engine into ``out`` (its start recorded in
-    ``out/README.txt``); with ``dry_run``, print each label's run ids instead."""
+    ``out/README.txt``); with ``dry_run``, print each label's run ids instead; with ``status``, print how
+    far each label's runs are in ``out`` (:func:`stage_status`)."""
     from pvp_hitl.sweeps import driver
     from pvp_hitl.sweeps.spec import expand
 
     for label, spec in named:
-        ids = [r.id for r in expand(spec)]
+        runs = expand(spec)
+        ids = [r.id for r in runs]
+        if status:
+            print(f"{label}: {stage_status(runs, out)}")
+            continue
         if dry_run:
             print(f"{label}: " + " ".join(ids))
             continue

@@ -14,14 +14,14 @@ def test_a_highway_stage_is_one_spec_per_human_with_its_keys_as_single_valued_ax
 
 
 def test_the_reference_stage_is_one_no_human_td3_spec():
-    last = len(hs.STUDIES["highway"]["stages"]) - 1
-    assert hs.stage_specs("highway", last) == [("none", {"base": hs.STUDIES["highway"]["base"],
+    td3 = [k for k, (algos, *_) in enumerate(hs.STUDIES["highway"]["stages"]) if algos == ["td3"]] == [6]
+    assert td3 and hs.stage_specs("highway", 6) == [("none", {"base": hs.STUDIES["highway"]["base"],
                                                          "axes": {"seed": [0], "algo": ["td3"]}})]
 
 
 def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_beside_the_perfect_and_eps_ones():
     first = dict(hs.stage_specs("minigrid", 0))
-    assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(hs.HUMANS) - len(hs.CONTINUOUS_ONLY)
+    assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(set(hs.HUMANS) - set(hs.CONTINUOUS_ONLY))
     second = dict(hs.stage_specs("minigrid", 1))
     assert set(second) == set(first)
     assert {h: s["axes"]["algo"] for h, s in second.items()} == {
@@ -29,9 +29,19 @@ def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_be
     assert all(s["batch"] == 5 and s["axes"]["seed"] == [0, 1, 2, 3, 4] for s in second.values())
 
 
+def test_the_second_values_stages_come_last_with_pvp_hg_dagger_and_iwr_and_minigrid_keeps_its_discrete_ones():
+    last = len(hs.STUDIES["highway"]["stages"]) - 1
+    specs = dict(hs.stage_specs("highway", last))
+    assert list(specs) == list(hs.SECOND) and specs["delay6"]["axes"] == {
+        "human.delay": [6], "seed": [2], "algo": ["pvp", "hg-dagger", "iwr"]}
+    grid = dict(hs.stage_specs("minigrid", len(hs.STUDIES["minigrid"]["stages"]) - 1))
+    assert list(grid) == [h for h in hs.SECOND if h != "sigma0.6"]
+    assert grid["kappa0.8"]["axes"]["seed"] == [0, 1, 2, 3, 4] and grid["kappa0.8"]["batch"] == 5
+
+
 def test_all_specs_is_every_stage_of_the_studies_asked_for():
     n_highway = sum(len(hs.stage_specs("highway", k)) for k in range(len(hs.STUDIES["highway"]["stages"])))
-    assert len(hs.all_specs(["highway"])) == n_highway == 6 * len(hs.HUMANS) + 1
+    assert len(hs.all_specs(["highway"])) == n_highway == 6 * len(hs.HUMANS) + 1 + 3 * len(hs.SECOND)
     assert len(hs.all_specs()) == n_highway + len(hs.all_specs(["minigrid"]))
 
 
@@ -44,3 +54,27 @@ def test_a_dry_run_prints_each_stage_and_humans_run_ids_and_writes_nothing(tmp_p
     assert len(lines[0].split(": ")[1].split()) == 10  # iwr and bc x 5 seeds
     assert len(lines[2].split(": ")[1].split()) == 5  # iwr alone x 5 seeds
     assert not out.exists()
+
+
+def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged_steps(tmp_path, capsys):
+    from pvp_hitl.sweeps.index import Index
+    from pvp_hitl.sweeps.spec import expand
+
+    out = tmp_path / "study"
+    (out / "runs").mkdir(parents=True)
+    spec = dict(hs.stage_specs("minigrid", 1))["perfect"]  # iwr and bc x 5 seeds
+    runs = expand(spec)
+    index = Index(out / "index.sqlite")
+    index.add(runs[:4], spec)  # the other 6 never reached the index: not started
+    index.update(runs[0].id, status="done")
+    index.update(runs[1].id, status="failed")
+    index.update(runs[2].id, status="running")
+    for run, steps in ((runs[2], 120), (runs[3], 40)):  # runs[3] pending with steps: a stopped run
+        (out / "runs" / run.id).mkdir()
+        (out / "runs" / run.id / "steps.csv").write_text("step\n" + "".join(f"{k}\n" for k in range(steps)))
+    index.close()
+    assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--status"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == ("stage 1, human perfect: 1 done, 1 failed, 1 started (steps 120/2000), 1 stopped (steps "
+                     "40/2000), 6 not started")
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted([runs[2].id, runs[3].id])  # nothing run
