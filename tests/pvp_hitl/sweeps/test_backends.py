@@ -7,6 +7,7 @@ import pytest
 
 from pvp_hitl.sweeps import driver
 from pvp_hitl.sweeps.backends import _host_port
+from tests.extras import require
 from tests.pvp_hitl.sweeps.tiny import drop_timing, spec, steps_logged
 
 
@@ -21,7 +22,7 @@ def test_address_parsing():
 
 
 def test_ray_backend_gives_the_same_results_as_the_local_pool(grid, tmp_path):
-    ray = pytest.importorskip("ray")
+    ray = require("ray", "ray")
     out_local, local = grid
     part = {"human.epsilon": [0.1], "algo": ["pvp", "dqn"], "seed": [1]}
     try:

@@ -2,12 +2,14 @@
 
 import pytest
 
+from tests.extras import require
+
 OFFLINE = "PVP_HITL_METADRIVE_OFFLINE"
 
 
 @pytest.fixture
 def md(monkeypatch):
     """The metadrive module, with the offline mode on for every task made in the test."""
-    module = pytest.importorskip("metadrive")  # the metadrive extra: CI installs it, so this runs there
+    module = require("metadrive", "metadrive")  # CI installs the extra and requires it: this runs there
     monkeypatch.setenv(OFFLINE, "1")
     return module
