@@ -60,6 +60,10 @@ STUDIES = {
     },
     "minigrid": {
         "base": {"task": "minigrid-fourroom", "steps": 2_000, "eval": {"every": 500, "episodes": 20}},
+        # the imitation learners' passes over their data: the default 20 leaves the CNN under-trained on 2K steps
+        # of four-room (perfect human, seed 0, final test success at 20 / 500 passes: HG-DAgger 0.03 / 1.00, IWR
+        # 0.55 / 1.00, BC 0.00 / 1.00; paper_figures/results/checks/minigrid-imitation-epochs/): baselines take 500
+        "epochs": {"hg-dagger": {"round_epochs": 500}, "iwr": {"round_epochs": 500}, "bc": {"bc_epochs": 500}},
         "humans": [h for h in HUMANS if h not in CONTINUOUS_ONLY],
         "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4]),
                    (["pvp", "hg-dagger", "iwr"], [0, 1, 2, 3, 4], "second")],
@@ -75,11 +79,18 @@ def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
     if algos == ["td3"]:  # no human: the reference RL run
         return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
     humans = s["humans"] if not which else [h for h in SECOND if study != "minigrid" or h not in CONTINUOUS_ONLY]
+    epochs = s.get("epochs", {})
     out = []
     for h in humans:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
         used = [a for a in algos if not (a == "bc" and h not in BC_HUMANS)]
-        axes = {**{k: [v] for k, v in {**HUMANS, **SECOND}[h].items()}, "seed": seeds, "algo": used}
-        out.append((h, {"batch": s["batch"], "base": s["base"], "axes": axes}))
+        human = {k: [v] for k, v in {**HUMANS, **SECOND}[h].items()}
+        plain = [a for a in used if a not in epochs]
+        if plain:
+            out.append((h, {"batch": s["batch"], "base": s["base"], "axes": {**human, "seed": seeds, "algo": plain}}))
+        for a in (a for a in used if a in epochs):  # one spec per learner with its own passes
+            base = {**s["base"], "learner": epochs[a]}
+            axes = {**human, "seed": seeds, "algo": [a]}
+            out.append((f"{h} ({a})", {"batch": s["batch"], "base": base, "axes": axes}))
     return out
 
 

@@ -21,12 +21,22 @@ def test_the_reference_stage_is_one_no_human_td3_spec():
 
 def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_beside_the_perfect_and_eps_ones():
     first = dict(hs.stage_specs("minigrid", 0))
-    assert not set(first) & set(hs.CONTINUOUS_ONLY) and len(first) == len(set(hs.HUMANS) - set(hs.CONTINUOUS_ONLY))
+    humans = [h for h in first if "(" not in h]
+    assert not set(humans) & set(hs.CONTINUOUS_ONLY) and len(humans) == len(set(hs.HUMANS) - set(hs.CONTINUOUS_ONLY))
     second = dict(hs.stage_specs("minigrid", 1))
-    assert set(second) == set(first)
-    assert {h: s["axes"]["algo"] for h, s in second.items()} == {
-        h: ["iwr", "bc"] if h in ("perfect", "eps0.3") else ["iwr"] for h in first}
+    assert {label: s["axes"]["algo"] for label, s in second.items()} == {
+        **{f"{h} (iwr)": ["iwr"] for h in humans}, "perfect (bc)": ["bc"], "eps0.3 (bc)": ["bc"]}
     assert all(s["batch"] == 5 and s["axes"]["seed"] == [0, 1, 2, 3, 4] for s in second.values())
+
+
+def test_minigrid_imitation_learners_take_500_passes_over_their_data_and_pvp_keeps_its_run_ids():
+    first = dict(hs.stage_specs("minigrid", 0))
+    assert first["perfect"]["axes"]["algo"] == ["pvp"] and "learner" not in first["perfect"]["base"]
+    assert first["perfect (hg-dagger)"]["base"]["learner"] == {"round_epochs": 500}
+    assert dict(hs.stage_specs("minigrid", 1))["perfect (bc)"]["base"]["learner"] == {"bc_epochs": 500}
+    from pvp_hitl.sweeps.spec import expand
+
+    assert expand(first["perfect"])[0].id == "pvp-minigrid-fourroom-s0-7d1c9310"  # the runs already made
 
 
 def test_the_second_values_stages_come_last_with_pvp_hg_dagger_and_iwr_and_minigrid_keeps_its_discrete_ones():
@@ -35,7 +45,7 @@ def test_the_second_values_stages_come_last_with_pvp_hg_dagger_and_iwr_and_minig
     assert list(specs) == list(hs.SECOND) and specs["delay6"]["axes"] == {
         "human.delay": [6], "seed": [2], "algo": ["pvp", "hg-dagger", "iwr"]}
     grid = dict(hs.stage_specs("minigrid", len(hs.STUDIES["minigrid"]["stages"]) - 1))
-    assert list(grid) == [h for h in hs.SECOND if h != "sigma0.6"]
+    assert [h for h in grid if "(" not in h] == [h for h in hs.SECOND if h != "sigma0.6"]
     assert grid["kappa0.8"]["axes"]["seed"] == [0, 1, 2, 3, 4] and grid["kappa0.8"]["batch"] == 5
 
 
@@ -49,10 +59,9 @@ def test_a_dry_run_prints_each_stage_and_humans_run_ids_and_writes_nothing(tmp_p
     out = tmp_path / "study"
     assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--dry-run"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert [ln.split(":")[0] for ln in lines][:3] == ["stage 1, human perfect", "stage 1, human eps0.3",
-                                                      "stage 1, human kappa0.5"]
-    assert len(lines[0].split(": ")[1].split()) == 10  # iwr and bc x 5 seeds
-    assert len(lines[2].split(": ")[1].split()) == 5  # iwr alone x 5 seeds
+    assert [ln.split(":")[0] for ln in lines][:3] == ["stage 1, human perfect (iwr)", "stage 1, human perfect (bc)",
+                                                      "stage 1, human eps0.3 (iwr)"]
+    assert all(len(ln.split(": ")[1].split()) == 5 for ln in lines)  # one learner x 5 seeds
     assert not out.exists()
 
 
@@ -62,7 +71,7 @@ def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged
 
     out = tmp_path / "study"
     (out / "runs").mkdir(parents=True)
-    spec = dict(hs.stage_specs("minigrid", 1))["perfect"]  # iwr and bc x 5 seeds
+    spec = dict(hs.stage_specs("minigrid", 1))["perfect (iwr)"]  # iwr x 5 seeds
     runs = expand(spec)
     index = Index(out / "index.sqlite")
     index.add(runs[:4], spec)  # the other 6 never reached the index: not started
@@ -75,6 +84,6 @@ def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged
     index.close()
     assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--status"]) == 0
     first = capsys.readouterr().out.splitlines()[0]
-    assert first == ("stage 1, human perfect: 1 done, 1 failed, 1 started (steps 120/2000), 1 stopped (steps "
-                     "40/2000), 6 not started")
+    assert first == ("stage 1, human perfect (iwr): 1 done, 1 failed, 1 started (steps 120/2000), 1 stopped (steps "
+                     "40/2000), 1 not started")
     assert sorted(p.name for p in (out / "runs").iterdir()) == sorted([runs[2].id, runs[3].id])  # nothing run
