@@ -134,11 +134,17 @@ def stage_status(runs: list, out: Path) -> str:
     whose process has gone), stopped (pending with logged steps: a stopped or interrupted run, resumed by the
     next invocation) and not started, each started or stopped run with its logged steps (its ``steps.csv``
     rows) of its budget."""
+    from pvp_hitl.run.rundir import logged_rows
     from pvp_hitl.sweeps.index import Index
 
     ids = [r.id for r in runs]
-    rows = Index(out / "index.sqlite", readonly=True).rows(ids) if (out / "index.sqlite").exists() else {}
-    logged = {r.id: max(0, _lines(out / "runs" / r.id / "steps.csv") - 1) for r in runs}
+    rows: dict = {}
+    if (out / "index.sqlite").exists():
+        index = Index(out / "index.sqlite", readonly=True)
+        rows = index.rows(ids)
+        index.close()
+    logged = {r.id: logged_rows(out / "runs" / r.id).get("steps.csv", 0) if (out / "runs" / r.id).is_dir() else 0
+              for r in runs}
     status = {i: rows[i]["status"] if i in rows else "pending" for i in ids}
     status = {i: "stopped" if v == "pending" and logged[i] else v for i, v in status.items()}
     parts = [f"{sum(v == k for v in status.values())} {k}" for k in ("done", "failed")]
@@ -148,14 +154,6 @@ def stage_status(runs: list, out: Path) -> str:
         parts.append(f"{len(these)} {name}" + (f" (steps {steps})" if these else ""))
     parts.append(f"{sum(v == 'pending' for v in status.values())} not started")
     return ", ".join(parts)
-
-
-def _lines(path: Path) -> int:
-    try:
-        with open(path, "rb") as f:
-            return sum(1 for _ in f)
-    except OSError:
-        return 0
 
 
 def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: bool = False,

@@ -80,7 +80,7 @@ def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged
     index.update(runs[2].id, status="running")
     for run, steps in ((runs[2], 120), (runs[3], 40)):  # runs[3] pending with steps: a stopped run
         (out / "runs" / run.id).mkdir()
-        (out / "runs" / run.id / "steps.csv").write_text("step\n" + "".join(f"{k}\n" for k in range(steps)))
+        (out / "runs" / run.id / "steps.csv").write_text("step,episode\n" + "".join(f"{k},0\n" for k in range(steps)))
     index.close()
     assert hs.main(["minigrid", "--out", str(out), "--stages", "1", "--status"]) == 0
     first = capsys.readouterr().out.splitlines()[0]
