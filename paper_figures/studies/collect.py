@@ -1,0 +1,139 @@
+"""A study's finished runs between its working directory and the committed results, both ways.
+
+    python paper_figures/studies/collect.py highway STUDY_DIR RESULTS_DIR           # study -> results
+    python paper_figures/studies/collect.py metadrive STUDY_DIR RESULTS_DIR --adopt # results -> study
+
+A study's working directory (``--out`` of ``human_study.py`` / ``metadrive_table1.py``) holds every run's
+logs and checkpoints; what is committed holds the small files of each finished run: ``config.toml``,
+``eval.csv``, ``summary.json`` and, for PVP's learners, ``bound.json`` (``pvp-hitl bound`` on its
+``steps.csv``, computed here once). ``collect`` copies the plan's finished runs (those of the study's specs:
+a superseded run stays out) and the study's ``README.txt`` into ``RESULTS_DIR``. ``--adopt`` copies the
+committed runs back into a working directory that lacks them: the sweep driver adopts a run by its sealed
+``summary.json``, so a study whose working directory was lost (a new machine) goes on from its committed
+evidence. What a lost directory held of an unfinished run is gone: that run starts again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import shutil
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+SMALL_FILES = ("config.toml", "eval.csv", "summary.json")
+BOUND = "bound.json"
+STUDIES = ("highway", "minigrid", "metadrive")
+
+
+def plan(study: str) -> list:
+    """Every run (:class:`pvp_hitl.sweeps.index.Run`) that the study ``study`` plans, over all its stages."""
+    from paper_figures.studies import human_study, metadrive_table1
+    from pvp_hitl.sweeps.spec import expand
+
+    if study not in STUDIES:
+        raise ValueError(f"unknown study {study!r}: one of {', '.join(STUDIES)}")
+    specs = metadrive_table1.all_specs() if study == "metadrive" else human_study.all_specs([study])
+    return [run for spec in specs for run in expand(spec)]
+
+
+def finished(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a finished run: a summary that reads back sealed, not one a signal stopped."""
+    from pvp_hitl.run.signals import interrupted
+    from runlog.manifest import EditedRunError, read_summary
+
+    if not (run_dir / "summary.json").is_file():
+        return False
+    try:
+        return not interrupted(read_summary(run_dir / "summary.json"))
+    except (EditedRunError, ValueError, OSError):
+        return False
+
+
+def _bound(run_dir: Path) -> bool:
+    """Write ``run_dir/bound.json`` from its ``steps.csv`` unless it is there and newer; whether it now is."""
+    from analysis.cli import bound_main
+
+    steps, bound = run_dir / "steps.csv", run_dir / BOUND
+    if bound.exists() and (not steps.exists() or bound.stat().st_mtime >= steps.stat().st_mtime):
+        return True
+    if not steps.exists():
+        return False
+    log = io.StringIO()
+    if bound_main([str(run_dir)], stdout=log, stderr=log) != 0:
+        print(f"collect: {run_dir.name}: pvp-hitl bound failed: {log.getvalue().strip()}", file=sys.stderr)
+    return bound.exists()
+
+
+def collect(runs: list, study_dir: Path, results_dir: Path, *, bound: bool = True) -> dict[str, list[str]]:
+    """Copy the finished runs of ``runs`` from ``study_dir/runs/`` into ``results_dir/runs/`` (their
+    :data:`SMALL_FILES`, and ``bound.json`` for a PVP learner when ``bound``) and ``study_dir/README.txt``;
+    returns the run ids ``copied`` (new or changed) and ``unfinished``."""
+    report: dict[str, list[str]] = {"copied": [], "unfinished": []}
+    for run in runs:
+        src, dst = study_dir / "runs" / run.id, results_dir / "runs" / run.id
+        if not finished(src):
+            report["unfinished"].append(run.id)
+            continue
+        names = list(SMALL_FILES)
+        if bound and str(run.config.get("algo", "")).startswith("pvp") and _bound(src):
+            names.append(BOUND)
+        changed = False
+        for name in (n for n in names if (src / n).exists()):
+            if not (dst / name).exists() or (dst / name).read_bytes() != (src / name).read_bytes():
+                dst.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(src / name, dst / name)
+                changed = True
+        if changed:
+            report["copied"].append(run.id)
+    if (study_dir / "README.txt").exists():
+        results_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(study_dir / "README.txt", results_dir / "README.txt")
+    return report
+
+
+def adopt(runs: list, results_dir: Path, study_dir: Path) -> dict[str, list[str]]:
+    """Copy each committed finished run of ``runs`` from ``results_dir/runs/`` into ``study_dir/runs/`` where
+    the study directory has no such run yet (a run it holds, finished or not, is never overwritten), and the
+    committed ``README.txt`` where it has none; returns the run ids ``adopted``, ``kept`` (already there) and
+    ``missing`` (not committed)."""
+    report: dict[str, list[str]] = {"adopted": [], "kept": [], "missing": []}
+    for run in runs:
+        src, dst = results_dir / "runs" / run.id, study_dir / "runs" / run.id
+        if dst.exists():
+            report["kept"].append(run.id)
+        elif finished(src):
+            shutil.copytree(src, dst)
+            report["adopted"].append(run.id)
+        else:
+            report["missing"].append(run.id)
+    if (results_dir / "README.txt").exists() and not (study_dir / "README.txt").exists():
+        study_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(results_dir / "README.txt", study_dir / "README.txt")
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("study", choices=STUDIES)
+    parser.add_argument("study_dir", type=Path, help="the study's working directory (its --out)")
+    parser.add_argument("results_dir", type=Path, help="the committed directory (its runs/ and README.txt)")
+    parser.add_argument("--adopt", action="store_true", help="copy the committed runs into the study directory")
+    parser.add_argument("--no-bound", action="store_true", help="do not compute bound.json for PVP runs")
+    args = parser.parse_args(argv)
+    runs = plan(args.study)
+    if args.adopt:
+        report = adopt(runs, args.results_dir, args.study_dir)
+    else:
+        if not args.study_dir.is_dir():
+            parser.error(f"study directory {str(args.study_dir)!r} does not exist")
+        report = collect(runs, args.study_dir, args.results_dir, bound=not args.no_bound)
+    print(", ".join(f"{len(ids)} {what}" for what, ids in report.items()) + f" of {len(runs)} planned runs")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

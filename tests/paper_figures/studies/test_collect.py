@@ -1,0 +1,82 @@
+"""paper_figures/studies/collect.py: a study's finished runs into the committed results, and back."""
+
+import json
+
+import pytest
+
+from paper_figures.studies import collect as co
+from pvp_hitl.sweeps import driver
+from pvp_hitl.sweeps.index import Index
+from pvp_hitl.sweeps.spec import expand
+
+# two tiny real runs: a PVP one (its bound is computed) and an HG-DAgger one
+SPEC = {"batch": 1, "base": {"task": "minigrid-tworoom", "steps": 60, "learner": {"gradient_steps": 1},
+                             "eval": {"every": 0, "episodes": 1}},
+        "axes": {"seed": [0], "algo": ["pvp", "hg-dagger"]}}
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    driver.run(SPEC, out, workers=1, progress=False)
+    (out / "README.txt").write_text("stage 0: 2 runs\n")
+    return out
+
+
+def test_collect_copies_each_finished_runs_small_files_and_a_pvp_runs_bound_then_changes_nothing(study, tmp_path):
+    runs = expand(SPEC)
+    pvp, dagger = (r.id for r in runs)
+    results = tmp_path / "results"
+    report = co.collect(runs, study, results)
+    assert sorted(report["copied"]) == sorted([pvp, dagger]) and report["unfinished"] == []
+    assert sorted(p.name for p in (results / "runs" / pvp).iterdir()) == ["bound.json", *sorted(co.SMALL_FILES)]
+    assert sorted(p.name for p in (results / "runs" / dagger).iterdir()) == sorted(co.SMALL_FILES)
+    assert "tight" in json.loads((results / "runs" / pvp / "bound.json").read_text())
+    assert (results / "README.txt").read_text() == "stage 0: 2 runs\n"
+    assert co.collect(runs, study, results)["copied"] == []  # the second time: nothing new
+
+
+def test_collect_leaves_out_an_unfinished_run_and_a_run_outside_the_plan(study, tmp_path):
+    runs = expand(SPEC)
+    stopped = tmp_path / "study"
+    (stopped / "runs" / runs[0].id).mkdir(parents=True)
+    (stopped / "runs" / runs[0].id / "steps.csv").write_text("step\n0\n")  # a run killed before its summary
+    report = co.collect(runs, stopped, tmp_path / "results", bound=False)
+    assert report == {"copied": [], "unfinished": [runs[0].id, runs[1].id]}
+    assert co.collect(runs[1:], study, tmp_path / "results")["copied"] == [runs[1].id]
+    assert [p.name for p in (tmp_path / "results" / "runs").iterdir()] == [runs[1].id]  # only the plan's
+
+
+def test_an_adopted_study_skips_its_committed_runs_and_trains_nothing(study, tmp_path):
+    runs = expand(SPEC)
+    results = tmp_path / "results"
+    co.collect(runs, study, results)
+    fresh = tmp_path / "fresh"  # a new machine: the study directory is gone, the committed results are there
+    report = co.adopt(runs, results, fresh)
+    assert sorted(report["adopted"]) == sorted(r.id for r in runs) and report["missing"] == []
+    assert (fresh / "README.txt").read_text() == "stage 0: 2 runs\n"
+    driver.run(SPEC, fresh, workers=1, progress=False)
+    index = Index(fresh / "index.sqlite", readonly=True)
+    assert {i: row["status"] for i, row in index.rows().items()} == {r.id: "done" for r in runs}
+    index.close()
+    assert not any((fresh / "runs" / r.id / "steps.csv").exists() for r in runs)  # adopted, not retrained
+    assert co.adopt(runs, results, fresh) == {"adopted": [], "kept": [r.id for r in runs], "missing": []}
+
+
+def test_adopt_never_overwrites_a_run_the_study_directory_holds_and_reports_what_is_not_committed(study, tmp_path):
+    runs = expand(SPEC)
+    fresh = tmp_path / "fresh"
+    (fresh / "runs" / runs[0].id).mkdir(parents=True)
+    (fresh / "runs" / runs[0].id / "steps.csv").write_text("step\n0\n")  # a stopped run of this machine
+    report = co.adopt(runs, tmp_path / "nothing-committed", fresh)
+    assert report == {"adopted": [], "kept": [runs[0].id], "missing": [runs[1].id]}
+    assert (fresh / "runs" / runs[0].id / "steps.csv").read_text() == "step\n0\n"
+
+
+def test_the_plans_are_the_study_scripts_run_ids_and_an_unknown_study_is_named():
+    from paper_figures.studies import human_study, metadrive_table1
+
+    assert [r.id for r in co.plan("minigrid")] == [r.id for s in human_study.all_specs(["minigrid"]) for r in expand(s)]
+    assert len(co.plan("metadrive")) == sum(len(expand(s)) for s in metadrive_table1.all_specs())
+    with pytest.raises(ValueError, match="'atari'"):
+        co.plan("atari")
