@@ -14,7 +14,9 @@ of ``paper_figures/studies/human_study.py``), groups them by task x budget x met
   best baseline (disjoint 95 % intervals; "n/a" with fewer than 2 seeds on a side);
   ``human_sweep_bound.csv``: for PVP runs, the verdict of the bound of appendix D per human setting
   (:func:`analysis.bound.check` on a run's ``steps.csv``, else its committed ``bound.json``, else "not
-  checked"); ``human_sweep_runs.csv``: one row per run.
+  checked"); ``human_sweep_runs.csv``: one row per run;
+* ``human_sweep_axes.{png,pdf,csv}``: the same cells laid along each axis of the human model, the perfect human
+  at 0 (:mod:`paper_figures.human_axes`).
 
 ``--quick`` (CI) trains a tiny study itself through the sweep engine: MiniGrid two-room at the quick
 budget, PVP and HG-DAgger x {perfect, κ 0.5} x 2 seeds, PVP's runs batched.
@@ -34,6 +36,7 @@ from matplotlib.patches import Rectangle
 
 from analysis.seeds import finite
 from paper_figures import _common as c
+from paper_figures import human_axes
 from paper_figures.human_settings import (
     KEYS,
     NO_HUMAN,
@@ -239,7 +242,7 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     table = cells(runs, design)
     judged, bound = verdicts(table, runs), bound_table(runs)
     out.mkdir(parents=True, exist_ok=True)
-    files = plot(table, out, title)
+    files = plot(table, out, title) + human_axes.report(table, out, title, LABELS)
     for name, frame in (("human_sweep", table.drop(columns=["order"])), ("human_sweep_verdicts", judged),
                         ("human_sweep_bound", bound), ("human_sweep_runs", runs.drop(columns=["order"]).assign(
                             dir=[c.shown_path(d) for d in runs.dir]))):
@@ -261,7 +264,8 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     for metric in METRICS:
         body += [f"## {METRICS[metric].capitalize()}\n", _pivot(table, metric)]
     body += ["## PVP against the best baseline, per human setting\n", c.markdown_table(judged) + "\n",
-             "## The bound (appendix D) on PVP's runs\n", c.markdown_table(bound) + "\n",
+             "Along each axis of the human model (the perfect human at 0): `human_sweep_axes.png`, its points "
+             "`human_sweep_axes.csv`.\n", "## The bound (appendix D) on PVP's runs\n", c.markdown_table(bound) + "\n",
              f"## Compute: {hours.cpu_hours.sum():.2f} CPU-hours ({hours.wall_hours.sum():.2f} run wall-hours)\n",
              c.markdown_table(hours) + "\n", "## Notes\n"]
     body += [f"- {n}" for n in [rule, cpu, *notes, *run_notes, *design_notes, f"commit {c.commit()}"]]

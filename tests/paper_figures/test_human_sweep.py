@@ -10,7 +10,8 @@ import pytest
 from paper_figures.human_settings import read_runs, run_dirs, study_design
 from paper_figures.human_sweep import bound_verdict, cells, make, report, verdict, verdicts
 
-FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
+FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
+         "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
          "human_sweep_verdicts.md", "human_sweep_bound.csv", "human_sweep_runs.csv"]
 
 
