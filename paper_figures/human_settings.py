@@ -196,10 +196,10 @@ def study_design(specs: Iterable[Path | dict[str, Any]]) -> tuple[pd.DataFrame, 
 
 def cpu_hours(runs: pd.DataFrame, design: pd.DataFrame) -> pd.Series:
     """Per run, its CPU-hours: ``cpu_time`` / 3600 divided by ``group_size`` where its ``summary.json`` has them
-    (measured: a run's pauses and a loaded machine do not count; the CPU of a subprocess, such as MetaDrive's
-    simulator or an evaluation pool, is not in it), else ``wall_time`` / 3600 divided by the size of its
-    co-trained group (a group of K runs shares one single-threaded process, whose wall time every one of them
-    records); a run the design does not list counts as trained alone."""
+    (measured: a run's pauses and a loaded machine do not count; a subprocess's CPU, such as MetaDrive's
+    simulator's or an evaluation pool's, only where ``cpu_scope`` is "process tree"), else ``wall_time`` / 3600
+    divided by the size of its co-trained group (a group of K runs shares one single-threaded process, whose wall
+    time every one of them records); a run the design does not list counts as trained alone."""
     group = runs.merge(design[[*KEYS, "seed", "group"]], on=[*KEYS, "seed"], how="left")["group"]
     by_wall = runs["wall_time"].to_numpy() / 3600 / group.fillna(1).to_numpy()
     by_cpu = runs["cpu_time"].to_numpy() / 3600 / runs["group_size"].fillna(1).to_numpy()

@@ -255,7 +255,8 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
             "human setting among those with 2 seeds or more; a baseline with one seed is listed, not compared) when "
             "their 95 % bootstrap intervals over seeds are disjoint, tied when they overlap, "
             "n/a with fewer than 2 seeds on a side; picking the best on the same seeds favours the baseline")
-    cpu = ("CPU-hours: per run, summary.json's cpu_time (the training process's CPU seconds) over its group_size; "
+    cpu = ("CPU-hours: per run, summary.json's cpu_time (the training process's CPU seconds, and its child "
+           "processes' since session 13: its cpu_scope; highway and MiniGrid runs have none) over its group_size; "
            "for runs older than cpu_time, the wall_time divided by the size of the co-trained group the spec's "
            "batch forms (wall time counts pauses and a loaded machine: an upper bound); wall_hours is the plain "
            "sum of wall times. The runs' machine is not in summary.json: see each wave's README.txt")

@@ -38,7 +38,7 @@ SUCCESS = {"final": ("final_eval", "final checkpoint"),
 OTHER = ("human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h", "eval_bound_s", "eval_s")
 RUN_COLUMNS = ["protocol", "algo", "seed", "steps", "episodes", *SUCCESS, "val_step", "test_step", "test_return",
                "test_cost", "human_steps", "human_rate", "cost_steps", "crash_events", "wall_h", "cpu_h",
-               "group_size", "snapshots", "eval_workers", "eval_bound_s", "eval_s", "precision", "dir"]
+               "cpu_scope", "group_size", "snapshots", "eval_workers", "eval_bound_s", "eval_s", "precision", "dir"]
 def _success(summary: dict[str, Any], key: str) -> float:
     return float((summary.get(key) or {}).get("success_rate", math.nan))
 
@@ -60,7 +60,8 @@ def _run_row(d: Path, cfg: dict[str, Any], s: dict[str, Any]) -> dict[str, Any]:
             "human_steps": int(s.get("human_steps", 0)), "human_rate": float(s.get("intervention_rate", math.nan)),
             "cost_steps": float(s.get("total_safety_cost", math.nan)),
             "crash_events": float(s.get("crash_events", math.nan)), "wall_h": wall / 3600,
-            "cpu_h": float(cpu) / 3600 if cpu is not None else math.nan, "group_size": int(s.get("group_size", 1)),
+            "cpu_h": float(cpu) / 3600 if cpu is not None else math.nan,
+            "cpu_scope": str(s.get("cpu_scope", "process")), "group_size": int(s.get("group_size", 1)),
             "snapshots": snapshots, "eval_workers": int(ev.get("workers", 0)),
             # a run from before evaluations were timed: with in-process evaluation (workers 0) its wall time bounds one
             "eval_bound_s": wall / snapshots if snapshots and not ev.get("workers") else math.nan,

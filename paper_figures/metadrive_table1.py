@@ -161,13 +161,17 @@ def shown_table(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+SCOPES = {"process": "training process", "process tree": "with its child processes", "mixed": "mixed"}
+
+
 def time_table(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """Wall and CPU hours per run, and the bound on a snapshot evaluation's wall time the files allow."""
     rows = []
     for _, r in table[table.status == "runs"].iterrows():
         g = runs[(runs.protocol == r.protocol) & (runs.algo == r.algo)]
         rows.append({"protocol": r.protocol, "method": LABELS.get(r.algo, r.algo), "runs": int(r.n),
-                     "wall h per run": _ci(r, "wall_h"), "CPU h per run (training process)": _ci(r, "cpu_h"),
+                     "wall h per run": _ci(r, "wall_h"), "CPU h per run": _ci(r, "cpu_h"),
+                     "CPU counted": ", ".join(sorted({SCOPES.get(s, s) for s in g.cpu_scope})),
                      "snapshots per run": " ".join(str(s) for s in sorted(set(g.snapshots))),
                      "eval workers": " ".join(str(w) for w in sorted(set(g.eval_workers))),
                      "snapshot evaluation, s (measured: eval_wall_time / evaluations)": _ci(r, "eval_s", 0),
@@ -256,8 +260,9 @@ def report(dirs: list[Path], out: Path, title: str, notes: list[str], plan: pd.D
         "humans on the keyboard; its RL rows at 1M steps, TD3 here at 40K), typed once in "
         "paper_figures/paper_numbers.py; the paper has no PVP-released row (the released code's loss)",
         "cost steps: MetaDrive's per-step cost summed over training (Table 1's total safety cost); crash events: "
-        "its onsets", "time: wall_time and cpu_time of summary.json; cpu_time is the training process's only (the "
-        "simulator runs in a child process, evaluation workers too); with eval.workers = 0 both include the "
+        "its onsets", "time: wall_time and cpu_time of summary.json; cpu_time counts what `CPU counted` says (its "
+        "cpu_scope): the training process only for runs before session 13, with its child processes (the simulator, "
+        "evaluation workers; runlog/cpu.py) since; with eval.workers = 0 both include the "
         "in-process snapshot evaluations. A snapshot evaluation's own wall time is in summary.json "
         "(eval_wall_time over evaluations) for runs since session 11 (both splits; a loaded machine inflates it); for "
         "older runs wall / snapshots is only an upper bound (it includes training)", precision_note(runs),

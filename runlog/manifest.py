@@ -23,7 +23,7 @@ from typing import Any
 
 SEAL, FILES = "sha256", "files"
 # how a run ran: outside the seal, so identical runs (alone or in a group) seal alike
-UNSEALED = ("steps_per_second", "wall_time", "cpu_time", "group_size", "evaluations", "eval_wall_time")
+UNSEALED = ("steps_per_second", "wall_time", "cpu_time", "cpu_scope", "group_size", "evaluations", "eval_wall_time")
 LOGS = ("config.toml", "steps.csv", "eval.csv")
 WEIGHTS = ("weights.pt", "best.pt")
 

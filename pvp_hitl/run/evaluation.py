@@ -106,7 +106,9 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
     (:func:`select_best`: chosen on validation, with its test scores), ``best_on_test`` (:func:`best_on_test`:
     the paper's optimistic statistic) and ``stopped_by`` (None for a run that reached its steps,
     ``"human"``, or the signal that stopped it), ``wall_time`` and ``cpu_time`` (seconds over every segment
-    of a resumed run; the CPU time of the training process, without evaluation workers; a group of K runs
+    of a resumed run; ``cpu_time`` is the training process's and its descendants' (a simulator, evaluation workers:
+    :func:`runlog.cpu.tree_cpu_time`), ``cpu_scope`` says so: "process tree", or "process" for a run from before
+    the descendants were counted, "mixed" for one resumed across the change; a group of K runs
     trained in one process, ``group_size`` K, shares one process: each of its runs records the whole of it),
     ``evaluations`` and ``eval_wall_time`` (the timed evaluations and their wall seconds where they ran: in
     this process, or the workers' summed over the splits; None for a run from before they were counted)."""
@@ -123,7 +125,7 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
         "best_on_test": best_on_test(evals),
         "stopped_by_human": stopped_by == "human", "stopped_by": stopped_by,
         "steps_per_second": steps_per_second, "wall_time": elapsed,
-        "cpu_time": c.get("cpu_time"), "group_size": c.get("group_size", 1),
+        "cpu_time": c.get("cpu_time"), "cpu_scope": c.get("cpu_scope", "process"), "group_size": c.get("group_size", 1),
         "evaluations": c.get("evaluations"), "eval_wall_time": c.get("eval_wall_time"),
     }
 

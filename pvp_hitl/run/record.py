@@ -56,6 +56,7 @@ from pvp_hitl.run.verify import sealed_summary
 from pvp_hitl.run.weights import load_weights_file, save_weights
 from runlog.atomic import write_json, write_text
 from runlog.counters import StepCounter, new_counters
+from runlog.cpu import CPU_SCOPE, tree_cpu_time
 from runlog.manifest import EditedRunError, eval_rows_differences
 from runlog.obslog import ObservationLog, truncate_observations
 from runlog.schema import columns
@@ -129,7 +130,9 @@ class RunRecord:
             self.obs_log = ObservationLog(out, space.dtype, space.shape)
         self.eval_log = EvalLog(out / "eval.csv")
         self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
-        self._cpu_start, self._cpu_before = time.process_time(), c.get("cpu_time", 0.0)  # older checkpoints: none
+        self._cpu_start, self._cpu_before = tree_cpu_time(), c.get("cpu_time", 0.0)  # older checkpoints: none
+        # what cpu_time counts (runlog/cpu.py); "mixed": a run resumed from a checkpoint from before it did
+        c["cpu_scope"] = CPU_SCOPE if not self._cpu_before or c.get("cpu_scope") == CPU_SCOPE else "mixed"
         self.last_checkpoint = c["step"] if (out / "checkpoint.pt").exists() else None
         self.counter.new_episode()
         if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one
@@ -188,7 +191,7 @@ class RunRecord:
         """Save the run's state now (at an episode boundary)."""
         c = self.counters
         c["wall_time"] = self._time_before + time.perf_counter() - self._start_time
-        c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start
+        c["cpu_time"] = self._cpu_before + tree_cpu_time() - self._cpu_start
         self._save_checkpoint()
         self.last_checkpoint = c["step"]
 
@@ -214,7 +217,7 @@ class RunRecord:
         out, c = self.out, self.counters
         self.eval_log.close()
         total = self._time_before + time.perf_counter() - self._start_time  # every segment of a resumed run
-        c["cpu_time"] = self._cpu_before + time.process_time() - self._cpu_start
+        c["cpu_time"] = self._cpu_before + tree_cpu_time() - self._cpu_start
         summary = self._summary(c["step"] / max(total, 1e-9), total, stopped_by)
         digest = save_weights(out / "weights.pt", weights)
         if self.parts is not None:

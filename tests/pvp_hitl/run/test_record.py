@@ -167,3 +167,19 @@ def test_a_record_without_checkpoints_refuses_to_resume(tmp_path):
     with pytest.raises(ValueError, match="keeps no checkpoints"):
         record.open(resume=True)
     assert not record.checkpoint_due()
+
+
+def test_cpu_time_counts_the_process_tree_and_a_run_resumed_from_before_it_says_mixed(run):
+    import json
+
+    from pvp_hitl.run.checkpoint import load_checkpoint, save_checkpoint
+
+    before = json.loads((run / "summary.json").read_text())
+    assert before["cpu_scope"] == "process tree" and before["cpu_time"] > 0  # runlog/cpu.py: children included
+    state = load_checkpoint(run / "checkpoint.pt")
+    counters = json.loads(state["counters"])
+    del counters["cpu_scope"]  # a checkpoint written before cpu_time counted the descendants
+    state["counters"] = json.dumps(counters)
+    save_checkpoint(run / "checkpoint.pt", state)
+    summary = resume(run, steps=500)
+    assert summary["cpu_scope"] == "mixed" and summary["cpu_time"] > before["cpu_time"]
