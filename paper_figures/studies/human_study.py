@@ -175,7 +175,11 @@ def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: b
             continue
         out.mkdir(parents=True, exist_ok=True)
         _record(out, f"{label}: {len(ids)} runs ({', '.join(ids)})")
-        driver.run(spec, out, workers=workers, progress=False)
+        try:
+            driver.run(spec, out, workers=workers, progress=False)
+        except RuntimeError as err:  # another driver holds the directory: the line above did not start
+            _record(out, f"{label}: not started ({err})")
+            raise
 
 
 if __name__ == "__main__":

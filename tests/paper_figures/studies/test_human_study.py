@@ -1,6 +1,8 @@
 """The imperfect-human study's plan (paper_figures/studies/human_study.py): the stages' sweep specs, the humans a
 discrete task cannot have, and a dry run that lists run ids without running or writing anything."""
 
+import pytest
+
 from paper_figures.studies import human_study as hs
 
 
@@ -87,3 +89,20 @@ def test_status_counts_each_stages_runs_from_the_index_and_a_started_runs_logged
     assert first == ("stage 1, human perfect (iwr): 1 done, 1 failed, 1 started (steps 120/2000), 1 stopped (steps "
                      "40/2000), 1 not started")
     assert sorted(p.name for p in (out / "runs").iterdir()) == sorted([runs[2].id, runs[3].id])  # nothing run
+
+
+def test_a_stage_another_driver_holds_is_recorded_as_not_started_and_runs_nothing(tmp_path):
+    from pvp_hitl.sweeps import driver
+
+    out = tmp_path / "study"
+    (out / "runs").mkdir(parents=True)
+    first = driver._lock(out)  # a study still running on this directory
+    try:
+        with pytest.raises(RuntimeError, match="another sweep driver"):
+            hs.main(["minigrid", "--out", str(out), "--stages", "1"])
+    finally:
+        first.release()
+    lines = (out / "README.txt").read_text().splitlines()
+    assert len(lines) == 2 and "stage 1, human perfect (iwr): 5 runs" in lines[0]
+    assert "stage 1, human perfect (iwr): not started (another sweep driver is running on" in lines[1]
+    assert not list((out / "runs").iterdir())
