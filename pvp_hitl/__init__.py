@@ -10,6 +10,9 @@ Entry points:
 * :func:`load_policy` — a trained policy from a run directory, with ``predict(obs)``.
 """
 
+# isort: off
+from pvp_hitl import _blas  # noqa: F401 - first: before anything imports numpy (its BLAS kernel, _blas.py)
+# isort: on
 from importlib.metadata import PackageNotFoundError, version
 
 from human_models import NoHuman

@@ -4,6 +4,8 @@ import signal
 
 import pytest
 
+import pvp_hitl  # noqa: F401 - before any test module imports numpy: its BLAS kernel (pvp_hitl/_blas.py)
+
 
 @pytest.fixture(autouse=True)
 def default_signal_handlers():
