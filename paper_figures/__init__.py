@@ -6,6 +6,8 @@ it needs through the sweep engine (:mod:`paper_figures._common`), writes its fil
 The committed results, with their commands and verdicts: ``paper_figures/results/README.md``.
 """
 
+from pvp_hitl import _blas  # noqa: F401 - before numpy: the BLAS kernel of the runs it trains (pvp_hitl/_blas.py)
+
 FIGURES = {
     "main_curves": "paper_figures.main_curves",
     "table_methods": "paper_figures.table_methods",
