@@ -131,8 +131,7 @@ class RunRecord:
         self.eval_log = EvalLog(out / "eval.csv")
         self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
         self._cpu_start, self._cpu_before = tree_cpu_time(), c.get("cpu_time", 0.0)  # older checkpoints: none
-        # what cpu_time counts (runlog/cpu.py); "mixed": a run resumed from a checkpoint from before it did
-        c["cpu_scope"] = CPU_SCOPE if not self._cpu_before or c.get("cpu_scope") == CPU_SCOPE else "mixed"
+        c["cpu_scope"] = CPU_SCOPE if not self._cpu_before or c.get("cpu_scope") == CPU_SCOPE else "mixed"  # cpu.py
         self.last_checkpoint = c["step"] if (out / "checkpoint.pt").exists() else None
         self.counter.new_episode()
         if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one
