@@ -3,6 +3,7 @@
     python paper_figures/studies/human_study.py highway --out DIR [--stages 0 1 2 ...] [--dry-run]
     python paper_figures/studies/human_study.py minigrid --out DIR
     python paper_figures/studies/human_study.py highway --out DIR --status   # how far each stage is
+    python paper_figures/studies/human_study.py highway --out DIR --stages 4 5 --algos iwr   # one learner first
 
 Each stage is one sweep per human setting into the same directory ``DIR`` (one run directory per run
 under ``DIR/runs/``, finished runs skipped, unfinished ones resumed), so the most informative runs come
@@ -72,10 +73,14 @@ STUDIES = {
 }
 
 
-def stage_specs(study: str, stage: int) -> list[tuple[str, dict]]:
-    """The sweep specs of one stage: one per human setting (the no-human TD3 stage: one spec)."""
+def stage_specs(study: str, stage: int, only: list[str] | None = None) -> list[tuple[str, dict]]:
+    """The sweep specs of one stage: one per human setting (the no-human TD3 stage: one spec); with
+    ``only``, the stage's runs of those learners alone (the same run ids, so a later full pass skips them)."""
     s = STUDIES[study]
     algos, seeds, *which = s["stages"][stage]
+    algos = [a for a in algos if only is None or a in only]
+    if not algos:
+        return []
     if algos == ["td3"]:  # no human: the reference RL run
         return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
     humans = s["humans"] if not which else [h for h in SECOND if study != "minigrid" or h not in CONTINUOUS_ONLY]
@@ -117,13 +122,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("study", choices=sorted(STUDIES))
     parser.add_argument("--out", required=True)
     parser.add_argument("--stages", type=int, nargs="*", help="stage numbers (default: all, in order)")
+    parser.add_argument("--algos", nargs="+", help="only these learners' runs of the stages (default: all)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--dry-run", action="store_true", help="list the specs and run ids, run nothing")
     parser.add_argument("--status", action="store_true", help="how far each stage is in --out, run nothing")
     args = parser.parse_args(argv)
     stages = args.stages if args.stages else range(len(STUDIES[args.study]["stages"]))
+    known = sorted({a for algos, *_ in STUDIES[args.study]["stages"] for a in algos})
+    if bad := [a for a in args.algos or [] if a not in known]:
+        parser.error(f"--algos {' '.join(bad)}: not a learner of the {args.study} study ({', '.join(known)})")
     named = [(f"stage {stage}, human {human}", spec)
-             for stage in stages for human, spec in stage_specs(args.study, stage)]
+             for stage in stages for human, spec in stage_specs(args.study, stage, args.algos)]
     run_specs(named, Path(args.out), args.workers, args.dry_run, args.status)
     return 0
 

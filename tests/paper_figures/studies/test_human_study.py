@@ -106,3 +106,21 @@ def test_a_stage_another_driver_holds_is_recorded_as_not_started_and_runs_nothin
     assert len(lines) == 2 and "stage 1, human perfect (iwr): 5 runs" in lines[0]
     assert "stage 1, human perfect (iwr): not started (another sweep driver is running on" in lines[1]
     assert not list((out / "runs").iterdir())
+
+
+def test_algos_keeps_a_stages_runs_of_those_learners_with_the_full_stages_run_ids():
+    from pvp_hitl.sweeps.spec import expand
+
+    full = {r.id for _, spec in hs.stage_specs("highway", 4) for r in expand(spec)}
+    iwr = {r.id for _, spec in hs.stage_specs("highway", 4, ["iwr"]) for r in expand(spec)}
+    assert len(iwr) == len(hs.HUMANS) and all(i.startswith("iwr-") for i in iwr) and iwr < full
+    assert hs.stage_specs("highway", 6, ["iwr"]) == []  # the TD3 stage has no IWR run
+    grid = {r.id for _, spec in hs.stage_specs("minigrid", 1, ["bc"]) for r in expand(spec)}
+    assert grid == {r.id for label, spec in hs.stage_specs("minigrid", 1) if "(bc)" in label for r in expand(spec)}
+
+
+def test_algos_naming_a_learner_outside_the_study_is_refused_with_its_name(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        hs.main(["highway", "--out", str(tmp_path / "s"), "--algos", "iwr", "haco-typo", "--dry-run"])
+    assert "--algos haco-typo: not a learner of the highway study" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
