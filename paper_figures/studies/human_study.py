@@ -57,6 +57,11 @@ STUDIES = {
         "stages": [(["pvp", "hg-dagger"], [0]), (["pvp", "hg-dagger"], [1]), (["pvp", "hg-dagger"], [2]),
                    (["iwr", "haco"], [0]), (["iwr", "haco"], [1]), (["iwr", "haco"], [2]), (["td3"], [0]),
                    *[(["pvp", "hg-dagger", "iwr"], [seed], "second") for seed in (0, 1, 2)]],
+        # the value learners in fp32 on every CPU: learner.precision = "auto" gives them bf16 on an AVX-512-bf16 CPU
+        # without AMX (this AMD EPYC), where the imitation learners stay fp32, and under eps 0.3 PVP's bf16 runs
+        # reached 0.52 / 0.72 / 0.86 against fp32's 0.84 / 0.86 / 0.92 at seeds 0-2
+        # (paper_figures/results/checks/highway-pvp-precision/): the bf16 runs are superseded
+        "learner": {a: {"precision": "fp32"} for a in ("pvp", "haco", "td3")},
         "batch": 1,
     },
     "minigrid": {
@@ -64,7 +69,7 @@ STUDIES = {
         # the imitation learners' passes over their data: the default 20 leaves the CNN under-trained on 2K steps
         # of four-room (perfect human, seed 0, final test success at 20 / 500 passes: HG-DAgger 0.03 / 1.00, IWR
         # 0.55 / 1.00, BC 0.00 / 1.00; paper_figures/results/checks/minigrid-imitation-epochs/): baselines take 500
-        "epochs": {"hg-dagger": {"round_epochs": 500}, "iwr": {"round_epochs": 500}, "bc": {"bc_epochs": 500}},
+        "learner": {"hg-dagger": {"round_epochs": 500}, "iwr": {"round_epochs": 500}, "bc": {"bc_epochs": 500}},
         "humans": [h for h in HUMANS if h not in CONTINUOUS_ONLY],
         "stages": [(["pvp", "hg-dagger"], [0, 1, 2, 3, 4]), (["iwr", "bc"], [0, 1, 2, 3, 4]),
                    (["pvp", "hg-dagger", "iwr"], [0, 1, 2, 3, 4], "second")],
@@ -81,19 +86,20 @@ def stage_specs(study: str, stage: int, only: list[str] | None = None) -> list[t
     algos = [a for a in algos if only is None or a in only]
     if not algos:
         return []
+    learner = s.get("learner", {})  # per-learner [learner] keys: each such learner gets its own spec
     if algos == ["td3"]:  # no human: the reference RL run
-        return [("none", {"base": s["base"], "axes": {"seed": seeds, "algo": algos}})]
+        base = {**s["base"], "learner": learner["td3"]} if "td3" in learner else s["base"]
+        return [("none", {"base": base, "axes": {"seed": seeds, "algo": algos}})]
     humans = s["humans"] if not which else [h for h in SECOND if study != "minigrid" or h not in CONTINUOUS_ONLY]
-    epochs = s.get("epochs", {})
     out = []
     for h in humans:  # BC learns from demonstrations: a takeover's miss, delay or fatigue never reaches it
         used = [a for a in algos if not (a == "bc" and h not in BC_HUMANS)]
         human = {k: [v] for k, v in {**HUMANS, **SECOND}[h].items()}
-        plain = [a for a in used if a not in epochs]
+        plain = [a for a in used if a not in learner]
         if plain:
             out.append((h, {"batch": s["batch"], "base": s["base"], "axes": {**human, "seed": seeds, "algo": plain}}))
-        for a in (a for a in used if a in epochs):  # one spec per learner with its own passes
-            base = {**s["base"], "learner": epochs[a]}
+        for a in (a for a in used if a in learner):  # one spec per learner with its own [learner] keys
+            base = {**s["base"], "learner": learner[a]}
             axes = {**human, "seed": seeds, "algo": [a]}
             out.append((f"{h} ({a})", {"batch": s["batch"], "base": base, "axes": axes}))
     return out

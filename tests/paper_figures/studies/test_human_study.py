@@ -6,19 +6,31 @@ import pytest
 from paper_figures.studies import human_study as hs
 
 
-def test_a_highway_stage_is_one_spec_per_human_with_its_keys_as_single_valued_axes():
-    specs = hs.stage_specs("highway", 0)
-    assert [h for h, _ in specs] == list(hs.HUMANS)
-    axes = dict(specs)["lapse20-kappa0.3"]["axes"]
-    assert axes == {"human.kappa": [0.3], "human.lapse_length": [20], "seed": [0], "algo": ["pvp", "hg-dagger"]}
-    assert dict(specs)["perfect"]["axes"] == {"seed": [0], "algo": ["pvp", "hg-dagger"]}
-    assert all(s["batch"] == 1 and s["base"]["task"] == "highway" for _, s in specs)
+def test_a_highway_stage_is_one_spec_per_human_and_learner_with_its_keys_as_single_valued_axes():
+    specs = dict(hs.stage_specs("highway", 0))
+    assert list(specs) == [label for h in hs.HUMANS for label in (h, f"{h} (pvp)")]
+    axes = specs["lapse20-kappa0.3 (pvp)"]["axes"]
+    assert axes == {"human.kappa": [0.3], "human.lapse_length": [20], "seed": [0], "algo": ["pvp"]}
+    assert specs["perfect"]["axes"] == {"seed": [0], "algo": ["hg-dagger"]}
+    assert all(s["batch"] == 1 and s["base"]["task"] == "highway" for s in specs.values())
 
 
-def test_the_reference_stage_is_one_no_human_td3_spec():
+def test_highway_value_learners_run_in_fp32_on_every_cpu_and_the_imitation_ones_keep_their_run_ids():
+    from pvp_hitl.sweeps.spec import expand
+
+    specs = dict(hs.stage_specs("highway", 0))
+    assert specs["perfect (pvp)"]["base"]["learner"] == {"precision": "fp32"} and "learner" not in specs["perfect"]["base"]
+    pvp, hg = expand(specs["eps0.3 (pvp)"])[0], expand(specs["eps0.3"])[0]
+    assert pvp.config["learner"]["precision"] == "fp32" and pvp.id == "pvp-highway-eps0.3-s0-7c60f133"
+    assert hg.id == "hg-dagger-highway-eps0.3-s0-22a0aa0c"  # the committed run, unchanged
+    haco = dict(hs.stage_specs("highway", 3))["perfect (haco)"]
+    assert expand(haco)[0].config["learner"]["precision"] == "fp32"
+
+
+def test_the_reference_stage_is_one_no_human_td3_spec_in_fp32():
     td3 = [k for k, (algos, *_) in enumerate(hs.STUDIES["highway"]["stages"]) if algos == ["td3"]] == [6]
-    assert td3 and hs.stage_specs("highway", 6) == [("none", {"base": hs.STUDIES["highway"]["base"],
-                                                         "axes": {"seed": [0], "algo": ["td3"]}})]
+    base = {**hs.STUDIES["highway"]["base"], "learner": {"precision": "fp32"}}
+    assert td3 and hs.stage_specs("highway", 6) == [("none", {"base": base, "axes": {"seed": [0], "algo": ["td3"]}})]
 
 
 def test_minigrid_has_no_continuous_only_humans_iwr_beside_every_human_and_bc_beside_the_perfect_and_eps_ones():
@@ -44,8 +56,9 @@ def test_minigrid_imitation_learners_take_500_passes_over_their_data_and_pvp_kee
 def test_the_second_values_stages_come_last_with_pvp_hg_dagger_and_iwr_and_minigrid_keeps_its_discrete_ones():
     last = len(hs.STUDIES["highway"]["stages"]) - 1
     specs = dict(hs.stage_specs("highway", last))
-    assert list(specs) == list(hs.SECOND) and specs["delay6"]["axes"] == {
-        "human.delay": [6], "seed": [2], "algo": ["pvp", "hg-dagger", "iwr"]}
+    assert list(specs) == [label for h in hs.SECOND for label in (h, f"{h} (pvp)")]
+    assert specs["delay6"]["axes"] == {"human.delay": [6], "seed": [2], "algo": ["hg-dagger", "iwr"]}
+    assert specs["delay6 (pvp)"]["axes"] == {"human.delay": [6], "seed": [2], "algo": ["pvp"]}
     grid = dict(hs.stage_specs("minigrid", len(hs.STUDIES["minigrid"]["stages"]) - 1))
     assert [h for h in grid if "(" not in h] == [h for h in hs.SECOND if h != "sigma0.6"]
     assert grid["kappa0.8"]["axes"]["seed"] == [0, 1, 2, 3, 4] and grid["kappa0.8"]["batch"] == 5
@@ -53,7 +66,8 @@ def test_the_second_values_stages_come_last_with_pvp_hg_dagger_and_iwr_and_minig
 
 def test_all_specs_is_every_stage_of_the_studies_asked_for():
     n_highway = sum(len(hs.stage_specs("highway", k)) for k in range(len(hs.STUDIES["highway"]["stages"])))
-    assert len(hs.all_specs(["highway"])) == n_highway == 6 * len(hs.HUMANS) + 1 + 3 * len(hs.SECOND)
+    # per human: stages 0-2 and the second values two specs each (PVP in fp32 apart), stages 3-5 two (IWR, HACO)
+    assert len(hs.all_specs(["highway"])) == n_highway == 6 * 2 * len(hs.HUMANS) + 1 + 3 * 2 * len(hs.SECOND)
     assert len(hs.all_specs()) == n_highway + len(hs.all_specs(["minigrid"]))
 
 
