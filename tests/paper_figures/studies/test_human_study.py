@@ -19,7 +19,8 @@ def test_highway_value_learners_run_in_fp32_on_every_cpu_and_the_imitation_ones_
     from pvp_hitl.sweeps.spec import expand
 
     specs = dict(hs.stage_specs("highway", 0))
-    assert specs["perfect (pvp)"]["base"]["learner"] == {"precision": "fp32"} and "learner" not in specs["perfect"]["base"]
+    assert specs["perfect (pvp)"]["base"]["learner"] == {"precision": "fp32"}
+    assert "learner" not in specs["perfect"]["base"]
     pvp, hg = expand(specs["eps0.3 (pvp)"])[0], expand(specs["eps0.3"])[0]
     assert pvp.config["learner"]["precision"] == "fp32" and pvp.id == "pvp-highway-eps0.3-s0-7c60f133"
     assert hg.id == "hg-dagger-highway-eps0.3-s0-22a0aa0c"  # the committed run, unchanged
