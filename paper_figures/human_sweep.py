@@ -276,6 +276,19 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     return files
 
 
+def planned_dirs(dirs: Sequence[Path], specs: Sequence[dict[str, Any]]) -> tuple[list[Path], list[str]]:
+    """The run directories of ``dirs`` named by a run id of ``specs``, and a note on those left out: a committed
+    run the plan no longer asks for (superseded, e.g. highway's bf16 PVP runs, session 14) is kept in the
+    repository but not pooled with the plan's runs."""
+    from pvp_hitl.sweeps.spec import expand
+
+    ids = {r.id for spec in specs for r in expand(spec)}
+    kept = [d for d in dirs if d.name in ids]
+    left = sorted(d.name for d in dirs if d.name not in ids)
+    note = f"{len(left)} committed runs outside the plan left out (superseded): {', '.join(left)}"
+    return kept, [note] if left else []
+
+
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:
     """Quick: train the tiny study into ``runs_dir/quick``, then report it. Otherwise report the committed
     study runs, planned by ``paper_figures/studies/human_study.py`` (``runs_dir`` unused: nothing is trained;
@@ -290,6 +303,8 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
 
     waves = [f"{p.parent.relative_to(COMMITTED)}: {p.read_text().splitlines()[0]}"
              for p in sorted(COMMITTED.rglob("README.txt"))]
-    return report(run_dirs(COMMITTED), all_specs(), out,
+    dirs, left_out = planned_dirs(run_dirs(COMMITTED), all_specs())
+    return report(dirs, all_specs(), out,
                   f"Imperfect humans: PVP and its baselines across human settings ({level} tier: the committed runs)",
-                  [f"runs: {c.shown_path(str(COMMITTED))}; plan: paper_figures/studies/human_study.py", *waves])
+                  [f"runs: {c.shown_path(str(COMMITTED))}; plan: paper_figures/studies/human_study.py", *waves,
+                   *left_out])

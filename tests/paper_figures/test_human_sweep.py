@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from paper_figures.human_settings import read_runs, run_dirs, study_design
-from paper_figures.human_sweep import bound_verdict, cells, make, report, verdict, verdicts
+from paper_figures.human_sweep import bound_verdict, cells, make, planned_dirs, report, verdict, verdicts
 
 FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
          "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
@@ -111,3 +111,16 @@ def test_the_quick_tier_trains_a_tiny_study_and_reports_it(quick_tier):
     judged = pd.read_csv(out / "human_sweep_verdicts.csv")
     assert set(judged.human) == {"perfect", "κ 0.5"} and set(judged["PVP vs best baseline"]) <= {"better", "tied",
                                                                                                    "worse"}
+
+
+def test_committed_runs_outside_the_plan_are_left_out_with_a_note_naming_them(tmp_path):
+    from paper_figures.studies.human_study import stage_specs
+    from pvp_hitl.sweeps.spec import expand
+
+    specs = [spec for _, spec in stage_specs("highway", 0, ["pvp"])]
+    planned = expand(specs[0])[0].id
+    dirs = [tmp_path / planned, tmp_path / "pvp-highway-s0-de330750"]  # the second: a superseded bf16 run's id
+    kept, notes = planned_dirs(dirs, specs)
+    assert kept == [tmp_path / planned]
+    assert notes == ["1 committed runs outside the plan left out (superseded): pvp-highway-s0-de330750"]
+    assert planned_dirs(kept, specs) == (kept, [])
