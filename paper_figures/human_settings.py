@@ -119,6 +119,20 @@ def run_dirs(root: Path) -> list[Path]:
     return [p.parent for p in sorted(Path(root).rglob("summary.json")) if (p.parent / "config.toml").exists()]
 
 
+def planned_dirs(dirs: Iterable[Path], specs: Iterable[Mapping[str, Any]]) -> tuple[list[Path], list[str]]:
+    """The run directories of ``dirs`` named by a run id of ``specs``, and a note on those left out: a committed
+    run the plan no longer asks for (superseded, e.g. highway's bf16 PVP runs, session 14) is kept in the
+    repository but not pooled with the plan's runs."""
+    from pvp_hitl.sweeps.spec import expand
+
+    ids = {r.id for spec in specs for r in expand(spec)}
+    dirs = list(dirs)
+    kept = [d for d in dirs if d.name in ids]
+    left = sorted(d.name for d in dirs if d.name not in ids)
+    note = f"{len(left)} committed runs outside the plan left out (superseded): {', '.join(left)}"
+    return kept, [note] if left else []
+
+
 def finished_runs(dirs: Iterable[Path], notes: list[str], *, name: Callable[[Path], str] = str,
                   parse: Callable[[dict[str, Any]], Any] = lambda cfg: None,
                   stopped: bool = False) -> Iterator[tuple[Path, dict[str, Any], dict[str, Any], Any]]:

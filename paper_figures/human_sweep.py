@@ -41,6 +41,7 @@ from paper_figures.human_settings import (
     KEYS,
     NO_HUMAN,
     cpu_hours,
+    planned_dirs,
     read_runs,
     run_dirs,
     setting_order,
@@ -274,19 +275,6 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     files.append(write_text(out / "human_sweep_verdicts.md", f"# {title}: PVP against the best baseline\n\n"
                             f"{c.markdown_table(judged)}\n\n- {rule}\n"))
     return files
-
-
-def planned_dirs(dirs: Sequence[Path], specs: Sequence[dict[str, Any]]) -> tuple[list[Path], list[str]]:
-    """The run directories of ``dirs`` named by a run id of ``specs``, and a note on those left out: a committed
-    run the plan no longer asks for (superseded, e.g. highway's bf16 PVP runs, session 14) is kept in the
-    repository but not pooled with the plan's runs."""
-    from pvp_hitl.sweeps.spec import expand
-
-    ids = {r.id for spec in specs for r in expand(spec)}
-    kept = [d for d in dirs if d.name in ids]
-    left = sorted(d.name for d in dirs if d.name not in ids)
-    note = f"{len(left)} committed runs outside the plan left out (superseded): {', '.join(left)}"
-    return kept, [note] if left else []
 
 
 def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | None = None) -> list[Path]:

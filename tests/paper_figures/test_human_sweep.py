@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from paper_figures.human_settings import read_runs, run_dirs, study_design
-from paper_figures.human_sweep import bound_verdict, cells, make, planned_dirs, report, verdict, verdicts
+from paper_figures.human_settings import planned_dirs, read_runs, run_dirs, study_design
+from paper_figures.human_sweep import bound_verdict, cells, make, report, verdict, verdicts
 
 FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
          "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
