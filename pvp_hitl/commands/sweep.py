@@ -15,7 +15,7 @@ def sweep_main(argv: list[str]) -> int:
     from pvp_hitl.run.signals import Interrupted, Stopped
     from pvp_hitl.sweeps.driver import run
     from pvp_hitl.sweeps.index import STATUSES
-    from pvp_hitl.sweeps.spec import expand
+    from pvp_hitl.sweeps.spec import expand, mixed_precision_warning
 
     p = argparse.ArgumentParser(prog="pvp-hitl sweep", description="Run a grid of runs from a TOML spec.")
     p.add_argument("spec", help="the sweep spec (TOML)")
@@ -31,8 +31,12 @@ def sweep_main(argv: list[str]) -> int:
     args = p.parse_args(argv)
     try:
         if args.dry_run:
-            for r in expand(args.spec):
+            runs = expand(args.spec)
+            for r in runs:
                 print(r.id)
+            warning = mixed_precision_warning(runs)
+            if warning is not None:
+                print(f"pvp-hitl sweep: warning: {warning}", file=sys.stderr)
             return 0
         df = run(args.spec, args.out, backend=args.backend, workers=args.workers, address=args.address,
                  retry_failed=args.retry_failed, progress=not args.no_progress, batch=args.batch)

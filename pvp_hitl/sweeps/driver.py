@@ -23,7 +23,7 @@ from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.run.signals import Stopped, interrupted, stop_now, stop_on_signals, stop_requested
 from pvp_hitl.sweeps.backends import make_backend
 from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
-from pvp_hitl.sweeps.spec import SpecError, expand, load_spec
+from pvp_hitl.sweeps.spec import SpecError, expand, load_spec, mixed_precision_warning
 from runlog.manifest import EditedRunError, read_summary
 from runlog.progress import progress as progress_display
 
@@ -88,6 +88,9 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
     """
     raw = load_spec(spec)
     runs = expand(spec)  # errors of a spec file name it
+    warning = mixed_precision_warning(runs)
+    if warning is not None:
+        print(f"pvp-hitl sweep: warning: {warning}", file=sys.stderr)
     batch = raw["batch"] if batch is None else batch
     if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
         raise SpecError(f"batch must be a positive integer, got {batch!r}")

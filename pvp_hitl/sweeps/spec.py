@@ -60,7 +60,9 @@ from typing import Any
 
 from human_models.params import PARAMS as HUMAN_PARAMS
 from pvp_hitl.config import TABLES, RunConfig, set_key
+from pvp_hitl.learners.variants import resolve_precision, variant
 from pvp_hitl.sweeps.index import Run
+from pvp_hitl.tasks import task_class
 from pvp_hitl.validation import check_values, validate_config
 
 SPEC_KEYS = ("base", "axes", "exclude", "batch")
@@ -254,4 +256,31 @@ def _expand(spec: dict[str, Any]) -> list[Run]:
     return list(runs.values())
 
 
-__all__ = ["SpecError", "config_keys", "expand", "load_spec", "run_id"]
+def precisions(runs: list[Run], flags: frozenset[str] | None = None) -> dict[str, list[str]]:
+    """The learners' precision as each run would resolve it on the CPU with ``flags`` (default: this one's):
+    precision -> the algos that train at it (:func:`~pvp_hitl.learners.variants.resolve_precision`; SB3 and
+    the expert train no learner of ours and are left out)."""
+    out: dict[str, set[str]] = {}
+    for run in runs:
+        learner = run.config.get("learner", {})
+        v = variant(run.config["algo"], task_class(run.config["task"]).discrete)
+        if v.base in ("sb3", "expert"):
+            continue
+        resolved = resolve_precision(learner.get("precision", "auto"), v.base, learner.get("device", "cpu"), flags)
+        out.setdefault(resolved, set()).add(run.config["algo"])
+    return {p: sorted(algos) for p, algos in sorted(out.items())}
+
+
+def mixed_precision_warning(runs: list[Run], flags: frozenset[str] | None = None) -> str | None:
+    """A warning when the sweep's learners would train at different precisions on this CPU, which confounds
+    a comparison between them (docs/design.md, "Precision and device"); None when they train at one."""
+    found = precisions(runs, flags)
+    if len(found) < 2:
+        return None
+    parts = "; ".join(f"{p}: {', '.join(algos)}" for p, algos in found.items())
+    return (f"this sweep's learners train at different precisions on this CPU ({parts}): learner.precision "
+            f'"auto" picks per learner and CPU, and a change of precision moves a run as a change of seed does; '
+            f'to compare them, set learner.precision = "fp32" (or "bf16") in the spec\'s [base.learner]')
+
+
+__all__ = ["SpecError", "config_keys", "expand", "load_spec", "mixed_precision_warning", "precisions", "run_id"]
