@@ -12,9 +12,9 @@ of ``paper_figures/studies/human_study.py``), groups them by task x budget x met
 * ``human_sweep.{csv,md}``: the cells (final test success as well), the verdicts, the bound and the
   CPU-hours; ``human_sweep_verdicts.{csv,md}``: per human setting, PVP "better" / "tied" / "worse" than the
   best baseline (disjoint 95 % intervals; "n/a" with fewer than 2 seeds on a side);
-  ``human_sweep_bound.csv``: for PVP runs, the verdict of the bound of appendix D per human setting
-  (:func:`analysis.bound.check` on a run's ``steps.csv``, else its committed ``bound.json``, else "not
-  checked"); ``human_sweep_runs.csv``: one row per run;
+  ``human_sweep_bound.csv``: for PVP runs, the verdict of the bound of appendix D per human setting and
+  the human as the logs measured it (:mod:`paper_figures.human_bound`); ``human_sweep_runs.csv``: one row
+  per run;
 * ``human_sweep_axes.{png,pdf,csv}``: the same cells laid along each axis of the human model, the perfect human
   at 0 (:mod:`paper_figures.human_axes`).
 
@@ -24,7 +24,6 @@ budget, PVP and HG-DAgger x {perfect, κ 0.5} x 2 seeds, PVP's runs batched.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +36,7 @@ from matplotlib.patches import Rectangle
 from analysis.seeds import finite
 from paper_figures import _common as c
 from paper_figures import human_axes
+from paper_figures.human_bound import bound_table, bound_verdict
 from paper_figures.human_settings import (
     KEYS,
     NO_HUMAN,
@@ -135,44 +135,6 @@ def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def bound_verdict(d: Path) -> tuple[str, str]:
-    """The bound's tight verdict on a PVP run directory and where it comes from (never invented)."""
-    from analysis.bound import check
-
-    if (d / "steps.csv").exists():
-        try:
-            rep = check(d, n_resamples=200)  # the resamples size the estimates' intervals only, no verdict
-        except (OSError, ValueError, TypeError, KeyError) as err:
-            return "not checked", f"check failed: {str(err).splitlines()[0] if str(err) else type(err).__name__}"
-        if rep.tight is None:
-            return "not checked", "no κ and ε to test (a person's run)"
-        tight = rep.tight.to_dict()
-        source = "analysis.bound.check on steps.csv"
-    elif (d / "bound.json").exists():
-        tight = json.loads((d / "bound.json").read_text()).get("tight") or {}
-        source = "committed bound.json"
-        if not tight.get("verdict"):
-            return "not checked", "committed bound.json without a tight verdict"
-    else:
-        return "not checked", "only the committed small files (no steps.csv, no bound.json)"
-    by = tight.get("attributed_to")
-    return tight["verdict"] + (f" ({by})" if tight["verdict"] == "violated" and by else ""), source
-
-
-def bound_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per task, budget and human setting, the count of each bound verdict over PVP's runs."""
-    rows = []
-    pvp = runs[runs.algo == PVP]
-    for (task, steps), g in pvp.groupby(["task", "steps"], sort=False):
-        for human in setting_order(g):
-            h = g[g.human == human]
-            counts = h["bound"].value_counts()
-            rows.append({"task": task, "steps": steps, "human": human, "PVP runs": len(h),
-                         "bound verdicts": ", ".join(f"{v} {n}" for v, n in counts.items()),
-                         "source": "; ".join(sorted(set(h["bound_source"])))})
-    return pd.DataFrame(rows, columns=["task", "steps", "human", "PVP runs", "bound verdicts", "source"])
-
-
 def _cell_text(r: pd.Series, metric: str) -> str:
     if r["status"] != "runs":
         return str(r["status"])
@@ -237,11 +199,13 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     runs, run_notes = read_runs(dirs)
     design, design_notes = study_design(specs)
     runs["cpu_hours"] = cpu_hours(runs, design)
-    runs["bound"], runs["bound_source"] = "", ""
+    runs["bound"], runs["bound_source"], runs["kappa_hat"], runs["epsilon_hat"] = "", "", np.nan, np.nan
     for i in runs.index[runs.algo == PVP]:
-        runs.loc[i, "bound"], runs.loc[i, "bound_source"] = bound_verdict(Path(runs.loc[i, "dir"]))
+        verdict, source, human = bound_verdict(Path(runs.loc[i, "dir"]))
+        runs.loc[i, ["bound", "bound_source"]] = verdict, source
+        runs.loc[i, ["kappa_hat", "epsilon_hat"]] = human.get("kappa_hat", np.nan), human.get("epsilon_hat", np.nan)
     table = cells(runs, design)
-    judged, bound = verdicts(table, runs), bound_table(runs)
+    judged, bound = verdicts(table, runs), bound_table(runs, PVP)
     out.mkdir(parents=True, exist_ok=True)
     files = plot(table, out, title) + human_axes.report(table, out, title, LABELS)
     for name, frame in (("human_sweep", table.drop(columns=["order"])), ("human_sweep_verdicts", judged),

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from paper_figures.human_settings import planned_dirs, read_runs, run_dirs, study_design
-from paper_figures.human_sweep import bound_verdict, cells, make, report, verdict, verdicts
+from paper_figures.human_sweep import cells, make, report, verdict, verdicts
 
 FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
          "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
@@ -76,13 +76,6 @@ def test_cells_the_specs_plan_without_runs_are_no_runs_and_the_others_not_in_stu
     assert "0.45 [0.40, 0.50] (n=2)" in md and "not in study" in md
 
 
-def test_the_bound_comes_from_a_committed_bound_json_or_is_not_checked(tmp_path, study_run):
-    d = study_run(tmp_path / "a")
-    assert bound_verdict(d) == ("not checked", "only the committed small files (no steps.csv, no bound.json)")
-    (d / "bound.json").write_text(json.dumps({"tight": {"verdict": "violated", "attributed_to": "kappa"}}))
-    assert bound_verdict(d) == ("violated (kappa)", "committed bound.json")
-
-
 def test_the_committed_runs_give_a_sparse_figure_whose_missing_cells_are_no_runs(tmp_path):
     files = make(tmp_path, full=True)
     assert sorted(p.name for p in files) == sorted(FILES)
@@ -105,6 +98,9 @@ def test_the_quick_tier_trains_a_tiny_study_and_reports_it(quick_tier):
     assert len(runs) == 8 and set(runs.algo) == {"pvp", "hg-dagger"} and set(runs.human) == {"perfect", "κ 0.5"}
     pvp = runs[runs.algo == "pvp"]
     assert (pvp.bound_source == "analysis.bound.check on steps.csv").all()
+    assert pvp.kappa_hat.notna().all() and (pvp.kappa_hat[pvp.human == "perfect"] == 0).all()  # measured, per run
+    bound = pd.read_csv(out / "human_sweep_bound.csv")
+    assert set(bound.human) == {"perfect", "κ 0.5"} and bound["ε̂ (measured)"].notna().all()
     # one batch of 4: each run counts its group's measured CPU time once over the 4
     assert pvp.cpu_hours.to_numpy() == pytest.approx(pvp.cpu_time.to_numpy() / 3600 / 4)
     assert (pvp.group_size == 4).all() and (pvp.cpu_time > 0).all()
