@@ -13,9 +13,9 @@ from pvp_hitl.cli import fail, stopped_at_once
 def sweep_main(argv: list[str]) -> int:
     """Run (or resume) a sweep spec into --out; exit 1 when a run failed."""
     from pvp_hitl.run.signals import Interrupted, Stopped
-    from pvp_hitl.sweeps.driver import run
+    from pvp_hitl.sweeps.driver import run, warn_mixed_precision
     from pvp_hitl.sweeps.index import STATUSES
-    from pvp_hitl.sweeps.spec import expand, mixed_precision_warning
+    from pvp_hitl.sweeps.spec import expand
 
     p = argparse.ArgumentParser(prog="pvp-hitl sweep", description="Run a grid of runs from a TOML spec.")
     p.add_argument("spec", help="the sweep spec (TOML)")
@@ -34,9 +34,7 @@ def sweep_main(argv: list[str]) -> int:
             runs = expand(args.spec)
             for r in runs:
                 print(r.id)
-            warning = mixed_precision_warning(runs)
-            if warning is not None:
-                print(f"pvp-hitl sweep: warning: {warning}", file=sys.stderr)
+            warn_mixed_precision(runs)
             return 0
         df = run(args.spec, args.out, backend=args.backend, workers=args.workers, address=args.address,
                  retry_failed=args.retry_failed, progress=not args.no_progress, batch=args.batch)

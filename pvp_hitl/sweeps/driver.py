@@ -88,9 +88,7 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
     """
     raw = load_spec(spec)
     runs = expand(spec)  # errors of a spec file name it
-    warning = mixed_precision_warning(runs)
-    if warning is not None:
-        print(f"pvp-hitl sweep: warning: {warning}", file=sys.stderr)
+    warn_mixed_precision(runs)
     batch = raw["batch"] if batch is None else batch
     if not isinstance(batch, int) or isinstance(batch, bool) or batch < 1:
         raise SpecError(f"batch must be a positive integer, got {batch!r}")
@@ -122,6 +120,14 @@ def run(spec: str | Path | dict[str, Any], out: str | Path, backend: str = "loca
             lock.release()
     finally:
         be.shutdown(abort=aborted)
+
+
+def warn_mixed_precision(runs: list[Run]) -> None:
+    """Print :func:`~pvp_hitl.sweeps.spec.mixed_precision_warning` to stderr where the sweep's learners mix
+    precisions on this CPU (``run`` and ``pvp-hitl sweep --dry-run``)."""
+    warning = mixed_precision_warning(runs)
+    if warning is not None:
+        print(f"pvp-hitl sweep: warning: {warning}", file=sys.stderr)
 
 
 def group_runs(todo: list[tuple[Run, bool]], batch: int) -> list[list[tuple[Run, bool]]]:
