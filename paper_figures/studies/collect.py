@@ -1,6 +1,7 @@
 """A study's finished runs between its working directory and the committed results, both ways.
 
     python paper_figures/studies/collect.py highway STUDY_DIR RESULTS_DIR           # study -> results
+    python paper_figures/studies/collect.py highway DIR_A DIR_B RESULTS_DIR         # two directories of one study
     python paper_figures/studies/collect.py metadrive STUDY_DIR RESULTS_DIR --adopt # results -> study
 
 A study's working directory (``--out`` of ``human_study.py`` / ``metadrive_table1.py``) holds every run's
@@ -68,14 +69,21 @@ def _bound(run_dir: Path) -> bool:
     return bound.exists()
 
 
-def collect(runs: list, study_dir: Path, results_dir: Path, *, bound: bool = True) -> dict[str, list[str]]:
+def collect(runs: list, study_dir: Path | list[Path], results_dir: Path, *, bound: bool = True
+            ) -> dict[str, list[str]]:
     """Copy the finished runs of ``runs`` from ``study_dir/runs/`` into ``results_dir/runs/`` (their
     :data:`SMALL_FILES`, and ``bound.json`` for a PVP learner when ``bound``) and ``study_dir/README.txt``;
-    returns the run ids ``copied`` (new or changed) and ``unfinished``."""
+    returns the run ids ``copied`` (new or changed) and ``unfinished``.
+
+    ``study_dir`` may be several working directories of one study (a stage run beside the main one on a
+    second core): each run comes from the first that holds it finished, and ``README.txt`` is theirs
+    joined, each after the first under a line naming its directory."""
+    dirs = [study_dir] if isinstance(study_dir, Path) else list(study_dir)
     report: dict[str, list[str]] = {"copied": [], "unfinished": []}
     for run in runs:
-        src, dst = study_dir / "runs" / run.id, results_dir / "runs" / run.id
-        if not finished(src):
+        src = next((d / "runs" / run.id for d in dirs if finished(d / "runs" / run.id)), None)
+        dst = results_dir / "runs" / run.id
+        if src is None:
             report["unfinished"].append(run.id)
             continue
         names = list(SMALL_FILES)
@@ -89,9 +97,11 @@ def collect(runs: list, study_dir: Path, results_dir: Path, *, bound: bool = Tru
                 changed = True
         if changed:
             report["copied"].append(run.id)
-    if (study_dir / "README.txt").exists():
+    readmes = [(d, d / "README.txt") for d in dirs if (d / "README.txt").exists()]
+    if readmes:
+        text = "".join((f"\n# {d.name}/README.txt\n" if i else "") + r.read_text() for i, (d, r) in enumerate(readmes))
         results_dir.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(study_dir / "README.txt", results_dir / "README.txt")
+        (results_dir / "README.txt").write_text(text)
     return report
 
 
@@ -119,18 +129,21 @@ def adopt(runs: list, results_dir: Path, study_dir: Path) -> dict[str, list[str]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("study", choices=STUDIES)
-    parser.add_argument("study_dir", type=Path, help="the study's working directory (its --out)")
+    parser.add_argument("study_dirs", type=Path, nargs="+", metavar="study_dir",
+                        help="the study's working directory (its --out); several: each run from the first that has it")
     parser.add_argument("results_dir", type=Path, help="the committed directory (its runs/ and README.txt)")
     parser.add_argument("--adopt", action="store_true", help="copy the committed runs into the study directory")
     parser.add_argument("--no-bound", action="store_true", help="do not compute bound.json for PVP runs")
     args = parser.parse_args(argv)
     runs = plan(args.study)
     if args.adopt:
-        report = adopt(runs, args.results_dir, args.study_dir)
+        if len(args.study_dirs) > 1:
+            parser.error(f"--adopt fills one study directory, got {len(args.study_dirs)}")
+        report = adopt(runs, args.results_dir, args.study_dirs[0])
     else:
-        if not args.study_dir.is_dir():
-            parser.error(f"study directory {str(args.study_dir)!r} does not exist")
-        report = collect(runs, args.study_dir, args.results_dir, bound=not args.no_bound)
+        if missing := [str(d) for d in args.study_dirs if not d.is_dir()]:
+            parser.error(f"study directory {missing[0]!r} does not exist")
+        report = collect(runs, args.study_dirs, args.results_dir, bound=not args.no_bound)
     print(", ".join(f"{len(ids)} {what}" for what, ids in report.items()) + f" of {len(runs)} planned runs")
     return 0
 

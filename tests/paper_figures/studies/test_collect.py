@@ -47,6 +47,35 @@ def test_collect_leaves_out_an_unfinished_run_and_a_run_outside_the_plan(study, 
     assert [p.name for p in (tmp_path / "results" / "runs").iterdir()] == [runs[1].id]  # only the plan's
 
 
+def test_collect_from_two_directories_takes_each_run_from_the_one_that_finished_it_and_joins_their_readmes(
+        study, tmp_path):
+    import shutil
+
+    runs = expand(SPEC)
+    main, second = tmp_path / "main", tmp_path / "second"  # the HG-DAgger run finished in the second only
+    for d, run in ((main, runs[0]), (second, runs[1])):
+        shutil.copytree(study / "runs" / run.id, d / "runs" / run.id)
+    (main / "runs" / runs[1].id).mkdir()  # started here, never finished
+    (main / "README.txt").write_text("stage 0 (pvp)\n")
+    (second / "README.txt").write_text("stage 0 (hg-dagger)\n")
+    results = tmp_path / "results"
+    report = co.collect(runs, [main, second], results, bound=False)
+    assert sorted(report["copied"]) == sorted(r.id for r in runs) and report["unfinished"] == []
+    assert (results / "runs" / runs[1].id / "summary.json").read_bytes() == (
+        second / "runs" / runs[1].id / "summary.json").read_bytes()
+    assert (results / "README.txt").read_text() == "stage 0 (pvp)\n\n# second/README.txt\nstage 0 (hg-dagger)\n"
+    assert co.collect(runs, [main], tmp_path / "one", bound=False)["unfinished"] == [runs[1].id]
+
+
+def test_the_collect_command_refuses_a_missing_study_directory_and_adopt_into_two(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        co.main(["minigrid", str(tmp_path), str(tmp_path / "nowhere"), str(tmp_path / "results")])
+    assert "nowhere" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        co.main(["minigrid", str(tmp_path), str(tmp_path), str(tmp_path / "results"), "--adopt"])
+    assert "got 2" in capsys.readouterr().err
+
+
 def test_an_adopted_study_skips_its_committed_runs_and_trains_nothing(study, tmp_path):
     runs = expand(SPEC)
     results = tmp_path / "results"
