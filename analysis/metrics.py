@@ -15,6 +15,8 @@ step): ``test_episodic_return``, ``test_episodic_cost``, ``test_success_rate``,
 
 When ``summary.json`` exists its counters are compared with the log; disagreements are listed under
 ``mismatches`` (the log wins).
+
+:func:`human_share` gives the human data over training instead of in total: the step log cut into windows.
 """
 
 from __future__ import annotations
@@ -119,3 +121,28 @@ def metrics_table(runs: Iterable[str | os.PathLike[str] | Run],
         out[f"{col}_mean"] = values.mean()
         out[f"{col}_std"] = values.std(ddof=1)
     return out.reset_index().replace({np.inf: np.nan})
+
+
+#: the step-log columns :func:`human_share` reads
+SHARE_COLUMNS: tuple[str, ...] = ("step", "intervene", "takeover_start", "violation_human")
+
+
+def human_share(steps: pd.DataFrame, windows: int = 10) -> pd.DataFrame:
+    """The human data over training: the step log ``steps`` cut into ``windows`` consecutive windows of
+    (nearly) equal rows, one row each with ``step_end`` (its last step + 1), ``human_share`` (the fraction of
+    its steps in human control, the mean of ``intervene``), ``takeovers`` (the sum of ``takeover_start``) and
+    ``human_violation`` (the fraction of its human-control steps whose human action violates the intent, the
+    windowed ε̂; NaN when the human never had control in it)."""
+    if missing := [col for col in SHARE_COLUMNS if col not in steps.columns]:
+        raise ValueError(f"human_share: the step log has no column {missing[0]!r}")
+    if isinstance(windows, bool) or not isinstance(windows, int) or not 1 <= windows <= len(steps):
+        raise ValueError(f"human_share: windows must be an int from 1 to the log's {len(steps)} rows, got {windows!r}")
+    rows = []
+    for part in np.array_split(np.arange(len(steps)), windows):
+        w = steps.iloc[part]
+        control = w["intervene"].to_numpy(dtype=float)
+        violated = w["violation_human"].to_numpy(dtype=float)[control > 0]
+        rows.append({"step_end": int(w["step"].iloc[-1]) + 1, "human_share": float(control.mean()),
+                     "takeovers": int(w["takeover_start"].sum()),
+                     "human_violation": float(violated.mean()) if len(violated) else float("nan")})
+    return pd.DataFrame(rows, columns=["step_end", "human_share", "takeovers", "human_violation"])

@@ -6,11 +6,12 @@
 
 A study's working directory (``--out`` of ``human_study.py`` / ``metadrive_table1.py``) holds every run's
 logs and checkpoints; what is committed holds the small files of each finished run: ``config.toml``,
-``eval.csv``, ``summary.json`` and, for PVP's learners, ``bound.json`` (``pvp-hitl bound`` on its
-``steps.csv``, computed here once). ``collect`` copies the plan's finished runs (those of the study's specs:
-a superseded run stays out) and the study's ``README.txt`` into ``RESULTS_DIR``. ``--adopt`` copies the
-committed runs back into a working directory that lacks them: the sweep driver adopts a run by its sealed
-``summary.json``, so a study whose working directory was lost (a new machine) goes on from its committed
+``eval.csv``, ``summary.json``, ``human_share.csv`` (the human data over training, from its ``steps.csv``)
+and, for PVP's learners, ``bound.json`` (``pvp-hitl bound`` on its ``steps.csv``); both are computed here
+once. ``collect`` copies the plan's finished runs (those of the study's specs: a superseded run stays out)
+and the study's ``README.txt`` into ``RESULTS_DIR``. ``--adopt`` copies the committed runs back into a
+working directory that lacks them: the sweep driver adopts a run by its sealed ``summary.json``, so a study
+whose working directory was lost (a new machine) goes on from its committed
 evidence. What a lost directory held of an unfinished run is gone: that run starts again.
 """
 
@@ -27,6 +28,8 @@ sys.path.insert(0, str(ROOT))
 
 SMALL_FILES = ("config.toml", "eval.csv", "summary.json")
 BOUND = "bound.json"
+SHARE = "human_share.csv"  # the human data over training, in SHARE_WINDOWS windows (analysis.metrics.human_share)
+SHARE_WINDOWS = 10
 STUDIES = ("highway", "minigrid", "metadrive")
 
 
@@ -58,15 +61,38 @@ def _bound(run_dir: Path) -> bool:
     """Write ``run_dir/bound.json`` from its ``steps.csv`` unless it is there and newer; whether it now is."""
     from analysis.cli import bound_main
 
-    steps, bound = run_dir / "steps.csv", run_dir / BOUND
-    if bound.exists() and (not steps.exists() or bound.stat().st_mtime >= steps.stat().st_mtime):
-        return True
-    if not steps.exists():
-        return False
+    current = _derived_is_current(run_dir, BOUND)
+    if current is not None:
+        return current
+    bound = run_dir / BOUND
     log = io.StringIO()
     if bound_main([str(run_dir)], stdout=log, stderr=log) != 0:
         print(f"collect: {run_dir.name}: pvp-hitl bound failed: {log.getvalue().strip()}", file=sys.stderr)
     return bound.exists()
+
+
+def _derived_is_current(run_dir: Path, name: str) -> bool | None:
+    """Whether ``run_dir/name`` (computed from ``steps.csv``) is there and newer than the log; None when it
+    is missing or older and the log is there to compute it from, False when neither is."""
+    steps, derived = run_dir / "steps.csv", run_dir / name
+    if derived.exists() and (not steps.exists() or derived.stat().st_mtime >= steps.stat().st_mtime):
+        return True
+    return None if steps.exists() else False
+
+
+def _share(run_dir: Path) -> bool:
+    """Write ``run_dir/human_share.csv`` from its ``steps.csv`` unless it is there and newer; whether it now is."""
+    import pandas as pd
+
+    from analysis.metrics import SHARE_COLUMNS, human_share
+    from runlog.atomic import write_text
+
+    current = _derived_is_current(run_dir, SHARE)
+    if current is not None:
+        return current
+    steps = pd.read_csv(run_dir / "steps.csv", usecols=list(SHARE_COLUMNS))
+    write_text(run_dir / SHARE, human_share(steps, SHARE_WINDOWS).to_csv(index=False))
+    return True
 
 
 def collect(runs: list, study_dir: Path | list[Path], results_dir: Path, *, bound: bool = True
@@ -89,6 +115,8 @@ def collect(runs: list, study_dir: Path | list[Path], results_dir: Path, *, boun
         names = list(SMALL_FILES)
         if bound and str(run.config.get("algo", "")).startswith("pvp") and _bound(src):
             names.append(BOUND)
+        if _share(src):  # any learner: an RL baseline's log says the human never had control
+            names.append(SHARE)
         changed = False
         for name in (n for n in names if (src / n).exists()):
             if not (dst / name).exists() or (dst / name).read_bytes() != (src / name).read_bytes():

@@ -59,3 +59,33 @@ def test_analysis_never_imports_torch_or_pvp_hitl():
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_human_share_cuts_the_log_into_windows_whose_shares_average_to_the_total():
+    import numpy as np
+
+    from analysis.metrics import human_share
+
+    df = simulate_human(n_episodes=20, horizon=15, p_violate=0.4, kappa=0.2, epsilon=0.3, seed=2)
+    share = human_share(df, windows=7)
+    sizes = [len(p) for p in np.array_split(np.arange(len(df)), 7)]
+    assert list(share.step_end) == list(np.cumsum(sizes))  # steps 0..n-1: each window's last step + 1
+    assert np.average(share.human_share, weights=sizes) == pytest.approx(df["intervene"].mean())
+    assert share.takeovers.sum() == df["takeover_start"].sum()
+    in_control = df[df.intervene == 1]
+    weights = [((df.intervene == 1) & df.index.isin(p)).sum() for p in np.array_split(np.arange(len(df)), 7)]
+    assert np.nansum(share.human_violation * np.array(weights)) == pytest.approx(in_control.violation_human.sum())
+
+
+def test_human_share_gives_nan_violation_in_a_window_the_human_never_controlled_and_names_bad_windows():
+    from analysis.metrics import human_share
+
+    df = simulate_human(n_episodes=4, horizon=10, p_violate=0.4, kappa=0.0, epsilon=0.0, seed=3)
+    df.loc[:19, "intervene"] = 0
+    share = human_share(df, windows=2)
+    assert share.human_share[0] == 0 and math.isnan(share.human_violation[0])
+    for bad in (0, len(df) + 1, 2.5, True):
+        with pytest.raises(ValueError, match=f"got {bad!r}"):
+            human_share(df, windows=bad)
+    with pytest.raises(ValueError, match="'takeover_start'"):
+        human_share(df.drop(columns=["takeover_start"]), windows=2)

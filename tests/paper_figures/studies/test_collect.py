@@ -2,6 +2,7 @@
 
 import json
 
+import pandas as pd
 import pytest
 
 from paper_figures.studies import collect as co
@@ -29,9 +30,12 @@ def test_collect_copies_each_finished_runs_small_files_and_a_pvp_runs_bound_then
     results = tmp_path / "results"
     report = co.collect(runs, study, results)
     assert sorted(report["copied"]) == sorted([pvp, dagger]) and report["unfinished"] == []
-    assert sorted(p.name for p in (results / "runs" / pvp).iterdir()) == ["bound.json", *sorted(co.SMALL_FILES)]
-    assert sorted(p.name for p in (results / "runs" / dagger).iterdir()) == sorted(co.SMALL_FILES)
+    assert sorted(p.name for p in (results / "runs" / pvp).iterdir()) == sorted(["bound.json", co.SHARE,
+                                                                                   *co.SMALL_FILES])
+    assert sorted(p.name for p in (results / "runs" / dagger).iterdir()) == sorted([co.SHARE, *co.SMALL_FILES])
     assert "tight" in json.loads((results / "runs" / pvp / "bound.json").read_text())
+    share = pd.read_csv(results / "runs" / dagger / co.SHARE)
+    assert len(share) == co.SHARE_WINDOWS and share.step_end.iloc[-1] == 60  # the run's 60 steps
     assert (results / "README.txt").read_text() == "stage 0: 2 runs\n"
     assert co.collect(runs, study, results)["copied"] == []  # the second time: nothing new
 
