@@ -16,7 +16,9 @@ of ``paper_figures/studies/human_study.py``), groups them by task x budget x met
   the human as the logs measured it (:mod:`paper_figures.human_bound`); ``human_sweep_runs.csv``: one row
   per run;
 * ``human_sweep_axes.{png,pdf,csv}``: the same cells laid along each axis of the human model, the perfect human
-  at 0 (:mod:`paper_figures.human_axes`).
+  at 0 (:mod:`paper_figures.human_axes`);
+* ``human_sweep_share.{png,pdf,csv}``: the human data over training, per method and human setting
+  (:mod:`paper_figures.human_share`).
 
 ``--quick`` (CI) trains a tiny study itself through the sweep engine: MiniGrid two-room at the quick
 budget, PVP and HG-DAgger x {perfect, κ 0.5} x 2 seeds, PVP's runs batched.
@@ -35,7 +37,7 @@ from matplotlib.patches import Rectangle
 
 from analysis.seeds import finite
 from paper_figures import _common as c
-from paper_figures import human_axes
+from paper_figures import human_axes, human_share
 from paper_figures.human_bound import bound_table, bound_verdict
 from paper_figures.human_settings import (
     KEYS,
@@ -208,6 +210,8 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     judged, bound = verdicts(table, runs), bound_table(runs, PVP)
     out.mkdir(parents=True, exist_ok=True)
     files = plot(table, out, title) + human_axes.report(table, out, title, LABELS)
+    share_files, share_text = human_share.report(runs, out, title, LABELS)
+    files += share_files
     for name, frame in (("human_sweep", table.drop(columns=["order"])), ("human_sweep_verdicts", judged),
                         ("human_sweep_bound", bound), ("human_sweep_runs", runs.drop(columns=["order"]).assign(
                             dir=[c.shown_path(d) for d in runs.dir]))):
@@ -231,7 +235,8 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
         body += [f"## {METRICS[metric].capitalize()}\n", _pivot(table, metric)]
     body += ["## PVP against the best baseline, per human setting\n", c.markdown_table(judged) + "\n",
              "Along each axis of the human model (the perfect human at 0): `human_sweep_axes.png`, its points "
-             "`human_sweep_axes.csv`.\n", "## The bound (appendix D) on PVP's runs\n", c.markdown_table(bound) + "\n",
+             "`human_sweep_axes.csv`.\n", "## The human data over training\n", share_text,
+             "## The bound (appendix D) on PVP's runs\n", c.markdown_table(bound) + "\n",
              f"## Compute: {hours.cpu_hours.sum():.2f} CPU-hours ({hours.wall_hours.sum():.2f} run wall-hours)\n",
              c.markdown_table(hours) + "\n", "## Notes\n"]
     body += [f"- {n}" for n in [rule, cpu, *notes, *run_notes, *design_notes, f"commit {c.commit()}"]]

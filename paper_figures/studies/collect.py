@@ -28,8 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 SMALL_FILES = ("config.toml", "eval.csv", "summary.json")
 BOUND = "bound.json"
-SHARE = "human_share.csv"  # the human data over training, in SHARE_WINDOWS windows (analysis.metrics.human_share)
-SHARE_WINDOWS = 10
+SHARE = "human_share.csv"  # paper_figures.human_share.FILE, a run's human data over training
 STUDIES = ("highway", "minigrid", "metadrive")
 
 
@@ -82,16 +81,14 @@ def _derived_is_current(run_dir: Path, name: str) -> bool | None:
 
 def _share(run_dir: Path) -> bool:
     """Write ``run_dir/human_share.csv`` from its ``steps.csv`` unless it is there and newer; whether it now is."""
-    import pandas as pd
-
-    from analysis.metrics import SHARE_COLUMNS, human_share
+    from paper_figures.human_share import run_share
     from runlog.atomic import write_text
 
     current = _derived_is_current(run_dir, SHARE)
     if current is not None:
         return current
-    steps = pd.read_csv(run_dir / "steps.csv", usecols=list(SHARE_COLUMNS))
-    write_text(run_dir / SHARE, human_share(steps, SHARE_WINDOWS).to_csv(index=False))
+    (run_dir / SHARE).unlink(missing_ok=True)  # older than the log: cut the log again
+    write_text(run_dir / SHARE, run_share(run_dir).to_csv(index=False))
     return True
 
 

@@ -11,6 +11,7 @@ from paper_figures.human_settings import planned_dirs, read_runs, run_dirs, stud
 from paper_figures.human_sweep import cells, make, report, verdict, verdicts
 
 FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
+         "human_sweep_share.png", "human_sweep_share.pdf", "human_sweep_share.csv",
          "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
          "human_sweep_verdicts.md", "human_sweep_bound.csv", "human_sweep_runs.csv"]
 
@@ -104,6 +105,8 @@ def test_the_quick_tier_trains_a_tiny_study_and_reports_it(quick_tier):
     # one batch of 4: each run counts its group's measured CPU time once over the 4
     assert pvp.cpu_hours.to_numpy() == pytest.approx(pvp.cpu_time.to_numpy() / 3600 / 4)
     assert (pvp.group_size == 4).all() and (pvp.cpu_time > 0).all()
+    share = pd.read_csv(out / "human_sweep_share.csv")  # cut from each run's steps.csv: 10 windows, 2 seeds
+    assert set(share.human) == {"perfect", "κ 0.5"} and (share.runs == 2).all() and len(share) == 2 * 2 * 10
     judged = pd.read_csv(out / "human_sweep_verdicts.csv")
     assert set(judged.human) == {"perfect", "κ 0.5"} and set(judged["PVP vs best baseline"]) <= {"better", "tied",
                                                                                                    "worse"}

@@ -5,6 +5,7 @@ import json
 import pandas as pd
 import pytest
 
+from paper_figures.human_share import FILE, WINDOWS
 from paper_figures.studies import collect as co
 from pvp_hitl.sweeps import driver
 from pvp_hitl.sweeps.index import Index
@@ -34,8 +35,9 @@ def test_collect_copies_each_finished_runs_small_files_and_a_pvp_runs_bound_then
                                                                                    *co.SMALL_FILES])
     assert sorted(p.name for p in (results / "runs" / dagger).iterdir()) == sorted([co.SHARE, *co.SMALL_FILES])
     assert "tight" in json.loads((results / "runs" / pvp / "bound.json").read_text())
+    assert co.SHARE == FILE
     share = pd.read_csv(results / "runs" / dagger / co.SHARE)
-    assert len(share) == co.SHARE_WINDOWS and share.step_end.iloc[-1] == 60  # the run's 60 steps
+    assert len(share) == WINDOWS and share.step_end.iloc[-1] == 60  # the run's 60 steps
     assert (results / "README.txt").read_text() == "stage 0: 2 runs\n"
     assert co.collect(runs, study, results)["copied"] == []  # the second time: nothing new
 
