@@ -68,6 +68,10 @@ def is_baseline(algo: str, uses_human: bool) -> bool:
     return uses_human and not algo.startswith("pvp") and algo != "expert"
 
 
+#: baselines that learn from the human's demonstrations alone (all their data human), not from takeovers
+DEMONSTRATIONS_ONLY = ("bc",)
+
+
 def verdict(pvp: Sequence[float], baseline: Sequence[float]) -> str:
     """``"better"`` / ``"worse"`` when PVP's 95 % bootstrap interval over seeds lies above / below the
     baseline's, ``"tied"`` when they overlap, ``"n/a"`` with fewer than 2 seeds on a side."""
@@ -107,9 +111,18 @@ def cells(runs: pd.DataFrame, design: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
+def _best(bases: dict[str, pd.DataFrame]) -> str | None:
+    """The baseline of ``bases`` (algo -> its runs) with the highest mean success among those with 2 seeds or
+    more (a verdict needs 2), any of them when none has 2; None when there is none."""
+    seeded = [a for a in sorted(bases) if len(finite(bases[a].success)) >= 2]
+    return max(seeded or sorted(bases), key=lambda a: finite(bases[a].success).mean()) if bases else None
+
+
 def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """Per task, budget and human setting: PVP against the baseline with the highest mean success among those
-    with 2 seeds or more (any baseline when none has 2); the baselines left out for their one seed are listed."""
+    with 2 seeds or more (any baseline when none has 2); the baselines left out for their one seed are listed.
+    Beside it, PVP against the best interactive baseline (one that, like PVP, learns from the human's takeovers:
+    not :data:`DEMONSTRATIONS_ONLY`, whose data is all the human's): the same rule, a fairer match of human data."""
     rows = []
     for (task, steps), tc in table[table.uses_human.astype(bool)].groupby(["task", "steps"], sort=False):
         for human in [h for h in setting_order(tc) if h != NO_HUMAN]:
@@ -118,7 +131,8 @@ def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
             mask = np.array([is_baseline(a, u) for a, u in zip(g.algo, g.uses_human, strict=True)], dtype=bool)
             bases = {a: b for a, b in g[mask].groupby("algo") if len(finite(b.success))}
             seeded = [a for a in sorted(bases) if len(finite(bases[a].success)) >= 2]  # a verdict needs 2 seeds
-            best = max(seeded or sorted(bases), key=lambda a: finite(bases[a].success).mean()) if bases else None
+            best = _best(bases)
+            interactive = _best({a: b for a, b in bases.items() if a not in DEMONSTRATIONS_ONLY})
             unseeded = ", ".join(f"{LABELS.get(a, a)} {finite(bases[a].success).mean():.2f} "
                                  f"(n={len(finite(bases[a].success))})" for a in sorted(bases)
                                  if a not in seeded and a != best)
@@ -133,7 +147,10 @@ def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
                          "PVP vs best baseline": result, "why n/a": why,
                          "baselines with one seed (not compared)": unseeded or "–",
                          "PVP human data": c.fmt_ci(*c.bootstrap_ci(pvp.human_data)),
-                         "baseline human data": c.fmt_ci(*c.bootstrap_ci(base.human_data))})
+                         "baseline human data": c.fmt_ci(*c.bootstrap_ci(base.human_data)),
+                         "best interactive baseline": LABELS.get(interactive, interactive) if interactive else "–",
+                         "PVP vs best interactive baseline": verdict(pvp.success, bases[interactive].success)
+                         if interactive else "n/a"})
     return pd.DataFrame(rows)
 
 

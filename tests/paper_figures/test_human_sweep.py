@@ -46,9 +46,14 @@ def test_pvp_is_compared_with_the_best_baseline_of_each_human_setting(tmp_path, 
         ('{"lapse_length": 20, "kappa": 0.3}', "hg-dagger", [0.9, 0.95]), ('{"lapse_length": 20, "kappa": 0.3}',
                                                                          "iwr", [1.0]),
         ("{}", "dqn", [1.0, 1.0, 1.0]),  # no human: never the best baseline
+        ('{"epsilon": 0.3}', "bc", [0.96, 0.97, 0.98]),  # all its data the human's: best, but not interactive
     ])
     table = verdicts(cells(runs, study_design([])[0]), runs).set_index("human")
-    assert table.loc["ε 0.3", ["best baseline", "PVP vs best baseline"]].tolist() == ["HG-DAgger", "better"]
+    assert table.loc["ε 0.3", ["best baseline", "PVP vs best baseline"]].tolist() == ["BC", "worse"]
+    assert table.loc["ε 0.3", ["best interactive baseline", "PVP vs best interactive baseline"]].tolist() == [
+        "HG-DAgger", "better"]
+    assert table.loc["κ 0.5", ["best interactive baseline", "PVP vs best interactive baseline"]].tolist() == [
+        "IWR", "worse"]  # no BC: the same as the best baseline
     assert table.loc["κ 0.5", ["best baseline", "PVP vs best baseline"]].tolist() == ["IWR", "worse"]
     assert table.loc["perfect", ["best baseline", "PVP vs best baseline"]].tolist() == ["HG-DAgger", "n/a"]
     assert table.loc["perfect", "why n/a"] == "fewer than 2 seeds (PVP 1, hg-dagger 3)"
