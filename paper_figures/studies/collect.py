@@ -95,12 +95,15 @@ def _share(run_dir: Path) -> bool:
 def collect(runs: list, study_dir: Path | list[Path], results_dir: Path, *, bound: bool = True
             ) -> dict[str, list[str]]:
     """Copy the finished runs of ``runs`` from ``study_dir/runs/`` into ``results_dir/runs/`` (their
-    :data:`SMALL_FILES`, and ``bound.json`` for a PVP learner when ``bound``) and ``study_dir/README.txt``;
+    :data:`SMALL_FILES`, ``human_share.csv``, and ``bound.json`` for a PVP learner when ``bound``) and
+    ``study_dir/README.txt``;
     returns the run ids ``copied`` (new or changed) and ``unfinished``.
 
     ``study_dir`` may be several working directories of one study (a stage run beside the main one on a
     second core): each run comes from the first that holds it finished, and ``README.txt`` is theirs
     joined, each after the first under a line naming its directory."""
+    from runlog.atomic import write_text
+
     dirs = [study_dir] if isinstance(study_dir, Path) else list(study_dir)
     report: dict[str, list[str]] = {"copied": [], "unfinished": []}
     for run in runs:
@@ -126,7 +129,7 @@ def collect(runs: list, study_dir: Path | list[Path], results_dir: Path, *, boun
     if readmes:
         text = "".join((f"\n# {d.name}/README.txt\n" if i else "") + r.read_text() for i, (d, r) in enumerate(readmes))
         results_dir.mkdir(parents=True, exist_ok=True)
-        (results_dir / "README.txt").write_text(text)
+        write_text(results_dir / "README.txt", text)
     return report
 
 
