@@ -131,7 +131,7 @@ def report(runs: pd.DataFrame, out: Path, title: str, labels: dict[str, str]) ->
     files.append(write_text(out / "human_sweep_share.csv", points[COLUMNS].to_csv(index=False)))
     table = first_and_last(points, labels)
     users = runs[runs.uses_human.astype(bool)]
-    have = int(sum((Path(d) / FILE).is_file() or (Path(d) / "steps.csv").is_file() for d in users.dir))
+    have = int(points.runs[points.window == 0].sum())  # each run with a share has a first window
     text = (f"{have} of the {len(users)} runs that learn from the human have a `{FILE}` or a `steps.csv` (the "
             f"others' `steps.csv` was never on the collecting machine). Mean [{c.INTERVAL}] over those runs; "
             "ε̂: the fraction of the window's human-control steps whose human action violates the intent. The "
