@@ -107,15 +107,10 @@ def print_rows(title: str, columns: Sequence[tuple[str, int]], rows: Iterable[Se
 
 
 def cpu_model() -> str:
-    """The CPU's model name, as ``lscpu`` prints it ("unknown" without lscpu)."""
-    import subprocess
+    """The CPU's model name with its family and model numbers (:func:`runlog.cpu.cpu_model`)."""
+    from runlog.cpu import cpu_model as model
 
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-    except OSError:
-        return "unknown"
-    models = [line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")]
-    return models[0] if models else "unknown"
+    return model()
 
 
 def machine() -> dict:

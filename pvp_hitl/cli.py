@@ -110,6 +110,8 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "eval": (_lazy("pvp_hitl.commands.evaluate", "eval_main"),
              "evaluate a saved policy (metrics, optionally with a human and a video)"),
     "export": (_lazy("pvp_hitl.commands.evaluate", "export_main"), "export a run as a Minari dataset"),
+    "reproduce": (_lazy("pvp_hitl.commands.reproduce", "main"),
+                  "make a finished run again from its config.toml and compare it bit for bit"),
     "bound": (_bound, "check the intent-violation bound on run directories"),
     "fit-human": (_fit_human, "fit the simulated human's [human] table to run logs (TOML for train --config)"),
     "sweep": (_lazy("pvp_hitl.commands.sweep", "sweep_main"),

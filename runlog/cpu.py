@@ -11,13 +11,38 @@ without them) only the reaped children are added; :func:`measures_live_children`
 
 from __future__ import annotations
 
+import functools
 import os
+import platform
 import time
 from pathlib import Path
 
 CPU_SCOPE = "process tree"  # summary.json's cpu_scope for a run that counted its descendants ("process": it did not)
 _PROC = Path("/proc")
 _TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+@functools.cache
+def cpu_model() -> str:
+    """This CPU's model name and, on x86-64, its family and model numbers (``"AMD EPYC 9R14 (family 25 model 17)"``),
+    from ``/proc/cpuinfo``; ``platform.processor()`` (or ``"unknown"``) where that cannot be read. What a timing
+    or a bit-identity claim names beside itself (docs/design.md, "Numerics across CPUs")."""
+    try:
+        lines = (_PROC / "cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.processor() or "unknown"
+    first: dict[str, str] = {}
+    for line in lines:
+        key, sep, value = line.partition(":")
+        if not sep:
+            if first:
+                break  # the first processor's block is enough
+            continue
+        first.setdefault(key.strip(), value.strip())
+    name = first.get("model name") or platform.processor() or "unknown"
+    if "cpu family" in first and "model" in first:
+        name += f" (family {first['cpu family']} model {first['model']})"
+    return name
 
 
 def _children(pid: int) -> list[int]:

@@ -6,7 +6,8 @@ and ``eval.csv``, SHA-256 of ``config.toml``, the tensor digests of ``weights.pt
 :func:`read_summary` refuses a summary whose seal does not match; :func:`verify_logs` checks the logs and
 the config against a sealed summary or, for a run killed before its summary, against what its last
 checkpoint recorded (a ``record`` the torch side reads, see ``pvp_hitl.run.verify``); a run with neither is
-unverifiable, which is said, not hidden.
+unverifiable, which is said, not hidden. :func:`compare_files` compares the seals of two runs of one config
+(``pvp-hitl reproduce``), and :func:`first_difference` locates where two logs part.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from typing import Any
 
 SEAL, FILES = "sha256", "files"
 # how a run ran: outside the seal, so identical runs (alone or in a group) seal alike
-UNSEALED = ("steps_per_second", "wall_time", "cpu_time", "cpu_scope", "group_size", "evaluations", "eval_wall_time")
+UNSEALED = ("steps_per_second", "wall_time", "cpu_time", "cpu_scope", "group_size", "evaluations", "eval_wall_time",
+            "cpus")
 LOGS = ("config.toml", "steps.csv", "eval.csv")
 WEIGHTS = ("weights.pt", "best.pt")
 
@@ -253,6 +255,48 @@ def verify_logs(out: str | Path, *, summary: dict[str, Any] | None = None,
     return Verification(source, [f"{p} (going on: --allow-edited)" for p in problems] + unverified)
 
 
-__all__ = ["EditedRunError", "FILES", "LOGS", "SEAL", "UNSEALED", "Verification", "WEIGHTS", "config_differences",
-           "csv_record", "eval_rows_differences", "file_sha256", "is_sealed", "prefix_digest", "read_summary", "seal",
-           "summary_seal", "verify_logs"]
+COMPARED = ("steps.csv", "eval.csv", "weights.pt", "best.pt")  # what a run made again must repeat, bit for bit
+
+
+def _described(rec: dict[str, Any]) -> str:
+    if "tensors_sha256" in rec:
+        return f"tensors SHA-256 {_short(rec['tensors_sha256'])}"
+    return f"{rec.get('rows')} rows, SHA-256 {_short(rec.get('sha256'))}"
+
+
+def compare_files(original: dict[str, Any], again: dict[str, Any]) -> list[tuple[str, bool, str]]:
+    """The files of :data:`COMPARED` that the sealed summary ``original`` records, each against the sealed
+    summary ``again`` of the same config run a second time: ``(name, same, what)``, ``what`` the digests."""
+    out = []
+    for name in COMPARED:
+        want = original[FILES].get(name)
+        if want is None:
+            continue
+        got = again[FILES].get(name)
+        if got is None:
+            out.append((name, False, f"not written; the run sealed {_described(want)}"))
+        elif got == want:
+            out.append((name, True, _described(got)))
+        else:
+            out.append((name, False, f"{_described(got)}; the run sealed {_described(want)}"))
+    return out
+
+
+def first_difference(a: str | Path, b: str | Path) -> int | None:
+    """The number (from 1) of the first line where the text files ``a`` and ``b`` differ (one ending first
+    counts); None where they are the same."""
+    with open(a, "rb") as fa, open(b, "rb") as fb:
+        for number, (x, y) in enumerate(zip(_lines(fa), _lines(fb), strict=True), start=1):
+            if x != y:
+                return number
+    return None
+
+
+def _lines(f: Any) -> Iterable[bytes | None]:
+    yield from f
+    yield None  # the end, so that a file ending first differs there
+
+
+__all__ = ["COMPARED", "EditedRunError", "FILES", "LOGS", "SEAL", "UNSEALED", "Verification", "WEIGHTS",
+           "compare_files", "config_differences", "csv_record", "eval_rows_differences", "file_sha256",
+           "first_difference", "is_sealed", "prefix_digest", "read_summary", "seal", "summary_seal", "verify_logs"]

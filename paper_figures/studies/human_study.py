@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -111,13 +110,16 @@ def all_specs(studies: list[str] | None = None) -> list[dict]:
             for _, spec in stage_specs(study, stage)]
 
 
-def _record(out: Path, text: str) -> None:
+def record(out: Path, text: str) -> None:
+    """A line in ``out/README.txt``: the time, the code's commit (``(dirty)`` when the tree differs) and the CPU
+    (:func:`runlog.cpu.cpu_model`), then ``text``."""
+    from runlog.cpu import cpu_model
+
     git = ["git", "-C", str(ROOT)]
     commit = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"],
                            capture_output=True, text=True).stdout.strip()
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = cpu_model()
     now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     with open(out / "README.txt", "a") as f:
         f.write(f"{now} code {commit}{' (dirty)' if dirty else ''} cpu {cpu!r}: {text}\n")
@@ -189,11 +191,11 @@ def run_specs(named: list[tuple[str, dict]], out: Path, workers: int, dry_run: b
             print(f"{label}: " + " ".join(ids))
             continue
         out.mkdir(parents=True, exist_ok=True)
-        _record(out, f"{label}: {len(ids)} runs ({', '.join(ids)})")
+        record(out, f"{label}: {len(ids)} runs ({', '.join(ids)})")
         try:
             driver.run(spec, out, workers=workers, progress=False)
         except RuntimeError as err:  # another driver holds the directory: the line above did not start
-            _record(out, f"{label}: not started ({err})")
+            record(out, f"{label}: not started ({err})")
             raise
 
 

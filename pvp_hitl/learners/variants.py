@@ -45,8 +45,8 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 
+from pvp_hitl import _blas
 from pvp_hitl.config import TD_LOSSES, LearnerConfig, RunConfig
 
 BC_EPOCHS = 20  # default offline budget of bc: passes over the demonstrations
@@ -171,13 +171,9 @@ MLP_BASES = ("td3", "sac")  # the learners whose networks are appendix F's 256x2
 
 @functools.cache
 def cpu_flags() -> frozenset[str]:
-    """This CPU's feature flags (the ``flags`` line of ``/proc/cpuinfo``; empty where it cannot be read)."""
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return frozenset()
-    line = next((x for x in text.splitlines() if x.startswith("flags")), "")
-    return frozenset(line.partition(":")[2].split())
+    """This CPU's feature flags (:func:`pvp_hitl._blas.cpu_flags`: ``/proc/cpuinfo``; empty where it cannot be
+    read), read once."""
+    return frozenset(_blas.cpu_flags())
 
 
 def resolve_precision(precision: str, base: str, device: str, flags: frozenset[str] | None = None) -> str:

@@ -111,7 +111,9 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
     the descendants were counted, "mixed" for one resumed across the change; a group of K runs
     trained in one process, ``group_size`` K, shares one process: each of its runs records the whole of it),
     ``evaluations`` and ``eval_wall_time`` (the timed evaluations and their wall seconds where they ran: in
-    this process, or the workers' summed over the splits; None for a run from before they were counted)."""
+    this process, or the workers' summed over the splits; None for a run from before they were counted) and
+    ``cpus`` (:func:`runlog.cpu.cpu_model` of each CPU its segments ran on, in order; None before it was recorded:
+    the machine of its timings, and of its bit identity, which holds per CPU)."""
     c = counters
     tests = [r for r in evals if r.get("split") == "test"]
     return {
@@ -126,7 +128,7 @@ def run_summary(cfg: Any, counters: dict[str, Any], evals: list[dict[str, Any]],
         "stopped_by_human": stopped_by == "human", "stopped_by": stopped_by,
         "steps_per_second": steps_per_second, "wall_time": elapsed,
         "cpu_time": c.get("cpu_time"), "cpu_scope": c.get("cpu_scope", "process"), "group_size": c.get("group_size", 1),
-        "evaluations": c.get("evaluations"), "eval_wall_time": c.get("eval_wall_time"),
+        "evaluations": c.get("evaluations"), "eval_wall_time": c.get("eval_wall_time"), "cpus": c.get("cpus"),
     }
 
 

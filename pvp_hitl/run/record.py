@@ -56,7 +56,7 @@ from pvp_hitl.run.verify import sealed_summary
 from pvp_hitl.run.weights import load_weights_file, save_weights
 from runlog.atomic import write_json, write_text
 from runlog.counters import StepCounter, new_counters
-from runlog.cpu import CPU_SCOPE, tree_cpu_time
+from runlog.cpu import CPU_SCOPE, cpu_model, tree_cpu_time
 from runlog.manifest import EditedRunError, eval_rows_differences
 from runlog.obslog import ObservationLog, truncate_observations
 from runlog.schema import columns
@@ -132,6 +132,7 @@ class RunRecord:
         self._start_time, self._time_before = time.perf_counter(), c["wall_time"]
         self._cpu_start, self._cpu_before = tree_cpu_time(), c.get("cpu_time", 0.0)  # older checkpoints: none
         c["cpu_scope"] = CPU_SCOPE if not self._cpu_before or c.get("cpu_scope") == CPU_SCOPE else "mixed"  # cpu.py
+        c["cpus"] = list(dict.fromkeys([*c.get("cpus", []), cpu_model()]))  # each segment's CPU, once
         self.last_checkpoint = c["step"] if (out / "checkpoint.pt").exists() else None
         self.counter.new_episode()
         if c.pop("mid_episode", False):  # a final checkpoint cut an episode: an extension starts the next one

@@ -7,7 +7,8 @@ import time
 
 import pytest
 
-from runlog.cpu import live_descendants, measures_live_children, tree_cpu_time
+import runlog.cpu
+from runlog.cpu import cpu_model, live_descendants, measures_live_children, tree_cpu_time
 
 
 def _burn(seconds: float, done, release) -> None:
@@ -46,3 +47,30 @@ def test_without_children_it_is_this_processs_cpu_time():
     grown, own = tree_cpu_time() - before_tree, time.process_time() - before
     assert own > 0 and grown == pytest.approx(own, abs=0.05)  # an idle child (a forkserver) adds nothing
     assert os.getpid() not in live_descendants()
+
+
+@pytest.mark.parametrize(("cpuinfo", "model"), [
+    ("processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\nmodel name\t: AMD EPYC 9R14\nflags\t: avx2\n\n"
+     "processor\t: 1\nmodel name\t: not the first\n", "AMD EPYC 9R14 (family 25 model 17)"),
+    ("processor\t: 0\nmodel name\t: Intel(R) Xeon(R) Platinum 8488C\ncpu family\t: 6\nmodel\t\t: 143\n",
+     "Intel(R) Xeon(R) Platinum 8488C (family 6 model 143)"),
+    ("processor\t: 0\nmodel name\t: ARMv8 Processor\n", "ARMv8 Processor"),  # no family: the name alone
+], ids=["amd", "intel", "no-family"])
+def test_the_cpu_model_names_the_first_processor_with_its_family_and_model(tmp_path, monkeypatch, cpuinfo, model):
+    (tmp_path / "cpuinfo").write_text(cpuinfo)
+    monkeypatch.setattr(runlog.cpu, "_PROC", tmp_path)
+    cpu_model.cache_clear()
+    try:
+        assert cpu_model() == model
+    finally:
+        cpu_model.cache_clear()
+
+
+def test_the_cpu_model_falls_back_to_the_platform_without_cpuinfo(tmp_path, monkeypatch):
+    monkeypatch.setattr(runlog.cpu, "_PROC", tmp_path)  # no cpuinfo there
+    monkeypatch.setattr(runlog.cpu.platform, "processor", lambda: "")
+    cpu_model.cache_clear()
+    try:
+        assert cpu_model() == "unknown"
+    finally:
+        cpu_model.cache_clear()

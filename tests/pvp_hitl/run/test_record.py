@@ -13,6 +13,7 @@ from pvp_hitl.config import RunConfig
 from pvp_hitl.run.record import RunRecord
 from pvp_hitl.run.trainer import resume, train
 from pvp_hitl.run.weights import load_weights_file
+from runlog.manifest import UNSEALED
 
 
 def small(steps=300, eval_every=0) -> RunConfig:
@@ -142,6 +143,19 @@ def test_an_extension_over_intact_files_seals_its_new_summary(run):
     files = summary["files"]
     assert files["steps.csv"]["rows"] == 500 and files["eval.csv"]["rows"] == 6
     assert set(files) == {"config.toml", "steps.csv", "eval.csv", "weights.pt", "best.pt"} and summary["sha256"]
+
+
+def test_a_run_records_the_cpu_of_each_segment_outside_its_seal(run, monkeypatch):
+    from runlog.cpu import cpu_model
+    from runlog.manifest import read_summary
+
+    first = read_summary(run / "summary.json")
+    assert first["cpus"] == [cpu_model()]
+    monkeypatch.setattr("pvp_hitl.run.record.cpu_model", lambda: "Another CPU (family 6 model 143)")
+    extended = resume(run, steps=500)  # the extension ran elsewhere: both named, in order; the seal ignores them
+    assert extended["cpus"] == [cpu_model(), "Another CPU (family 6 model 143)"]
+    assert read_summary(run / "summary.json")["cpus"] == extended["cpus"]
+    assert "cpus" in UNSEALED
 
 
 # -- the record's own phases, without a trainer --------------------------------------------------------------
