@@ -18,7 +18,10 @@ of ``paper_figures/studies/human_study.py``), groups them by task x budget x met
 * ``human_sweep_axes.{png,pdf,csv}``: the same cells laid along each axis of the human model, the perfect human
   at 0 (:mod:`paper_figures.human_axes`);
 * ``human_sweep_share.{png,pdf,csv}``: the human data over training, per method and human setting
-  (:mod:`paper_figures.human_share`).
+  (:mod:`paper_figures.human_share`);
+* ``human_sweep_tuned.csv``, ``human_sweep_tuned_verdicts.csv``: each method's key hyper-parameter chosen per
+  human setting on validation, from the study's runs and those of :data:`TUNING_DIRS`, and the verdicts at the
+  chosen values (:mod:`paper_figures.human_tuned`).
 
 ``--quick`` (CI) trains a tiny study itself through the sweep engine: MiniGrid two-room at the quick
 budget, PVP and HG-DAgger x {perfect, κ 0.5} x 2 seeds, PVP's runs batched.
@@ -37,7 +40,7 @@ from matplotlib.patches import Rectangle
 
 from analysis.seeds import finite
 from paper_figures import _common as c
-from paper_figures import human_axes, human_share
+from paper_figures import human_axes, human_share, human_tuned
 from paper_figures.human_bound import bound_table, bound_verdict
 from paper_figures.human_settings import (
     KEYS,
@@ -49,34 +52,19 @@ from paper_figures.human_settings import (
     setting_order,
     study_design,
 )
+from paper_figures.human_verdicts import DEMONSTRATIONS_ONLY, LABELS, PVP, best_baseline, is_baseline, verdict
 from runlog.atomic import write_text
 
 COMMITTED = c.RESULTS_DIR / "human_sweep"
-PVP = "pvp"
-LABELS = {"pvp": "PVP", "hg-dagger": "HG-DAgger", "iwr": "IWR", "haco": "HACO", "bc": "BC", "td3": "TD3",
-          "dqn": "DQN"}
+#: committed runs of the study's cells at other values of a tuned hyper-parameter (paper_figures.human_tuned)
+TUNING_DIRS = tuple(c.RESULTS_DIR / "checks" / name for name in ("minigrid-imitation-passes-noise",
+                                                                  "minigrid-tuned-per-human"))
 INTERVAL = c.INTERVAL
 #: the quick tier's study: c.run_grid's arguments
 QUICK = {"task": "minigrid-tworoom", "algos": ("pvp", "hg-dagger"), "axes": {"human.kappa": [0.0, 0.5]},
          "seeds": (0, 1), "batch": 4}
 METRICS = {"success": "test success (evaluation selected on validation)", "final": "final test success",
            "human_data": "human data (fraction of training steps in human control)"}
-
-
-def is_baseline(algo: str, uses_human: bool) -> bool:
-    """A baseline of the verdicts: a method other than PVP (or its variants) that learns from the human."""
-    return uses_human and not algo.startswith("pvp") and algo != "expert"
-
-
-#: baselines that learn from the human's demonstrations alone (all their data human), not from takeovers
-DEMONSTRATIONS_ONLY = ("bc",)
-
-
-def verdict(pvp: Sequence[float], baseline: Sequence[float]) -> str:
-    """``"better"`` / ``"worse"`` when PVP's 95 % bootstrap interval over seeds lies above / below the
-    baseline's, ``"tied"`` when they overlap, ``"n/a"`` with fewer than 2 seeds on a side."""
-    a, b = finite(pvp), finite(baseline)
-    return "n/a" if min(len(a), len(b)) < 2 else c.compare(a, b)
 
 
 def _method_order(algos: Sequence[str]) -> list[str]:
@@ -112,10 +100,7 @@ def cells(runs: pd.DataFrame, design: pd.DataFrame) -> pd.DataFrame:
 
 
 def _best(bases: dict[str, pd.DataFrame]) -> str | None:
-    """The baseline of ``bases`` (algo -> its runs) with the highest mean success among those with 2 seeds or
-    more (a verdict needs 2), any of them when none has 2; None when there is none."""
-    seeded = [a for a in sorted(bases) if len(finite(bases[a].success)) >= 2]
-    return max(seeded or sorted(bases), key=lambda a: finite(bases[a].success).mean()) if bases else None
+    return best_baseline({a: b.success for a, b in bases.items()})
 
 
 def verdicts(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
@@ -213,8 +198,9 @@ def _pivot(table: pd.DataFrame, metric: str) -> str:
 
 
 def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Path, title: str,
-           notes: Sequence[str] = ()) -> list[Path]:
-    """Write every file of the module's docstring for the runs in ``dirs``, planned by ``specs``."""
+           notes: Sequence[str] = (), tuning_dirs: Sequence[Path] = ()) -> list[Path]:
+    """Write every file of the module's docstring for the runs in ``dirs``, planned by ``specs``; the runs under
+    ``tuning_dirs`` join the study's in the choice of hyper-parameters per human."""
     runs, run_notes = read_runs(dirs)
     design, design_notes = study_design(specs)
     runs["cpu_hours"] = cpu_hours(runs, design)
@@ -229,6 +215,8 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     files = plot(table, out, title) + human_axes.report(table, out, title, LABELS)
     share_files, share_text = human_share.report(runs, out, title, LABELS)
     files += share_files
+    tuned_files, tuned_text = human_tuned.report(runs, tuning_dirs, out, LABELS)
+    files += tuned_files
     for name, frame in (("human_sweep", table.drop(columns=["order"])), ("human_sweep_verdicts", judged),
                         ("human_sweep_bound", bound), ("human_sweep_runs", runs.drop(columns=["order"]).assign(
                             dir=[c.shown_path(d) for d in runs.dir]))):
@@ -245,7 +233,7 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
            "processes' since session 13: its cpu_scope; highway and MiniGrid runs have none) over its group_size; "
            "for runs older than cpu_time, the wall_time divided by the size of the co-trained group the spec's "
            "batch forms (wall time counts pauses and a loaded machine: an upper bound); wall_hours is the plain "
-           "sum of wall times. The runs' machine is not in summary.json: see each wave's README.txt")
+           "sum of wall times. The runs' machine: each wave's README.txt (since session 17 also summary.json's cpus)")
     body = [f"# {title}\n", f"Cells: mean [{INTERVAL}] (n = seeds). {len(runs)} runs read; "
             f"{int(table.planned.sum())} planned by the specs.\n"]
     for metric in METRICS:
@@ -253,6 +241,7 @@ def report(dirs: Sequence[Path], specs: Sequence[Path | dict[str, Any]], out: Pa
     body += ["## PVP against the best baseline, per human setting\n", c.markdown_table(judged) + "\n",
              "Along each axis of the human model (the perfect human at 0): `human_sweep_axes.png`, its points "
              "`human_sweep_axes.csv`.\n", "## The human data over training\n", share_text,
+             "## Hyper-parameters chosen per human on validation\n", tuned_text,
              "## The bound (appendix D) on PVP's runs\n", c.markdown_table(bound) + "\n",
              f"## Compute: {hours.cpu_hours.sum():.2f} CPU-hours ({hours.wall_hours.sum():.2f} run wall-hours)\n",
              c.markdown_table(hours) + "\n", "## Notes\n"]
@@ -281,4 +270,4 @@ def make(out: Path, quick: bool = False, full: bool = False, runs_dir: Path | No
     return report(dirs, all_specs(), out,
                   f"Imperfect humans: PVP and its baselines across human settings ({level} tier: the committed runs)",
                   [f"runs: {c.shown_path(str(COMMITTED))}; plan: paper_figures/studies/human_study.py", *waves,
-                   *left_out])
+                   *left_out], tuning_dirs=[d for d in TUNING_DIRS if d.is_dir()])

@@ -12,6 +12,7 @@ from paper_figures.human_sweep import cells, make, report, verdict, verdicts
 
 FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
          "human_sweep_share.png", "human_sweep_share.pdf", "human_sweep_share.csv",
+         "human_sweep_tuned.csv", "human_sweep_tuned_verdicts.csv",
          "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
          "human_sweep_verdicts.md", "human_sweep_bound.csv", "human_sweep_runs.csv"]
 

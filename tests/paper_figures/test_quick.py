@@ -25,7 +25,8 @@ FILES = {
     "minigrid": ["minigrid.csv", "minigrid.md", "minigrid.png", "minigrid.pdf"],
     "human_sweep": ["human_sweep.png", "human_sweep.pdf", "human_sweep.csv", "human_sweep.md",
                     "human_sweep_verdicts.csv", "human_sweep_verdicts.md", "human_sweep_bound.csv",
-                    "human_sweep_runs.csv", "human_sweep_share.png", "human_sweep_share.csv"],
+                    "human_sweep_runs.csv", "human_sweep_share.png", "human_sweep_share.csv",
+                    "human_sweep_tuned.csv", "human_sweep_tuned_verdicts.csv"],
     "metadrive_table1": ["metadrive_table1.md", "metadrive_table1.csv", "metadrive_table1.png", "metadrive_table1.pdf"],
 }
 

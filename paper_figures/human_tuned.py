@@ -1,0 +1,142 @@
+"""Hyper-parameters chosen per human on validation (issue #31): does a verdict of the study survive giving each
+method the value of its key hyper-parameter that suits the human?
+
+The study fixes each learner's hyper-parameters once: PVP's gradient steps per environment step at appendix F's
+32, the imitation baselines' passes over their data at 500 (chosen with the perfect human). Under a noisy human
+either may be the wrong value (``results/checks/minigrid-imitation-passes-noise/``). Here each method x human
+setting takes the value of its key hyper-parameter (:data:`TUNED`) with the highest mean *validation* success over
+the study's seeds (the validation score of the evaluation selected on validation: ``summary.json``'s
+``best_eval.val``), among the values with a run at each of those seeds; a tie keeps the study's value. The number
+reported is the chosen value's *test* success (the test scenes are not the validation scenes, so the choice never
+sees what it is scored on); then PVP (its chosen value) against the best baseline (theirs), by the rule of
+:mod:`paper_figures.human_verdicts`, beside the same verdict at the study's values. Only the human settings where
+every method has runs at more than one value are judged ("tuned"); the others keep the study's verdict.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from paper_figures import _common as c
+from paper_figures.human_settings import KEYS, read_runs, run_dirs, setting_order
+from paper_figures.human_verdicts import LABELS, PVP, best_baseline, verdict
+from runlog.atomic import write_text
+
+#: each method's tuned hyper-parameter: a [learner] key of its config.toml
+TUNED = {"pvp": "gradient_steps", "hg-dagger": "round_epochs", "iwr": "round_epochs", "bc": "bc_epochs"}
+DEFAULT = "default"  # the value of a key a config.toml leaves out (the learner's own default)
+
+
+def _text(value: Any) -> str:
+    return value if isinstance(value, str) else f"{value:g}"
+
+
+def annotate(runs: pd.DataFrame, in_study: bool) -> pd.DataFrame:
+    """``runs`` (:func:`~paper_figures.human_settings.read_runs`' rows) of the methods of :data:`TUNED`, with
+    ``value`` (its tuned key in ``config.toml``, :data:`DEFAULT` where it is left out), ``val`` (the validation
+    success of its evaluation selected on validation; NaN without one) and ``in_study``."""
+    rows = runs[runs.algo.isin(list(TUNED))].copy()
+    values, vals = [], []
+    for algo, d in zip(rows.algo, rows.dir, strict=True):
+        learner = tomllib.loads((Path(d) / "config.toml").read_text()).get("learner", {})
+        values.append(learner.get(TUNED[algo], DEFAULT))
+        best = json.loads((Path(d) / "summary.json").read_text()).get("best_eval") or {}
+        vals.append(float((best.get("val") or {}).get("success_rate", math.nan)))
+    return rows.assign(value=values, val=vals, in_study=in_study)
+
+
+def choose(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per study cell (task, budget, method, human setting with a run of :func:`annotate` ``in_study``): each
+    value's mean validation success over the study's seeds (``values``, text), the ``chosen`` value and the
+    ``study_value``, and the per-seed test successes of both (``chosen_scores``, ``study_scores``: lists, seed
+    order) with their mean [interval] as text."""
+    runs = runs.drop_duplicates([*KEYS, "value", "seed"])  # the same run committed twice (a check that repeats one)
+    # the study's value of a cell: that of its first run (a cell whose study runs differ in it takes the first's)
+    rows = []
+    for key, g in runs.groupby(KEYS, sort=False):
+        study = g[g.in_study]
+        if study.empty:
+            continue
+        study_value = study.value.iloc[0]
+        seeds = sorted(study.seed[study.value == study_value])
+        eligible = {v: b.set_index("seed").loc[seeds] for v, b in g.groupby("value", sort=False)
+                    if set(seeds) <= set(b.seed)}
+        val = {v: float(b.val.mean()) for v, b in eligible.items() if b.val.notna().all()}  # a run without a
+        top = max(val.values(), default=math.nan)  # validation score (an older version's) leaves its value out
+        chosen = study_value  # kept on a tie, and where its own runs have no validation score
+        if study_value in val and val[study_value] < top:
+            chosen = next(v for v in val if val[v] == top)
+        scores = {v: [float(x) for x in eligible[v].success] for v in (chosen, study_value)}
+        rows.append({**dict(zip(KEYS, key, strict=True)), "order": study.order.iloc[0], "key": TUNED[key[2]],
+                     "seeds": len(seeds),
+                     "values": ", ".join(f"{_text(v)}: {val[v]:.2f}" for v in val),
+                     "study_value": study_value, "chosen": chosen, "tuned": len(val) > 1,
+                     "study success": c.fmt_ci(*c.bootstrap_ci(scores[study_value])),
+                     "chosen success": c.fmt_ci(*c.bootstrap_ci(scores[chosen])),
+                     "study_scores": scores[study_value], "chosen_scores": scores[chosen]})
+    return pd.DataFrame(rows, columns=[*KEYS, "order", "key", "seeds", "values", "study_value", "chosen", "tuned",
+                                       "study success", "chosen success", "study_scores", "chosen_scores"])
+
+
+def _judge(cell: pd.DataFrame, scores: str, labels: Mapping[str, str]) -> tuple[str, str]:
+    pvp = cell[cell.algo == PVP]
+    bases = {a: s for a, s in zip(cell.algo, cell[scores], strict=True) if a != PVP}
+    best = best_baseline(bases)
+    if pvp.empty or best is None:
+        return "–", "n/a"
+    return labels.get(best, best), verdict(pvp[scores].iloc[0], bases[best])
+
+
+def tuned_verdicts(chosen: pd.DataFrame, labels: Mapping[str, str] = LABELS) -> pd.DataFrame:
+    """Per task, budget and human setting where every method was tuned: PVP against the best baseline at the
+    study's values and at the values chosen on validation."""
+    rows = []
+    for (task, steps), t in chosen.groupby(["task", "steps"], sort=False):
+        for human in setting_order(t):
+            cell = t[t.human == human]
+            if not cell.tuned.all() or PVP not in set(cell.algo):
+                continue
+            at_study, at_chosen = _judge(cell, "study_scores", labels), _judge(cell, "chosen_scores", labels)
+            rows.append({"task": task, "steps": steps, "human": human,
+                         "chosen": ", ".join(f"{labels.get(a, a)} {k} {_text(v)}" for a, k, v in
+                                             zip(cell.algo, cell.key, cell.chosen, strict=True)),
+                         "best baseline (study's values)": at_study[0], "PVP vs best (study's values)": at_study[1],
+                         "best baseline (chosen on validation)": at_chosen[0],
+                         "PVP vs best (chosen on validation)": at_chosen[1]})
+    return pd.DataFrame(rows, columns=["task", "steps", "human", "chosen", "best baseline (study's values)",
+                                       "PVP vs best (study's values)", "best baseline (chosen on validation)",
+                                       "PVP vs best (chosen on validation)"])
+
+
+def report(study_runs: pd.DataFrame, tuning_dirs: Iterable[Path], out: Path,
+           labels: Mapping[str, str] = LABELS) -> tuple[list[Path], str]:
+    """``human_sweep_tuned.csv`` (per method x human: the values tried, their validation means, the choice and both
+    test successes) and ``human_sweep_tuned_verdicts.csv`` into ``out``; returns them and the section's markdown."""
+    tuning_dirs = list(tuning_dirs)
+    extra, _ = read_runs([run for d in tuning_dirs for run in run_dirs(d)])
+    runs = pd.concat([annotate(study_runs, True), annotate(extra, False)], ignore_index=True)
+    chosen = choose(runs)
+    judged = tuned_verdicts(chosen, labels)
+    shown = chosen[chosen.tuned].drop(columns=["tuned", "study_scores", "chosen_scores", "order"])
+    files = [write_text(out / "human_sweep_tuned.csv", shown.to_csv(index=False)),
+             write_text(out / "human_sweep_tuned_verdicts.csv", judged.to_csv(index=False))]
+    if shown.empty:
+        return files, "No method has runs at more than one value of its tuned hyper-parameter.\n"
+    text = ("Each method's key hyper-parameter (PVP: gradient steps per environment step; HG-DAgger, IWR: passes "
+            "over their data, `round_epochs`; BC: `bc_epochs`) chosen per human setting on the validation scenes "
+            "(the highest mean validation success over the study's seeds; a tie keeps the study's value), scored "
+            "on the test scenes. `values`: each value's mean validation success. Runs: the study's and "
+            f"{', '.join(c.shown_path(str(d)) for d in tuning_dirs)}.\n\n"
+            f"{c.markdown_table(shown)}\n\nPVP against the best baseline, at the study's values and at the chosen "
+            f"ones (the settings where every method was tuned):\n\n{c.markdown_table(judged)}\n")
+    return files, text
+
+
+__all__ = ["TUNED", "annotate", "choose", "report", "tuned_verdicts"]
