@@ -175,7 +175,7 @@ def regenerate(runs: list, study_dir: Path, scratch: Path) -> dict[str, list[str
                 report["complete"].append(run.id)
             continue
         want = original(run_dir)[FILES]["steps.csv"]
-        again = make_again(run_dir, scratch / run.id)
+        again, _ = make_again(run_dir, scratch / run.id)
         if again[FILES].get("steps.csv") == want:
             shutil.copy2(scratch / run.id / "steps.csv", run_dir / "steps.csv")
             report["regenerated"].append(run.id)

@@ -52,9 +52,12 @@ def original(run: Path) -> dict[str, Any]:
     return summary
 
 
-def make_again(run: Path, out: Path) -> dict[str, Any]:
-    """The summary of RUN's config run in ``out``: trained afresh, resumed from ``out``'s checkpoint, or read
-    back where ``out`` already holds the finished run (checked against its own seal)."""
+def make_again(run: Path, out: Path) -> tuple[dict[str, Any], str]:
+    """The summary of RUN's config run in ``out`` and how it came: ``"made"`` (trained afresh), ``"resumed"``
+    (from ``out``'s checkpoint) or ``"read"`` (``out`` already held the finished run, checked against its own
+    seal: made by an earlier ``reproduce``, or copied there, which this cannot tell)."""
+    if out.resolve() == run.resolve():
+        raise ValueError(f"--out {out} is RUN itself: a run is made again into another directory")
     from pvp_hitl.config import RunConfig
     from pvp_hitl.run.signals import interrupted
     from pvp_hitl.run.trainer import resume, train
@@ -67,12 +70,12 @@ def make_again(run: Path, out: Path) -> dict[str, Any]:
         if summary is not None and not interrupted(summary):
             if RunConfig.load(out / "config.toml") != cfg:
                 raise ValueError(f"{out} holds a finished run of another config than {run / 'config.toml'}")
-            return summary
+            return summary, "read"
     if (out / "checkpoint.pt").is_file():
         if RunConfig.load(out / "config.toml") != cfg:
             raise ValueError(f"{out} holds a run of another config than {run / 'config.toml'}: not resumed")
-        return resume(out)
-    return train(cfg, out)
+        return resume(out), "resumed"
+    return train(cfg, out), "made"
 
 
 def comparison_lines(run: Path, out: Path, first: dict[str, Any], again: dict[str, Any]) -> tuple[list[str], bool]:
@@ -102,7 +105,7 @@ def main(argv: list[str]) -> int:
     again_line = f"pvp-hitl reproduce {args.run} --out {args.out}"
     try:
         first = original(run)
-        again = make_again(run, out)
+        again, how = make_again(run, out)
     except (ValueError, EditedRunError, NonFiniteLoss, RuntimeError, OSError, MemoryError) as err:
         return fail("reproduce", err, args.out)
     except (KeyboardInterrupt, Interrupted) as err:
@@ -114,7 +117,9 @@ def main(argv: list[str]) -> int:
     lines, same = comparison_lines(run, out, first, again)
     recorded = ", ".join(first.get("cpus") or []) or "no CPU recorded"
     verdict = "reproduced bit for bit" if same else "NOT reproduced"
-    print(f"{run} made again in {out}: {verdict}", *lines,
+    made = {"made": f"made again in {out}", "resumed": f"made again in {out} (resumed there)",
+            "read": f"compared with the finished run {out} already held (not made again now)"}[how]
+    print(f"{run} {made}: {verdict}", *lines,
           f"  this CPU: {cpu_model()}; the run's: {recorded} (bit identity holds per CPU: docs/design.md, "
           "\"Numerics across CPUs\")", sep="\n")
     return 0 if same else 1

@@ -82,7 +82,8 @@ def test_a_stopped_reproduce_goes_on_from_its_checkpoint_and_still_comes_out_the
     stopped = train(small(), again, task=stop_at(120))  # as a SIGINT would stop `pvp-hitl reproduce`
     assert stopped["stopped_by"] == "SIGINT" and (again / "checkpoint.pt").exists()
     assert cli.main(["reproduce", str(first), "--out", str(again)]) == 0
-    assert "reproduced bit for bit" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "reproduced bit for bit" in out and "(resumed there)" in out
     assert (again / "steps.csv").read_bytes() == (run_dir / "steps.csv").read_bytes()
 
 
@@ -97,7 +98,14 @@ def test_a_directory_that_holds_the_finished_run_is_only_compared(run_dir, tmp_p
     monkeypatch.setattr("pvp_hitl.run.trainer.train", no_training)
     monkeypatch.setattr("pvp_hitl.run.trainer.resume", no_training)
     assert cli.main(["reproduce", str(first), "--out", str(again)]) == 0
-    assert "reproduced bit for bit" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "reproduced bit for bit" in out and "(not made again now)" in out
+
+
+def test_the_run_itself_is_refused_as_the_directory_to_make_it_again_in(run_dir, tmp_path, capsys):
+    first = committed(run_dir, tmp_path / "committed")
+    assert cli.main(["reproduce", str(first), "--out", str(tmp_path / "committed" / ".." / "committed")]) == 2
+    assert "is RUN itself" in capsys.readouterr().err
 
 
 def test_a_directory_holding_another_configs_run_is_refused(run_dir, tmp_path, capsys):
