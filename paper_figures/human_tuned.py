@@ -24,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 
+from analysis.selection import choose_on_validation, scores_at
 from paper_figures import _common as c
 from paper_figures.human_settings import KEYS, read_runs, run_dirs, setting_order
 from paper_figures.human_verdicts import LABELS, PVP, best_baseline, verdict
@@ -54,33 +55,27 @@ def annotate(runs: pd.DataFrame, in_study: bool) -> pd.DataFrame:
 
 def choose(runs: pd.DataFrame) -> pd.DataFrame:
     """Per study cell (task, budget, method, human setting with a run of :func:`annotate` ``in_study``): each
-    value's mean validation success over the study's seeds (``values``, text), the ``chosen`` value and the
-    ``study_value``, and the per-seed test successes of both (``chosen_scores``, ``study_scores``: lists, seed
-    order) with their mean [interval] as text."""
+    value's mean validation success over the study's seeds (``values``, text), the ``chosen`` value
+    (:func:`analysis.selection.choose_on_validation`, the study's value preferred) and the ``study_value``, and
+    the per-seed test successes of both (``chosen_scores``, ``study_scores``: lists, seed order) with their mean
+    [interval] as text."""
     runs = runs.drop_duplicates([*KEYS, "value", "seed"])  # the same run committed twice (a check that repeats one)
-    # the study's value of a cell: that of its first run (a cell whose study runs differ in it takes the first's)
+    runs = runs[runs.groupby(KEYS, sort=False).in_study.transform("any").astype(bool)]  # the study's cells only
+
+    def study_value(g: pd.DataFrame) -> Any:  # that of the cell's first study run
+        return g.value[g.in_study].iloc[0]
+
+    choices = choose_on_validation(runs, KEYS, "value", val="val", preferred=study_value)
     rows = []
-    for key, g in runs.groupby(KEYS, sort=False):
-        study = g[g.in_study]
-        if study.empty:
-            continue
-        study_value = study.value.iloc[0]
-        seeds = sorted(study.seed[study.value == study_value])
-        eligible = {v: b.set_index("seed").loc[seeds] for v, b in g.groupby("value", sort=False)
-                    if set(seeds) <= set(b.seed)}
-        val = {v: float(b.val.mean()) for v, b in eligible.items() if b.val.notna().all()}  # a run without a
-        top = max(val.values(), default=math.nan)  # validation score (an older version's) leaves its value out
-        chosen = study_value  # kept on a tie, and where its own runs have no validation score
-        if study_value in val and val[study_value] < top:
-            chosen = next(v for v in val if val[v] == top)
-        scores = {v: [float(x) for x in eligible[v].success] for v in (chosen, study_value)}
-        rows.append({**dict(zip(KEYS, key, strict=True)), "order": study.order.iloc[0], "key": TUNED[key[2]],
-                     "seeds": len(seeds),
-                     "values": ", ".join(f"{_text(v)}: {val[v]:.2f}" for v in val),
-                     "study_value": study_value, "chosen": chosen, "tuned": len(val) > 1,
-                     "study success": c.fmt_ci(*c.bootstrap_ci(scores[study_value])),
-                     "chosen success": c.fmt_ci(*c.bootstrap_ci(scores[chosen])),
-                     "study_scores": scores[study_value], "chosen_scores": scores[chosen]})
+    for _, ch in choices.iterrows():
+        scores = {v: scores_at(runs, ch, KEYS, "value", v, "success") for v in (ch.chosen, ch.preferred)}
+        order = runs.order[(runs.human == ch.human) & runs.in_study].iloc[0]
+        rows.append({**{k: ch[k] for k in KEYS}, "order": order, "key": TUNED[ch.algo], "seeds": len(ch.seeds),
+                     "values": ", ".join(f"{_text(v)}: {m:.2f}" for v, m in ch.validation.items()),
+                     "study_value": ch.preferred, "chosen": ch.chosen, "tuned": len(ch.validation) > 1,
+                     "study success": c.fmt_ci(*c.bootstrap_ci(scores[ch.preferred])),
+                     "chosen success": c.fmt_ci(*c.bootstrap_ci(scores[ch.chosen])),
+                     "study_scores": scores[ch.preferred], "chosen_scores": scores[ch.chosen]})
     return pd.DataFrame(rows, columns=[*KEYS, "order", "key", "seeds", "values", "study_value", "chosen", "tuned",
                                        "study success", "chosen success", "study_scores", "chosen_scores"])
 

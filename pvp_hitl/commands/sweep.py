@@ -64,9 +64,11 @@ def report_main(argv: list[str]) -> int:
     p.add_argument("--plot", action="store_true", help="also draw the standard figures into DIR/plots/")
     p.add_argument("--allow-edited", action="store_true", help="include, with a warning, runs whose files differ "
                                                                "from what their summary.json sealed")
+    p.add_argument("--tune", metavar="AXIS", help="also report_tuned.csv/.md: AXIS (e.g. learner.lr) chosen per "
+                   "configuration of the other axes on validation, scored on test")
     args = p.parse_args(argv)
     try:
-        table = report(args.dir, plot=args.plot, allow_edited=args.allow_edited)
+        table = report(args.dir, plot=args.plot, allow_edited=args.allow_edited, tune=args.tune)
     except (ValueError, OSError) as err:
         return fail("report", err)
     print((Path(args.dir) / "report.md").read_text())

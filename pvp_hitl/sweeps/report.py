@@ -40,6 +40,8 @@ from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.index import Index
 
 BOUND_COLUMNS = ("S", "bound_params", "tight_margin")
+#: the evaluation selected on validation (summary.json's best_eval): its validation and its test success
+SELECTED_COLUMNS = ("val_success", "selected_success")
 VERDICTS = ("holds", "violated", "inconclusive")
 HUMAN_PARAMS = tuple(f"human.{name}" for name in NUMERIC_PARAM_NAMES)
 
@@ -88,6 +90,9 @@ def run_rows(out: str | Path, *, allow_edited: bool = False) -> tuple[pd.DataFra
                 records.append(rec)
                 continue
             rec.update({c: metrics[c] for c in TABLE_COLUMNS})
+            best = (run.summary or {}).get("best_eval") or {}
+            rec["val_success"] = float((best.get("val") or {}).get("success_rate", math.nan))
+            rec["selected_success"] = float(best.get("success_rate", math.nan))
             rec["mismatches"] = len(metrics["mismatches"])
             rec["warnings"] = run.warnings
             rec.update(_bound(run, str(config.get("algo"))))
@@ -117,7 +122,7 @@ def aggregate(df: pd.DataFrame, group: list[str]) -> pd.DataFrame:
     """One row per configuration: counts, seeds, and each metric's mean, std and interval over seeds."""
     from analysis.metrics import TABLE_COLUMNS
 
-    metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
+    metrics = [*TABLE_COLUMNS, *SELECTED_COLUMNS, *BOUND_COLUMNS]
     for m in (*metrics, "tight"):
         if m not in df.columns:
             df[m] = np.nan
@@ -146,7 +151,7 @@ def to_markdown(table: pd.DataFrame, group: list[str], broken: pd.DataFrame | No
     from analysis.metrics import TABLE_COLUMNS
     from analysis.tables import markdown
 
-    metrics = [*TABLE_COLUMNS, *BOUND_COLUMNS]
+    metrics = [c for c in (*TABLE_COLUMNS, *SELECTED_COLUMNS, *BOUND_COLUMNS) if f"{c}_mean" in table.columns]
     rows = []
     for _, r in table.iterrows():
         row = {k: str(r[k]) for k in group} | {"runs": int(r["n_runs"]), "failed": int(r["n_failed"])}
@@ -211,12 +216,50 @@ def plots(df: pd.DataFrame, group: list[str], out: Path) -> list[Path]:
     return written
 
 
-def report(out: str | Path, *, plot: bool = False, allow_edited: bool = False) -> pd.DataFrame:
+def tuned(df: pd.DataFrame, group: list[str], axis: str) -> pd.DataFrame:
+    """One row per configuration of the other axes: ``axis``'s value chosen on validation
+    (:func:`analysis.selection.choose_on_validation`: the highest mean ``val_success`` over the seeds every value
+    has) and :func:`aggregate`'s statistics of the chosen value's runs on those seeds, with ``validation`` (each
+    value's mean validation success). ``selected_success`` is then the test score of a choice that never saw
+    the test scenes."""
+    from analysis.selection import choose_on_validation
+
+    if axis not in group:
+        swept = [k for k in group if k not in ("task", "algo")]
+        raise ValueError(f"--tune {axis}: not an axis of the sweep (its axes: {', '.join(swept) or 'none'})")
+    done = df[df["status"] == "done"]
+    by = [k for k in group if k != axis]
+    choice = choose_on_validation(done, by, axis, val="val_success")
+    parts, shown = [], {}
+    for _, ch in choice.iterrows():
+        mask = (done[axis] == ch["chosen"]) & done["seed"].isin(ch["seeds"])
+        for k in by:
+            mask &= done[k] == ch[k]
+        parts.append(done[mask])
+        shown[tuple(ch[k] for k in by)] = ", ".join(f"{v}: {m:.3g}" for v, m in ch["validation"].items())
+    table = aggregate(pd.concat(parts) if parts else done.iloc[:0], group)
+    table["validation"] = [shown.get(tuple(r[k] for k in by), "") for _, r in table.iterrows()]
+    return table
+
+
+def report(out: str | Path, *, plot: bool = False, allow_edited: bool = False, tune: str | None = None
+           ) -> pd.DataFrame:
     """Aggregate the sweep in ``out``; writes ``report.csv`` and ``report.md`` (and plots); returns the table.
-    A run whose files were edited refuses it unless ``allow_edited`` (:func:`run_rows`)."""
+    A run whose files were edited refuses it unless ``allow_edited`` (:func:`run_rows`). With ``tune`` (an
+    axis), also ``report_tuned.csv`` and ``report_tuned.md``: :func:`tuned`."""
     out = Path(out)
     df, group = run_rows(out, allow_edited=allow_edited)
     table = aggregate(df, group)
+    if tune is not None:
+        best = tuned(df, group, tune)
+        best.to_csv(out / "report_tuned.csv", index=False)
+        note = (f"{tune} chosen per configuration of the other axes on validation: the value with the highest mean "
+                "val_success (the validation success of each run's evaluation selected on validation) over the "
+                "seeds every value has; a tie takes the first value in sorted order. Each row is the chosen value's "
+                "runs on those seeds; selected_success is their test success, which the choice never saw. "
+                "validation: each value's mean val_success.")
+        (out / "report_tuned.md").write_text(to_markdown(best, [*group, "validation"]).replace(
+            "# Sweep report", f"# Sweep report, {tune} chosen on validation", 1) + "\n" + note + "\n")
     broken = df[df["status"] == "broken"]
     for _, r in broken.iterrows():
         print(f"pvp-hitl report: skipped {r['id']}: {r['error']}", file=sys.stderr)
@@ -230,4 +273,4 @@ def report(out: str | Path, *, plot: bool = False, allow_edited: bool = False) -
     return table
 
 
-__all__ = ["aggregate", "plots", "report", "run_rows", "to_markdown"]
+__all__ = ["SELECTED_COLUMNS", "aggregate", "plots", "report", "run_rows", "to_markdown", "tuned"]

@@ -29,7 +29,7 @@ def test_the_value_with_the_best_mean_validation_success_is_chosen_and_scored_on
     row = choose(runs).iloc[0]
     assert row.chosen == 50 and row.study_value == 500  # 50's mean validation 1.0 beats 100's 0.95
     assert row.chosen_scores == [0.1, 0.1] and row.study_scores == [0.7, 0.8]  # the study's seeds only (not 2)
-    assert row["values"] == "500: 0.80, 100: 0.95, 50: 1.00" and bool(row.tuned)
+    assert row["values"] == "50: 1.00, 100: 0.95, 500: 0.80" and bool(row.tuned)
 
 
 def test_a_tie_keeps_the_studys_value_and_a_value_short_of_a_seed_is_not_eligible():
@@ -37,7 +37,7 @@ def test_a_tie_keeps_the_studys_value_and_a_value_short_of_a_seed_is_not_eligibl
                   ("pvp", "perfect", 8, False): {0: (0.9, 0.5), 1: (0.9, 0.5)},
                   ("pvp", "perfect", 4, False): {0: (1.0, 1.0)}})  # better, but without seed 1
     row = choose(runs).iloc[0]
-    assert row.chosen == 32 and row["values"] == "32: 0.90, 8: 0.90"
+    assert row.chosen == 32 and row["values"] == "8: 0.90, 32: 0.90"
     alone = choose(_runs({("pvp", "perfect", 32, True): {0: (0.9, 0.9), 1: (0.9, 0.8)}})).iloc[0]
     assert not alone.tuned and alone.chosen == 32
     assert choose(_runs({("pvp", "perfect", 8, False): {0: (1.0, 1.0)}})).empty  # no study cell: nothing chosen

@@ -81,3 +81,28 @@ def test_report_refuses_a_run_whose_eval_csv_was_edited_unless_allowed(tmp_path,
     assert "warning:" in capsys.readouterr().err and "edited and allowed" in (out / "report.md").read_text()
     assert pd.read_csv(out / "report.csv")["test_success_rate_mean"].iloc[0] == pytest.approx(0.95 / 2)
 
+
+
+def test_tune_chooses_the_axis_value_of_the_best_mean_validation_success_per_configuration_of_the_others(grid,
+                                                                                                       capsys):
+    out, _ = grid  # mechanics only: the axis tuned here is the human's epsilon, per algo
+    assert cli.main(["report", str(out), "--tune", "human.epsilon"]) == 0
+    capsys.readouterr()
+    best = pd.read_csv(out / "report_tuned.csv")
+    runs, _ = report_mod.run_rows(out)
+    assert sorted(best.algo) == ["dqn", "pvp"] and set(best.n_runs) == {2}
+    for _, row in best.iterrows():
+        mine = runs[runs.algo == row.algo]
+        means = mine.groupby("human.epsilon").val_success.mean()
+        expected = means.index[means.to_numpy() == means.max()].min()  # a tie: the first in sorted order
+        assert row["human.epsilon"] == expected
+        chosen = mine[mine["human.epsilon"] == expected]
+        assert row.selected_success_mean == pytest.approx(chosen.selected_success.mean())
+        assert row.validation == ", ".join(f"{v}: {m:.3g}" for v, m in means.items())
+    assert "chosen on validation" in (out / "report_tuned.md").read_text()
+
+
+def test_tune_on_a_key_that_is_not_an_axis_names_the_axes(grid, capsys):
+    out, _ = grid
+    assert cli.main(["report", str(out), "--tune", "learner.lr"]) == 2
+    assert "--tune learner.lr: not an axis of the sweep (its axes: human.epsilon)" in capsys.readouterr().err
