@@ -1,4 +1,4 @@
-"""``pvp-hitl reproduce RUN --out DIR``: make a finished run again from its ``config.toml`` and say, file by
+"""``pvp-hitl reproduce RUN [RUN ...] --out DIR``: make a finished run again from its ``config.toml`` and say, file by
 file, whether it came out bit for bit the same (docs/design.md, "Runs" and "Numerics across CPUs").
 
 A finished run seals its ``summary.json`` with the digests of its logs and weights
@@ -10,7 +10,8 @@ where DIR already holds the finished run), then compares what DIR sealed with wh
 still has its ``steps.csv``, a log that differs is located (its first differing line). Exit status 0: every
 file RUN sealed came out the same; 1: one differs; 2: an error (RUN not sealed or edited, DIR not empty).
 Bit identity holds per CPU: the verdict names this CPU and the ones RUN recorded (``summary.json``'s
-``cpus``; a run from before they were recorded names none).
+``cpus``; a run from before they were recorded names none). Several RUNs (a study's committed runs) are each
+made again in ``DIR/<its name>``, one after the other, every RUN checked before any is made again.
 """
 
 from __future__ import annotations
@@ -30,10 +31,11 @@ def parser() -> argparse.ArgumentParser:
         description="Make a finished run again from its config.toml and compare it, file by file, with the "
                     "digests its summary.json sealed (steps.csv, eval.csv, weights.pt, best.pt). Exit 0: the "
                     "same bit for bit; 1: a file differs; 2: an error.")
-    p.add_argument("run", metavar="RUN", help="a finished run directory (config.toml and a sealed summary.json "
-                                              "suffice: the files a study commits)")
+    p.add_argument("run", metavar="RUN", nargs="+", help="a finished run directory (config.toml and a sealed "
+                   "summary.json suffice: the files a study commits)")
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="where to make it again: new or empty, or where a stopped reproduce of RUN left off")
+                   help="where to make it again: new or empty, or where a stopped reproduce of RUN left off; with "
+                        "several RUNs, each goes to DIR/<its name>")
     return p
 
 
@@ -94,35 +96,43 @@ def comparison_lines(run: Path, out: Path, first: dict[str, Any], again: dict[st
 
 
 def main(argv: list[str]) -> int:
-    """``pvp-hitl reproduce RUN --out DIR``: the comparison on stdout; exit 0 same, 1 differs, 2 error."""
+    """``pvp-hitl reproduce RUN [RUN ...] --out DIR``: the comparison on stdout; exit 0 when every run came out
+    the same, 1 when one differs, 2 on an error (every RUN is checked before any is made again)."""
     from pvp_hitl.run.signals import Interrupted, exit_status, interrupted
     from pvp_hitl.run.trainer import NonFiniteLoss
     from runlog.cpu import cpu_model
     from runlog.manifest import EditedRunError
 
     args = parser().parse_args(argv)
-    run, out = Path(args.run), Path(args.out)
-    again_line = f"pvp-hitl reproduce {args.run} --out {args.out}"
+    runs = [Path(r) for r in args.run]
+    outs = [Path(args.out)] if len(runs) == 1 else [Path(args.out) / r.resolve().name for r in runs]
+    again_line = f"pvp-hitl reproduce {' '.join(args.run)} --out {args.out}"
+    same_count = 0
     try:
-        first = original(run)
-        again, how = make_again(run, out)
+        if len({o.name for o in outs}) < len(outs):
+            raise ValueError("two RUNs share a directory name: each is made again in --out/<its name>")
+        firsts = [original(run) for run in runs]
+        for run, out, first in zip(runs, outs, firsts, strict=True):
+            again, how = make_again(run, out)
+            if interrupted(again):
+                print(f"pvp-hitl reproduce: stopped by {again['stopped_by']} at step {again['total_steps']} of {run}; "
+                      f"go on with: {again_line}")
+                return exit_status(again["stopped_by"]) or NOT_FINISHED
+            lines, same = comparison_lines(run, out, first, again)
+            same_count += same
+            recorded = ", ".join(first.get("cpus") or []) or "no CPU recorded"
+            made = {"made": f"made again in {out}", "resumed": f"made again in {out} (resumed there)",
+                    "read": f"compared with the finished run {out} already held (not made again now)"}[how]
+            print(f"{run} {made}: {'reproduced bit for bit' if same else 'NOT reproduced'}", *lines,
+                  f"  this CPU: {cpu_model()}; the run's: {recorded} (bit identity holds per CPU: docs/design.md, "
+                  "\"Numerics across CPUs\")", sep="\n", flush=True)
     except (ValueError, EditedRunError, NonFiniteLoss, RuntimeError, OSError, MemoryError) as err:
         return fail("reproduce", err, args.out)
     except (KeyboardInterrupt, Interrupted) as err:
         return stopped_at_once("reproduce", err, f"go on with: {again_line}")
-    if interrupted(again):
-        print(f"pvp-hitl reproduce: stopped by {again['stopped_by']} at step {again['total_steps']}; go on with: "
-              f"{again_line}")
-        return exit_status(again["stopped_by"]) or NOT_FINISHED
-    lines, same = comparison_lines(run, out, first, again)
-    recorded = ", ".join(first.get("cpus") or []) or "no CPU recorded"
-    verdict = "reproduced bit for bit" if same else "NOT reproduced"
-    made = {"made": f"made again in {out}", "resumed": f"made again in {out} (resumed there)",
-            "read": f"compared with the finished run {out} already held (not made again now)"}[how]
-    print(f"{run} {made}: {verdict}", *lines,
-          f"  this CPU: {cpu_model()}; the run's: {recorded} (bit identity holds per CPU: docs/design.md, "
-          "\"Numerics across CPUs\")", sep="\n")
-    return 0 if same else 1
+    if len(runs) > 1:
+        print(f"{same_count} of {len(runs)} runs reproduced bit for bit")
+    return 0 if same_count == len(runs) else 1
 
 
 __all__ = ["comparison_lines", "main", "make_again", "original"]

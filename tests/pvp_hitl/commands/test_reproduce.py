@@ -114,3 +114,15 @@ def test_a_directory_holding_another_configs_run_is_refused(run_dir, tmp_path, c
     train(small(seed=2, steps=60), other)
     assert cli.main(["reproduce", str(first), "--out", str(other)]) == 2
     assert "holds a finished run of another config" in capsys.readouterr().err
+
+
+def test_several_runs_are_each_made_again_under_out_and_all_are_checked_before_any_work(run_dir, tmp_path, capsys):
+    a, b = committed(run_dir, tmp_path / "a"), committed(run_dir, tmp_path / "b")
+    assert cli.main(["reproduce", str(a), str(b), "--out", str(tmp_path / "again")]) == 0
+    out = capsys.readouterr().out
+    assert "2 of 2 runs reproduced bit for bit" in out
+    assert (tmp_path / "again" / "a" / "steps.csv").exists() and (tmp_path / "again" / "b" / "steps.csv").exists()
+    (b / "summary.json").unlink()
+    assert cli.main(["reproduce", str(a), str(b), "--out", str(tmp_path / "fresh")]) == 2
+    assert f"{b / 'summary.json'}: missing" in capsys.readouterr().err
+    assert not (tmp_path / "fresh").exists()  # a's run was not started: b was refused first
