@@ -27,12 +27,15 @@ import pandas as pd
 from analysis.selection import choose_on_validation, scores_at
 from paper_figures import _common as c
 from paper_figures.human_settings import KEYS, read_runs, run_dirs, setting_order
-from paper_figures.human_verdicts import LABELS, PVP, best_baseline, verdict
+from paper_figures.human_verdicts import DEMONSTRATIONS_ONLY, LABELS, PVP, best_baseline, verdict
 from runlog.atomic import write_text
 
 #: each method's tuned hyper-parameter: a [learner] key of its config.toml
 TUNED = {"pvp": "gradient_steps", "hg-dagger": "round_epochs", "iwr": "round_epochs", "bc": "bc_epochs"}
 DEFAULT = "default"  # the value of a key a config.toml leaves out (the learner's own default)
+VERDICT_COLUMNS = [f"{col} ({values})" for which in ("best", "best interactive")
+                   for values in ("study's values", "chosen on validation")
+                   for col in (f"{which} baseline", f"PVP vs {which}")]
 
 
 def _text(value: Any) -> str:
@@ -80,9 +83,10 @@ def choose(runs: pd.DataFrame) -> pd.DataFrame:
                                        "study success", "chosen success", "study_scores", "chosen_scores"])
 
 
-def _judge(cell: pd.DataFrame, scores: str, labels: Mapping[str, str]) -> tuple[str, str]:
+def _judge(cell: pd.DataFrame, scores: str, labels: Mapping[str, str], leave_out: tuple[str, ...] = ()
+           ) -> tuple[str, str]:
     pvp = cell[cell.algo == PVP]
-    bases = {a: s for a, s in zip(cell.algo, cell[scores], strict=True) if a != PVP}
+    bases = {a: s for a, s in zip(cell.algo, cell[scores], strict=True) if a != PVP and a not in leave_out}
     best = best_baseline(bases)
     if pvp.empty or best is None:
         return "–", "n/a"
@@ -90,24 +94,24 @@ def _judge(cell: pd.DataFrame, scores: str, labels: Mapping[str, str]) -> tuple[
 
 
 def tuned_verdicts(chosen: pd.DataFrame, labels: Mapping[str, str] = LABELS) -> pd.DataFrame:
-    """Per task, budget and human setting where every method was tuned: PVP against the best baseline at the
-    study's values and at the values chosen on validation."""
+    """Per task, budget and human setting where every method was tuned: PVP against the best baseline, and the
+    best interactive one (not :data:`~paper_figures.human_verdicts.DEMONSTRATIONS_ONLY`), at the study's values
+    and at the values chosen on validation."""
     rows = []
     for (task, steps), t in chosen.groupby(["task", "steps"], sort=False):
         for human in setting_order(t):
             cell = t[t.human == human]
             if not cell.tuned.all() or PVP not in set(cell.algo):
                 continue
-            at_study, at_chosen = _judge(cell, "study_scores", labels), _judge(cell, "chosen_scores", labels)
-            rows.append({"task": task, "steps": steps, "human": human,
-                         "chosen": ", ".join(f"{labels.get(a, a)} {k} {_text(v)}" for a, k, v in
-                                             zip(cell.algo, cell.key, cell.chosen, strict=True)),
-                         "best baseline (study's values)": at_study[0], "PVP vs best (study's values)": at_study[1],
-                         "best baseline (chosen on validation)": at_chosen[0],
-                         "PVP vs best (chosen on validation)": at_chosen[1]})
-    return pd.DataFrame(rows, columns=["task", "steps", "human", "chosen", "best baseline (study's values)",
-                                       "PVP vs best (study's values)", "best baseline (chosen on validation)",
-                                       "PVP vs best (chosen on validation)"])
+            row = {"task": task, "steps": steps, "human": human,
+                   "chosen": ", ".join(f"{labels.get(a, a)} {k} {_text(v)}" for a, k, v in
+                                       zip(cell.algo, cell.key, cell.chosen, strict=True))}
+            for which, leave_out in (("best", ()), ("best interactive", DEMONSTRATIONS_ONLY)):
+                for values, scores in (("study's values", "study_scores"), ("chosen on validation", "chosen_scores")):
+                    base, result = _judge(cell, scores, labels, leave_out)
+                    row[f"{which} baseline ({values})"], row[f"PVP vs {which} ({values})"] = base, result
+            rows.append(row)
+    return pd.DataFrame(rows, columns=["task", "steps", "human", "chosen", *VERDICT_COLUMNS])
 
 
 def report(study_runs: pd.DataFrame, tuning_dirs: Iterable[Path], out: Path,

@@ -53,6 +53,8 @@ def test_a_verdict_at_the_studys_values_can_turn_around_at_the_chosen_ones():
     assert judged["PVP vs best (study's values)"] == "better"  # 0.8 against IWR's 0.4 at 500 passes
     assert judged["PVP vs best (chosen on validation)"] == "worse"  # against IWR's 0.95 at 100
     assert judged["chosen"] == "PVP gradient_steps 32, IWR round_epochs 100"
+    assert judged["best interactive baseline (chosen on validation)"] == "IWR"  # no BC here: the same baseline
+    assert judged["PVP vs best interactive (chosen on validation)"] == "worse"
     untuned = _runs({("pvp", "ε 0.3", 32, True): {s: (0.5, 0.8) for s in seeds},
                      ("iwr", "ε 0.3", 500, True): {s: (0.3, 0.4) for s in seeds}})
     assert tuned_verdicts(choose(untuned)).empty  # nobody tuned: the study's own verdict stands, none here
