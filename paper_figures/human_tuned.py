@@ -123,7 +123,7 @@ def report(study_runs: pd.DataFrame, tuning_dirs: Iterable[Path], out: Path,
     runs = pd.concat([annotate(study_runs, True), annotate(extra, False)], ignore_index=True)
     chosen = choose(runs)
     judged = tuned_verdicts(chosen, labels)
-    shown = chosen[chosen.tuned].drop(columns=["tuned", "study_scores", "chosen_scores", "order"])
+    shown = chosen[chosen.tuned.astype(bool)].drop(columns=["tuned", "study_scores", "chosen_scores", "order"])
     files = [write_text(out / "human_sweep_tuned.csv", shown.to_csv(index=False)),
              write_text(out / "human_sweep_tuned_verdicts.csv", judged.to_csv(index=False))]
     if shown.empty:

@@ -83,3 +83,9 @@ def test_the_report_writes_its_two_files_and_says_when_nothing_was_tuned(tmp_pat
         assert iwr.study_value == 500 and iwr.chosen == 100  # 100 passes: 0.97 on validation, against 0.57
     else:
         assert tuned.empty and text.startswith("No method has runs at more than one value")
+
+
+def test_no_runs_of_a_tuned_method_give_an_empty_table_not_an_error(tmp_path):
+    empty = pd.DataFrame(columns=["task", "steps", "algo", "human", "order", "seed", "uses_human", "success", "dir"])
+    files, text = report(empty, [], tmp_path)
+    assert pd.read_csv(tmp_path / "human_sweep_tuned.csv").empty and text.startswith("No method has runs")
