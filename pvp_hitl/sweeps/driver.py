@@ -24,6 +24,7 @@ from pvp_hitl.run.signals import Stopped, interrupted, stop_now, stop_on_signals
 from pvp_hitl.sweeps.backends import make_backend
 from pvp_hitl.sweeps.index import STATUSES, Index, Run, iso_time
 from pvp_hitl.sweeps.spec import SpecError, expand, load_spec, mixed_precision_warning
+from pvp_hitl.sweeps.worker import project_env
 from runlog.manifest import EditedRunError, read_summary
 from runlog.progress import progress as progress_display
 
@@ -168,13 +169,14 @@ def _execute(index: Index, be: Any, groups: list[list[tuple[Run, bool]]], out: P
                             index.update(run.id, status="pending")
                     inflight.clear()
                     break
+            env = project_env()  # the driver's PVP_HITL_* variables, as they are now, for every worker
             while pending and len(inflight) < be.workers:
                 group = pending.popleft()
                 tasks = []
                 for run, fresh in group:
                     index.start(run.id)
                     tasks.append({"id": run.id, "config": run.config, "dir": str(out / "runs" / run.id),
-                                  "lock": str(out / "locks" / f"{run.id}.lock"), "fresh": fresh})
+                                  "lock": str(out / "locks" / f"{run.id}.lock"), "fresh": fresh, "env": env})
                 inflight[be.submit(tasks)] = group
             for handle in be.wait(list(inflight), timeout=0.5):
                 group = inflight.pop(handle)

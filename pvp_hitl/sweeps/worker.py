@@ -22,6 +22,24 @@ from filelock import FileLock
 
 from runlog.manifest import read_summary
 
+ENV_PREFIX = "PVP_HITL_"  # the project's environment variables (PVP_HITL_METADRIVE_OFFLINE, ...)
+
+
+def project_env() -> dict[str, str]:
+    """This process's :data:`ENV_PREFIX` variables: what the driver hands each task (``task["env"]``)."""
+    return {k: v for k, v in os.environ.items() if k.startswith(ENV_PREFIX)}
+
+
+def adopt_env(env: dict[str, str] | None) -> None:
+    """Make this worker's :data:`ENV_PREFIX` variables the driver's ``env`` (None: leave them). A pool's worker
+    is forked from a fork server that started with the environment of the driver's first sweep, so a variable
+    the driver set since (a test's ``monkeypatch.setenv``, a notebook's ``os.environ``) would not reach it."""
+    if env is None:
+        return
+    for key in [k for k in os.environ if k.startswith(ENV_PREFIX) and k not in env]:
+        del os.environ[key]
+    os.environ.update(env)
+
 
 def _same_config(saved: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> list[str]:
     """Keys of ``wanted`` whose value differs in ``saved`` (config.toml is the resolved config)."""
@@ -114,6 +132,7 @@ def _ended(result: dict[str, Any], start: float) -> dict[str, Any]:
 
 def execute(task: dict[str, Any]) -> dict[str, Any]:
     """Train, resume or pick up one run of a sweep; returns its result (never raises for the run)."""
+    adopt_env(task.get("env"))
     start = time.time()
     result = _result(task, start)
     try:
@@ -138,6 +157,7 @@ def execute_group(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     result per task, in order. A run that fails is recorded failed; the others continue."""
     if len(tasks) == 1:
         return [execute(tasks[0])]
+    adopt_env(tasks[0].get("env"))  # one driver's tasks: one environment
     start = time.time()
     results = [_result(task, start) for task in tasks]
     try:
@@ -178,4 +198,4 @@ def crashed_result(task_id: str, err: BaseException) -> dict[str, Any]:
             "error": f"the worker running {task_id} died or could not run it:\n{tb}"}
 
 
-__all__ = ["crashed_result", "execute", "execute_group"]
+__all__ = ["ENV_PREFIX", "adopt_env", "crashed_result", "execute", "execute_group", "project_env"]

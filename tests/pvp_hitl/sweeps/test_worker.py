@@ -39,3 +39,18 @@ def test_a_sweep_moves_a_damaged_run_aside_instead_of_deleting_it_and_runs_it_ag
     (unreadable / "summary.json").write_text("")  # damaged again: the next number
     driver.run(SPEC, out, workers=2, progress=False)
     assert _aside(unreadable, 2).is_dir() and _aside(unreadable, 1).is_dir()
+
+
+def test_a_worker_takes_the_drivers_project_variables_and_drops_the_ones_the_driver_has_not(monkeypatch):
+    import os
+
+    from pvp_hitl.sweeps.worker import adopt_env, project_env
+
+    monkeypatch.setenv("PVP_HITL_STALE", "from the fork server's start")
+    monkeypatch.setenv("OTHER_VARIABLE", "kept")
+    monkeypatch.delenv("PVP_HITL_METADRIVE_OFFLINE", raising=False)
+    adopt_env({"PVP_HITL_METADRIVE_OFFLINE": "1"})  # set by the driver after the fork server started
+    assert os.environ["PVP_HITL_METADRIVE_OFFLINE"] == "1" and "PVP_HITL_STALE" not in os.environ
+    assert os.environ["OTHER_VARIABLE"] == "kept" and project_env() == {"PVP_HITL_METADRIVE_OFFLINE": "1"}
+    adopt_env(None)  # a task from an older driver: nothing changes
+    assert project_env() == {"PVP_HITL_METADRIVE_OFFLINE": "1"}
