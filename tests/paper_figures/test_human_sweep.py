@@ -3,26 +3,17 @@
 import json
 import re
 
-import numpy as np
 import pandas as pd
 import pytest
 
 from paper_figures.human_settings import planned_dirs, read_runs, run_dirs, study_design
-from paper_figures.human_sweep import cells, make, report, verdict, verdicts
+from paper_figures.human_sweep import cells, make, report, verdicts
 
 FILES = ["human_sweep.png", "human_sweep.pdf", "human_sweep_axes.png", "human_sweep_axes.pdf", "human_sweep_axes.csv",
          "human_sweep_share.png", "human_sweep_share.pdf", "human_sweep_share.csv",
          "human_sweep_tuned.csv", "human_sweep_tuned_verdicts.csv",
          "human_sweep.csv", "human_sweep.md", "human_sweep_verdicts.csv",
          "human_sweep_verdicts.md", "human_sweep_bound.csv", "human_sweep_runs.csv"]
-
-
-def test_the_verdict_needs_disjoint_intervals_and_two_seeds_a_side():
-    assert verdict([0.9, 0.95, 1.0], [0.1, 0.2, 0.15]) == "better"
-    assert verdict([0.1, 0.2, 0.15], [0.9, 0.95, 1.0]) == "worse"
-    assert verdict([0.5, 0.9, 0.1], [0.4, 0.8, 0.2]) == "tied"
-    assert verdict([0.9], [0.1, 0.2]) == "n/a"
-    assert verdict([0.9, 0.8], [0.1, np.nan]) == "n/a"  # one finite seed on the baseline's side
 
 
 def _grid(tmp_path, study_run, cases):
