@@ -63,15 +63,22 @@ def choose_on_validation(runs: pd.DataFrame, by: Sequence[str], axis: str, *, va
     return pd.DataFrame(rows, columns=[*by, *CHOICE_COLUMNS])
 
 
-def scores_at(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: str, value: Any, score: str,
-              seed: str = "seed") -> list[float]:
-    """The per-seed ``score`` of the runs of ``choice``'s group at ``value`` of ``axis``, over its compared seeds
-    (seed order; NaN where a seed has no run)."""
-    mask = pd.Series(True, index=runs.index)
+def runs_at(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: str, value: Any,
+            seed: str = "seed") -> pd.DataFrame:
+    """The runs of ``choice``'s group (its ``by`` values) at ``value`` of ``axis`` on its compared seeds, one per
+    seed."""
+    mask = (runs[axis] == value) & runs[seed].isin(choice["seeds"])
     for k in by:
         mask &= runs[k] == choice[k]
-    at = runs[mask & (runs[axis] == value)].drop_duplicates(seed).set_index(seed)[score]
+    return runs[mask].drop_duplicates(seed)
+
+
+def scores_at(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: str, value: Any, score: str,
+              seed: str = "seed") -> list[float]:
+    """The per-seed ``score`` of :func:`runs_at`, in the order of the compared seeds (NaN where a seed has no
+    run)."""
+    at = runs_at(runs, choice, by, axis, value, seed).set_index(seed)[score]
     return [float(at[s]) if s in at.index else math.nan for s in choice["seeds"]]
 
 
-__all__ = ["CHOICE_COLUMNS", "choose_on_validation", "scores_at"]
+__all__ = ["CHOICE_COLUMNS", "choose_on_validation", "runs_at", "scores_at"]

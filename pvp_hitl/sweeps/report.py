@@ -222,7 +222,7 @@ def tuned(df: pd.DataFrame, group: list[str], axis: str) -> pd.DataFrame:
     has) and :func:`aggregate`'s statistics of the chosen value's runs on those seeds, with ``validation`` (each
     value's mean validation success). ``selected_success`` is then the test score of a choice that never saw
     the test scenes."""
-    from analysis.selection import choose_on_validation
+    from analysis.selection import choose_on_validation, runs_at
 
     if axis not in group:
         swept = [k for k in group if k not in ("task", "algo")]
@@ -232,10 +232,7 @@ def tuned(df: pd.DataFrame, group: list[str], axis: str) -> pd.DataFrame:
     choice = choose_on_validation(done, by, axis, val="val_success")
     parts, shown = [], {}
     for _, ch in choice.iterrows():
-        mask = (done[axis] == ch["chosen"]) & done["seed"].isin(ch["seeds"])
-        for k in by:
-            mask &= done[k] == ch[k]
-        parts.append(done[mask])
+        parts.append(runs_at(done, ch, by, axis, ch["chosen"]))
         shown[tuple(ch[k] for k in by)] = ", ".join(f"{v}: {m:.3g}" for v, m in ch["validation"].items())
     table = aggregate(pd.concat(parts) if parts else done.iloc[:0], group)
     table["validation"] = [shown.get(tuple(r[k] for k in by), "") for _, r in table.iterrows()]
