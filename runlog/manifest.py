@@ -6,8 +6,8 @@ and ``eval.csv``, SHA-256 of ``config.toml``, the tensor digests of ``weights.pt
 :func:`read_summary` refuses a summary whose seal does not match; :func:`verify_logs` checks the logs and
 the config against a sealed summary or, for a run killed before its summary, against what its last
 checkpoint recorded (a ``record`` the torch side reads, see ``pvp_hitl.run.verify``); a run with neither is
-unverifiable, which is said, not hidden. :func:`compare_files` compares the seals of two runs of one config
-(``pvp-hitl reproduce``), and :func:`first_difference` locates where two logs part.
+unverifiable, which is said, not hidden. Comparing the seals of two runs of one config is
+``runlog.compare``.
 """
 
 from __future__ import annotations
@@ -112,7 +112,8 @@ class Verification:
     warnings: list[str] = field(default_factory=list)
 
 
-def _short(digest: str | None) -> str:
+def short_digest(digest: str | None) -> str:
+    """A digest as messages show it: its first 12 hex digits (``none`` for a missing one)."""
     return "none" if digest is None else digest[:12] + "…"
 
 
@@ -123,7 +124,7 @@ def _against_summary(out: Path, files: dict[str, Any], names: Iterable[str]) -> 
         if rec is None:
             continue  # the run had no such file (or an earlier version did not record it)
         if not path.is_file():
-            problems.append(f"{path} is missing; summary.json records it (SHA-256 {_short(rec.get('sha256'))})")
+            problems.append(f"{path} is missing; summary.json records it (SHA-256 {short_digest(rec.get('sha256'))})")
             continue
         if "rows" in rec:
             got = csv_record(path)
@@ -135,8 +136,8 @@ def _against_summary(out: Path, files: dict[str, Any], names: Iterable[str]) -> 
         else:
             digest = file_sha256(path)
         if digest != rec.get("sha256"):
-            problems.append(f"{path} differs from what the run wrote: SHA-256 {_short(digest)}, summary.json "
-                            f"records {_short(rec.get('sha256'))}")
+            problems.append(f"{path} differs from what the run wrote: SHA-256 {short_digest(digest)}, summary.json "
+                            f"records {short_digest(rec.get('sha256'))}")
     return problems
 
 
@@ -255,48 +256,6 @@ def verify_logs(out: str | Path, *, summary: dict[str, Any] | None = None,
     return Verification(source, [f"{p} (going on: --allow-edited)" for p in problems] + unverified)
 
 
-COMPARED = ("steps.csv", "eval.csv", "weights.pt", "best.pt")  # what a run made again must repeat, bit for bit
-
-
-def _described(rec: dict[str, Any]) -> str:
-    if "tensors_sha256" in rec:
-        return f"tensors SHA-256 {_short(rec['tensors_sha256'])}"
-    return f"{rec.get('rows')} rows, SHA-256 {_short(rec.get('sha256'))}"
-
-
-def compare_files(original: dict[str, Any], again: dict[str, Any]) -> list[tuple[str, bool, str]]:
-    """The files of :data:`COMPARED` that the sealed summary ``original`` records, each against the sealed
-    summary ``again`` of the same config run a second time: ``(name, same, what)``, ``what`` the digests."""
-    out = []
-    for name in COMPARED:
-        want = original[FILES].get(name)
-        if want is None:
-            continue
-        got = again[FILES].get(name)
-        if got is None:
-            out.append((name, False, f"not written; the run sealed {_described(want)}"))
-        elif got == want:
-            out.append((name, True, _described(got)))
-        else:
-            out.append((name, False, f"{_described(got)}; the run sealed {_described(want)}"))
-    return out
-
-
-def first_difference(a: str | Path, b: str | Path) -> int | None:
-    """The number (from 1) of the first line where the text files ``a`` and ``b`` differ (one ending first
-    counts); None where they are the same."""
-    with open(a, "rb") as fa, open(b, "rb") as fb:
-        for number, (x, y) in enumerate(zip(_lines(fa), _lines(fb), strict=True), start=1):
-            if x != y:
-                return number
-    return None
-
-
-def _lines(f: Any) -> Iterable[bytes | None]:
-    yield from f
-    yield None  # the end, so that a file ending first differs there
-
-
-__all__ = ["COMPARED", "EditedRunError", "FILES", "LOGS", "SEAL", "UNSEALED", "Verification", "WEIGHTS",
-           "compare_files", "config_differences", "csv_record", "eval_rows_differences", "file_sha256",
-           "first_difference", "is_sealed", "prefix_digest", "read_summary", "seal", "summary_seal", "verify_logs"]
+__all__ = ["EditedRunError", "FILES", "LOGS", "SEAL", "UNSEALED", "Verification", "WEIGHTS",
+           "config_differences", "csv_record", "eval_rows_differences", "file_sha256",
+           "is_sealed", "prefix_digest", "read_summary", "seal", "short_digest", "summary_seal", "verify_logs"]

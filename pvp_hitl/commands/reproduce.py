@@ -82,7 +82,7 @@ def make_again(run: Path, out: Path) -> tuple[dict[str, Any], str]:
 
 def comparison_lines(run: Path, out: Path, first: dict[str, Any], again: dict[str, Any]) -> tuple[list[str], bool]:
     """A line per compared file and whether all came out the same."""
-    from runlog.manifest import compare_files, first_difference
+    from runlog.compare import compare_files, first_difference
 
     lines, same = [], True
     for name, equal, what in compare_files(first, again):
