@@ -11,6 +11,9 @@ given (a study's own value: a value without a run at each of them is not eligibl
 one; a group where the preferred value itself is not eligible is left out), else the seeds every value has (a tie
 keeps the first value in sorted order). A value with a run that has no validation score (no evaluation) is not
 eligible.
+
+:func:`held_out_scores` removes the shared seeds: each compared seed is scored at the value chosen on the
+*other* seeds (leave one seed out), so no seed's score took part in choosing its value.
 """
 
 from __future__ import annotations
@@ -81,4 +84,27 @@ def scores_at(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: st
     return [float(at[s]) if s in at.index else math.nan for s in choice["seeds"]]
 
 
-__all__ = ["CHOICE_COLUMNS", "choose_on_validation", "runs_at", "scores_at"]
+def held_out_scores(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: str, score: str, *,
+                    val: str = "val", seed: str = "seed",
+                    preferred: Callable[[pd.DataFrame], Any] | None = None) -> list[tuple[Any, float]]:
+    """Leave one seed out: per compared seed of ``choice`` (a row of :func:`choose_on_validation`, in its seed
+    order), the value :func:`choose_on_validation` chooses over the *other* compared seeds, among ``choice``'s
+    eligible values and by the same rule (``preferred`` as given there), and this seed's ``score`` at it:
+    ``(value, score)``. With one compared seed there is nothing to choose on: ``(None, NaN)``."""
+    mask = runs[axis].isin(list(choice["validation"])) & runs[seed].isin(choice["seeds"])
+    for k in by:
+        mask &= runs[k] == choice[k]
+    group = runs[mask]
+    out: list[tuple[Any, float]] = []
+    for s in choice["seeds"]:
+        rest = choose_on_validation(group[group[seed] != s], by, axis, val=val, seed=seed, preferred=preferred)
+        if rest.empty:
+            out.append((None, math.nan))
+            continue
+        value = rest.iloc[0]["chosen"]
+        at = group[(group[axis] == value) & (group[seed] == s)]
+        out.append((value, float(at[score].iloc[0])))
+    return out
+
+
+__all__ = ["CHOICE_COLUMNS", "choose_on_validation", "held_out_scores", "runs_at", "scores_at"]

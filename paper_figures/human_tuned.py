@@ -11,6 +11,8 @@ reported is the chosen value's *test* success (the test scenes are not the valid
 sees what it is scored on); then PVP (its chosen value) against the best baseline (theirs), by the rule of
 :mod:`paper_figures.human_verdicts`, beside the same verdict at the study's values. Only the human settings where
 every method has runs at more than one value are judged ("tuned"); the others keep the study's verdict.
+The choice uses the study's training seeds; the stricter verdict "chosen on the other seeds" scores each seed at
+the value its other seeds chose (leave one seed out), so that no score chose its own value.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Any
 
 import pandas as pd
 
-from analysis.selection import choose_on_validation, scores_at
+from analysis.selection import choose_on_validation, held_out_scores, scores_at
 from paper_figures import _common as c
 from paper_figures.human_settings import KEYS, read_runs, run_dirs, setting_order
 from paper_figures.human_verdicts import DEMONSTRATIONS_ONLY, LABELS, PVP, best_baseline, verdict
@@ -34,7 +36,7 @@ from runlog.atomic import write_text
 TUNED = {"pvp": "gradient_steps", "hg-dagger": "round_epochs", "iwr": "round_epochs", "bc": "bc_epochs"}
 DEFAULT = "default"  # the value of a key a config.toml leaves out (the learner's own default)
 VERDICT_COLUMNS = [f"{col} ({values})" for which in ("best", "best interactive")
-                   for values in ("study's values", "chosen on validation")
+                   for values in ("study's values", "chosen on validation", "chosen on the other seeds")
                    for col in (f"{which} baseline", f"PVP vs {which}")]
 
 
@@ -61,7 +63,8 @@ def choose(runs: pd.DataFrame) -> pd.DataFrame:
     value's mean validation success over the study's seeds (``values``, text), the ``chosen`` value
     (:func:`analysis.selection.choose_on_validation`, the study's value preferred) and the ``study_value``, and
     the per-seed test successes of both (``chosen_scores``, ``study_scores``: lists, seed order) with their mean
-    [interval] as text."""
+    [interval] as text; and, leaving one seed out (:func:`analysis.selection.held_out_scores`), each seed's value
+    chosen on the other seeds (``held-out choices``) and its test success there (``held_out_scores``)."""
     runs = runs.drop_duplicates([*KEYS, "value", "seed"])  # the same run committed twice (a check that repeats one)
     runs = runs[runs.groupby(KEYS, sort=False).in_study.transform("any").astype(bool)]  # the study's cells only
 
@@ -72,15 +75,21 @@ def choose(runs: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for _, ch in choices.iterrows():
         scores = {v: scores_at(runs, ch, KEYS, "value", v, "success") for v in (ch.chosen, ch.preferred)}
+        held = held_out_scores(runs, ch, KEYS, "value", "success", val="val", preferred=study_value)
+        held_scores = [score for _, score in held]
         order = runs.order[(runs.human == ch.human) & runs.in_study].iloc[0]
         rows.append({**{k: ch[k] for k in KEYS}, "order": order, "key": TUNED[ch.algo], "seeds": len(ch.seeds),
                      "values": ", ".join(f"{_text(v)}: {m:.2f}" for v, m in ch.validation.items()),
                      "study_value": ch.preferred, "chosen": ch.chosen, "tuned": len(ch.validation) > 1,
                      "study success": c.fmt_ci(*c.bootstrap_ci(scores[ch.preferred])),
                      "chosen success": c.fmt_ci(*c.bootstrap_ci(scores[ch.chosen])),
-                     "study_scores": scores[ch.preferred], "chosen_scores": scores[ch.chosen]})
+                     "held-out choices": ", ".join("–" if v is None else _text(v) for v, _ in held),
+                     "held-out success": c.fmt_ci(*c.bootstrap_ci([x for x in held_scores if not math.isnan(x)])),
+                     "study_scores": scores[ch.preferred], "chosen_scores": scores[ch.chosen],
+                     "held_out_scores": held_scores})
     return pd.DataFrame(rows, columns=[*KEYS, "order", "key", "seeds", "values", "study_value", "chosen", "tuned",
-                                       "study success", "chosen success", "study_scores", "chosen_scores"])
+                                       "study success", "chosen success", "held-out choices", "held-out success",
+                                       "study_scores", "chosen_scores", "held_out_scores"])
 
 
 def _judge(cell: pd.DataFrame, scores: str, labels: Mapping[str, str], leave_out: tuple[str, ...] = ()
@@ -107,7 +116,8 @@ def tuned_verdicts(chosen: pd.DataFrame, labels: Mapping[str, str] = LABELS) -> 
                    "chosen": ", ".join(f"{labels.get(a, a)} {k} {_text(v)}" for a, k, v in
                                        zip(cell.algo, cell.key, cell.chosen, strict=True))}
             for which, leave_out in (("best", ()), ("best interactive", DEMONSTRATIONS_ONLY)):
-                for values, scores in (("study's values", "study_scores"), ("chosen on validation", "chosen_scores")):
+                for values, scores in (("study's values", "study_scores"), ("chosen on validation", "chosen_scores"),
+                                       ("chosen on the other seeds", "held_out_scores")):
                     base, result = _judge(cell, scores, labels, leave_out)
                     row[f"{which} baseline ({values})"], row[f"PVP vs {which} ({values})"] = base, result
             rows.append(row)
@@ -123,7 +133,8 @@ def report(study_runs: pd.DataFrame, tuning_dirs: Iterable[Path], out: Path,
     runs = pd.concat([annotate(study_runs, True), annotate(extra, False)], ignore_index=True)
     chosen = choose(runs)
     judged = tuned_verdicts(chosen, labels)
-    shown = chosen[chosen.tuned.astype(bool)].drop(columns=["tuned", "study_scores", "chosen_scores", "order"])
+    shown = chosen[chosen.tuned.astype(bool)].drop(columns=["tuned", "study_scores", "chosen_scores",
+                                                            "held_out_scores", "order"])
     files = [write_text(out / "human_sweep_tuned.csv", shown.to_csv(index=False)),
              write_text(out / "human_sweep_tuned_verdicts.csv", judged.to_csv(index=False))]
     if shown.empty:
@@ -131,7 +142,9 @@ def report(study_runs: pd.DataFrame, tuning_dirs: Iterable[Path], out: Path,
     text = ("Each method's key hyper-parameter (PVP: gradient steps per environment step; HG-DAgger, IWR: passes "
             "over their data, `round_epochs`; BC: `bc_epochs`) chosen per human setting on the validation scenes "
             "(the highest mean validation success over the study's seeds; a tie keeps the study's value), scored "
-            "on the test scenes. `values`: each value's mean validation success. Runs: the study's and "
+            "on the test scenes. `values`: each value's mean validation success. `held-out choices`: per seed, the value "
+            "chosen on the other seeds alone (leave one seed out), and `held-out success` each seed's test success at "
+            "its held-out value, so that no seed's score took part in choosing its value. Runs: the study's and "
             f"{', '.join(c.shown_path(str(d)) for d in tuning_dirs)}.\n\n"
             f"{c.markdown_table(shown)}\n\nPVP against the best baseline, at the study's values and at the chosen "
             f"ones (the settings where every method was tuned):\n\n{c.markdown_table(judged)}\n")

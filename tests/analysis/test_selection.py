@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import pytest
 
-from analysis.selection import choose_on_validation, scores_at
+from analysis.selection import choose_on_validation, held_out_scores, scores_at
 
 
 def _runs(cells: dict[tuple[str, float], dict[int, float]]) -> pd.DataFrame:
@@ -38,3 +38,22 @@ def test_a_preferred_value_sets_the_seeds_wins_a_tie_and_must_itself_be_eligible
 def test_a_missing_column_is_named():
     with pytest.raises(ValueError, match="no column 'val'"):
         choose_on_validation(pd.DataFrame({"lr": [1], "seed": [0]}), [], "lr")
+
+
+def test_held_out_scores_score_each_seed_at_the_value_the_other_seeds_chose():
+    # seed 2 alone prefers 2.0 (0.9 vs 0.1); seeds 0 and 1 prefer 1.0. Choosing on all seeds picks 1.0 (mean 0.63 vs
+    # 0.57); leaving seed 0 out, seeds 1 and 2 tie at 0.5 and the preferred 2.0 wins the tie.
+    runs = _runs({("a", 1.0): {0: 0.9, 1: 0.9, 2: 0.1}, ("a", 2.0): {0: 0.1, 1: 0.1, 2: 0.9}, ("a", 3.0): {0: 0.9}})
+    choice = choose_on_validation(runs, ["cfg"], "lr", preferred=lambda g: 2.0).iloc[0]
+    assert choice.chosen == 1.0 and choice.seeds == [0, 1, 2]
+    got = held_out_scores(runs, choice, ["cfg"], "lr", "test", preferred=lambda g: 2.0)
+    assert [v for v, _ in got] == [2.0, 2.0, 1.0]  # never 3.0: not eligible on the compared seeds
+    assert [t for _, t in got] == pytest.approx([0.9, 0.9, 0.9])  # test = 1 - val: each seed at its held-out value
+    assert scores_at(runs, choice, ["cfg"], "lr", 1.0, "test") == pytest.approx([0.1, 0.1, 0.9])  # the in-sample pick
+
+
+def test_held_out_scores_of_a_single_seed_have_nothing_to_choose_on():
+    runs = _runs({("a", 1.0): {0: 0.9}, ("a", 2.0): {0: 0.1}})
+    choice = choose_on_validation(runs, ["cfg"], "lr").iloc[0]
+    [(value, score)] = held_out_scores(runs, choice, ["cfg"], "lr", "test")
+    assert value is None and math.isnan(score)

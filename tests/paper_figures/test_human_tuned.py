@@ -60,6 +60,23 @@ def test_a_verdict_at_the_studys_values_can_turn_around_at_the_chosen_ones():
     assert tuned_verdicts(choose(untuned)).empty  # nobody tuned: the study's own verdict stands, none here
 
 
+def test_a_choice_carried_by_one_seed_is_not_credited_with_that_seeds_score():
+    # one lucky seed (3) makes 8 gradient steps look best on validation. Left out in turn, seeds 0-2 each still see
+    # seed 3 and choose 8; seed 3 left out, seeds 0-2 choose the study's 32, so seed 3 is scored at 32, not at 8
+    seeds = range(4)
+    runs = _runs({("pvp", "ε 0.3", 32, True): {s: (0.5, 0.6) for s in seeds},
+                  ("pvp", "ε 0.3", 8, False): {**{s: (0.4, 0.2) for s in range(3)}, 3: (1.0, 0.9)},
+                  ("iwr", "ε 0.3", 500, True): {s: (0.5, 0.55 + 0.01 * s) for s in seeds},
+                  ("iwr", "ε 0.3", 100, False): {s: (0.4, 0.1) for s in seeds}})
+    rows = choose(runs).set_index("algo")
+    assert rows.loc["pvp", "chosen"] == 8  # mean validation 0.55 against 0.50, carried by seed 3
+    assert rows.loc["pvp", "chosen_scores"] == [0.2, 0.2, 0.2, 0.9]
+    assert rows.loc["pvp", "held-out choices"] == "8, 8, 8, 32"
+    assert rows.loc["pvp", "held_out_scores"] == [0.2, 0.2, 0.2, 0.6]
+    judged = tuned_verdicts(choose(runs)).iloc[0]
+    assert judged["PVP vs best (chosen on validation)"] == "tied"  # seed 3's 0.9 widens PVP's interval to IWR's
+    assert judged["PVP vs best (chosen on the other seeds)"] == "worse"
+
 def test_annotate_reads_the_tuned_key_and_the_validation_score_from_a_committed_run():
     check = RESULTS / "checks" / "minigrid-imitation-passes-noise"
     runs, _ = read_runs(run_dirs(check))
