@@ -142,9 +142,10 @@ def report(study_runs: pd.DataFrame, tuning_dirs: Iterable[Path], out: Path,
     text = ("Each method's key hyper-parameter (PVP: gradient steps per environment step; HG-DAgger, IWR: passes "
             "over their data, `round_epochs`; BC: `bc_epochs`) chosen per human setting on the validation scenes "
             "(the highest mean validation success over the study's seeds; a tie keeps the study's value), scored "
-            "on the test scenes. `values`: each value's mean validation success. `held-out choices`: per seed, the value "
-            "chosen on the other seeds alone (leave one seed out), and `held-out success` each seed's test success at "
-            "its held-out value, so that no seed's score took part in choosing its value. Runs: the study's and "
+            "on the test scenes. `values`: each value's mean validation success. `held-out choices`: per seed, the "
+            "value chosen on the other seeds alone (leave one seed out), and `held-out success` each seed's test "
+            "success at its held-out value, so that no seed's score took part in choosing its value. Runs: the "
+            "study's and "
             f"{', '.join(c.shown_path(str(d)) for d in tuning_dirs)}.\n\n"
             f"{c.markdown_table(shown)}\n\nPVP against the best baseline, at the study's values and at the chosen "
             f"ones (the settings where every method was tuned):\n\n{c.markdown_table(judged)}\n")
