@@ -221,8 +221,10 @@ def tuned(df: pd.DataFrame, group: list[str], axis: str) -> pd.DataFrame:
     (:func:`analysis.selection.choose_on_validation`: the highest mean ``val_success`` over the seeds every value
     has) and :func:`aggregate`'s statistics of the chosen value's runs on those seeds, with ``validation`` (each
     value's mean validation success). ``selected_success`` is then the test score of a choice that never saw
-    the test scenes."""
-    from analysis.selection import choose_on_validation, runs_at
+    the test scenes. ``held_out_success`` leaves one seed out as well (:func:`analysis.selection.held_out_scores`):
+    the mean over seeds of each seed's ``selected_success`` at the value chosen on the other seeds
+    (``held_out_choices``, in seed order), so that no seed's score took part in choosing its value."""
+    from analysis.selection import choose_on_validation, held_out_scores, runs_at
 
     if axis not in group:
         swept = [k for k in group if k not in ("task", "algo")]
@@ -230,12 +232,20 @@ def tuned(df: pd.DataFrame, group: list[str], axis: str) -> pd.DataFrame:
     done = df[df["status"] == "done"]
     by = [k for k in group if k != axis]
     choice = choose_on_validation(done, by, axis, val="val_success")
-    parts, shown = [], {}
+    parts, shown, held = [], {}, {}
     for _, ch in choice.iterrows():
         parts.append(runs_at(done, ch, by, axis, ch["chosen"]))
-        shown[tuple(ch[k] for k in by)] = ", ".join(f"{v}: {m:.3g}" for v, m in ch["validation"].items())
+        key = tuple(ch[k] for k in by)
+        shown[key] = ", ".join(f"{v}: {m:.3g}" for v, m in ch["validation"].items())
+        out = held_out_scores(done, ch, by, axis, "selected_success", val="val_success")
+        finite = [x for _, x in out if not math.isnan(x)]
+        held[key] = (sum(finite) / len(finite) if finite else math.nan,
+                     ", ".join("–" if v is None else str(v) for v, _ in out))
     table = aggregate(pd.concat(parts) if parts else done.iloc[:0], group)
-    table["validation"] = [shown.get(tuple(r[k] for k in by), "") for _, r in table.iterrows()]
+    keys = [tuple(r[k] for k in by) for _, r in table.iterrows()]
+    table["validation"] = [shown.get(k, "") for k in keys]
+    table["held_out_success"] = [held.get(k, (math.nan, ""))[0] for k in keys]
+    table["held_out_choices"] = [held.get(k, (math.nan, ""))[1] for k in keys]
     return table
 
 
@@ -250,12 +260,15 @@ def report(out: str | Path, *, plot: bool = False, allow_edited: bool = False, t
     if tune is not None:
         best = tuned(df, group, tune)
         best.to_csv(out / "report_tuned.csv", index=False)
+        shown = best.assign(held_out_success=[f"{x:.3g}" for x in best["held_out_success"]])
         note = (f"{tune} chosen per configuration of the other axes on validation: the value with the highest mean "
                 "val_success (the validation success of each run's evaluation selected on validation) over the "
                 "seeds every value has; a tie takes the first value in sorted order. Each row is the chosen value's "
                 "runs on those seeds; selected_success is their test success, which the choice never saw. "
-                "validation: each value's mean val_success.")
-        (out / "report_tuned.md").write_text(to_markdown(best, [*group, "validation"]).replace(
+                "validation: each value's mean val_success. held_out_success: each seed scored at the value chosen "
+                "on the other seeds (held_out_choices, in seed order; leave one seed out), averaged over seeds.")
+        text = to_markdown(shown, [*group, "validation", "held_out_choices", "held_out_success"])
+        (out / "report_tuned.md").write_text(text.replace(
             "# Sweep report", f"# Sweep report, {tune} chosen on validation", 1) + "\n" + note + "\n")
     broken = df[df["status"] == "broken"]
     for _, r in broken.iterrows():

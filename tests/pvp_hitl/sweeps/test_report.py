@@ -99,7 +99,15 @@ def test_tune_chooses_the_axis_value_of_the_best_mean_validation_success_per_con
         chosen = mine[mine["human.epsilon"] == expected]
         assert row.selected_success_mean == pytest.approx(chosen.selected_success.mean())
         assert row.validation == ", ".join(f"{v}: {m:.3g}" for v, m in means.items())
+        held = []  # leave one seed out: each seed at the value its other seeds choose
+        for seed in sorted(set(mine.seed)):
+            rest = mine[mine.seed != seed].groupby("human.epsilon").val_success.mean()
+            value = rest.index[rest.to_numpy() == rest.max()].min()
+            held.append(mine[(mine.seed == seed) & (mine["human.epsilon"] == value)].selected_success.iloc[0])
+        assert row.held_out_success == pytest.approx(sum(held) / len(held))
+        assert len(row.held_out_choices.split(", ")) == 2
     assert "chosen on validation" in (out / "report_tuned.md").read_text()
+    assert "held_out_choices" in (out / "report_tuned.md").read_text()
 
 
 def test_tune_on_a_key_that_is_not_an_axis_names_the_axes(grid, capsys):
