@@ -66,14 +66,20 @@ def choose_on_validation(runs: pd.DataFrame, by: Sequence[str], axis: str, *, va
     return pd.DataFrame(rows, columns=[*by, *CHOICE_COLUMNS])
 
 
+def _compared(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], seed: str) -> pd.DataFrame:
+    """The runs of ``choice``'s group (its ``by`` values) on its compared seeds."""
+    mask = runs[seed].isin(choice["seeds"])
+    for k in by:
+        mask &= runs[k] == choice[k]
+    return runs[mask]
+
+
 def runs_at(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: str, value: Any,
             seed: str = "seed") -> pd.DataFrame:
     """The runs of ``choice``'s group (its ``by`` values) at ``value`` of ``axis`` on its compared seeds, one per
     seed."""
-    mask = (runs[axis] == value) & runs[seed].isin(choice["seeds"])
-    for k in by:
-        mask &= runs[k] == choice[k]
-    return runs[mask].drop_duplicates(seed)
+    group = _compared(runs, choice, by, seed)
+    return group[group[axis] == value].drop_duplicates(seed)
 
 
 def scores_at(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], axis: str, value: Any, score: str,
@@ -91,10 +97,8 @@ def held_out_scores(runs: pd.DataFrame, choice: pd.Series, by: Sequence[str], ax
     order), the value :func:`choose_on_validation` chooses over the *other* compared seeds, among ``choice``'s
     eligible values and by the same rule (``preferred`` as given there), and this seed's ``score`` at it:
     ``(value, score)``. With one compared seed there is nothing to choose on: ``(None, NaN)``."""
-    mask = runs[axis].isin(list(choice["validation"])) & runs[seed].isin(choice["seeds"])
-    for k in by:
-        mask &= runs[k] == choice[k]
-    group = runs[mask]
+    group = _compared(runs, choice, by, seed)
+    group = group[group[axis].isin(list(choice["validation"]))]
     out: list[tuple[Any, float]] = []
     for s in choice["seeds"]:
         rest = choose_on_validation(group[group[seed] != s], by, axis, val=val, seed=seed, preferred=preferred)

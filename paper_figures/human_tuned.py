@@ -84,7 +84,7 @@ def choose(runs: pd.DataFrame) -> pd.DataFrame:
                      "study success": c.fmt_ci(*c.bootstrap_ci(scores[ch.preferred])),
                      "chosen success": c.fmt_ci(*c.bootstrap_ci(scores[ch.chosen])),
                      "held-out choices": ", ".join("–" if v is None else _text(v) for v, _ in held),
-                     "held-out success": c.fmt_ci(*c.bootstrap_ci([x for x in held_scores if not math.isnan(x)])),
+                     "held-out success": c.fmt_ci(*c.bootstrap_ci(held_scores)),  # NaN dropped
                      "study_scores": scores[ch.preferred], "chosen_scores": scores[ch.chosen],
                      "held_out_scores": held_scores})
     return pd.DataFrame(rows, columns=[*KEYS, "order", "key", "seeds", "values", "study_value", "chosen", "tuned",

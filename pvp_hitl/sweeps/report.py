@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from analysis.seeds import INTERVAL, fmt_ci, summary
+from analysis.seeds import INTERVAL, finite, fmt_ci, summary
 from human_models.params import NUMERIC_PARAM_NAMES
 from pvp_hitl.learners.variants import ALGOS
 from pvp_hitl.sweeps.index import Index
@@ -237,10 +237,10 @@ def tuned(df: pd.DataFrame, group: list[str], axis: str) -> pd.DataFrame:
         parts.append(runs_at(done, ch, by, axis, ch["chosen"]))
         key = tuple(ch[k] for k in by)
         shown[key] = ", ".join(f"{v}: {m:.3g}" for v, m in ch["validation"].items())
-        out = held_out_scores(done, ch, by, axis, "selected_success", val="val_success")
-        finite = [x for _, x in out if not math.isnan(x)]
-        held[key] = (sum(finite) / len(finite) if finite else math.nan,
-                     ", ".join("–" if v is None else str(v) for v, _ in out))
+        scored = held_out_scores(done, ch, by, axis, "selected_success", val="val_success")
+        kept = finite([x for _, x in scored])
+        held[key] = (float(kept.mean()) if len(kept) else math.nan,
+                     ", ".join("–" if v is None else str(v) for v, _ in scored))
     table = aggregate(pd.concat(parts) if parts else done.iloc[:0], group)
     keys = [tuple(r[k] for k in by) for _, r in table.iterrows()]
     table["validation"] = [shown.get(k, "") for k in keys]
